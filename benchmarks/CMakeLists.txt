@@ -1,0 +1,14 @@
+# Each benchmarks/*.cpp is one Google Benchmark executable: bench_<name>.
+file(GLOB HB_BENCHMARKS CONFIGURE_DEPENDS *.cpp)
+foreach(src ${HB_BENCHMARKS})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE benchmark::benchmark hb_sequencer hb_db hb_calib hb_sim)
+  foreach(lib hb_modbus hb_hmr2300)
+    if(TARGET ${lib})
+      target_link_libraries(${name} PRIVATE ${lib})
+    endif()
+  endforeach()
+  target_compile_definitions(${name} PRIVATE HB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                             HB_BENCH_EXE="$<TARGET_FILE:bench>")
+endforeach()

@@ -1,0 +1,4 @@
+file(GLOB HB_DB_SOURCES CONFIGURE_DEPENDS src/*.cpp)
+add_library(hb_db STATIC ${HB_DB_SOURCES})
+target_include_directories(hb_db PUBLIC include)
+target_link_libraries(hb_db PUBLIC SQLite::SQLite3)

@@ -1,0 +1,29 @@
+#pragma once
+// Time is injected (style.md §4): everything below bench/ that waits or timestamps takes a
+// Clock. The interface lives in instruments/ because both the drivers (timeouts) and the
+// sequencer (settle, dwell) wait, and the sequencer depends on instruments, not the reverse.
+#include <memory>
+#include <string>
+
+namespace hb::instruments {
+
+class Clock {
+ public:
+  virtual ~Clock() = default;
+  // Seconds on a monotonic time line that starts near 0 when the clock is made.
+  virtual double now_s() const = 0;
+  virtual void sleep_until(double t_s) = 0;
+  void sleep_for(double dt_s) { sleep_until(now_s() + dt_s); }
+  // Wall-clock time of `t_s` on this time line, as ISO-8601 UTC with milliseconds.
+  virtual std::string wall_time_iso(double t_s) const = 0;
+  // True when time only moves because someone sleeps (simulation).
+  virtual bool is_virtual() const = 0;
+};
+
+// std::chrono::steady_clock; wall time anchored to system_clock at construction.
+std::unique_ptr<Clock> make_real_clock();
+// Starts at 0; sleep_until jumps. Wall time is anchored at the real time of construction, so
+// stored timestamps remain meaningful.
+std::unique_ptr<Clock> make_virtual_clock();
+
+}  // namespace hb::instruments

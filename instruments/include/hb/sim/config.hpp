@@ -1,0 +1,25 @@
+#pragma once
+// The "sim" object of the bench configuration file (spec/simulation.md, issue 2 §8):
+// {"seed": N, "sensor": {serial, B0_nT[3], b_ij_nT[3][3] | b_nT[3], A[3][3], noise_nT,
+//  session_sigma_nT, quantize}, "coil": {tau_s, noise_nT}}. Missing keys keep the defaults.
+#include <stdexcept>
+#include <string>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "hb/sim/physics.hpp"
+
+namespace hb::sim {
+
+// "bench.json: sim.sensor.A[1][2]: must be a number"
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// `where` is the JSON path of `j` in its file ("sim"); `file` names the file in errors.
+// Unknown keys are refused.
+SimConfig sim_config_from_json(const nlohmann::json& j, const std::string& file,
+                               const std::string& where = "sim");
+
+}  // namespace hb::sim

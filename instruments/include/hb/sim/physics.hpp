@@ -1,0 +1,60 @@
+#pragma once
+// The simulated bench's one physics model (spec/simulation.md). Every simulated instrument,
+// in-process or behind the real protocols in `bench sim`, is a view of one SimWorld, so the
+// sensor sees the field the coils make. Device models are thread-safe (one mutex per world):
+// `bench sim` serves Modbus clients and the pty sensor from different threads.
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <random>
+#include <string>
+
+#include "hb/instruments/clock.hpp"
+#include "hb/instruments/types.hpp"
+
+namespace hb::sim {
+
+using instruments::Vec3;
+using Mat3 = std::array<std::array<double, 3>, 3>;
+
+// Truth of the simulated sensor: W = B0 + δ_session + Σ_j b_ij·[B_j ≠ 0] + A·B + noise.
+struct SensorTruth {
+  std::string serial = "SIM-0001";
+  std::string model = "HMR2300R";
+  std::string firmware = "SIM-1.0";
+  Vec3 B0_nT{-622.685, 1320.20, -444.481};
+  // b_ij: extra shift on output axis i from input on axis j. Default: the paper's row sums
+  // b_i split evenly over j (the paper prints only b_i).
+  Mat3 b_ij_nT{{{-10.4907 / 3, -10.4907 / 3, -10.4907 / 3},
+                {-38.4925 / 3, -38.4925 / 3, -38.4925 / 3},
+                {-11.0261 / 3, -11.0261 / 3, -11.0261 / 3}}};
+  Mat3 A{{{0.9599, -0.0209, -0.0065}, {0.0020, 0.9476, -0.0040}, {0.0011, 0.0561, 0.9657}}};
+  double noise_nT = 5.0;          // white, per axis per sample
+  double session_sigma_nT = 3.0;  // δ_session, a new draw at every power-up
+  bool quantize = true;           // to HMR2300 counts, 100 000 / 15 000 nT
+  // |B_j| above this counts as "a field is applied on j" for the b term. Well above the
+  // coils' 0.5 nT residual noise at zero, well below the smallest 500 nT level.
+  double b_threshold_nT = 10.0;
+};
+
+struct CoilParams {
+  std::string model = "VMS-12";
+  std::string serial = "SIM-VMS12-0001";
+  double tau_s = 0.3;         // first-order lag of the closed loop
+  double noise_nT = 0.5;      // residual field noise, rms per axis
+  double coil_constant_nT_per_A = 90000.0;
+  double current_limit_A = 2.0;
+  double field_limit_nT = 100000.0;
+  double settle_tolerance_nT = 5.0;
+  double coil_resistance_ohm = 4.0;  // for the voltage readback only
+};
+
+struct SimConfig {
+  std::uint64_t seed = 1;
+  SensorTruth sensor;
+  CoilParams coil;
+};
+
+}  // namespace hb::sim

@@ -1,0 +1,75 @@
+#pragma once
+// The simulated HMR2300 as a device: power, EEPROM/volatile settings and the readings it
+// would send, without the serial framing. The pty server (`bench sim`) and the in-process
+// SimMagnetometer both drive it. Thread-safe.
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <mutex>
+#include <random>
+#include <string>
+
+#include "hb/sim/coil_system.hpp"
+#include "hb/sim/physics.hpp"
+
+namespace hb::sim {
+
+struct SensorSettings {  // factory: ASCII, polled, 20 sps, S/R on, id 00
+  int device_id = 0;
+  bool binary = false;
+  int rate_sps = 20;
+  bool set_reset_auto = true;
+  bool zero_on = false;
+  bool average_on = false;
+  int baud = 9600;
+};
+
+struct SensorReading {
+  double t_s = 0.0;
+  std::array<std::int32_t, 3> counts{};  // what the sensor sends (15 000 counts per gauss)
+  Vec3 field_nT{};                       // counts × 100000/15000 (or unquantised if off)
+  bool valid = true;                     // false for the 3 readings after power-up/set-reset
+};
+
+class SensorModel {
+ public:
+  static constexpr double kNanoteslaPerCount = 100000.0 / 15000.0;  // datasheet: 15 000 cnt/G
+  static constexpr int kInvalidAfterPulse = 3;
+
+  // `field_at(t)` is the true field at the sensor (the coils').
+  SensorModel(const SensorTruth& truth, std::function<Vec3(double t_s)> field_at,
+              std::uint64_t seed);
+
+  // Power-up: factory settings (or the stored EEPROM ones), a new δ_session draw, next 3
+  // readings invalid. Power-down: silent.
+  void set_power(bool on, double t_s);
+  bool powered() const;
+  SensorSettings settings() const;
+  void apply(const SensorSettings& s);
+  void set_reset_pulse();  // manual ]S/]R: next 3 readings invalid
+  // The reading the sensor produces at time t (advances the invalid-after-pulse counter).
+  SensorReading sample(double t_s);
+  const SensorTruth& truth() const { return truth_; }
+  Vec3 session_offset_nT() const;  // the current δ_session (for tests)
+
+ private:
+  SensorTruth truth_;
+  std::function<Vec3(double)> field_at_;
+  mutable std::mutex mutex_;
+  std::mt19937_64 rng_;
+  bool powered_ = true;
+  SensorSettings settings_;
+  Vec3 delta_session_nT_{};
+  int invalid_left_ = kInvalidAfterPulse;
+};
+
+// Builds the in-process world: one clock, one coil system, one sensor wired to its field and
+// to the controller's DUT relay.
+struct SimWorld {
+  SimWorld(const SimConfig& config, instruments::Clock& clock);
+  instruments::Clock& clock;
+  CoilSystem coil;
+  SensorModel sensor;
+};
+
+}  // namespace hb::sim

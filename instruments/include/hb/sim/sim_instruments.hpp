@@ -1,0 +1,67 @@
+#pragma once
+// In-process simulated instruments: thin views of one SimWorld implementing the instrument
+// interfaces, for the default bench on a virtual clock (and for tests).
+#include <memory>
+#include <string>
+
+#include "hb/instruments/coil_controller.hpp"
+#include "hb/instruments/magnetometer.hpp"
+#include "hb/instruments/power_switch.hpp"
+#include "hb/sim/sensor_model.hpp"
+
+namespace hb::sim {
+
+class SimCoilController final : public instruments::CoilController {
+ public:
+  explicit SimCoilController(SimWorld& world);
+  instruments::Identity identify() override;
+  double field_limit_nT() override;
+  void set_field(const instruments::Vec3& setpoint_nT) override;
+  instruments::Vec3 read_field() override;
+  instruments::Vec3 read_current_A() override;
+  void set_output(bool enabled) override;
+  instruments::CoilStatus status() override;
+  void reset_faults() override;
+  // The virtual clock has no timer thread: the heartbeat is fed on every call instead.
+  void arm_watchdog(std::chrono::milliseconds timeout) override;
+  void disarm_watchdog() override;
+
+ private:
+  SimWorld& world_;
+  bool watchdog_armed_ = false;
+  std::uint16_t heartbeat_ = 0;
+  void feed();
+};
+
+// Samples at the sensor's rate on the world's clock: read(n) sleeps until each reading's
+// time. A powered-off sensor is silent: read() then waits `timeout_s` and throws.
+class SimMagnetometer final : public instruments::Magnetometer {
+ public:
+  explicit SimMagnetometer(SimWorld& world);
+  instruments::Identity identify() override;
+  void configure(const instruments::MagnetometerSettings& settings) override;
+  void start_stream() override;
+  void stop_stream() override;
+  std::vector<instruments::MagSample> read(std::size_t n, double timeout_s) override;
+  void power_cycled() override;
+  instruments::MagnetometerCounters counters() const override;
+
+ private:
+  SimWorld& world_;
+  bool streaming_ = false;
+  double next_t_s_ = 0.0;
+  instruments::MagnetometerCounters counters_;
+};
+
+// The DUT supply through the simulated controller's relay.
+class SimPowerSwitch final : public instruments::PowerSwitch {
+ public:
+  explicit SimPowerSwitch(SimWorld& world);
+  void set_power(bool on) override;
+  bool power() override;
+
+ private:
+  SimWorld& world_;
+};
+
+}  // namespace hb::sim

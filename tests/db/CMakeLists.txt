@@ -1,0 +1,5 @@
+file(GLOB HB_TEST_SOURCES CONFIGURE_DEPENDS *.cpp)
+if(HB_TEST_SOURCES)
+  hb_add_test(test_db ${HB_TEST_SOURCES})
+  target_link_libraries(test_db PRIVATE hb_db)
+endif()

@@ -1,0 +1,5 @@
+file(GLOB HB_TEST_SOURCES CONFIGURE_DEPENDS *.cpp)
+if(HB_TEST_SOURCES)
+  hb_add_test(test_sequencer ${HB_TEST_SOURCES})
+  target_link_libraries(test_sequencer PRIVATE hb_sequencer hb_sim nlohmann_json::nlohmann_json)
+endif()
