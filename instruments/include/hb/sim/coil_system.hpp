@@ -2,10 +2,18 @@
 // The simulated VMS-12-style coil controller as a device: the behaviour of
 // spec/coil-controller-modbus.md without the registers. The Modbus server maps registers onto
 // it; the in-process SimCoilController calls it directly. All methods are thread-safe.
+//
+// The state is evaluated lazily: every call first integrates the loop from the last evaluated
+// time to clock.now_s() (analytically, so the first-order lag is exact). Time never runs
+// backwards: a request for an earlier time is answered with the latest state.
+// The simulation has no ambient field: with the output off the coils carry no current and
+// the field at the DUT decays (τ) to 0 nT, plus the residual noise, which is always present.
 #include <cstdint>
 #include <functional>
 #include <mutex>
 #include <random>
+#include <stdexcept>
+#include <string>
 
 #include "hb/sim/physics.hpp"
 
@@ -79,24 +87,66 @@ class CoilSystem {
 
   // --- physics: the true field at the DUT at time t (no residual noise) ---
   Vec3 field_nT(double t_s);
+  // What the DUT sees at time t: the true field plus a fresh residual-noise draw per axis.
+  Vec3 field_at_dut_nT(double t_s);
 
   // --- the world around the controller (tests and fault injection) ---
   void set_interlock_closed(bool closed);  // opening: ramp to zero, output off, fault bit 4
   void set_estop_released(bool released);
-  void latch_fault(std::uint16_t fault_bits);  // also drops output
+  void latch_fault(std::uint16_t fault_bits);       // also drops output
   void set_server_heartbeat_running(bool running);  // "stop the server heartbeat" fault
   void on_dut_power(std::function<void(bool on, double t_s)> hook);
+  // Models a host driver's timer thread: while running, the heartbeat counts as fed at every
+  // control cycle. The in-process SimCoilController uses it because a virtual clock jumps
+  // over its sleeps, where a real driver's timer would keep feeding; stopping it is the
+  // "host hung" fault.
+  void set_host_feeder_running(bool running);
 
  private:
-  void advance_locked(double t_s);  // integrate the control loop and the watchdog to t_s
+  // Integrates the control loop and the watchdog to t_s. Const because reading a register
+  // may advance the lazily evaluated state (which is therefore mutable).
+  void advance_locked(double t_s) const;
+  Vec3 loop_target_locked() const;      // where the loop drives the field (limits applied)
+  Vec3 commanded_field_locked() const;  // the setpoint, or current setpoint × coil constant
+  bool output_on_locked() const;
+  void drop_output_locked() const;
+  void go_safe_locked() const;  // ramp to zero and drop output (watchdog, interlock, e-stop)
+  double now_locked() const;
+
+  struct State {
+    // Host-writable (holding registers).
+    Vec3 setpoint_nT{};
+    std::uint16_t control = 0;  // bit1 (fault reset) is never stored
+    std::uint16_t watchdog_ms = 0;
+    std::uint16_t heartbeat = 0;
+    double slew_nT_per_s = 0.0;
+    double settle_tolerance_nT = 5.0;
+    Vec3 current_setpoint_A{};
+    Vec3 coil_constant_nT_per_A{};
+    Vec3 current_limit_A{};
+    // The loop, as of t_s.
+    double t_s = 0.0;
+    double start_s = 0.0;
+    Vec3 field_nT{};
+    Vec3 ramp_nT{};  // the slewing internal target the field lags behind
+    std::uint16_t faults = 0;
+    double heartbeat_changed_s = 0.0;
+    bool host_feeder_running = false;
+    bool server_heartbeat_running = true;
+    std::uint16_t server_heartbeat_base = 0;
+    double server_heartbeat_since_s = 0.0;
+    // The world around the controller.
+    bool dut_power = true;
+    bool interlock_closed = true;
+    bool estop_released = true;
+    std::function<void(bool, double)> dut_power_hook;
+  };
 
   CoilParams params_;
   instruments::Clock& clock_;
   mutable std::mutex mutex_;
-  std::mt19937_64 rng_;
-  // ... implementation state
-  struct State;
-  std::unique_ptr<State> state_;
+  mutable std::mt19937_64 rng_;
+  mutable State state_;
 };
 
 }  // namespace hb::sim

@@ -42,8 +42,8 @@ struct SensorTruth {
 struct CoilParams {
   std::string model = "VMS-12";
   std::string serial = "SIM-VMS12-0001";
-  double tau_s = 0.3;         // first-order lag of the closed loop
-  double noise_nT = 0.5;      // residual field noise, rms per axis
+  double tau_s = 0.3;     // first-order lag of the closed loop
+  double noise_nT = 0.5;  // residual field noise, rms per axis
   double coil_constant_nT_per_A = 90000.0;
   double current_limit_A = 2.0;
   double field_limit_nT = 100000.0;

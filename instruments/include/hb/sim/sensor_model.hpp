@@ -35,19 +35,31 @@ class SensorModel {
  public:
   static constexpr double kNanoteslaPerCount = 100000.0 / 15000.0;  // datasheet: 15 000 cnt/G
   static constexpr int kInvalidAfterPulse = 3;
+  static constexpr std::int32_t kMaxCounts = 30000;  // range ±2 G
+  // The rates `*ddR=nnn` accepts (hmr2300-serial.md).
+  static bool is_supported_rate(int rate_sps);
 
   // `field_at(t)` is the true field at the sensor (the coils').
+  // The sensor starts powered, with a first δ_session draw.
   SensorModel(const SensorTruth& truth, std::function<Vec3(double t_s)> field_at,
               std::uint64_t seed);
 
   // Power-up: factory settings (or the stored EEPROM ones), a new δ_session draw, next 3
   // readings invalid. Power-down: silent.
+  // The HMR2300 has no command that stores settings, so its EEPROM holds the factory ones.
   void set_power(bool on, double t_s);
   bool powered() const;
+  // Counts power-ups, including the one at construction: an adapter that notes it when it
+  // starts a stream can tell that the sensor restarted in polled mode since.
+  std::uint64_t power_ups() const;
   SensorSettings settings() const;
+  // Throws std::invalid_argument for a rate the sensor does not offer, an id outside 0–98 or
+  // a baud other than 9600/19200. zero_on and average_on are stored but do not change the
+  // readings (calibration leaves both off).
   void apply(const SensorSettings& s);
   void set_reset_pulse();  // manual ]S/]R: next 3 readings invalid
   // The reading the sensor produces at time t (advances the invalid-after-pulse counter).
+  // A powered-off sensor produces nothing: throws std::logic_error (check powered() first).
   SensorReading sample(double t_s);
   const SensorTruth& truth() const { return truth_; }
   Vec3 session_offset_nT() const;  // the current δ_session (for tests)
@@ -57,16 +69,22 @@ class SensorModel {
   std::function<Vec3(double)> field_at_;
   mutable std::mutex mutex_;
   std::mt19937_64 rng_;
+  std::normal_distribution<double> unit_normal_{0.0, 1.0};
   bool powered_ = true;
+  std::uint64_t power_ups_ = 1;
   SensorSettings settings_;
   Vec3 delta_session_nT_{};
   int invalid_left_ = kInvalidAfterPulse;
 };
 
-// Builds the in-process world: one clock, one coil system, one sensor wired to its field and
-// to the controller's DUT relay.
+// Builds the in-process world: one clock, one coil system, one sensor wired to its field (with
+// the residual noise) and to the controller's DUT relay. The coil draws from `seed`, the
+// sensor from `seed ^ kSensorSeedSalt`, so the two streams are distinct but reproducible.
 struct SimWorld {
+  static constexpr std::uint64_t kSensorSeedSalt = 0x9E3779B97F4A7C15ull;
   SimWorld(const SimConfig& config, instruments::Clock& clock);
+  SimWorld(const SimWorld&) = delete;  // the wiring captures `this`
+  SimWorld& operator=(const SimWorld&) = delete;
   instruments::Clock& clock;
   CoilSystem coil;
   SensorModel sensor;

@@ -34,7 +34,10 @@ class SimCoilController final : public instruments::CoilController {
 };
 
 // Samples at the sensor's rate on the world's clock: read(n) sleeps until each reading's
-// time. A powered-off sensor is silent: read() then waits `timeout_s` and throws.
+// time. A powered-off sensor is silent, and so is one that restarted (power-up leaves it
+// polled): read() then waits `timeout_s` and throws. Readings are not buffered between
+// read() calls: read() returns the readings produced from the call on, on the stream's
+// time grid (start + k / rate).
 class SimMagnetometer final : public instruments::Magnetometer {
  public:
   explicit SimMagnetometer(SimWorld& world);
@@ -47,9 +50,14 @@ class SimMagnetometer final : public instruments::Magnetometer {
   instruments::MagnetometerCounters counters() const override;
 
  private:
+  void require_powered(const char* operation) const;
+
   SimWorld& world_;
   bool streaming_ = false;
-  double next_t_s_ = 0.0;
+  std::uint64_t stream_power_up_ = 0;  // SensorModel::power_ups() when the stream started
+  double stream_start_s_ = 0.0;
+  double rate_sps_ = 20.0;
+  std::uint64_t next_index_ = 0;  // reading k of the stream is at start + k / rate
   instruments::MagnetometerCounters counters_;
 };
 

@@ -1,0 +1,109 @@
+#include "hb/sim/sensor_model.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace hb::sim {
+
+bool SensorModel::is_supported_rate(int rate_sps) {
+  static constexpr int kRates[] = {10, 20, 25, 30, 40, 50, 60, 100, 123, 154};
+  return std::find(std::begin(kRates), std::end(kRates), rate_sps) != std::end(kRates);
+}
+
+SensorModel::SensorModel(const SensorTruth& truth, std::function<Vec3(double t_s)> field_at,
+                         std::uint64_t seed)
+    : truth_(truth), field_at_(std::move(field_at)), rng_(seed) {
+  for (double& d : delta_session_nT_) d = truth_.session_sigma_nT * unit_normal_(rng_);
+}
+
+void SensorModel::set_power(bool on, double /*t_s*/) {
+  std::lock_guard lock(mutex_);
+  if (on == powered_) return;
+  powered_ = on;
+  if (!on) return;
+  ++power_ups_;
+  settings_ = SensorSettings{};
+  for (double& d : delta_session_nT_) d = truth_.session_sigma_nT * unit_normal_(rng_);
+  invalid_left_ = kInvalidAfterPulse;
+}
+
+bool SensorModel::powered() const {
+  std::lock_guard lock(mutex_);
+  return powered_;
+}
+
+std::uint64_t SensorModel::power_ups() const {
+  std::lock_guard lock(mutex_);
+  return power_ups_;
+}
+
+SensorSettings SensorModel::settings() const {
+  std::lock_guard lock(mutex_);
+  return settings_;
+}
+
+void SensorModel::apply(const SensorSettings& s) {
+  if (!is_supported_rate(s.rate_sps)) {
+    throw std::invalid_argument("rate " + std::to_string(s.rate_sps) +
+                                " sps is not one the HMR2300 offers");
+  }
+  if (s.device_id < 0 || s.device_id > 98) {
+    throw std::invalid_argument("device id " + std::to_string(s.device_id) + " is outside 00-98");
+  }
+  if (s.baud != 9600 && s.baud != 19200) {
+    throw std::invalid_argument("baud " + std::to_string(s.baud) + " is not 9600 or 19200");
+  }
+  std::lock_guard lock(mutex_);
+  settings_ = s;
+}
+
+void SensorModel::set_reset_pulse() {
+  std::lock_guard lock(mutex_);
+  invalid_left_ = kInvalidAfterPulse;
+}
+
+SensorReading SensorModel::sample(double t_s) {
+  if (!powered()) throw std::logic_error("SensorModel::sample: the sensor is powered off");
+  // The field first, outside this lock: the coil takes its own lock, and the coil's DUT relay
+  // hook takes this one, so nesting them here could deadlock.
+  const Vec3 B = field_at_(t_s);
+  std::lock_guard lock(mutex_);
+  if (!powered_) throw std::logic_error("SensorModel::sample: the sensor is powered off");
+  SensorReading r;
+  r.t_s = t_s;
+  r.valid = invalid_left_ == 0;
+  if (invalid_left_ > 0) --invalid_left_;
+  constexpr double kMaxNt = kMaxCounts * kNanoteslaPerCount;
+  for (std::size_t i = 0; i < 3; ++i) {
+    // W = B0 + δ_session + Σ_j b_ij·[B_j ≠ 0] + A·B + noise (paper eq. 6, spec/simulation.md).
+    double w = truth_.B0_nT[i] + delta_session_nT_[i];
+    for (std::size_t j = 0; j < 3; ++j) {
+      if (std::abs(B[j]) > truth_.b_threshold_nT) w += truth_.b_ij_nT[i][j];
+      w += truth_.A[i][j] * B[j];
+    }
+    w += truth_.noise_nT * unit_normal_(rng_);
+    const double counts =
+        std::clamp(std::round(w / kNanoteslaPerCount), static_cast<double>(-kMaxCounts),
+                   static_cast<double>(kMaxCounts));
+    r.counts[i] = static_cast<std::int32_t>(counts);
+    r.field_nT[i] = truth_.quantize ? counts * kNanoteslaPerCount : std::clamp(w, -kMaxNt, kMaxNt);
+  }
+  return r;
+}
+
+Vec3 SensorModel::session_offset_nT() const {
+  std::lock_guard lock(mutex_);
+  return delta_session_nT_;
+}
+
+SimWorld::SimWorld(const SimConfig& config, instruments::Clock& clock_in)
+    : clock(clock_in),
+      coil(config.coil, clock_in, config.seed),
+      sensor(
+          config.sensor, [this](double t_s) { return coil.field_at_dut_nT(t_s); },
+          config.seed ^ kSensorSeedSalt) {
+  coil.on_dut_power([this](bool on, double t_s) { sensor.set_power(on, t_s); });
+}
+
+}  // namespace hb::sim
