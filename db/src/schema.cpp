@@ -1,0 +1,199 @@
+#include "schema.hpp"
+
+#include <array>
+#include <string>
+
+#include "sqlite.hpp"
+
+namespace hb::db::detail {
+namespace {
+
+// Version 1. Times are ISO 8601 UTC text. A REAL column that may hold a not-a-number
+// reading is nullable, because SQLite stores NaN as NULL; the store reads NULL back as NaN.
+constexpr const char* kV1 = R"sql(
+CREATE TABLE runs (
+  id INTEGER PRIMARY KEY,
+  uuid TEXT UNIQUE NOT NULL,
+  recipe_name TEXT NOT NULL,
+  recipe_text TEXT NOT NULL,
+  recipe_sha256 TEXT NOT NULL,
+  config_json TEXT NOT NULL,
+  coil_model TEXT NOT NULL,
+  coil_serial TEXT NOT NULL,
+  coil_firmware TEXT NOT NULL,
+  mag_model TEXT NOT NULL,
+  mag_serial TEXT NOT NULL,
+  mag_firmware TEXT NOT NULL,
+  dut_serial TEXT NOT NULL,
+  operator TEXT NOT NULL,
+  software_version TEXT NOT NULL,
+  seed INTEGER,
+  started_at TEXT NOT NULL,
+  ended_at TEXT,
+  status TEXT NOT NULL DEFAULT 'running'
+    CHECK (status IN ('running', 'completed', 'failed', 'aborted', 'interrupted')),
+  reason TEXT,
+  owner_pid INTEGER,
+  lease_until TEXT
+);
+CREATE INDEX runs_dut_serial ON runs (dut_serial, started_at);
+
+CREATE TABLE steps (
+  id INTEGER PRIMARY KEY,
+  run_id INTEGER NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
+  idx INTEGER NOT NULL CHECK (idx >= 0),
+  kind TEXT NOT NULL CHECK (kind IN ('dwell', 'power_cycle', 'prompt', 'wait')),
+  role TEXT NOT NULL CHECK (role IN ('none', 'zero_field', 'fit', 'check', 'validation')),
+  label TEXT NOT NULL,
+  source TEXT NOT NULL,
+  field_x_nT REAL NOT NULL,
+  field_y_nT REAL NOT NULL,
+  field_z_nT REAL NOT NULL,
+  settle_s REAL NOT NULL,
+  samples_planned INTEGER NOT NULL CHECK (samples_planned >= 0),
+  tolerance_nT REAL NOT NULL,
+  session INTEGER,
+  limit_per_axis_nT REAL,
+  readback_start_x_nT REAL,
+  readback_start_y_nT REAL,
+  readback_start_z_nT REAL,
+  readback_end_x_nT REAL,
+  readback_end_y_nT REAL,
+  readback_end_z_nT REAL,
+  status TEXT NOT NULL DEFAULT 'pending'
+    CHECK (status IN ('pending', 'running', 'completed', 'failed', 'skipped')),
+  started_at TEXT,
+  ended_at TEXT,
+  n_valid INTEGER NOT NULL DEFAULT 0,
+  n_invalid INTEGER NOT NULL DEFAULT 0,
+  UNIQUE (run_id, idx)
+);
+
+-- The UNIQUE (step_id, seq) index is also the index on step_id: a separate one would only
+-- double the cost of every insert.
+CREATE TABLE samples (
+  id INTEGER PRIMARY KEY,
+  step_id INTEGER NOT NULL REFERENCES steps (id) ON DELETE CASCADE,
+  seq INTEGER NOT NULL,
+  t_s REAL NOT NULL,
+  x_nT REAL,
+  y_nT REAL,
+  z_nT REAL,
+  raw_x INTEGER NOT NULL,
+  raw_y INTEGER NOT NULL,
+  raw_z INTEGER NOT NULL,
+  valid INTEGER NOT NULL CHECK (valid IN (0, 1)),
+  UNIQUE (step_id, seq)
+);
+
+-- UNIQUE (id, run_id, model) is redundant as a key but lets validations reference the
+-- triple, so a validation can never name a fit of another run or model.
+CREATE TABLE fits (
+  id INTEGER PRIMARY KEY,
+  run_id INTEGER NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
+  model TEXT NOT NULL,
+  created_at TEXT NOT NULL,
+  software_version TEXT NOT NULL,
+  parameters_json TEXT NOT NULL,
+  B0_x_nT REAL,
+  B0_y_nT REAL,
+  B0_z_nT REAL,
+  b_x_nT REAL,
+  b_y_nT REAL,
+  b_z_nT REAL,
+  cond_A REAL,
+  UNIQUE (id, run_id, model)
+);
+CREATE INDEX fits_run_model ON fits (run_id, model);
+
+CREATE TABLE validations (
+  id INTEGER PRIMARY KEY,
+  fit_id INTEGER NOT NULL,
+  run_id INTEGER NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
+  model TEXT NOT NULL,
+  created_at TEXT NOT NULL,
+  limit_per_axis_nT REAL NOT NULL,
+  passed INTEGER NOT NULL CHECK (passed IN (0, 1)),
+  max_axis_error_nT REAL,
+  mean_modulus_nT REAL,
+  max_modulus_nT REAL,
+  vectors_json TEXT NOT NULL,
+  FOREIGN KEY (fit_id, run_id, model) REFERENCES fits (id, run_id, model) ON DELETE CASCADE
+);
+CREATE INDEX validations_fit ON validations (fit_id, run_id, model);
+CREATE INDEX validations_run_model ON validations (run_id, model);
+
+CREATE TABLE events (
+  id INTEGER PRIMARY KEY,
+  run_id INTEGER NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
+  at TEXT NOT NULL,
+  kind TEXT NOT NULL,
+  message TEXT NOT NULL
+);
+CREATE INDEX events_run ON events (run_id);
+)sql";
+
+constexpr std::array<Migration, 1> kMigrations{{{1, kV1}}};
+
+int latest(std::span<const Migration> list) { return list.empty() ? 0 : list.back().version; }
+
+[[noreturn]] void refuse_newer(int version, int known) {
+  throw DbError("open", "the file has schema version " + std::to_string(version) +
+                            " but this software knows versions up to " + std::to_string(known) +
+                            "; use a newer bench");
+}
+
+}  // namespace
+
+std::span<const Migration> migrations() { return kMigrations; }
+
+int file_version(sqlite3* db, const char* operation) {
+  Statement has_table(db,
+                      "SELECT count(*) FROM sqlite_schema "
+                      "WHERE type = 'table' AND name = 'schema_version'",
+                      operation);
+  has_table.step();
+  if (sqlite3_column_int64(has_table.get(), 0) == 0) return 0;
+  Statement version(db, "SELECT coalesce(max(version), 0) FROM schema_version", operation);
+  version.step();
+  return static_cast<int>(sqlite3_column_int64(version.get(), 0));
+}
+
+int migrate(sqlite3* db) {
+  constexpr const char* op = "open";
+  const auto list = migrations();
+  const int known = latest(list);
+  // Checked before taking the write lock: opening an up-to-date file writes nothing.
+  int version = file_version(db, op);
+  if (version > known) {
+    refuse_newer(version, known);
+  }
+  if (version == known) return version;
+
+  Transaction tx(db, op);
+  // Read again under the lock: another process may have migrated meanwhile.
+  version = file_version(db, op);
+  if (version > known) {
+    refuse_newer(version, known);
+  }
+  if (version == 0) {
+    Statement objects(db, "SELECT count(*) FROM sqlite_schema", op);
+    objects.step();
+    if (sqlite3_column_int64(objects.get(), 0) != 0) {
+      throw DbError(op, "the file is an SQLite database but not a bench store (no schema_version)");
+    }
+    exec(db, op, "CREATE TABLE schema_version (version INTEGER PRIMARY KEY)");
+  }
+  Statement record(db, "INSERT INTO schema_version (version) VALUES (?)", op);
+  for (const Migration& m : list) {
+    if (m.version <= version) continue;
+    exec(db, op, m.sql);
+    record.bind(m.version).run();
+    record.reset();
+    version = m.version;
+  }
+  tx.commit();
+  return version;
+}
+
+}  // namespace hb::db::detail
