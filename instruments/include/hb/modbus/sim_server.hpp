@@ -1,0 +1,62 @@
+#pragma once
+// The Modbus TCP side of `bench sim`: serves spec/coil-controller-modbus.md from a
+// sim::CoilSystem, to several clients at once (one thread, a select() loop, like libmodbus's
+// tests/bandwidth-server-many-up.c).
+//
+// Map decisions (the spec leaves them open):
+// - Gaps are outside the map: HR 15 and HR 22-31 answer exception 02, as does any request
+//   that covers one of them, HR 44+, IR 40+, coil 1+ and DI 2+.
+// - HR 13-14 (field_limit_nT) are read-only: a write answers 02, since the writable map does
+//   not contain them (03 is kept for values the device refuses).
+// - The registers are the device's state: a write overlays its words on the current ones and
+//   every value it touches is applied at once (the three setpoint axes in one call). So an
+//   FC16 of HR 0-5 applies the setpoint together, and an FC06 (or FC16) that writes half of a
+//   float applies the float made of the new half and the current other half.
+// - A request touching several blocks applies them in address order; a refused block
+//   answers 03/04 and leaves the blocks before it applied.
+// - Unit id: the configured one or 255 (Modbus TCP's "no unit"); any other gets 0x0B.
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "hb/sim/coil_system.hpp"
+
+namespace hb::modbus {
+
+class ModbusSimServer {
+ public:
+  // Port 0 binds an ephemeral port (see port()). Nothing is bound before start().
+  explicit ModbusSimServer(sim::CoilSystem& coils, std::string host = "127.0.0.1",
+                           std::uint16_t port = 0, int unit = 1);
+  ModbusSimServer(const ModbusSimServer&) = delete;
+  ModbusSimServer& operator=(const ModbusSimServer&) = delete;
+  ~ModbusSimServer();  // stop()
+
+  // Binds, listens and starts the server thread. Throws std::system_error if it cannot bind.
+  // After stop() it may be started again, on the same port.
+  void start();
+  void stop();  // closes every connection and joins the thread
+  bool running() const;
+  std::uint16_t port() const;  // the bound port, once started
+  std::string uri() const;     // "modbus-tcp://127.0.0.1:PORT?unit=1"
+
+  // --- fault injection (spec/simulation.md "Faults a test can inject") ---
+  // Waits this long before handling each request. The loop is single-threaded, so every
+  // client waits, as behind a busy single-core controller.
+  void set_response_delay(std::chrono::milliseconds delay);
+  // Closes every client connection; returns once done. New connections are accepted.
+  void drop_connections();
+  // true: closes the listening socket, so connects are refused (existing clients stay;
+  // drop_connections() ends them). false: listens again on the same port. Returns once done.
+  void refuse_connections(bool refuse);
+
+  std::uint64_t requests() const;  // requests received since construction
+  std::size_t clients() const;     // connections open now
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace hb::modbus

@@ -1,0 +1,70 @@
+#pragma once
+// A CoilSystem on the real clock behind a ModbusSimServer on an ephemeral loopback port, and a
+// raw libmodbus client for requests the driver would never send.
+#include <gtest/gtest.h>
+#include <modbus/modbus.h>
+
+#include <chrono>
+#include <memory>
+#include <string>
+
+#include "hb/instruments/clock.hpp"
+#include "hb/modbus/coil_controller.hpp"
+#include "hb/modbus/sim_server.hpp"
+#include "hb/sim/coil_system.hpp"
+
+namespace hb::modbus::testing {
+
+// Polls `pred` every 10 ms until it holds or `limit` passes; returns whether it held.
+template <class Pred>
+bool wait_until(instruments::Clock& clock, Pred pred, double limit_s) {
+  const double deadline = clock.now_s() + limit_s;
+  while (!pred()) {
+    if (clock.now_s() > deadline) return false;
+    clock.sleep_for(0.01);
+  }
+  return true;
+}
+
+class RawClient {
+ public:
+  explicit RawClient(std::uint16_t port, int unit = 1) : ctx_(modbus_new_tcp("127.0.0.1", port)) {
+    modbus_set_slave(ctx_, unit);
+    modbus_set_response_timeout(ctx_, 1, 0);
+    if (modbus_connect(ctx_) != 0) ADD_FAILURE() << "raw connect: " << modbus_strerror(errno);
+  }
+  RawClient(const RawClient&) = delete;
+  RawClient& operator=(const RawClient&) = delete;
+  ~RawClient() {
+    modbus_close(ctx_);
+    modbus_free(ctx_);
+  }
+  modbus_t* get() const { return ctx_; }
+
+ private:
+  modbus_t* ctx_;
+};
+
+class SimServerTest : public ::testing::Test {
+ protected:
+  SimServerTest()
+      : clock_(instruments::make_real_clock()),
+        coils_(sim::CoilParams{}, *clock_, 7),
+        server_(coils_) {
+    server_.start();
+  }
+
+  TcpEndpoint endpoint() const { return {"127.0.0.1", server_.port(), 1}; }
+
+  std::unique_ptr<ModbusCoilController> driver(
+      std::chrono::milliseconds timeout = std::chrono::milliseconds{300}) {
+    return std::make_unique<ModbusCoilController>(endpoint(), *clock_,
+                                                  ConnectionOptions{timeout, 1});
+  }
+
+  std::unique_ptr<instruments::Clock> clock_;
+  sim::CoilSystem coils_;
+  ModbusSimServer server_;
+};
+
+}  // namespace hb::modbus::testing
