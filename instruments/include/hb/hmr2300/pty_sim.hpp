@@ -1,0 +1,58 @@
+#pragma once
+// The HMR2300 side of `bench sim`: serves the sensor's command set (spec/hmr2300-serial.md) on
+// a pseudo-terminal, streaming the readings of a SensorModel in real time on the given Clock.
+//
+// Choices for what the spec leaves open ([?]) or that real devices disagree on:
+// - Write enable: `*ddWE` arms the next command only. These need it, else `WE_OFF`: A, B,
+//   R=nnn, TN/TF, ID=nn, !BR=S/F, ZN/ZF, VN/VF, D. These do not: P, C, Esc, WE, ]S, ]R,
+//   ID= (read), Q, RST, #, F.
+// - Replies: `SER# <serial>`, `S/W vers: <firmware>`, `ID= nn`, `BAUD= 9600` or
+//   `BAUD= 19,200`, and for Q one line
+//   `ID= 00 BAUD= 9600 ASCII R= 20 S/R_ON ZERO_OFF AVG_OFF` (BINARY for binary output).
+// - ASCII frames: a space for the positive sign, zeros not blanked (` 01,320  -00,093  …`).
+// - R= with a rate not in the datasheet list, or ID= outside 00-98: `Re-Enter`.
+// - Commands for another device id are ignored (RS-485 multi-drop); 99 addresses this one.
+// - RST stops the stream, keeps the settings and re-runs the set/reset pulse (3 invalid).
+// - Replies are sent at once (a real sensor needs ~2 ms); frames and replies never interleave
+//   inside a frame.
+// - The simulated baud (BR) is recorded in the settings; a pty has no baud.
+// - Powered off (SensorModel::powered() false): input is discarded, nothing is sent. After
+//   power-up the stream is stopped and the model has restored factory settings.
+#include <atomic>
+#include <memory>
+#include <string>
+
+#include "hb/instruments/clock.hpp"
+#include "hb/sim/sensor_model.hpp"
+
+namespace hb::hmr2300 {
+
+class Hmr2300PtySim {
+ public:
+  // `link_path`: a symlink to the pty slave is made there (an existing symlink is replaced,
+  // any other file is refused).
+  Hmr2300PtySim(sim::SensorModel& sensor, instruments::Clock& clock, std::string link_path);
+  ~Hmr2300PtySim();
+  Hmr2300PtySim(const Hmr2300PtySim&) = delete;
+  Hmr2300PtySim& operator=(const Hmr2300PtySim&) = delete;
+
+  // Opens the pty (raw at once), links it and starts serving. Throws InstrumentError.
+  void start();
+  // Ends the serving thread, closes the pty, removes the link. Idempotent.
+  void stop();
+  const std::string& link_path() const { return link_path_; }
+  std::string slave_path() const;  // e.g. /dev/pts/7, empty before start()
+
+  // Faults for tests: bytes sent as they are (between frames); a silent sensor ignores commands
+  // and sends nothing but keeps its state; the first byte of the next frame is XORed with 0x80.
+  void inject_garbage(std::string bytes);
+  void set_silent(bool silent);
+  void flip_next_byte();
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+  std::string link_path_;
+};
+
+}  // namespace hb::hmr2300
