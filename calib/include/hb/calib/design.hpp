@@ -1,0 +1,43 @@
+#pragma once
+// Uncertainties the paper's procedure should give, from the least-squares formulas alone.
+// Tests compare a fit's reported σ and a simulated run's errors against these, so their
+// tolerances come from the design and not from hand-picked constants (calibration.md
+// "Accuracy on simulated data").
+#include <cstddef>
+#include <vector>
+
+#include "hb/calib/types.hpp"
+
+namespace hb::calib {
+
+struct PaperDesign {
+  std::vector<double> levels_nT;        // per axis, e.g. 500, 1000, …, 5000
+  std::size_t samples_per_step = 0;     // N of each sweep dwell
+  double sample_sigma_nT = 0.0;         // per-sample σ seen by the fit, see below
+  std::size_t sessions = 0;             // zero-field power sessions (paper: 10)
+  std::size_t samples_per_session = 0;  // paper: 10 Hz × 2 min = 1200
+  double session_sigma_nT = 0.0;        // σ of the offset drawn at every power-up
+};
+
+struct PredictedSigmas {
+  Vec3 B0_nT = Vec3::Zero();
+  Mat3 b_ij_nT = Mat3::Zero();
+  Vec3 b_nT = Vec3::Zero();
+  Mat3 A = Mat3::Zero();
+};
+
+// Per-sample σ of a quantised reading of a noisy field on output axis i:
+// √(σ_noise² + q²/12 + σ_coil²·Σ_j A_ij²). q²/12 is the variance of rounding to counts of
+// size q, valid when σ_noise is not much below q (HMR2300: q = 6.667 nT, σ_noise = 5 nT).
+Vec3 effective_sample_sigma_nT(double noise_sigma_nT, double quantum_nT, double coil_noise_sigma_nT,
+                               const Mat3& A);
+
+// σ_m = σ/√N per step mean; slope σ_m/√Sxx, intercept σ_m·√(1/n + x̄²/Sxx) (eq. 8–10);
+// B0 √(σ_session²/n_s + σ²/(n_s·N_session)); b_ij adds the sweep session's own offset and
+// B0's error, (σ_session² + σ²/N_session)(1 + 1/n_s); b_i adds that common term for all
+// three j, 9× (see fit.cpp). The truth's A does not enter: the commanded field is the
+// regressor and all noise, the coil's included, is in sample_sigma_nT. Throws CalibError for
+// a design the fit would refuse (fewer than 2 distinct non-zero levels, no session, N = 0).
+PredictedSigmas predict_paper_sigmas(const PaperDesign& design);
+
+}  // namespace hb::calib

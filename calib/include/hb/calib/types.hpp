@@ -1,0 +1,37 @@
+#pragma once
+// Vocabulary of the calibration library: vectors in nT in the sensor's axes (x, y, z), the
+// three models of calibration.md and the library's one error kind.
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+#include <Eigen/Core>
+
+namespace hb::calib {
+
+using Vec3 = Eigen::Vector3d;
+using Mat3 = Eigen::Matrix3d;
+
+enum class Model {
+  paper,  // W = B0 + Σ_j b_·j [B_j ≠ 0] + A·B (paper eq. 6); correction A⁻¹(W − B0 − b)
+  paper_no_b,  // same fit, correction A⁻¹(W − B0): reproduces the printed Table 1
+  affine,      // W = o + M·B, 12 parameters over every non-zero fit step (beyond the paper)
+};
+
+// "paper", "paper-no-b", "affine".
+const char* to_string(Model model);
+std::optional<Model> model_from_string(std::string_view name);
+
+// Every failure of this library: data that cannot support the requested fit or correction.
+// The message names what is missing, e.g. "axis y: needs at least 2 distinct non-zero
+// levels, got 1".
+class CalibError : public std::runtime_error {
+ public:
+  explicit CalibError(const std::string& what) : std::runtime_error(what) {}
+};
+
+// "x", "y", "z" for messages.
+const char* axis_name(int axis);
+
+}  // namespace hb::calib
