@@ -5,7 +5,7 @@ set -euo pipefail
 packages=(
   cmake g++ ninja-build pkg-config git
   libeigen3-dev libmodbus-dev libsqlite3-dev sqlite3 nlohmann-json3-dev
-  libboost1.81-dev libcli11-dev
+  libboost1.81-dev libcli11-dev libfmt-dev libssl-dev uuid-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   clang clang-format libclang-rt-14-dev
   mbpoll python3-pymodbus socat hyperfine

@@ -1,0 +1,14 @@
+#pragma once
+// Reports per sensor serial, from a calibration document (analysis.hpp).
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace hb::bench {
+
+// The Table-1 layout as plain text, for the terminal after a run.
+std::string validation_table_text(const nlohmann::json& document);
+// The report for a person, Markdown; every string from the run is escaped.
+std::string report_markdown(const nlohmann::json& document);
+
+}  // namespace hb::bench

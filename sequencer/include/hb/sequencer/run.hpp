@@ -1,0 +1,79 @@
+#pragma once
+// The run state machine: executes a Plan on the instruments, step by step, and reports every
+// step and sample to an observer (the bench stores them and shows progress). On every end,
+// normal or not, it leaves the bench safe: field at zero, output off, watchdog disarmed.
+#include <atomic>
+#include <chrono>
+#include <cstddef>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "hb/instruments/clock.hpp"
+#include "hb/instruments/coil_controller.hpp"
+#include "hb/instruments/magnetometer.hpp"
+#include "hb/instruments/power_switch.hpp"
+#include "hb/sequencer/plan.hpp"
+
+namespace hb::sequencer {
+
+struct Bench {
+  instruments::CoilController& coil;
+  instruments::Magnetometer& magnetometer;
+  instruments::PowerSwitch* power;  // nullptr: no DUT power switching ("none")
+  instruments::Clock& clock;
+};
+
+struct Progress {
+  std::size_t step_index = 0;  // the step in progress
+  std::size_t step_count = 0;
+  std::string label;
+  double fraction = 0.0;  // of the estimated lab time, 0..1
+  double eta_s = 0.0;     // estimated lab time left
+};
+
+// Everything the runner tells the outside world. Calls come from the runner's thread, in order.
+class RunObserver {
+ public:
+  virtual ~RunObserver() = default;
+  virtual void step_started(const PlannedStep& step, const std::optional<Vec3>& readback_nT) = 0;
+  // Readings of a dwell, in order, valid and invalid alike (invalid ones do not count).
+  virtual void samples(const PlannedStep& step,
+                       const std::vector<instruments::MagSample>& batch) = 0;
+  virtual void step_completed(const PlannedStep& step, const std::optional<Vec3>& readback_nT) = 0;
+  virtual void step_failed(const PlannedStep& step, const std::string& reason) = 0;
+  virtual void event(const std::string& kind, const std::string& message) = 0;
+  virtual void progress(const Progress& p) = 0;
+};
+
+struct RunOptions {
+  std::size_t first_step = 0;                           // resume point
+  bool assume_yes = false;                              // answer prompts (unattended runs)
+  std::function<bool(const std::string& message)> ask;  // a prompt; false = abort
+  const std::atomic<bool>* stop_requested = nullptr;    // Ctrl-C / SIGTERM
+  double read_timeout_s = 2.0;          // no reading for this long: the sensor is silent
+  std::size_t max_invalid_streak = 20;  // consecutive invalid readings within a dwell
+  // Extra time granted beyond settle_s for the readback to come within tolerance.
+  double max_extra_settle_s = 10.0;
+  std::chrono::milliseconds watchdog{2000};
+};
+
+enum class RunOutcome { completed, aborted, failed };
+const char* to_string(RunOutcome o);
+
+struct RunResult {
+  RunOutcome outcome = RunOutcome::completed;
+  std::string reason;  // empty when completed
+  std::size_t steps_completed = 0;
+};
+
+// Runs `plan` from options.first_step. Never throws for instrument failures: they end the run
+// `failed` with the cause; a stop request ends it `aborted`. Either way the safe state follows.
+RunResult run_plan(const Plan& plan, const Bench& bench, RunObserver& observer,
+                   const RunOptions& options);
+
+// The largest |component| the plan commands (for the controller-limit check before a run).
+double max_commanded_nT(const Plan& plan);
+
+}  // namespace hb::sequencer

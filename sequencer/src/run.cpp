@@ -1,0 +1,301 @@
+#include "hb/sequencer/run.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace hb::sequencer {
+
+namespace {
+
+using instruments::InstrumentError;
+using instruments::MagSample;
+
+// The run ends early for a reason that is not an instrument failure.
+struct Stop {
+  RunOutcome outcome;
+  std::string reason;
+};
+
+std::string fmt_vec(const Vec3& v) {
+  std::ostringstream os;
+  os.precision(1);
+  os << std::fixed << "(" << v[0] << ", " << v[1] << ", " << v[2] << ") nT";
+  return os.str();
+}
+
+double step_duration_s(const PlannedStep& s, double rate_hz) {
+  switch (s.kind) {
+    case StepKind::dwell:
+      return s.settle_s + static_cast<double>(s.samples) / rate_hz;
+    case StepKind::power_cycle:
+      return s.off_s + s.on_s;
+    case StepKind::wait:
+      return s.wait_s;
+    case StepKind::prompt:
+      return 0.0;
+  }
+  return 0.0;
+}
+
+class Runner {
+ public:
+  Runner(const Plan& plan, const Bench& bench, RunObserver& obs, const RunOptions& opt)
+      : plan_(plan), bench_(bench), obs_(obs), opt_(opt) {
+    for (const auto& s : plan_.steps) total_s_ += step_duration_s(s, plan_.sensor.rate_hz);
+    for (std::size_t i = 0; i < opt_.first_step && i < plan_.steps.size(); ++i)
+      done_s_ += step_duration_s(plan_.steps[i], plan_.sensor.rate_hz);
+  }
+
+  RunResult run() {
+    RunResult result;
+    const PlannedStep* current = nullptr;
+    try {
+      prepare();
+      for (std::size_t i = opt_.first_step; i < plan_.steps.size(); ++i) {
+        current = &plan_.steps[i];
+        check_stop();
+        report_progress(*current);
+        execute(*current);
+        current = nullptr;
+        done_s_ += step_duration_s(plan_.steps[i], plan_.sensor.rate_hz);
+        ++result.steps_completed;
+      }
+    } catch (const Stop& stop) {
+      result.outcome = stop.outcome;
+      result.reason = stop.reason;
+    } catch (const InstrumentError& e) {
+      result.outcome = RunOutcome::failed;
+      result.reason = e.what();
+    }
+    if (current && result.outcome != RunOutcome::completed)
+      obs_.step_failed(*current, result.reason);
+    if (result.outcome != RunOutcome::completed)
+      obs_.event(to_string(result.outcome), result.reason);
+    safe_state();
+    if (result.outcome == RunOutcome::completed) {
+      Progress p;
+      p.step_index = plan_.steps.size();
+      p.step_count = plan_.steps.size();
+      p.label = "done";
+      p.fraction = 1.0;
+      obs_.progress(p);
+    }
+    return result;
+  }
+
+ private:
+  void prepare() {
+    const double limit = bench_.coil.field_limit_nT();
+    const double needed = max_commanded_nT(plan_);
+    if (needed > limit)
+      throw Stop{RunOutcome::failed, "the recipe commands " + std::to_string(needed) +
+                                         " nT but the coil controller allows " +
+                                         std::to_string(limit) + " nT per axis"};
+    const bool needs_power = std::any_of(plan_.steps.begin(), plan_.steps.end(),
+                                         [](auto& s) { return s.kind == StepKind::power_cycle; });
+    if (needs_power && bench_.power == nullptr)
+      throw Stop{RunOutcome::failed,
+                 "the recipe power-cycles the sensor but no DUT power switch is configured"};
+    const auto status = bench_.coil.status();
+    if (status.any_fault)
+      throw Stop{RunOutcome::failed, "coil controller reports latched faults: " +
+                                         instruments::describe_faults(status.faults)};
+    bench_.coil.arm_watchdog(opt_.watchdog);
+    armed_ = true;
+    bench_.coil.set_field({0.0, 0.0, 0.0});
+    bench_.coil.set_output(true);
+    if (bench_.power && !bench_.power->power()) {
+      bench_.power->set_power(true);
+      bench_.clock.sleep_for(1.0);
+      bench_.magnetometer.power_cycled();
+    }
+    configure_sensor();
+  }
+
+  void configure_sensor() {
+    instruments::MagnetometerSettings settings;
+    settings.rate_hz = plan_.sensor.rate_hz;
+    settings.format = plan_.sensor.format;
+    bench_.magnetometer.configure(settings);
+    bench_.magnetometer.start_stream();
+  }
+
+  void check_stop() const {
+    if (opt_.stop_requested && opt_.stop_requested->load())
+      throw Stop{RunOutcome::aborted, "stopped by the operator (signal)"};
+  }
+
+  void report_progress(const PlannedStep& s) {
+    Progress p;
+    p.step_index = s.index;
+    p.step_count = plan_.steps.size();
+    p.label = s.label;
+    p.fraction = total_s_ > 0 ? std::clamp(done_s_ / total_s_, 0.0, 1.0) : 0.0;
+    p.eta_s = std::max(0.0, total_s_ - done_s_);
+    obs_.progress(p);
+  }
+
+  // Sleeps on the run's clock in slices, so a stop request is seen within ~0.2 s.
+  void wait_for(double dt_s) {
+    const double until = bench_.clock.now_s() + dt_s;
+    while (bench_.clock.now_s() < until) {
+      check_stop();
+      bench_.clock.sleep_until(std::min(until, bench_.clock.now_s() + 0.2));
+    }
+  }
+
+  void execute(const PlannedStep& s) {
+    switch (s.kind) {
+      case StepKind::dwell:
+        return dwell(s);
+      case StepKind::power_cycle:
+        return power_cycle(s);
+      case StepKind::wait:
+        obs_.step_started(s, std::nullopt);
+        wait_for(s.wait_s);
+        obs_.step_completed(s, std::nullopt);
+        return;
+      case StepKind::prompt:
+        obs_.step_started(s, std::nullopt);
+        if (opt_.assume_yes) {
+          obs_.event("prompt", s.message + " (answered by --yes)");
+        } else if (!opt_.ask || !opt_.ask(s.message)) {
+          throw Stop{RunOutcome::aborted, "the operator declined: " + s.message};
+        }
+        obs_.step_completed(s, std::nullopt);
+        return;
+    }
+  }
+
+  bool within(const Vec3& readback, const Vec3& target, double tol) const {
+    for (int i = 0; i < 3; ++i)
+      if (std::abs(readback[i] - target[i]) > tol) return false;
+    return true;
+  }
+
+  void dwell(const PlannedStep& s) {
+    bench_.coil.set_field(s.field_nT);
+    wait_for(s.settle_s);
+    // The host checks the readback itself (spec: "settled" is advisory), granting a bounded
+    // extra settle for a large jump before it gives up.
+    Vec3 readback = bench_.coil.read_field();
+    const double give_up = bench_.clock.now_s() + opt_.max_extra_settle_s;
+    while (!within(readback, s.field_nT, s.field_tolerance_nT)) {
+      if (bench_.clock.now_s() >= give_up)
+        throw Stop{RunOutcome::failed, "coil readback " + fmt_vec(readback) + " not within " +
+                                           std::to_string(s.field_tolerance_nT) + " nT of " +
+                                           fmt_vec(s.field_nT) + " after settling"};
+      wait_for(0.1);
+      readback = bench_.coil.read_field();
+    }
+    obs_.step_started(s, readback);
+
+    // Readings that arrived while the field settled belong to no step.
+    const double t_start = bench_.clock.now_s();
+    std::size_t valid = 0;
+    std::size_t invalid_streak = 0;
+    const auto chunk = static_cast<std::size_t>(std::max(1.0, plan_.sensor.rate_hz));
+    while (valid < s.samples) {
+      check_stop();
+      auto batch =
+          bench_.magnetometer.read(std::min(chunk, s.samples - valid), opt_.read_timeout_s);
+      std::vector<MagSample> kept;
+      kept.reserve(batch.size());
+      for (const auto& m : batch) {
+        if (m.t_s < t_start) continue;
+        if (valid == s.samples) break;
+        if (m.valid) {
+          ++valid;
+          invalid_streak = 0;
+        } else if (++invalid_streak > opt_.max_invalid_streak) {
+          obs_.samples(s, kept);
+          throw Stop{RunOutcome::failed,
+                     std::to_string(invalid_streak) + " invalid readings in a row from the sensor"};
+        }
+        kept.push_back(m);
+      }
+      if (!kept.empty()) obs_.samples(s, kept);
+    }
+    const auto readback_end = bench_.coil.read_field();
+    if (!within(readback_end, s.field_nT, s.field_tolerance_nT))
+      throw Stop{RunOutcome::failed, "coil readback drifted to " + fmt_vec(readback_end) +
+                                         " during the dwell at " + fmt_vec(s.field_nT)};
+    obs_.step_completed(s, readback_end);
+  }
+
+  void power_cycle(const PlannedStep& s) {
+    obs_.step_started(s, std::nullopt);
+    bench_.magnetometer.stop_stream();
+    bench_.power->set_power(false);
+    wait_for(s.off_s);
+    bench_.power->set_power(true);
+    wait_for(s.on_s);
+    // The sensor restarts from its EEPROM settings: configure it again (spec: hmr2300-serial).
+    // Its first readings are invalid; they arrive before the next dwell starts and are dropped.
+    bench_.magnetometer.power_cycled();
+    configure_sensor();
+    obs_.step_completed(s, std::nullopt);
+  }
+
+  // Every path ends here: zero field, output off, watchdog disarmed. Each action is tried on
+  // its own so one failing instrument does not keep the others from being made safe.
+  void safe_state() {
+    auto attempt = [&](const char* what, auto&& action) {
+      try {
+        action();
+      } catch (const std::exception& e) {
+        obs_.event("safe-state", std::string(what) + " failed: " + e.what());
+      }
+    };
+    attempt("stop sensor stream", [&] { bench_.magnetometer.stop_stream(); });
+    attempt("zero field", [&] {
+      bench_.coil.set_field({0.0, 0.0, 0.0});
+      // Let the controller ramp down before the output drops (bounded).
+      const double until = bench_.clock.now_s() + 5.0;
+      while (bench_.clock.now_s() < until &&
+             !within(bench_.coil.read_field(), {0.0, 0.0, 0.0}, 50.0))
+        bench_.clock.sleep_for(0.1);
+    });
+    attempt("disable output", [&] { bench_.coil.set_output(false); });
+    if (armed_) attempt("disarm watchdog", [&] { bench_.coil.disarm_watchdog(); });
+  }
+
+  const Plan& plan_;
+  Bench bench_;
+  RunObserver& obs_;
+  RunOptions opt_;
+  double total_s_ = 0.0;
+  double done_s_ = 0.0;
+  bool armed_ = false;
+};
+
+}  // namespace
+
+const char* to_string(RunOutcome o) {
+  switch (o) {
+    case RunOutcome::completed:
+      return "completed";
+    case RunOutcome::aborted:
+      return "aborted";
+    case RunOutcome::failed:
+      return "failed";
+  }
+  return "failed";
+}
+
+double max_commanded_nT(const Plan& plan) {
+  double m = 0.0;
+  for (const auto& s : plan.steps)
+    if (s.kind == StepKind::dwell)
+      for (double c : s.field_nT) m = std::max(m, std::abs(c));
+  return m;
+}
+
+RunResult run_plan(const Plan& plan, const Bench& bench, RunObserver& observer,
+                   const RunOptions& options) {
+  return Runner(plan, bench, observer, options).run();
+}
+
+}  // namespace hb::sequencer

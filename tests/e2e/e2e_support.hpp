@@ -1,0 +1,71 @@
+#pragma once
+// Helpers for end-to-end tests: run the real `bench` program in a fresh folder and read what
+// it stored.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+
+namespace hb::e2e {
+
+struct Result {
+  int exit_code = -1;
+  std::string out;
+  std::string err;
+};
+
+inline std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream os;
+  os << in.rdbuf();
+  return os.str();
+}
+
+inline void spit(const std::filesystem::path& p, const std::string& text) {
+  std::filesystem::create_directories(p.parent_path());
+  std::ofstream(p, std::ios::binary) << text;
+}
+
+inline std::string quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// A temporary working folder per test, removed afterwards.
+class BenchTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::random_device rd;
+    dir_ = std::filesystem::temp_directory_path() /
+           ("hb-e2e-" + std::to_string(rd()) + "-" + std::to_string(rd()));
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override {
+    if (!HasFailure()) std::filesystem::remove_all(dir_);
+  }
+
+  // Runs `bench ARGS` in the test folder; ARGS are shell words already quoted as needed.
+  Result bench(const std::string& args, const std::string& stdin_text = "") const {
+    const auto out = dir_ / "stdout.txt", err = dir_ / "stderr.txt", in = dir_ / "stdin.txt";
+    spit(in, stdin_text);
+    const std::string cmd = "cd " + quote(dir_.string()) + " && " + quote(HB_BENCH_EXE) + " " +
+                            args + " <" + quote(in.string()) + " >" + quote(out.string()) + " 2>" +
+                            quote(err.string());
+    const int status = std::system(cmd.c_str());
+    Result r;
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = slurp(out);
+    r.err = slurp(err);
+    return r;
+  }
+
+  static std::string repo(const std::string& rel) { return std::string(HB_SOURCE_DIR) + "/" + rel; }
+  std::filesystem::path dir_;
+};
+
+}  // namespace hb::e2e

@@ -1,0 +1,85 @@
+// Broken recipes are refused by `bench check` and `bench run` with exit 2 and an error naming
+// the file and the JSON path; nothing is stored (product.md "Recipes").
+#include <nlohmann/json.hpp>
+
+#include "e2e_support.hpp"
+
+namespace hb::e2e {
+namespace {
+
+using nlohmann::json;
+
+struct Broken {
+  const char* name;
+  const char* expected_path;  // in the error message, after the file name
+  std::function<void(json&)> edit;
+  const char* raw = nullptr;  // replaces the whole text when set
+};
+
+class RecipeErrors : public BenchTest {};
+
+TEST_F(RecipeErrors, EveryKindOfBrokenRecipeIsRefusedWithFileAndPath) {
+  const json base = json::parse(slurp(repo("recipes/quick.json")));
+  const std::vector<Broken> cases = {
+      {"malformed", "(document)", nullptr, "{\"recipe\": \"x\",\n  \"steps\": [\n"},
+      {"unknown-key", "(document)", [](json& j) { j["stpes"] = 1; }},
+      {"unknown-step-key", "steps[1].axis_sweep",
+       [](json& j) { j["steps"][1]["axis_sweep"]["levls_nT"] = 1; }},
+      {"wrong-type", "sensor.rate_hz", [](json& j) { j["sensor"]["rate_hz"] = "ten"; }},
+      {"bad-count", "steps[0].zero_field.sessions",
+       [](json& j) { j["steps"][0]["zero_field"]["sessions"] = 0; }},
+      {"beyond-limit", "steps[2].validate.vectors_nT[1][0]",
+       [](json& j) { j["steps"][2]["validate"]["vectors_nT"][1][0] = 1e6; }},
+      {"unsupported-rate", "sensor.rate_hz", [](json& j) { j["sensor"]["rate_hz"] = 15; }},
+      {"unsupported-model", "analysis.model",
+       [](json& j) { j["steps"].erase(0); }},  // paper without a zero-field step
+      {"empty-steps", "steps", [](json& j) { j["steps"] = json::array(); }},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    std::string text;
+    if (c.raw) {
+      text = c.raw;
+    } else {
+      json j = base;
+      c.edit(j);
+      text = j.dump(2);
+    }
+    const std::string file = std::string(c.name) + ".json";
+    spit(dir_ / file, text);
+    const std::string where = file + ": " + c.expected_path + ":";
+    const auto check = bench("check " + file);
+    EXPECT_EQ(check.exit_code, 2) << check.out;
+    EXPECT_NE(check.err.find(where), std::string::npos) << check.err;
+    const auto run = bench("run " + file + " --db bench.db --quiet");
+    EXPECT_EQ(run.exit_code, 2);
+    EXPECT_NE(run.err.find(where), std::string::npos) << run.err;
+    EXPECT_FALSE(std::filesystem::exists(dir_ / "bench.db")) << "a refused recipe stored something";
+  }
+}
+
+TEST_F(RecipeErrors, CheckPrintsThePlanWithoutTouchingAnything) {
+  const auto r = bench("check " + quote(repo("recipes/hmr2300-paper.json")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("16400 samples"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("zero field, session 10/10"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("1778 s"), std::string::npos) << r.out;  // 1748 s dwells + 10 × 3 s cycles
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "bench.db"));
+}
+
+TEST_F(RecipeErrors, UsageErrorsExitTwo) {
+  EXPECT_EQ(bench("").exit_code, 2);
+  EXPECT_EQ(bench("run").exit_code, 2);
+  EXPECT_EQ(bench("frobnicate").exit_code, 2);
+  EXPECT_EQ(bench("report --db nothing-here.db --serial X").exit_code, 2);
+  spit(dir_ / "bad-config.json",
+       R"({"coil": "sim", "sim": {"sensor": {"A": [[1, 0, 0], [0, "one", 0], [0, 0, 1]]}}})");
+  const auto r =
+      bench("run " + quote(repo("recipes/quick.json")) + " --config bad-config.json --db bench.db");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("bad-config.json: sim.sensor.A[1][1]"), std::string::npos) << r.err;
+  EXPECT_EQ(bench("run --help").exit_code, 0);
+}
+
+}  // namespace
+}  // namespace hb::e2e
