@@ -1,0 +1,185 @@
+// The real drivers against `bench sim` in another process (issue 3): Modbus TCP on loopback
+// and the HMR2300 on a pseudo-terminal, in real time, through `bench run`.
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "e2e_support.hpp"
+#include "hb/calib/design.hpp"
+
+extern char** environ;
+
+namespace hb::e2e {
+namespace {
+
+using nlohmann::json;
+
+// `bench sim` as a child process; its "ready ..." line gives the endpoints.
+class SimProcess {
+ public:
+  SimProcess(const std::filesystem::path& dir, const std::string& config_path) {
+    link_ = (dir / "hmr2300.pty").string();
+    int fds[2];
+    if (pipe(fds) != 0) throw std::runtime_error("pipe");
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_adddup2(&actions, fds[1], 1);
+    posix_spawn_file_actions_addclose(&actions, fds[0]);
+    std::vector<std::string> args = {HB_BENCH_EXE,     "sim", "--coil-listen", "127.0.0.1:0",
+                                     "--hmr2300-link", link_, "--config",      config_path};
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    if (posix_spawn(&pid_, HB_BENCH_EXE, &actions, nullptr, argv.data(), environ) != 0)
+      throw std::runtime_error("spawn bench sim");
+    posix_spawn_file_actions_destroy(&actions);
+    close(fds[1]);
+    // The ready line comes once both servers listen; a bounded wait for it.
+    std::string line;
+    char c;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    fcntl(fds[0], F_SETFL, O_NONBLOCK);
+    while (std::chrono::steady_clock::now() < deadline && line.find('\n') == std::string::npos) {
+      const auto n = read(fds[0], &c, 1);
+      if (n == 1)
+        line += c;
+      else
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    close(fds[0]);
+    ready_ = line;
+    const auto p = line.find("coil=");
+    if (line.rfind("ready ", 0) != 0 || p == std::string::npos)
+      throw std::runtime_error("bench sim did not get ready: '" + line + "'");
+    coil_uri_ = line.substr(p + 5, line.find(' ', p) - p - 5);
+  }
+  ~SimProcess() { stop(); }
+
+  // SIGTERM and wait: the simulator must exit cleanly and remove its link.
+  int stop() {
+    if (pid_ <= 0) return exit_code_;
+    kill(pid_, SIGTERM);
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    pid_ = -1;
+    exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return exit_code_;
+  }
+  const std::string& coil_uri() const { return coil_uri_; }
+  std::string mag_uri() const { return "hmr2300://" + link_ + "?baud=9600&id=00"; }
+  const std::string& link() const { return link_; }
+  const std::string& ready_line() const { return ready_; }
+
+ private:
+  pid_t pid_ = -1;
+  int exit_code_ = -1;
+  std::string link_, coil_uri_, ready_;
+};
+
+calib::Vec3 vec(const json& j) {
+  return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+}
+
+class RealProtocols : public BenchTest {
+ protected:
+  // A sensor whose truth is not the paper's, so the run must really measure it.
+  void write_sim_config() {
+    json sensor = {{"serial", "PTY-0042"},
+                   {"B0_nT", {310.0, -1250.0, 760.0}},
+                   {"b_nT", {-9.0, 15.0, 6.0}},
+                   {"A", {{1.012, 0.018, -0.011}, {-0.009, 0.979, 0.024}, {0.015, -0.031, 1.006}}}};
+    spit(dir_ / "sim.json", json{{"sim", {{"seed", 5}, {"sensor", sensor}}}}.dump());
+  }
+
+  // The quick recipe's design (2 levels, 20 samples, 2 sessions of 30 samples) gives the σ;
+  // 4σ as in test_paper_run.cpp. B0 also carries the two sessions' δ (σ 3 nT each).
+  void expect_recovered(const json& doc) {
+    calib::PaperDesign d;
+    d.levels_nT = {2000.0, 5000.0};
+    d.samples_per_step = 20;
+    calib::Mat3 A;
+    A << 1.012, 0.018, -0.011, -0.009, 0.979, 0.024, 0.015, -0.031, 1.006;
+    d.sample_sigma_nT =
+        calib::effective_sample_sigma_nT(5.0, 100000.0 / 15000.0, 0.5, A).maxCoeff();
+    d.sessions = 2;
+    d.samples_per_session = 30;
+    d.session_sigma_nT = 3.0;
+    const auto s = calib::predict_paper_sigmas(d);
+    const auto& p = doc.at("parameters");
+    const calib::Vec3 B0 = vec(p.at("B0_nT")), b = vec(p.at("b_nT"));
+    const calib::Vec3 B0_truth(310.0, -1250.0, 760.0), b_truth(-9.0, 15.0, 6.0);
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_NEAR(B0[i], B0_truth[i], 4 * s.B0_nT[i]) << "B0 " << i;
+      EXPECT_NEAR(b[i], b_truth[i], 4 * s.b_nT[i]) << "b " << i;
+      const calib::Vec3 row = vec(p.at("A")[static_cast<std::size_t>(i)]);
+      for (int j = 0; j < 3; ++j) EXPECT_NEAR(row[j], A(i, j), 4 * s.A(i, j)) << "A " << i << j;
+    }
+  }
+};
+
+TEST_F(RealProtocols, QuickRecipeOverModbusTcpAndAsciiPtyRecoversTheSensor) {
+  write_sim_config();
+  SimProcess sim(dir_, (dir_ / "sim.json").string());
+  const auto r =
+      bench("run " + quote(repo("recipes/quick.json")) + " --coil " + quote(sim.coil_uri()) +
+            " --mag " + quote(sim.mag_uri()) + " --power coil-relay --db bench.db --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  // The serial is the sensor's own answer to *00#, not a flag.
+  const auto doc = json::parse(slurp(dir_ / "reports/PTY-0042/run-1.json"));
+  EXPECT_EQ(doc.at("serial"), "PTY-0042");
+  EXPECT_EQ(doc.at("run").at("instruments").at("coil").at("model"), "VMS-12");
+  expect_recovered(doc);
+  // The run left the coils safe: the simulator stops cleanly and removes its link.
+  EXPECT_EQ(sim.stop(), 0);
+  EXPECT_FALSE(std::filesystem::exists(sim.link()));
+}
+
+TEST_F(RealProtocols, BinaryFormatFromAConfigFileGivesTheSameCalibration) {
+  write_sim_config();
+  SimProcess sim(dir_, (dir_ / "sim.json").string());
+  auto recipe = json::parse(slurp(repo("recipes/quick.json")));
+  recipe["sensor"]["format"] = "binary";
+  recipe["sensor"]["rate_hz"] = 20;
+  spit(dir_ / "quick-binary.json", recipe.dump(2));
+  // The instruments by URI in the configuration file instead of flags.
+  spit(dir_ / "bench.json",
+       json{{"coil", sim.coil_uri()}, {"magnetometer", sim.mag_uri()}, {"power", "coil-relay"}}
+           .dump());
+  const auto r = bench("run quick-binary.json --config bench.json --db bench.db --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  const auto doc = json::parse(slurp(dir_ / "reports/PTY-0042/run-1.json"));
+  expect_recovered(doc);
+}
+
+TEST_F(RealProtocols, UnreachableInstrumentsExitThreeNamingTheEndpoint) {
+  write_sim_config();
+  SimProcess sim(dir_, (dir_ / "sim.json").string());
+  const std::string recipe = quote(repo("recipes/quick.json"));
+  // Nothing listens on port 1: connection refused, retried once, then reported.
+  const auto coil = bench("run " + recipe + " --coil modbus-tcp://127.0.0.1:1?unit=1 --mag " +
+                          quote(sim.mag_uri()) + " --power coil-relay --db bench.db --quiet");
+  EXPECT_EQ(coil.exit_code, 3) << coil.out << coil.err;
+  EXPECT_NE(coil.err.find("127.0.0.1:1"), std::string::npos) << coil.err;
+  const auto mag =
+      bench("run " + recipe + " --coil " + quote(sim.coil_uri()) +
+            " --mag hmr2300:///nonexistent/tty --power coil-relay --db bench.db --quiet");
+  EXPECT_EQ(mag.exit_code, 3) << mag.out << mag.err;
+  EXPECT_NE(mag.err.find("/nonexistent/tty"), std::string::npos) << mag.err;
+  // A malformed URI is bad input, refused before anything is opened.
+  const auto bad =
+      bench("run " + recipe +
+            " --coil modbus-tcp://127.0.0.1:99999 --mag hmr2300:///dev/null --db bench.db");
+  EXPECT_EQ(bad.exit_code, 2) << bad.err;
+  EXPECT_NE(bad.err.find("coil:"), std::string::npos) << bad.err;
+  // No run was stored for instruments that could not be reached.
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "reports"));
+}
+
+}  // namespace
+}  // namespace hb::e2e
