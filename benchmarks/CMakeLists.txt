@@ -9,6 +9,7 @@ foreach(src ${HB_BENCHMARKS})
       target_link_libraries(${name} PRIVATE ${lib})
     endif()
   endforeach()
+  add_dependencies(${name} bench)
   target_compile_definitions(${name} PRIVATE HB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              HB_BENCH_EXE="$<TARGET_FILE:bench>")
 endforeach()
