@@ -62,6 +62,9 @@ std::vector<StepData> load_observations(db::Store& store, int64_t run_id) {
   return out;
 }
 
+json document(db::Store& store, int64_t run_id, const std::string& model_in,
+              const std::vector<StepData>& data);
+
 json fit_json(const calib::FitResult& r) {
   const auto& c = r.calibration;
   json params = {
@@ -158,11 +161,14 @@ std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
     }
     out.push_back(std::move(o));
   }
-  for (auto& o : out) o.document = calibration_document(store, run_id, o.model);
+  for (auto& o : out) o.document = document(store, run_id, o.model, data);
   return out;
 }
 
-json calibration_document(db::Store& store, int64_t run_id, const std::string& model_in) {
+namespace {
+
+json document(db::Store& store, int64_t run_id, const std::string& model_in,
+              const std::vector<StepData>& data) {
   const auto run = store.run(run_id);
   if (!run) throw UsageError("run " + std::to_string(run_id) + ": no such run");
   const auto fits = store.fits(run_id);
@@ -230,7 +236,47 @@ json calibration_document(db::Store& store, int64_t run_id, const std::string& m
     comparison.push_back(row);
   }
   doc["comparison"] = comparison;
+
+  // Step means for the plots (paper Fig. 1 and Fig. 3, residuals).
+  json steps = json::array();
+  for (const auto& d : data) {
+    const auto& st = d.observation.stats;
+    steps.push_back(
+        {{"index", d.step.idx},
+         {"role", d.step.role},
+         {"applied_nT", vec_json(d.observation.applied_nT)},
+         {"mean_nT", vec_json(st.mean_nT)},
+         {"sem_nT", vec_json(st.sem_nT)},
+         {"n", st.n},
+         {"n_invalid", st.n_invalid},
+         {"session", d.observation.session >= 0 ? json(d.observation.session) : json()}});
+  }
+  doc["steps"] = steps;
+
+  // The serial's history: this model's latest fit of every completed run, oldest first.
+  json history = json::array();
+  const auto runs = store.runs(run->dut_serial);
+  for (auto it = runs.rbegin(); it != runs.rend(); ++it) {
+    if (it->status != "completed") continue;
+    const auto f = store.latest_fit(it->id, model);
+    if (!f) continue;
+    const json p = json::parse(f->parameters_json).at("parameters");
+    json row = {{"run", it->id},
+                {"started", it->started_at},
+                {"B0_nT", p.at("B0_nT")},
+                {"b_nT", p.at("b_nT")},
+                {"A", p.at("A")}};
+    if (const auto v = store.latest_validation(it->id, model)) row["passed"] = v->passed;
+    history.push_back(row);
+  }
+  doc["history"] = history;
   return doc;
+}
+
+}  // namespace
+
+json calibration_document(db::Store& store, int64_t run_id, const std::string& model) {
+  return document(store, run_id, model, load_observations(store, run_id));
 }
 
 namespace {

@@ -119,7 +119,9 @@ int cmd_report(const ReportArgs& a) {
   auto store = open_existing(a.db);
   const int64_t run_id = resolve_run(store, a.serial, a.run);
   const auto doc = calibration_document(store, run_id, a.model);
-  const std::string text = a.format == "json" ? doc.dump(2) + "\n" : report_markdown(doc);
+  const std::string text = a.format == "json"   ? doc.dump(2) + "\n"
+                           : a.format == "html" ? report_html(doc)
+                                                : report_markdown(doc);
   if (a.out)
     write_file_text(*a.out, text);
   else

@@ -51,7 +51,7 @@ int main(int argc, char** argv) {
   auto* o_serial = c_report->add_option("--serial", rep.serial, "DUT serial");
   auto* o_run = c_report->add_option("--run", rep.run, "Run id");
   o_serial->excludes(o_run);
-  c_report->add_option("--format", rep.format, "json | md")->check(CLI::IsMember({"json", "md"}));
+  c_report->add_option("--format", rep.format, "md | html | json")->check(CLI::IsMember({"json", "md", "html"}));
   c_report->add_option("--out", rep.out, "Output file (default stdout)");
   c_report->add_option("--model", rep.model, "Model (default: the run's primary model)");
   c_report->add_option("--db", rep.db, "SQLite database");

@@ -10,5 +10,7 @@ namespace hb::bench {
 std::string validation_table_text(const nlohmann::json& document);
 // The report for a person, Markdown; every string from the run is escaped.
 std::string report_markdown(const nlohmann::json& document);
+// Self-contained HTML with inline SVG plots; every string from the run is escaped.
+std::string report_html(const nlohmann::json& document);
 
 }  // namespace hb::bench

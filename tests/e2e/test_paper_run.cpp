@@ -212,6 +212,11 @@ TEST_F(PaperRun, StringsFromTheRunAreEscapedInTheReport) {
   EXPECT_EQ(md.out.find("<script>"), std::string::npos) << md.out;
   EXPECT_NE(md.out.find("&lt;script&gt;"), std::string::npos) << md.out;
   EXPECT_EQ(md.out.find("<b>"), std::string::npos);
+  const auto html = bench("report --run 1 --format html --db bench.db");
+  ASSERT_EQ(html.exit_code, 0) << html.err;
+  EXPECT_EQ(html.out.find("<script>"), std::string::npos);
+  EXPECT_NE(html.out.find("&lt;script&gt;alert(1)&lt;/script&gt;"), std::string::npos);
+  EXPECT_NE(html.out.find("<svg"), std::string::npos);  // the plots are inline
   // The stored serial itself is unchanged (bound parameters, no escaping in the data).
   EXPECT_EQ(query_text(dir_ / "bench.db", "SELECT dut_serial FROM runs WHERE id = 1"),
             "<script>alert(1)</script>");
