@@ -1,22 +1,12 @@
 #include "bench_config.hpp"
 
-#include <fstream>
-#include <sstream>
-
 #include "errors.hpp"
 #include "hb/sim/config.hpp"
+#include "util.hpp"
 
 namespace hb::bench {
 
 namespace {
-
-std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw UsageError(path + ": cannot read the configuration file");
-  std::ostringstream os;
-  os << in.rdbuf();
-  return os.str();
-}
 
 std::string string_key(const nlohmann::json& j, const char* key, const std::string& file) {
   const auto& v = j.at(key);
@@ -29,7 +19,7 @@ std::string string_key(const nlohmann::json& j, const char* key, const std::stri
 BenchConfig load_bench_config(const std::optional<std::string>& path) {
   BenchConfig config;
   if (!path) return config;
-  const std::string text = read_file(*path);
+  const std::string text = read_file_text(*path);
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(text);

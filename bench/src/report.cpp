@@ -8,27 +8,12 @@ namespace {
 
 using nlohmann::json;
 
-// Text from the run (serials, operator names, recipe names) is data, never markup: HTML
-// entities for <>&"' and a backslash before Markdown's own punctuation.
+// HTML entities (html_escape), then a backslash before Markdown's own punctuation and no
+// line breaks, so a string from the run can neither open a tag nor start a table cell.
 std::string md_escape(const std::string& s) {
   std::string out;
-  for (char c : s) {
+  for (char c : html_escape(s)) {
     switch (c) {
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '&':
-        out += "&amp;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      case '\'':
-        out += "&#39;";
-        break;
       case '\n':
       case '\r':
         out += ' ';
@@ -40,7 +25,6 @@ std::string md_escape(const std::string& s) {
       case '[':
       case ']':
       case '|':
-      case '#':
       case '!':
       case '(':
       case ')':

@@ -11,11 +11,7 @@
 
 namespace hb::bench {
 
-namespace {
-
-using nlohmann::json;
-
-std::string esc(const std::string& s) {
+std::string html_escape(const std::string& s) {
   std::string out;
   for (char c : s) {
     switch (c) {
@@ -40,6 +36,12 @@ std::string esc(const std::string& s) {
   }
   return out;
 }
+
+namespace {
+
+using nlohmann::json;
+
+std::string esc(const std::string& s) { return html_escape(s); }
 
 std::string text(const json& j) {
   if (j.is_string()) return esc(j.get<std::string>());
