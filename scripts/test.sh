@@ -1,7 +1,23 @@
 #!/usr/bin/env bash
-# Builds and runs every test (ctest), with the output of failing tests shown.
+# Builds and runs every test (ctest), with the output of failing tests shown; then the whole
+# suite again built with AddressSanitizer + UndefinedBehaviorSanitizer into ./build-asan
+# (issue 4 §4), which CI runs too. HB_SKIP_SANITIZE=1 skips the second pass for local use.
+# Extra arguments go to cmake for both builds.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build_dir=${BUILD_DIR:-build}
 scripts/build.sh "$@"
 ctest --test-dir "$build_dir" --output-on-failure -j"$(nproc)" --timeout 600
+
+if [ "${HB_SKIP_SANITIZE:-0}" = 1 ]; then
+  echo "test: sanitizer pass skipped (HB_SKIP_SANITIZE=1)"
+  exit 0
+fi
+# -O1: plain Debug makes the sanitized e2e runs several times slower for no better reports.
+# The benchmarks are not tests, so they stay out of this build.
+asan_dir=${ASAN_BUILD_DIR:-build-asan}
+BUILD_DIR=$asan_dir BUILD_TYPE=Debug scripts/build.sh -DHB_SANITIZE=ON -DHB_BUILD_BENCHMARKS=OFF \
+  "-DCMAKE_CXX_FLAGS_DEBUG=-g -O1" "$@"
+# halt_on_error: a UBSan report fails the test instead of scrolling past.
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
+  ctest --test-dir "$asan_dir" --output-on-failure -j"$(nproc)" --timeout 600
