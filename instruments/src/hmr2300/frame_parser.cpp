@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <iterator>
 
 namespace hb::hmr2300 {
 
@@ -130,10 +131,14 @@ void FrameParser::feed_ascii(std::string_view chunk, std::vector<ParserEvent>& o
   while (!chunk.empty()) {
     const std::size_t cr = chunk.find(kCr);
     const std::string_view piece = chunk.substr(0, cr);
-    if (cr != std::string_view::npos && pending_.empty() && !line_overflowed_) {
+    if (cr != std::string_view::npos && cr <= kMaxLineBytes && pending_.empty() &&
+        !line_overflowed_) {
       finish_line(piece, out);  // the common case: a whole line inside one chunk, no copy
     } else {
-      pending_.append(piece);
+      // An overlong line is bounded here whatever the read size, so a split never changes
+      // the events; LFs are dropped first so they do not count towards the bound.
+      std::copy_if(piece.begin(), piece.end(), std::back_inserter(pending_),
+                   [](char c) { return c != '\n'; });
       if (pending_.size() > kMaxLineBytes) {
         pending_.erase(0, pending_.size() - kAsciiLineBytes);
         line_overflowed_ = true;

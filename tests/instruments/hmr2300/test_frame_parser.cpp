@@ -201,6 +201,29 @@ TEST(FrameParser, OverlongLineIsBoundedAndRecovers) {
   EXPECT_TRUE(ev.size() == 1 && p.stats().bad_frames == 1);  // no text made of the garbage
 }
 
+// Found by fuzz_hmr2300_frames: a line over 64 bytes inside one read used to pass as a text
+// reply or a token reading, while the same bytes split over reads were a bad frame.
+TEST(FrameParser, OverlongLineGivesTheSameEventsWhateverTheReadSize) {
+  const Counts c{1, 2, 3};
+  const std::string bytes = std::string(70, 'A') + "\r" + "1" + std::string(70, ' ') + "2 3\r" +
+                            std::string(60, '\n') + "OK\r" + encode_ascii_frame(c);
+  FrameParser whole(Mode::ascii);
+  const auto expected = feed_all(whole, bytes);
+  ASSERT_EQ(expected.size(), 2u);
+  EXPECT_EQ(expected[0].text, "OK");
+  EXPECT_EQ(expected[1].counts, c);
+  for (std::size_t cut = 0; cut <= bytes.size(); ++cut) {
+    FrameParser p(Mode::ascii);
+    std::vector<ParserEvent> ev;
+    p.feed(std::string_view(bytes).substr(0, cut), ev);
+    p.feed(std::string_view(bytes).substr(cut), ev);
+    ASSERT_EQ(ev.size(), expected.size()) << "cut at " << cut;
+    EXPECT_EQ(ev[0].text, "OK") << "cut at " << cut;
+    EXPECT_EQ(ev[1].counts, c) << "cut at " << cut;
+    EXPECT_EQ(p.stats().bad_frames, whole.stats().bad_frames) << "cut at " << cut;
+  }
+}
+
 TEST(FrameParser, EncodersUseDatasheetLayout) {
   const std::string a = encode_ascii_frame({-93, 198, 30000});
   EXPECT_EQ(a, "-00,093   00,198   30,000  \r");
