@@ -9,6 +9,7 @@
 #include <optional>
 #include <thread>
 
+#include "hb/modbus/decode.hpp"
 #include "hb/modbus/packing.hpp"
 #include "hb/modbus/register_map.hpp"
 
@@ -22,10 +23,6 @@ using instruments::InstrumentError;
 // whatever the timing: 3 periods are already 3/4 of the timeout.
 constexpr std::uint64_t kPersistentFailures = 3;
 constexpr std::chrono::milliseconds kMaxFeedPeriod{250};
-
-std::string version_text(std::uint16_t v) {
-  return std::to_string(v >> 8) + "." + std::to_string(v & 0xFFu);
-}
 
 std::string number_text(double v) {
   char buf[32];
@@ -130,24 +127,15 @@ ModbusCoilController::~ModbusCoilController() { impl_->stop_feeder(); }
 
 instruments::Identity ModbusCoilController::identify() {
   // IR 23-39 in one request: protocol version, model, serial.
-  const auto regs =
-      impl_->read_input("identify", Input::protocol_version,
-                        addr(Input::serial) + kStringRegisters - addr(Input::protocol_version));
+  const auto regs = impl_->read_input("identify", Input::protocol_version, kIdentityRegisters);
   const std::uint16_t version = regs[0];
-  if ((version >> 8) != kProtocolMajor) {
+  if (!protocol_supported(version)) {
     throw InstrumentError(impl_->name(), "identify",
-                          "IR 23 protocol_version " + version_text(version) +
+                          "IR 23 protocol_version " + protocol_version_text(version) +
                               " is not supported: this driver speaks protocol 1.x",
                           false);
   }
-  const std::span<const std::uint16_t> all(regs);
-  const auto model_at =
-      static_cast<std::size_t>(addr(Input::model) - addr(Input::protocol_version));
-  const auto serial_at =
-      static_cast<std::size_t>(addr(Input::serial) - addr(Input::protocol_version));
-  return {unpack_string16(all.subspan(model_at, kStringRegisters)),
-          unpack_string16(all.subspan(serial_at, kStringRegisters)),
-          "protocol " + version_text(version)};
+  return decode_identity(regs);
 }
 
 double ModbusCoilController::field_limit_nT() {
@@ -214,17 +202,7 @@ void ModbusCoilController::set_output(bool enabled) {
 }
 
 instruments::CoilStatus ModbusCoilController::status() {
-  const auto regs = impl_->read_input("status", Input::status, 2);
-  const std::uint16_t s = regs[0];
-  instruments::CoilStatus out;
-  out.output_on = (s & kStatusOutputOn) != 0;
-  out.settled = (s & kStatusSettled) != 0;
-  out.ramping = (s & kStatusRamping) != 0;
-  out.remote = (s & kStatusRemote) != 0;
-  out.interlock_ok = (s & kStatusInterlockOk) != 0;
-  out.any_fault = (s & kStatusAnyFault) != 0;
-  out.faults = regs[1];
-  return out;
+  return decode_status(impl_->read_input("status", Input::status, kStatusRegisters));
 }
 
 void ModbusCoilController::reset_faults() {
