@@ -1,5 +1,7 @@
 // bench sim: the simulated bench behind the real protocols, in real time, one physics model
 // for both (simulation.md): the coil controller as a Modbus TCP server, the HMR2300 on a pty.
+// The config's sim.faults schedule (world.faults) goes to both servers; each drives its own
+// timed faults from its serving loop, so no fault thread runs here (sim/faults.hpp).
 #include <csignal>
 #include <cstdio>
 #include <optional>
@@ -47,14 +49,18 @@ int cmd_sim(const SimArgs& a) {
   auto clock = instruments::make_real_clock();
   sim::SimWorld world(config.sim, *clock);
   modbus::ModbusSimServer coil_server(world.coil, host, port);
+  coil_server.set_fault_schedule(world.faults, *clock);
   coil_server.start();
   std::optional<hmr2300::Hmr2300PtySim> sensor_server;
   if (a.hmr2300_link) {
     sensor_server.emplace(world.sensor, *clock, *a.hmr2300_link);
+    sensor_server->set_fault_schedule(world.faults,
+                                      [&world](bool on) { world.coil.set_dut_power(on); });
     sensor_server->start();
   }
-  fmt::print("ready coil={} hmr2300={} serial={} seed={}\n", coil_server.uri(),
-             a.hmr2300_link ? *a.hmr2300_link : "-", config.sim.sensor.serial, config.sim.seed);
+  fmt::print("ready coil={} hmr2300={} serial={} seed={} faults={}\n", coil_server.uri(),
+             a.hmr2300_link ? *a.hmr2300_link : "-", config.sim.sensor.serial, config.sim.seed,
+             world.faults->size());
   std::fflush(stdout);
 
   int sig = 0;

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -49,6 +50,10 @@ std::string two_digits(int v) {
 
 std::string baud_text(int baud) { return baud == 19200 ? "BAUD= 19,200" : "BAUD= 9600"; }
 
+constexpr std::array kPtyFaults{sim::FaultKind::sensor_silent,     sim::FaultKind::sensor_stuck,
+                                sim::FaultKind::sensor_garbage,    sim::FaultKind::sensor_truncated,
+                                sim::FaultKind::sensor_flip_bytes, sim::FaultKind::sensor_unplug};
+
 }  // namespace
 
 struct Hmr2300PtySim::State {
@@ -64,8 +69,10 @@ struct Hmr2300PtySim::State {
   std::atomic<bool> stopping{false};
   std::atomic<bool> silent{false};
   std::atomic<bool> flip{false};
-  std::mutex inject_mutex;
+  std::mutex inject_mutex;  // guards injected, schedule and dut_power
   std::string injected;
+  std::shared_ptr<sim::FaultSchedule> schedule;
+  std::function<void(bool)> dut_power;
 
   // Serving thread only.
   std::string out;
@@ -76,7 +83,9 @@ struct Hmr2300PtySim::State {
   bool was_powered = true;
   std::uint64_t seen_power_ups = 0;  // catches an off-on cycle between two looks
   int stream_rate = 0;
-  std::int64_t next_k = 0;  // the next streamed sample is at t = next_k / rate
+  std::int64_t next_k = 0;          // the next streamed sample is at t = next_k / rate
+  std::uint64_t truncate_left = 0;  // frames still to cut short (sensor_truncated)
+  std::uint64_t flip_left = 0;      // frames still to get a flipped byte (sensor_flip_bytes)
 
   void signal() const {
     const std::uint64_t one = 1;
@@ -100,7 +109,54 @@ struct Hmr2300PtySim::State {
     }
     std::string frame = binary ? encode_binary_frame(r.counts) : encode_ascii_frame(r.counts);
     if (flip.exchange(false)) frame[0] = static_cast<char>(frame[0] ^ 0x80);
+    if (flip_left > 0) {
+      --flip_left;
+      char& checked = binary ? frame.back() : frame.front();
+      checked = static_cast<char>(checked ^ 0x80);
+    }
+    if (truncate_left > 0) {
+      --truncate_left;
+      // ASCII keeps its CR, so each cut frame is one bad line. Binary loses its CR too: two
+      // cut frames that kept theirs would form a 7-byte window ending in CR (a false frame).
+      frame.resize(frame.size() / 2);
+      if (!binary) frame += kCr;
+    }
     send(frame);
+  }
+
+  // The scheduled faults due now (see the header). Serving thread only.
+  void apply_faults(double now_s) {
+    std::shared_ptr<sim::FaultSchedule> s;
+    std::function<void(bool)> relay;
+    {
+      std::lock_guard lock(inject_mutex);
+      s = schedule;
+      relay = dut_power;
+    }
+    if (!s) return;
+    for (const sim::FaultEvent& e : s->take_due(kPtyFaults, now_s)) {
+      if (sim::apply_sensor_fault(sensor, e)) continue;
+      switch (e.fault.kind) {
+        case sim::FaultKind::sensor_garbage:
+          send(e.fault.bytes);
+          break;
+        case sim::FaultKind::sensor_truncated:
+          truncate_left += e.fault.count;
+          break;
+        case sim::FaultKind::sensor_flip_bytes:
+          flip_left += e.fault.count;
+          break;
+        case sim::FaultKind::sensor_unplug:
+          if (relay) {
+            relay(false);
+          } else {
+            sensor.set_power(false, now_s);
+          }
+          break;
+        default:
+          break;
+      }
+    }
   }
 
   void start_stream(double now_s, int rate) {
@@ -253,6 +309,7 @@ struct Hmr2300PtySim::State {
     char buf[256];
     while (!stopping.load()) {
       const double now = clock.now_s();
+      apply_faults(now);
       const bool powered = sensor.powered();
       const std::uint64_t power_ups = sensor.power_ups();
       if (powered != was_powered || power_ups != seen_power_ups) {
@@ -271,7 +328,7 @@ struct Hmr2300PtySim::State {
         send(injected);
         injected.clear();
       }
-      const bool active = powered && !silent.load();
+      const bool active = powered && !silent.load() && !sensor.silent();
       double timeout_s = kIdlePoll_s;
       if (active && streaming) {
         const sim::SensorSettings st = sensor.settings();
@@ -302,7 +359,7 @@ struct Hmr2300PtySim::State {
       if (fds[0].revents & POLLIN) {
         const ssize_t n = ::read(master, buf, sizeof buf);
         // A powered-off or silent sensor hears nothing.
-        if (n > 0 && sensor.powered() && !silent.load()) {
+        if (n > 0 && sensor.powered() && !silent.load() && !sensor.silent()) {
           on_bytes(std::string_view(buf, static_cast<std::size_t>(n)));
         }
       }
@@ -389,5 +446,15 @@ void Hmr2300PtySim::inject_garbage(std::string bytes) {
 void Hmr2300PtySim::set_silent(bool silent) { state_->silent = silent; }
 
 void Hmr2300PtySim::flip_next_byte() { state_->flip = true; }
+
+void Hmr2300PtySim::set_fault_schedule(std::shared_ptr<sim::FaultSchedule> schedule,
+                                       std::function<void(bool on)> dut_power) {
+  {
+    std::lock_guard lock(state_->inject_mutex);
+    state_->schedule = std::move(schedule);
+    state_->dut_power = std::move(dut_power);
+  }
+  if (state_->wake >= 0) state_->signal();
+}
 
 }  // namespace hb::hmr2300

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cerrno>
 #include <condition_variable>
@@ -21,6 +22,7 @@
 
 #include "hb/modbus/packing.hpp"
 #include "hb/modbus/register_map.hpp"
+#include "hb/sim/sensor_model.hpp"
 
 namespace hb::modbus {
 
@@ -54,6 +56,17 @@ void check_range(int a, int n, int end) {
   if (a < 0 || a + n > end) throw Exception{kExceptionIllegalAddress};
 }
 
+// The edge faults this server applies (the per-request ones come from on_request()).
+constexpr std::array kServerFaults{
+    sim::FaultKind::refuse_connections, sim::FaultKind::latch_fault, sim::FaultKind::interlock_open,
+    sim::FaultKind::stop_server_heartbeat, sim::FaultKind::sensor_unplug};
+
+timeval to_timeval(double s) {
+  s = std::clamp(s, 0.0, 3600.0);
+  const auto whole = static_cast<long>(s);
+  return {whole, static_cast<long>((s - static_cast<double>(whole)) * 1e6)};
+}
+
 }  // namespace
 
 struct ModbusSimServer::Impl {
@@ -78,6 +91,10 @@ struct ModbusSimServer::Impl {
   std::uint64_t commands_sent = 0, commands_done = 0;
   std::uint64_t drops_sent = 0, drops_done = 0;
   std::chrono::milliseconds delay{0};
+  std::shared_ptr<sim::FaultSchedule> schedule;
+  const instruments::Clock* fault_clock = nullptr;
+
+  bool fault_refuse = false;  // loop thread only: a refuse_connections fault is on
 
   std::atomic<bool> running{false};
   std::atomic<std::uint64_t> requests{0};
@@ -189,7 +206,14 @@ struct ModbusSimServer::Impl {
       close_clients();
       drops_done = drops_sent;
     }
-    if (refuse) {
+    update_listener_locked();
+    commands_done = commands_sent;
+    cv.notify_all();
+    return true;
+  }
+
+  void update_listener_locked() {
+    if (refuse || fault_refuse) {
       close_listener();
     } else if (listen_fd < 0) {
       try {
@@ -198,13 +222,45 @@ struct ModbusSimServer::Impl {
         // The port may be briefly taken; the loop retries at its next turn (select timeout).
       }
     }
-    commands_done = commands_sent;
-    cv.notify_all();
-    return true;
+  }
+
+  std::pair<std::shared_ptr<sim::FaultSchedule>, const instruments::Clock*> faults() {
+    std::lock_guard lock(mutex);
+    return {schedule, fault_clock};
+  }
+
+  // Applies the edge faults due now; returns true when a refusal started (every client,
+  // the one being served included, is gone).
+  bool apply_edges(sim::FaultSchedule& s, double now_s) {
+    bool refused = false;
+    for (const sim::FaultEvent& e : s.take_due(kServerFaults, now_s)) {
+      if (e.fault.kind != sim::FaultKind::refuse_connections) {
+        sim::apply_coil_fault(coils, e);
+        continue;
+      }
+      fault_refuse = e.starts;
+      if (e.starts) {
+        close_clients();
+        refused = true;
+      }
+      std::lock_guard lock(mutex);
+      update_listener_locked();
+    }
+    return refused;
+  }
+
+  // Seconds until the next timed edge, if a schedule has one.
+  std::optional<double> next_edge_in_s() {
+    const auto [s, clock] = faults();
+    if (!s) return std::nullopt;
+    const auto next = s->next_due_s(kServerFaults);
+    if (!next) return std::nullopt;
+    return *next - clock->now_s();
   }
 
   void loop() {
     while (apply_commands()) {
+      if (const auto [s, clock] = faults(); s) apply_edges(*s, clock->now_s());
       fd_set readable;
       FD_ZERO(&readable);
       FD_SET(wake_r, &readable);
@@ -217,10 +273,13 @@ struct ModbusSimServer::Impl {
         FD_SET(fd, &readable);
         max_fd = std::max(max_fd, fd);
       }
-      timeval retry{0, 100'000};  // only bounds a pending re-bind
-      const bool rebind_pending = listen_fd < 0;
-      const int n =
-          select(max_fd + 1, &readable, nullptr, nullptr, rebind_pending ? &retry : nullptr);
+      // Bounded only for a pending re-bind (retried every 100 ms) or a timed fault edge.
+      std::optional<double> wait_s;
+      if (listen_fd < 0 && !refuse && !fault_refuse) wait_s = 0.1;
+      if (const auto edge_s = next_edge_in_s())
+        wait_s = std::min(wait_s.value_or(*edge_s), *edge_s);
+      timeval limit = to_timeval(wait_s.value_or(0.0));
+      const int n = select(max_fd + 1, &readable, nullptr, nullptr, wait_s ? &limit : nullptr);
       if (n < 0) {
         if (errno == EINTR) continue;
         break;
@@ -238,7 +297,9 @@ struct ModbusSimServer::Impl {
       }
       const std::vector<int> ready = client_fds;
       for (const int fd : ready) {
-        if (FD_ISSET(fd, &readable)) serve(fd);
+        // A fault while serving an earlier client may have closed this one.
+        const bool open = std::find(client_fds.begin(), client_fds.end(), fd) != client_fds.end();
+        if (open && FD_ISSET(fd, &readable)) serve(fd);
       }
     }
     close_clients();
@@ -255,11 +316,31 @@ struct ModbusSimServer::Impl {
     }
     if (len == 0) return;
     ++requests;
+    bool drop = false;
+    int exception_code = 0;
+    std::chrono::milliseconds late{0};
+    if (const auto [s, clock] = faults(); s) {
+      const double now = clock->now_s();
+      const std::vector<sim::FaultSpec> due = s->on_request(now);
+      if (apply_edges(*s, now)) return;
+      for (const sim::FaultSpec& f : due) {
+        drop = drop || f.kind == sim::FaultKind::drop_connection;
+        if (f.kind == sim::FaultKind::modbus_exception) exception_code = f.code;
+        if (f.kind == sim::FaultKind::late_reply) late += std::chrono::milliseconds(f.delay_ms);
+      }
+    }
+    if (drop) {
+      close_client(fd);
+      return;
+    }
     {
       std::unique_lock lock(mutex);
-      if (delay.count() > 0 && cv.wait_for(lock, delay, [&] { return stop_requested; })) return;
+      const auto wait = delay + late;
+      if (wait.count() > 0 && cv.wait_for(lock, wait, [&] { return stop_requested; })) return;
     }
-    const int rc = handle(req, len);
+    const int rc = exception_code != 0
+                       ? modbus_reply_exception(ctx, req, static_cast<unsigned>(exception_code))
+                       : handle(req, len);
     if (rc < 0) close_client(fd);
   }
 
@@ -546,6 +627,15 @@ void ModbusSimServer::drop_connections() {
 
 void ModbusSimServer::refuse_connections(bool refuse) {
   impl_->command([this, refuse] { impl_->refuse = refuse; });
+}
+
+void ModbusSimServer::set_fault_schedule(std::shared_ptr<sim::FaultSchedule> schedule,
+                                         const instruments::Clock& clock) {
+  // Through the loop, so a schedule with an at_s edge re-arms the select timeout at once.
+  impl_->command([&] {
+    impl_->schedule = std::move(schedule);
+    impl_->fault_clock = &clock;
+  });
 }
 
 std::uint64_t ModbusSimServer::requests() const { return impl_->requests; }

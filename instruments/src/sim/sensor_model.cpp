@@ -70,6 +70,12 @@ SensorReading SensorModel::sample(double t_s) {
   const Vec3 B = field_at_(t_s);
   std::lock_guard lock(mutex_);
   if (!powered_) throw std::logic_error("SensorModel::sample: the sensor is powered off");
+  if (stuck_ && last_) {
+    SensorReading r = *last_;
+    r.t_s = t_s;
+    r.valid = true;
+    return r;
+  }
   SensorReading r;
   r.t_s = t_s;
   r.valid = invalid_left_ == 0;
@@ -89,6 +95,7 @@ SensorReading SensorModel::sample(double t_s) {
     r.counts[i] = static_cast<std::int32_t>(counts);
     r.field_nT[i] = truth_.quantize ? counts * kNanoteslaPerCount : std::clamp(w, -kMaxNt, kMaxNt);
   }
+  last_ = r;
   return r;
 }
 
@@ -97,13 +104,75 @@ Vec3 SensorModel::session_offset_nT() const {
   return delta_session_nT_;
 }
 
+void SensorModel::set_silent(bool silent) {
+  std::lock_guard lock(mutex_);
+  silent_ = silent;
+}
+
+bool SensorModel::silent() const {
+  std::lock_guard lock(mutex_);
+  return silent_;
+}
+
+void SensorModel::set_stuck(bool stuck) {
+  std::lock_guard lock(mutex_);
+  stuck_ = stuck;
+}
+
+bool SensorModel::stuck() const {
+  std::lock_guard lock(mutex_);
+  return stuck_;
+}
+
 SimWorld::SimWorld(const SimConfig& config, instruments::Clock& clock_in)
     : clock(clock_in),
       coil(config.coil, clock_in, config.seed),
       sensor(
           config.sensor, [this](double t_s) { return coil.field_at_dut_nT(t_s); },
-          config.seed ^ kSensorSeedSalt) {
+          config.seed ^ kSensorSeedSalt),
+      faults(std::make_shared<FaultSchedule>(config.faults)) {
   coil.on_dut_power([this](bool on, double t_s) { sensor.set_power(on, t_s); });
+}
+
+void SimWorld::apply_due_faults() {
+  if (faults->size() == 0) return;
+  const double now = clock.now_s();
+  for (const FaultEvent& e : faults->take_due(kCoilDeviceFaults, now)) apply_coil_fault(coil, e);
+  for (const FaultEvent& e : faults->take_due(kSensorDeviceFaults, now)) {
+    apply_sensor_fault(sensor, e);
+  }
+}
+
+bool apply_coil_fault(CoilSystem& coil, const FaultEvent& event) {
+  switch (event.fault.kind) {
+    case FaultKind::latch_fault:
+      if (event.starts) coil.latch_fault(event.fault.bits);
+      return true;
+    case FaultKind::interlock_open:
+      if (event.starts) coil.set_interlock_closed(false);
+      return true;
+    case FaultKind::stop_server_heartbeat:
+      if (event.starts) coil.set_server_heartbeat_running(false);
+      return true;
+    case FaultKind::sensor_unplug:
+      if (event.starts) coil.set_dut_power(false);
+      return true;
+    default:
+      return false;
+  }
+}
+
+bool apply_sensor_fault(SensorModel& sensor, const FaultEvent& event) {
+  switch (event.fault.kind) {
+    case FaultKind::sensor_silent:
+      sensor.set_silent(event.starts);
+      return true;
+    case FaultKind::sensor_stuck:
+      sensor.set_stuck(event.starts);
+      return true;
+    default:
+      return false;
+  }
 }
 
 }  // namespace hb::sim

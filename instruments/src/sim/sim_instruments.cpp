@@ -31,6 +31,7 @@ int max_rate_sps(bool binary, int baud) {
 SimCoilController::SimCoilController(SimWorld& world) : world_(world) {}
 
 void SimCoilController::feed() {
+  world_.apply_due_faults();
   if (!watchdog_armed_) return;
   ++heartbeat_;
   world_.coil.write_heartbeat(heartbeat_);
@@ -112,6 +113,7 @@ void SimCoilController::reset_faults() {
 }
 
 void SimCoilController::arm_watchdog(std::chrono::milliseconds timeout) {
+  world_.apply_due_faults();
   const auto ms = std::clamp<std::chrono::milliseconds::rep>(timeout.count(), 1, 65535);
   world_.coil.set_watchdog_ms(static_cast<std::uint16_t>(ms));
   world_.coil.set_host_feeder_running(true);
@@ -120,6 +122,7 @@ void SimCoilController::arm_watchdog(std::chrono::milliseconds timeout) {
 }
 
 void SimCoilController::disarm_watchdog() {
+  world_.apply_due_faults();
   watchdog_armed_ = false;
   world_.coil.set_watchdog_ms(0);
   world_.coil.set_host_feeder_running(false);
@@ -130,8 +133,12 @@ void SimCoilController::disarm_watchdog() {
 SimMagnetometer::SimMagnetometer(SimWorld& world) : world_(world) {}
 
 void SimMagnetometer::require_powered(const char* operation) const {
+  world_.apply_due_faults();
   if (!world_.sensor.powered()) {
     throw instruments::InstrumentError(kMagName, operation, "no reply: the sensor is unpowered");
+  }
+  if (world_.sensor.silent()) {
+    throw instruments::InstrumentError(kMagName, operation, "no reply: the sensor is silent");
   }
 }
 
@@ -167,8 +174,9 @@ void SimMagnetometer::configure(const instruments::MagnetometerSettings& setting
 }
 
 void SimMagnetometer::start_stream() {
-  // A command sent to an unpowered sensor is lost: the stream does not start.
-  streaming_ = world_.sensor.powered();
+  world_.apply_due_faults();
+  // A command sent to an unpowered or silent sensor is lost: the stream does not start.
+  streaming_ = world_.sensor.powered() && !world_.sensor.silent();
   stream_power_up_ = world_.sensor.power_ups();
   stream_start_s_ = world_.clock.now_s();
   rate_sps_ = world_.sensor.settings().rate_sps;
@@ -181,16 +189,17 @@ std::vector<instruments::MagSample> SimMagnetometer::read(std::size_t n, double 
   auto& clock = world_.clock;
   std::vector<instruments::MagSample> out;
   out.reserve(n);
+  // The deadline restarts at every reading, as on the real link.
+  double last_s = clock.now_s();
   const auto silent = [&] {
-    clock.sleep_for(timeout_s);
+    clock.sleep_until(last_s + timeout_s);
     return instruments::InstrumentError(kMagName, "read",
                                         "no reading within " + format_s(timeout_s) + " s");
   };
-  for (std::size_t k = 0; k < n; ++k) {
-    if (!streaming_ || !world_.sensor.powered() || world_.sensor.power_ups() != stream_power_up_) {
-      throw silent();
-    }
-    const auto at = [&](std::uint64_t i) { return stream_start_s_ + i / rate_sps_; };
+  const auto at = [&](std::uint64_t i) { return stream_start_s_ + i / rate_sps_; };
+  while (out.size() < n) {
+    world_.apply_due_faults();
+    if (!streaming_ || world_.sensor.power_ups() != stream_power_up_) throw silent();
     // Readings nobody waited for are gone (no buffering between calls): skip to the first
     // one at or after now.
     const double now = clock.now_s();
@@ -199,10 +208,13 @@ std::vector<instruments::MagSample> SimMagnetometer::read(std::size_t n, double 
           static_cast<std::uint64_t>(std::ceil((now - stream_start_s_) * rate_sps_ - 1e-9));
     }
     const double t = at(next_index_);
-    if (t - now > timeout_s) throw silent();
+    if (t - last_s > timeout_s) throw silent();
     clock.sleep_until(t);
-    const SensorReading r = world_.sensor.sample(t);
     ++next_index_;
+    // A fault due by now (an unplug, a silence) takes this reading already.
+    world_.apply_due_faults();
+    if (!world_.sensor.powered() || world_.sensor.silent()) continue;  // nothing sent at t
+    const SensorReading r = world_.sensor.sample(t);
     ++counters_.frames;
     instruments::MagSample m;
     m.t_s = t;
@@ -210,6 +222,7 @@ std::vector<instruments::MagSample> SimMagnetometer::read(std::size_t n, double 
     m.raw = r.counts;
     m.valid = r.valid;
     out.push_back(m);
+    last_s = t;
   }
   return out;
 }
@@ -222,8 +235,14 @@ instruments::MagnetometerCounters SimMagnetometer::counters() const { return cou
 
 SimPowerSwitch::SimPowerSwitch(SimWorld& world) : world_(world) {}
 
-void SimPowerSwitch::set_power(bool on) { world_.coil.set_dut_power(on); }
+void SimPowerSwitch::set_power(bool on) {
+  world_.apply_due_faults();
+  world_.coil.set_dut_power(on);
+}
 
-bool SimPowerSwitch::power() { return world_.coil.dut_power(); }
+bool SimPowerSwitch::power() {
+  world_.apply_due_faults();
+  return world_.coil.dut_power();
+}
 
 }  // namespace hb::sim

@@ -19,10 +19,12 @@
 // - Powered off (SensorModel::powered() false): input is discarded, nothing is sent. After
 //   power-up the stream is stopped and the model has restored factory settings.
 #include <atomic>
+#include <functional>
 #include <memory>
 #include <string>
 
 #include "hb/instruments/clock.hpp"
+#include "hb/sim/faults.hpp"
 #include "hb/sim/sensor_model.hpp"
 
 namespace hb::hmr2300 {
@@ -48,6 +50,26 @@ class Hmr2300PtySim {
   void inject_garbage(std::string bytes);
   void set_silent(bool silent);
   void flip_next_byte();
+
+  // Scheduled faults (sim/faults.hpp), looked at every turn of the serving loop (at most
+  // 10 ms apart, and before every streamed frame), on this simulator's clock; at_request ones
+  // once the Modbus server sharing the schedule has counted that request. Applied here:
+  // - sensor_silent, sensor_stuck: on the SensorModel (SensorModel::set_silent/set_stuck), so
+  //   a silent sensor sends nothing and ignores commands; a stuck one repeats its last
+  //   reading exactly. Both end after for_s, if given.
+  // - sensor_garbage: `bytes` sent once, between frames.
+  // - sensor_truncated: each of the next `count` frames (streamed or polled) is cut to its
+  //   first half. ASCII keeps the CR, so each is one bad frame; binary loses the CR too, so
+  //   the parser loses sync, counts one bad frame per run of cut frames and resynchronises
+  //   on the next whole frame.
+  // - sensor_flip_bytes: in each of the next `count` frames one byte the parser checks gets
+  //   its high bit flipped (ASCII: byte 0, the sign: each is a bad frame; binary: byte 6, the
+  //   CR: one bad frame per run). A flipped binary data byte could pass unseen: the format
+  //   has no checksum.
+  // - sensor_unplug: `dut_power(false)`, which should be the controller's relay
+  //   (world.coil.set_dut_power) so its coil 0 shows it; without it, the sensor's own power.
+  void set_fault_schedule(std::shared_ptr<sim::FaultSchedule> schedule,
+                          std::function<void(bool on)> dut_power = {});
 
  private:
   struct State;

@@ -20,7 +20,9 @@
 #include <memory>
 #include <string>
 
+#include "hb/instruments/clock.hpp"
 #include "hb/sim/coil_system.hpp"
+#include "hb/sim/faults.hpp"
 
 namespace hb::modbus {
 
@@ -50,6 +52,23 @@ class ModbusSimServer {
   // true: closes the listening socket, so connects are refused (existing clients stay;
   // drop_connections() ends them). false: listens again on the same port. Returns once done.
   void refuse_connections(bool refuse);
+
+  // Scheduled faults (sim/faults.hpp). From now on every request received is counted on the
+  // schedule (request 1 is the first one after this call), and this server applies:
+  // - per request: drop_connection (the client's socket is closed instead of a reply; the
+  //   request is not carried out), modbus_exception (that exception instead of the answer;
+  //   not carried out), late_reply (the reply, after delay_ms; the single-threaded loop makes
+  //   every client wait). Several on one request: drop, else exception; a delay adds to both.
+  // - refuse_connections: the listener and every client are closed; with for_s it listens
+  //   again afterwards. Independent of refuse_connections(bool) above: either one refuses.
+  // - the coil device faults (latch_fault, interlock_open, stop_server_heartbeat,
+  //   sensor_unplug) through the CoilSystem.
+  // at_request faults act just before that request is handled; at_s ones on time, traffic or
+  // not (the loop wakes for them) on `clock`, which must be the schedule's time line and
+  // readable from the server thread (the real clock). The schedule may be shared with the
+  // pty sensor and the world: each edge is applied once by whoever takes it first.
+  void set_fault_schedule(std::shared_ptr<sim::FaultSchedule> schedule,
+                          const instruments::Clock& clock);
 
   std::uint64_t requests() const;  // requests received since construction
   std::size_t clients() const;     // connections open now

@@ -1,7 +1,10 @@
 #pragma once
 // The "sim" object of the bench configuration file (spec/simulation.md, issue 2 §8):
 // {"seed": N, "sensor": {serial, B0_nT[3], b_ij_nT[3][3] | b_nT[3], A[3][3], noise_nT,
-//  session_sigma_nT, quantize}, "coil": {tau_s, noise_nT}}. Missing keys keep the defaults.
+//  session_sigma_nT, quantize}, "coil": {tau_s, noise_nT}, "faults": [{"fault": NAME,
+//  "at_request": N | "at_s": T, "count", "for_s", "bits", "delay_ms", "code", "bytes"}]}
+// (faults.hpp says what each fault does and which keys it takes). Missing keys keep the
+// defaults.
 #include <stdexcept>
 #include <string>
 

@@ -10,9 +10,11 @@
 #include <optional>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "hb/instruments/clock.hpp"
 #include "hb/instruments/types.hpp"
+#include "hb/sim/faults.hpp"
 
 namespace hb::sim {
 
@@ -55,6 +57,7 @@ struct SimConfig {
   std::uint64_t seed = 1;
   SensorTruth sensor;
   CoilParams coil;
+  std::vector<FaultSpec> faults;  // scheduled fault injection (faults.hpp)
 };
 
 }  // namespace hb::sim

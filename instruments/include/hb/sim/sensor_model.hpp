@@ -5,11 +5,14 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <string>
 
 #include "hb/sim/coil_system.hpp"
+#include "hb/sim/faults.hpp"
 #include "hb/sim/physics.hpp"
 
 namespace hb::sim {
@@ -64,6 +67,16 @@ class SensorModel {
   const SensorTruth& truth() const { return truth_; }
   Vec3 session_offset_nT() const;  // the current δ_session (for tests)
 
+  // --- faults (faults.hpp); both outlast a power cycle, as a hardware fault would ---
+  // Silent: the sensor sends nothing and ignores commands, but keeps its state. The model
+  // only holds the flag; the link (pty server, SimMagnetometer) honours it.
+  void set_silent(bool silent);
+  bool silent() const;
+  // Stuck: every reading repeats the counts and field of the last one produced (the first
+  // is taken fresh if there was none), marked valid.
+  void set_stuck(bool stuck);
+  bool stuck() const;
+
  private:
   SensorTruth truth_;
   std::function<Vec3(double)> field_at_;
@@ -75,11 +88,26 @@ class SensorModel {
   SensorSettings settings_;
   Vec3 delta_session_nT_{};
   int invalid_left_ = kInvalidAfterPulse;
+  bool silent_ = false;
+  bool stuck_ = false;
+  std::optional<SensorReading> last_;
 };
+
+// The device side of fault edges (faults.hpp), shared by every consumer of a schedule.
+// Coil: latch_fault, interlock_open, stop_server_heartbeat, and sensor_unplug (the DUT relay
+// opens, so the controller's coil 0 shows it). Sensor: sensor_silent, sensor_stuck.
+inline constexpr std::array kCoilDeviceFaults{FaultKind::latch_fault, FaultKind::interlock_open,
+                                              FaultKind::stop_server_heartbeat,
+                                              FaultKind::sensor_unplug};
+inline constexpr std::array kSensorDeviceFaults{FaultKind::sensor_silent, FaultKind::sensor_stuck};
+// Each returns false (and does nothing) for a kind that is not its own.
+bool apply_coil_fault(CoilSystem& coil, const FaultEvent& event);
+bool apply_sensor_fault(SensorModel& sensor, const FaultEvent& event);
 
 // Builds the in-process world: one clock, one coil system, one sensor wired to its field (with
 // the residual noise) and to the controller's DUT relay. The coil draws from `seed`, the
 // sensor from `seed ^ kSensorSeedSalt`, so the two streams are distinct but reproducible.
+// `faults` is the schedule of config.faults, shared with the servers of `bench sim`.
 struct SimWorld {
   static constexpr std::uint64_t kSensorSeedSalt = 0x9E3779B97F4A7C15ull;
   SimWorld(const SimConfig& config, instruments::Clock& clock);
@@ -88,6 +116,14 @@ struct SimWorld {
   instruments::Clock& clock;
   CoilSystem coil;
   SensorModel sensor;
+  std::shared_ptr<FaultSchedule> faults;
+
+  // Applies the coil and sensor device faults due at clock.now_s(). The in-process adapters
+  // call it at the start of every call and at every reading's time, so on the virtual clock
+  // a fault fires at the first adapter call (or reading) at or after its at_s. No Modbus
+  // requests exist in process, so at_request faults fire here only if a server counts
+  // requests on the same schedule.
+  void apply_due_faults();
 };
 
 }  // namespace hb::sim

@@ -1,6 +1,8 @@
 #pragma once
 // In-process simulated instruments: thin views of one SimWorld implementing the instrument
-// interfaces, for the default bench on a virtual clock (and for tests).
+// interfaces, for the default bench on a virtual clock (and for tests). Every call first
+// applies the world's device faults that are due (SimWorld::apply_due_faults), so a schedule's
+// at_s faults reach the in-process bench on the virtual clock.
 #include <memory>
 #include <string>
 
@@ -35,7 +37,8 @@ class SimCoilController final : public instruments::CoilController {
 
 // Samples at the sensor's rate on the world's clock: read(n) sleeps until each reading's
 // time. A powered-off sensor is silent, and so is one that restarted (power-up leaves it
-// polled): read() then waits `timeout_s` and throws. Readings are not buffered between
+// polled), and so is a sensor_silent one (readings at its silent times are never sent):
+// read() throws once `timeout_s` passes without a reading. Readings are not buffered between
 // read() calls: read() returns the readings produced from the call on, on the stream's
 // time grid (start + k / rate).
 class SimMagnetometer final : public instruments::Magnetometer {
