@@ -2,7 +2,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <csignal>
 #include <cstdlib>
 #include <iostream>
 
@@ -17,33 +16,12 @@
 #include "hb/sequencer/recipe.hpp"
 #include "hb/sequencer/run.hpp"
 #include "recorder.hpp"
-#include "report.hpp"
+#include "run_session.hpp"
 #include "util.hpp"
 
 namespace hb::bench {
 
 namespace {
-
-std::atomic<bool> g_stop{false};
-std::atomic<int> g_signals{0};
-
-// A first Ctrl-C asks for a safe stop; later ones only say it is under way: the safe state is
-// never skipped (issue 4 §1).
-extern "C" void on_signal(int) {
-  g_stop.store(true);
-  if (g_signals.fetch_add(1) > 0) {
-    static const char msg[] = "\nbench: stopping safely (field to zero, output off)...\n";
-    [[maybe_unused]] auto n = write(2, msg, sizeof msg - 1);
-  }
-}
-
-void install_signal_handlers() {
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-}
 
 sequencer::Plan load_plan(const std::string& path) {
   try {
@@ -51,45 +29,6 @@ sequencer::Plan load_plan(const std::string& path) {
   } catch (const sequencer::RecipeError& e) {
     throw UsageError(e.what());
   }
-}
-
-std::vector<std::string> analysis_models(const sequencer::Plan& plan) {
-  std::vector<std::string> models{plan.analysis.model};
-  for (const auto& m : plan.analysis.compare)
-    if (m != plan.analysis.model) models.push_back(m);
-  return models;
-}
-
-std::string now_iso() { return instruments::make_real_clock()->wall_time_iso(0.0); }
-
-// Writes <dir>/<serial>/run-<id>.{md,json}; returns the Markdown path.
-std::string write_reports(const nlohmann::json& doc, const std::string& dir) {
-  const std::string base = dir + "/" + safe_file_name(doc.at("serial").get<std::string>()) +
-                           "/run-" + std::to_string(doc.at("run").at("id").get<int64_t>());
-  write_file_text(base + ".json", doc.dump(2) + "\n");
-  write_file_text(base + ".md", report_markdown(doc));
-  return base + ".md";
-}
-
-int analyse_and_report(db::Store& store, int64_t run_id, const std::vector<std::string>& models,
-                       const std::string& report_dir) {
-  std::vector<ModelOutcome> outcomes;
-  try {
-    outcomes = analyse_run(store, run_id, models, now_iso());
-  } catch (const calib::CalibError& e) {
-    std::cerr << "bench: run " << run_id << ": the fit failed: " << e.what() << "\n";
-    store.add_event(run_id, "fit_failed", e.what(), now_iso());
-    return kValidationFailed;
-  }
-  const auto& primary = outcomes.front();
-  std::cout << validation_table_text(primary.document);
-  if (!report_dir.empty()) {
-    const auto path = write_reports(primary.document, report_dir);
-    std::cout << "\nReport for " << primary.document.at("serial").get<std::string>() << ": " << path
-              << "\n";
-  }
-  if (!primary.validated) return kPassed;
-  return primary.passed ? kPassed : kValidationFailed;
 }
 
 }  // namespace
@@ -140,6 +79,10 @@ int cmd_run(const RunArgs& a) {
     throw UsageError(a.recipe +
                      ": the recipe power-cycles the sensor, but the DUT power switch is 'none'");
 
+  check_sim_speed(a.sim_speed, config.all_simulated());
+
+  // Before anything can move: a Ctrl-C from here on ends in the safe state, not in death.
+  install_stop_handlers();
   auto store = db::Store::open(a.db);
   BenchInstruments bench;
   instruments::Identity coil_id, mag_id;
@@ -170,41 +113,16 @@ int cmd_run(const RunArgs& a) {
   if (config.all_simulated()) r.seed = config.sim.seed;
   r.started_at = bench.clock->wall_time_iso(bench.clock->now_s());
   r.owner_pid = static_cast<int64_t>(getpid());
-  const int64_t run_id = store.create_run(r);
-  store.insert_planned_steps(run_id, to_step_records(plan));
+  auto started = store.start_run(r, to_step_records(plan));
 
-  ProgressDisplay display(stderr, a.quiet);
-  display.note(fmt::format("run {} ({}): recipe '{}', sensor {} {}, {} steps, ~{} of lab time",
-                           run_id, r.uuid, plan.recipe_name, mag_id.model, r.dut_serial,
-                           plan.steps.size(), format_duration(plan.estimated_lab_time_s())));
-  Recorder recorder(store, run_id, *bench.clock, display);
-  install_signal_handlers();
-  sequencer::RunOptions options;
-  options.assume_yes = a.yes;
-  options.stop_requested = &g_stop;
-  options.ask = [&](const std::string& message) {
-    display.note("operator: " + message + " [Enter to continue, q to abort]");
-    std::string line;
-    if (!std::getline(std::cin, line)) return false;
-    return line != "q" && line != "Q";
-  };
-  const sequencer::Bench instruments{*bench.coil, *bench.magnetometer, bench.power.get(),
-                                     *bench.clock};
-  const auto result = sequencer::run_plan(plan, instruments, recorder, options);
-  display.finish();
-  const std::string ended = bench.clock->wall_time_iso(bench.clock->now_s());
-  store.finish_run(run_id, to_string(result.outcome), result.reason, ended);
-
-  if (result.outcome != sequencer::RunOutcome::completed) {
-    std::cerr << fmt::format("bench: run {} {}: {}\n", run_id, to_string(result.outcome),
-                             result.reason);
-    std::cerr << fmt::format("bench: {} steps completed; every sample recorded is kept in {}\n",
-                             result.steps_completed, a.db);
-    return kFault;
-  }
-  std::cout << fmt::format("run {} completed: {} valid samples stored in {}\n\n", run_id,
-                           store.count_samples(run_id, true), a.db);
-  return analyse_and_report(store, run_id, analysis_models(plan), a.report_dir);
+  std::cerr << fmt::format("run {} ({}): recipe '{}', sensor {} {}, {} steps, ~{} of lab time\n",
+                           started.id, r.uuid, plan.recipe_name, mag_id.model, r.dut_serial,
+                           plan.steps.size(), format_duration(plan.estimated_lab_time_s()));
+  Execution e{store, started.id, started.lease, plan, bench, a.db, a.report_dir};
+  e.yes = a.yes;
+  e.quiet = a.quiet;
+  e.sim_speed = a.sim_speed;
+  return execute(e);
 }
 
 int cmd_fit(const std::string& db_path, long long run, const std::vector<std::string>& models) {

@@ -17,8 +17,21 @@ struct RunArgs {
   std::string report_dir = "reports";
   bool yes = false;
   bool quiet = false;
+  double sim_speed = 0.0;  // hidden --sim-speed: pace the simulated bench (Recorder)
 };
 int cmd_run(const RunArgs& a);
+
+struct ResumeArgs {
+  long long run = 0;
+  std::string db;
+  std::optional<std::string> config;  // instead of the stored configuration
+  std::string report_dir = "reports";
+  bool yes = false;
+  bool quiet = false;
+  double sim_speed = 0.0;
+};
+// Continues an interrupted run (product.md "Runs and storage"); exit 2 for any other run.
+int cmd_resume(const ResumeArgs& a);
 int cmd_check(const std::string& recipe);
 int cmd_runs(const std::string& db, const std::optional<std::string>& serial);
 int cmd_show(const std::string& db, long long run);

@@ -5,6 +5,7 @@
 
 #include "commands.hpp"
 #include "errors.hpp"
+#include "run_session.hpp"
 
 int main(int argc, char** argv) {
   using namespace hb::bench;
@@ -28,6 +29,22 @@ int main(int argc, char** argv) {
   c_run->add_option("--report-dir", run.report_dir, "Folder for the reports (default ./reports)");
   c_run->add_flag("--yes", run.yes, "Answer recipe prompts (unattended runs)");
   c_run->add_flag("--quiet", run.quiet, "No progress display");
+  // Hidden, for tests: lab seconds per real second of the simulated bench (see Recorder).
+  c_run->add_option("--sim-speed", run.sim_speed)->group("");
+
+  ResumeArgs resume;
+  auto* c_resume = app.add_subcommand(
+      "resume", "Continue an interrupted run on its stored recipe and configuration");
+  c_resume->add_option("run", resume.run, "Run id (an interrupted run)")->required();
+  c_resume->add_option("--db", resume.db, "SQLite database (default $BENCH_DB or ./bench.db)");
+  c_resume->add_option("--config", resume.config,
+                       "Bench configuration to use instead of the stored one (the instruments "
+                       "must identify as the run's)");
+  c_resume->add_option("--report-dir", resume.report_dir,
+                       "Folder for the reports (default ./reports)");
+  c_resume->add_flag("--yes", resume.yes, "Answer recipe prompts (unattended runs)");
+  c_resume->add_flag("--quiet", resume.quiet, "No progress display");
+  c_resume->add_option("--sim-speed", resume.sim_speed)->group("");
 
   std::string check_recipe;
   auto* c_check =
@@ -51,7 +68,8 @@ int main(int argc, char** argv) {
   auto* o_serial = c_report->add_option("--serial", rep.serial, "DUT serial");
   auto* o_run = c_report->add_option("--run", rep.run, "Run id");
   o_serial->excludes(o_run);
-  c_report->add_option("--format", rep.format, "md | html | json")->check(CLI::IsMember({"json", "md", "html"}));
+  c_report->add_option("--format", rep.format, "md | html | json")
+      ->check(CLI::IsMember({"json", "md", "html"}));
   c_report->add_option("--out", rep.out, "Output file (default stdout)");
   c_report->add_option("--model", rep.model, "Model (default: the run's primary model)");
   c_report->add_option("--db", rep.db, "SQLite database");
@@ -99,25 +117,43 @@ int main(int argc, char** argv) {
 
   try {
     if (db.empty()) db = default_db_path();
+    // Every command that opens a database first finds the runs whose process died.
     if (*c_run) {
       if (run.db.empty()) run.db = default_db_path();
+      notice_dead_runs(run.db);
       return cmd_run(run);
     }
+    if (*c_resume) {
+      if (resume.db.empty()) resume.db = default_db_path();
+      notice_dead_runs(resume.db);
+      return cmd_resume(resume);
+    }
     if (*c_check) return cmd_check(check_recipe);
-    if (*c_runs) return cmd_runs(db, serial);
-    if (*c_show) return cmd_show(db, show_run);
+    if (*c_runs) {
+      notice_dead_runs(db);
+      return cmd_runs(db, serial);
+    }
+    if (*c_show) {
+      notice_dead_runs(db);
+      return cmd_show(db, show_run);
+    }
     if (*c_report) {
       if (rep.db.empty()) rep.db = default_db_path();
       if (!rep.serial && !rep.run) throw UsageError("report: give --serial SN or --run RUN");
+      notice_dead_runs(rep.db);
       return cmd_report(rep);
     }
     if (*c_correct) {
       if (cor.db.empty()) cor.db = default_db_path();
       if (!cor.calibration && !cor.serial)
         throw UsageError("correct: give --calibration FILE or --serial SN");
+      if (cor.serial) notice_dead_runs(cor.db);
       return cmd_correct(cor);
     }
-    if (*c_fit) return cmd_fit(db, fit_run, fit_models);
+    if (*c_fit) {
+      notice_dead_runs(db);
+      return cmd_fit(db, fit_run, fit_models);
+    }
     if (*c_sim) return cmd_sim(sim);
   } catch (const UsageError& e) {
     std::fprintf(stderr, "bench: %s\n", e.what());

@@ -1,16 +1,33 @@
 #include "recorder.hpp"
 
+#include <thread>
+
 namespace hb::bench {
 
 namespace {
-// On a real clock a long dwell (a 2-minute zero-field session) is committed in pieces too,
-// so a crash loses seconds, not the session's data; the step still counts only when complete.
+// A long dwell (a 2-minute zero-field session) is committed in pieces too, so a crash loses
+// seconds of lab time, not the session's data; the step still counts only when complete.
+// Lab time on either clock: a simulated run stores what a real one would, so the kill tests
+// meet the same partly stored steps a crash of a real run leaves.
 constexpr double kFlushInterval_s = 2.0;
 }  // namespace
 
 Recorder::Recorder(db::Store& store, int64_t run_id, instruments::Clock& clock,
-                   ProgressDisplay& display)
-    : store_(store), run_id_(run_id), clock_(clock), display_(display) {}
+                   ProgressDisplay& display, double pace_lab_s_per_s)
+    : store_(store),
+      run_id_(run_id),
+      clock_(clock),
+      display_(display),
+      pace_(clock.is_virtual() ? pace_lab_s_per_s : 0.0),
+      lab_start_s_(clock.now_s()),
+      real_start_(std::chrono::steady_clock::now()) {}
+
+void Recorder::pace() const {
+  if (pace_ <= 0.0) return;
+  const double lab_s = clock_.now_s() - lab_start_s_;
+  std::this_thread::sleep_until(real_start_ + std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                                  std::chrono::duration<double>(lab_s / pace_)));
+}
 
 std::string Recorder::now() const { return clock_.wall_time_iso(clock_.now_s()); }
 
@@ -21,6 +38,7 @@ void Recorder::step_started(const sequencer::PlannedStep& step,
   store_.start_step(run_id_, static_cast<int>(step.index), readback_nT, now());
   step_open_ = true;
   last_flush_s_ = clock_.now_s();
+  pace();
 }
 
 void Recorder::samples(const sequencer::PlannedStep& step,
@@ -34,8 +52,8 @@ void Recorder::samples(const sequencer::PlannedStep& step,
     r.valid = m.valid;
     pending_.push_back(r);
   }
-  if (!clock_.is_virtual() && clock_.now_s() - last_flush_s_ >= kFlushInterval_s)
-    flush(static_cast<int>(step.index));
+  if (clock_.now_s() - last_flush_s_ >= kFlushInterval_s) flush(static_cast<int>(step.index));
+  pace();
 }
 
 void Recorder::flush(int idx) {
@@ -50,6 +68,7 @@ void Recorder::step_completed(const sequencer::PlannedStep& step,
   store_.complete_step(run_id_, static_cast<int>(step.index), pending_, readback_nT, now());
   pending_.clear();
   step_open_ = false;
+  pace();
 }
 
 void Recorder::step_failed(const sequencer::PlannedStep& step, const std::string& reason) {

@@ -2,13 +2,17 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <bit>
+#include <cctype>
 #include <cmath>
+#include <filesystem>
 #include <initializer_list>
 #include <string_view>
 #include <unordered_map>
 #include <utility>
 
+#include "lease_lock.hpp"
 #include "schema.hpp"
 #include "sqlite.hpp"
 
@@ -159,6 +163,9 @@ ValidationRecord read_validation(const Statement& s) {
 
 struct Store::Impl {
   sqlite3* db = nullptr;
+  // Canonical, so every process names a run's lease file the same however it named the
+  // database (a relative path, a symlink).
+  std::string path;
   // Keyed by the SQL literal: each statement is prepared once per connection and reused.
   std::unordered_map<std::string_view, Statement> cache;
 
@@ -234,6 +241,64 @@ struct Store::Impl {
     Use q(stmt(op, "INSERT INTO events (run_id, at, kind, message) VALUES (?, ?, ?, ?)"), op);
     q->bind(run_id).bind(at).bind(kind).bind(message).run();
   }
+
+  int64_t insert_run(const char* op, const RunRecord& run) {
+    Use q(stmt(op,
+               "INSERT INTO runs (uuid, recipe_name, recipe_text, recipe_sha256, config_json, "
+               "coil_model, coil_serial, coil_firmware, mag_model, mag_serial, mag_firmware, "
+               "dut_serial, operator, software_version, seed, started_at, status, owner_pid, "
+               "lease_until) "
+               "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 'running', ?, ?)"),
+          op);
+    q->bind(run.uuid).bind(run.recipe_name).bind(run.recipe_text).bind(run.recipe_sha256);
+    q->bind(run.config_json).bind(run.coil_model).bind(run.coil_serial).bind(run.coil_firmware);
+    q->bind(run.mag_model).bind(run.mag_serial).bind(run.mag_firmware).bind(run.dut_serial);
+    q->bind(run.operator_name).bind(run.software_version);
+    if (run.seed) {
+      q->bind(std::bit_cast<int64_t>(*run.seed));
+    } else {
+      q->bind(std::nullopt);
+    }
+    q->bind(run.started_at).bind(run.owner_pid).bind(run.lease_until).run();
+    return sqlite3_last_insert_rowid(db);
+  }
+
+  void insert_steps(const char* op, int64_t run_id, const std::vector<StepRecord>& steps) {
+    Use q(stmt(op,
+               "INSERT INTO steps (run_id, idx, kind, role, label, source, field_x_nT, "
+               "field_y_nT, field_z_nT, settle_s, samples_planned, tolerance_nT, session, "
+               "limit_per_axis_nT, status) "
+               "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 'pending')"),
+          op);
+    for (const StepRecord& s : steps) {
+      q->bind(run_id).bind(s.idx).bind(s.kind).bind(s.role).bind(s.label).bind(s.source);
+      q->bind(s.field_nT).bind(s.settle_s).bind(s.samples_planned).bind(s.tolerance_nT);
+      q->bind(s.session).bind(s.limit_per_axis_nT).run();
+      q->reset();
+    }
+  }
+
+  std::optional<std::string> run_status(const char* op, int64_t run_id) {
+    Use q(stmt(op, "SELECT status FROM runs WHERE id = ?"), op);
+    q->bind(run_id);
+    if (!q->step()) return std::nullopt;
+    return Row(*q).text();
+  }
+
+  void reset_step_row(const char* op, int64_t step_id) {
+    {
+      Use del(stmt(op, "DELETE FROM samples WHERE step_id = ?"), op);
+      del->bind(step_id).run();
+    }
+    Use q(stmt(op,
+               "UPDATE steps SET status = 'pending', started_at = NULL, ended_at = NULL, "
+               "readback_start_x_nT = NULL, readback_start_y_nT = NULL, "
+               "readback_start_z_nT = NULL, readback_end_x_nT = NULL, "
+               "readback_end_y_nT = NULL, readback_end_z_nT = NULL, "
+               "n_valid = 0, n_invalid = 0 WHERE id = ?"),
+          op);
+    q->bind(step_id).run();
+  }
 };
 
 Store::Store(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -272,6 +337,9 @@ Store Store::open(const std::string& path) {
     // the last transactions on a power loss, and never corrupts the file.
     detail::exec(impl->db, op, "PRAGMA synchronous = NORMAL");
     detail::migrate(impl->db);
+    std::error_code ec;
+    const auto canonical = std::filesystem::canonical(path, ec);
+    impl->path = ec ? path : canonical.string();
   } catch (const DbError& e) {
     throw DbError(e.operation(), path + ": " + e.detail(), e.code());
   }
@@ -280,27 +348,7 @@ Store Store::open(const std::string& path) {
 
 int Store::schema_version() { return detail::file_version(impl_->db, "schema_version"); }
 
-int64_t Store::create_run(const RunRecord& run) {
-  constexpr const char* op = "create_run";
-  Use q(impl_->stmt(op,
-                    "INSERT INTO runs (uuid, recipe_name, recipe_text, recipe_sha256, config_json, "
-                    "coil_model, coil_serial, coil_firmware, mag_model, mag_serial, mag_firmware, "
-                    "dut_serial, operator, software_version, seed, started_at, status, owner_pid, "
-                    "lease_until) "
-                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 'running', ?, ?)"),
-        op);
-  q->bind(run.uuid).bind(run.recipe_name).bind(run.recipe_text).bind(run.recipe_sha256);
-  q->bind(run.config_json).bind(run.coil_model).bind(run.coil_serial).bind(run.coil_firmware);
-  q->bind(run.mag_model).bind(run.mag_serial).bind(run.mag_firmware).bind(run.dut_serial);
-  q->bind(run.operator_name).bind(run.software_version);
-  if (run.seed) {
-    q->bind(std::bit_cast<int64_t>(*run.seed));
-  } else {
-    q->bind(std::nullopt);
-  }
-  q->bind(run.started_at).bind(run.owner_pid).bind(run.lease_until).run();
-  return sqlite3_last_insert_rowid(impl_->db);
-}
+int64_t Store::create_run(const RunRecord& run) { return impl_->insert_run("create_run", run); }
 
 void Store::finish_run(int64_t run_id, const std::string& status, const std::string& reason,
                        const std::string& ended_at) {
@@ -327,20 +375,7 @@ void Store::add_event(int64_t run_id, const std::string& kind, const std::string
 void Store::insert_planned_steps(int64_t run_id, const std::vector<StepRecord>& steps) {
   constexpr const char* op = "insert_planned_steps";
   Transaction tx(impl_->db, op);
-  {
-    Use q(impl_->stmt(op,
-                      "INSERT INTO steps (run_id, idx, kind, role, label, source, field_x_nT, "
-                      "field_y_nT, field_z_nT, settle_s, samples_planned, tolerance_nT, session, "
-                      "limit_per_axis_nT, status) "
-                      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 'pending')"),
-          op);
-    for (const StepRecord& s : steps) {
-      q->bind(run_id).bind(s.idx).bind(s.kind).bind(s.role).bind(s.label).bind(s.source);
-      q->bind(s.field_nT).bind(s.settle_s).bind(s.samples_planned).bind(s.tolerance_nT);
-      q->bind(s.session).bind(s.limit_per_axis_nT).run();
-      q->reset();
-    }
-  }
+  impl_->insert_steps(op, run_id, steps);
   tx.commit();
 }
 
@@ -392,21 +427,107 @@ void Store::reset_step(int64_t run_id, int idx) {
   constexpr const char* op = "reset_step";
   Transaction tx(impl_->db, op);
   const auto step = impl_->find_step(op, run_id, idx);
-  {
-    Use del(impl_->stmt(op, "DELETE FROM samples WHERE step_id = ?"), op);
-    del->bind(step.id).run();
+  impl_->reset_step_row(op, step.id);
+  tx.commit();
+}
+
+std::string Store::lease_file(const std::string& uuid) const {
+  // The uuid becomes part of a file name: nothing that could leave the folder.
+  const bool plain = !uuid.empty() && std::all_of(uuid.begin(), uuid.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_';
+  });
+  if (!plain) throw DbError("lease_file", "run uuid '" + uuid + "' is not a plain name");
+  return impl_->path + ".run-" + uuid + ".lock";
+}
+
+Store::StartedRun Store::start_run(const RunRecord& run, const std::vector<StepRecord>& steps) {
+  constexpr const char* op = "start_run";
+  auto attempt = detail::try_lock(lease_file(run.uuid), true, op);
+  if (attempt.outcome != detail::LockAttempt::Outcome::taken)
+    throw DbError(op, "the lease of run " + run.uuid + " is held by another process");
+  StartedRun started{0, RunLease(attempt.fd, lease_file(run.uuid))};
+  try {
+    Transaction tx(impl_->db, op);
+    started.id = impl_->insert_run(op, run);
+    impl_->insert_steps(op, started.id, steps);
+    tx.commit();
+  } catch (...) {
+    started.lease.release_and_remove();
+    throw;
   }
+  return started;
+}
+
+std::vector<RunRecord> Store::interrupt_dead_runs(const std::string& at) {
+  constexpr const char* op = "interrupt_dead_runs";
+  std::vector<RunRecord> running;
+  {
+    Use q(impl_->stmt(op, "SELECT " HB_RUN_COLUMNS " FROM runs WHERE status = 'running'"), op);
+    while (q->step()) running.push_back(read_run(*q));
+  }
+  std::vector<int64_t> interrupted;
+  for (const RunRecord& r : running) {
+    auto attempt = detail::try_lock(lease_file(r.uuid), false, op);
+    if (attempt.outcome == detail::LockAttempt::Outcome::held_elsewhere) continue;  // alive
+    std::optional<RunLease> lease;
+    if (attempt.outcome == detail::LockAttempt::Outcome::taken)
+      lease.emplace(RunLease(attempt.fd, lease_file(r.uuid)));
+    Transaction tx(impl_->db, op);
+    // Read again under the write lock: the owner may have finished since the list was read.
+    if (impl_->run_status(op, r.id) != "running") continue;
+    const std::string reason =
+        "process died" + (r.owner_pid ? " (pid " + std::to_string(*r.owner_pid) + ")" : "");
+    {
+      Use q(impl_->stmt(op,
+                        "UPDATE runs SET status = 'interrupted', reason = ?, ended_at = ? "
+                        "WHERE id = ?"),
+            op);
+      q->bind(reason).bind(at).bind(r.id).run();
+    }
+    impl_->insert_event(op, r.id, "interrupted", reason, at);
+    // Inside the transaction: a resume, which takes the lease in its own transaction, can
+    // never meet the old file.
+    if (lease) lease->release_and_remove();
+    tx.commit();
+    interrupted.push_back(r.id);
+  }
+  std::vector<RunRecord> out;
+  for (int64_t id : interrupted)
+    if (auto r = run(id)) out.push_back(std::move(*r));
+  return out;
+}
+
+RunLease Store::resume_run(int64_t run_id, int64_t owner_pid, int redo_from,
+                           const std::string& message, const std::string& at) {
+  constexpr const char* op = "resume_run";
+  Transaction tx(impl_->db, op);
+  const auto r = run(run_id);
+  if (!r) throw DbError(op, "there is no run " + std::to_string(run_id));
+  if (r->status != "interrupted")
+    throw DbError(op, "run " + std::to_string(run_id) + " is " + r->status + ", not interrupted");
+  auto attempt = detail::try_lock(lease_file(r->uuid), true, op);
+  if (attempt.outcome != detail::LockAttempt::Outcome::taken)
+    throw DbError(op, "the lease of run " + std::to_string(run_id) + " is held by another process");
+  RunLease lease(attempt.fd, lease_file(r->uuid));
   {
     Use q(impl_->stmt(op,
-                      "UPDATE steps SET status = 'pending', started_at = NULL, ended_at = NULL, "
-                      "readback_start_x_nT = NULL, readback_start_y_nT = NULL, "
-                      "readback_start_z_nT = NULL, readback_end_x_nT = NULL, "
-                      "readback_end_y_nT = NULL, readback_end_z_nT = NULL, "
-                      "n_valid = 0, n_invalid = 0 WHERE id = ?"),
+                      "UPDATE runs SET status = 'running', reason = NULL, ended_at = NULL, "
+                      "owner_pid = ? WHERE id = ?"),
           op);
-    q->bind(step.id).run();
+    q->bind(owner_pid).bind(run_id).run();
   }
+  std::vector<int64_t> redo;
+  {
+    Use q(impl_->stmt(op,
+                      "SELECT id FROM steps WHERE run_id = ? AND idx >= ? AND status <> 'pending'"),
+          op);
+    q->bind(run_id).bind(redo_from);
+    while (q->step()) redo.push_back(Row(*q).integer());
+  }
+  for (int64_t step_id : redo) impl_->reset_step_row(op, step_id);
+  impl_->insert_event(op, run_id, "resumed", message, at);
   tx.commit();
+  return lease;
 }
 
 int64_t Store::add_fit(const FitRecord& fit) {

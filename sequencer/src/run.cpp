@@ -4,6 +4,7 @@
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 namespace hb::sequencer {
 
@@ -52,6 +53,7 @@ class Runner {
     RunResult result;
     const PlannedStep* current = nullptr;
     try {
+      check_stop();  // a stop before anything moved
       prepare();
       for (std::size_t i = opt_.first_step; i < plan_.steps.size(); ++i) {
         current = &plan_.steps[i];
@@ -68,19 +70,30 @@ class Runner {
     } catch (const InstrumentError& e) {
       result.outcome = RunOutcome::failed;
       result.reason = e.what();
+    } catch (const std::exception& e) {
+      // Not an instrument's documented failure (a store error from the observer, a bug in a
+      // driver): the hardware is made safe all the same, and the cause is kept.
+      result.outcome = RunOutcome::failed;
+      result.reason = std::string("unexpected error: ") + e.what();
     }
-    if (current && result.outcome != RunOutcome::completed)
-      obs_.step_failed(*current, result.reason);
-    if (result.outcome != RunOutcome::completed)
-      obs_.event(to_string(result.outcome), result.reason);
-    safe_state();
+    result.retries = retries_;
+    // Safety before bookkeeping: the observer may be what failed.
+    const auto safe_notes = safe_state();
+    if (result.outcome != RunOutcome::completed) {
+      notify(result, [&] {
+        if (current) obs_.step_failed(*current, result.reason);
+      });
+      notify(result, [&] { obs_.event(to_string(result.outcome), result.reason); });
+    }
+    for (const auto& [kind, message] : safe_notes)
+      notify(result, [&] { obs_.event(kind, message); });
     if (result.outcome == RunOutcome::completed) {
       Progress p;
       p.step_index = plan_.steps.size();
       p.step_count = plan_.steps.size();
       p.label = "done";
       p.fraction = 1.0;
-      obs_.progress(p);
+      notify(result, [&] { obs_.progress(p); });
     }
     return result;
   }
@@ -186,7 +199,8 @@ class Runner {
       if (bench_.clock.now_s() >= give_up)
         throw Stop{RunOutcome::failed, "coil readback " + fmt_vec(readback) + " not within " +
                                            std::to_string(s.field_tolerance_nT) + " nT of " +
-                                           fmt_vec(s.field_nT) + " after settling"};
+                                           fmt_vec(s.field_nT) + " after settling" +
+                                           coil_trouble()};
       wait_for(0.1);
       readback = bench_.coil.read_field();
     }
@@ -196,11 +210,11 @@ class Runner {
     const double t_start = bench_.clock.now_s();
     std::size_t valid = 0;
     std::size_t invalid_streak = 0;
+    std::size_t step_retries = 0;
     const auto chunk = static_cast<std::size_t>(std::max(1.0, plan_.sensor.rate_hz));
     while (valid < s.samples) {
       check_stop();
-      auto batch =
-          bench_.magnetometer.read(std::min(chunk, s.samples - valid), opt_.read_timeout_s);
+      auto batch = read_with_retry(s, std::min(chunk, s.samples - valid), step_retries);
       std::vector<MagSample> kept;
       kept.reserve(batch.size());
       for (const auto& m : batch) {
@@ -210,6 +224,7 @@ class Runner {
           ++valid;
           invalid_streak = 0;
         } else if (++invalid_streak > opt_.max_invalid_streak) {
+          kept.push_back(m);  // the reading that ended the streak is evidence too
           obs_.samples(s, kept);
           throw Stop{RunOutcome::failed,
                      std::to_string(invalid_streak) + " invalid readings in a row from the sensor"};
@@ -218,11 +233,54 @@ class Runner {
       }
       if (!kept.empty()) obs_.samples(s, kept);
     }
+    // A zero-field dwell keeps its readback near zero even when the output dropped: the
+    // controller's own status says whether the field was held.
+    const auto status = bench_.coil.status();
+    if (status.any_fault || !status.output_on)
+      throw Stop{RunOutcome::failed,
+                 std::string(status.output_on ? "coil controller reported a fault"
+                                              : "coil controller dropped its output") +
+                     " during the dwell at " + fmt_vec(s.field_nT) + coil_trouble(status)};
     const auto readback_end = bench_.coil.read_field();
     if (!within(readback_end, s.field_nT, s.field_tolerance_nT))
       throw Stop{RunOutcome::failed, "coil readback drifted to " + fmt_vec(readback_end) +
-                                         " during the dwell at " + fmt_vec(s.field_nT)};
+                                         " during the dwell at " + fmt_vec(s.field_nT) +
+                                         coil_trouble()};
     obs_.step_completed(s, readback_end);
+  }
+
+  // "; latched faults: watchdog" when the controller reports any; empty otherwise (or when
+  // the status cannot be read, which the failure being reported already explains).
+  std::string coil_trouble(std::optional<instruments::CoilStatus> status = std::nullopt) {
+    try {
+      if (!status) status = bench_.coil.status();
+    } catch (const InstrumentError&) {
+      return "";
+    }
+    if (!status->any_fault) return "";
+    return "; latched faults: " + instruments::describe_faults(status->faults);
+  }
+
+  std::vector<MagSample> read_with_retry(const PlannedStep& s, std::size_t n,
+                                         std::size_t& step_retries) {
+    try {
+      return bench_.magnetometer.read(n, opt_.read_timeout_s);
+    } catch (const InstrumentError& first) {
+      if (step_retries >= opt_.max_read_retries_per_step || retries_ >= opt_.max_read_retries)
+        throw;
+      ++step_retries;
+      ++retries_;
+      obs_.event("retry", "step " + std::to_string(s.index) + ": " + first.what() +
+                              "; restarting the sensor stream (retry " + std::to_string(retries_) +
+                              " of at most " + std::to_string(opt_.max_read_retries) + ")");
+      try {
+        configure_sensor();
+        return bench_.magnetometer.read(n, opt_.read_timeout_s);
+      } catch (const InstrumentError& again) {
+        throw InstrumentError(first.instrument(), first.operation(),
+                              first.detail() + "; after restarting the stream: " + again.what());
+      }
+    }
   }
 
   void power_cycle(const PlannedStep& s) {
@@ -239,27 +297,59 @@ class Runner {
     obs_.step_completed(s, std::nullopt);
   }
 
+  // Tells the observer about the end; if that fails the run cannot be `completed` any more
+  // (what was stored is in doubt), and the reason says why.
+  template <typename F>
+  void notify(RunResult& result, F&& call) {
+    try {
+      call();
+    } catch (const std::exception& e) {
+      if (result.outcome == RunOutcome::completed) result.outcome = RunOutcome::failed;
+      result.reason += std::string(result.reason.empty() ? "" : "; ") +
+                       "recording the end of the run failed: " + e.what();
+    }
+  }
+
   // Every path ends here: zero field, output off, watchdog disarmed. Each action is tried on
-  // its own so one failing instrument does not keep the others from being made safe.
-  void safe_state() {
+  // its own so one failing instrument does not keep the others from being made safe. Returns
+  // the events to record (kind, message), the last one the state the controller reports.
+  std::vector<std::pair<std::string, std::string>> safe_state() {
+    std::vector<std::pair<std::string, std::string>> notes;
     auto attempt = [&](const char* what, auto&& action) {
       try {
         action();
       } catch (const std::exception& e) {
-        obs_.event("safe-state", std::string(what) + " failed: " + e.what());
+        notes.emplace_back("safe-state", std::string(what) + " failed: " + e.what());
       }
     };
     attempt("stop sensor stream", [&] { bench_.magnetometer.stop_stream(); });
+    std::optional<Vec3> ramped;
+    bool zeroed = false;
     attempt("zero field", [&] {
       bench_.coil.set_field({0.0, 0.0, 0.0});
-      // Let the controller ramp down before the output drops (bounded).
+      zeroed = true;
+      // Let the controller ramp down before the output drops (bounded): dropping the output
+      // of a coil at full current is what the ramp avoids.
       const double until = bench_.clock.now_s() + 5.0;
-      while (bench_.clock.now_s() < until &&
-             !within(bench_.coil.read_field(), {0.0, 0.0, 0.0}, 50.0))
+      ramped = bench_.coil.read_field();
+      while (bench_.clock.now_s() < until && !within(*ramped, {0.0, 0.0, 0.0}, 10.0)) {
         bench_.clock.sleep_for(0.1);
+        ramped = bench_.coil.read_field();
+      }
     });
     attempt("disable output", [&] { bench_.coil.set_output(false); });
     if (armed_) attempt("disarm watchdog", [&] { bench_.coil.disarm_watchdog(); });
+    attempt("read the final state", [&] {
+      const auto status = bench_.coil.status();
+      std::string state =
+          std::string(zeroed ? "setpoint zero" : "setpoint NOT zeroed") +
+          (ramped ? ", field " + fmt_vec(*ramped) + " before the output dropped" : "") +
+          ", output " + (status.output_on ? "ON" : "off");
+      if (status.any_fault)
+        state += ", latched faults: " + instruments::describe_faults(status.faults);
+      notes.emplace_back("safe-state", state);
+    });
+    return notes;
   }
 
   const Plan& plan_;
@@ -269,6 +359,7 @@ class Runner {
   double total_s_ = 0.0;
   double done_s_ = 0.0;
   bool armed_ = false;
+  std::size_t retries_ = 0;
 };
 
 }  // namespace

@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include "hb/db/lease.hpp"
+
 namespace hb::db {
 
 using Vec3 = std::array<double, 3>;
@@ -56,7 +58,8 @@ struct RunRecord {
   std::optional<std::string> ended_at;
   std::string status = "running";  // running | completed | failed | aborted | interrupted
   std::optional<std::string> reason;
-  std::optional<int64_t> owner_pid;
+  std::optional<int64_t> owner_pid;  // the process that ran it last (for messages)
+  // Unused by this code: liveness is the run's lease (lease.hpp), not a time.
   std::optional<std::string> lease_until;
 };
 
@@ -146,8 +149,31 @@ class Store {
 
   int schema_version();
 
-  // Runs. Stored as running: `run.id`, status, ended_at and reason are ignored.
+  // Runs. Stored as running: `run.id`, status, ended_at and reason are ignored. A run made
+  // this way has no lease: interrupt_dead_runs() takes it for abandoned (tests, imports).
   int64_t create_run(const RunRecord& run);
+
+  // --- Liveness of running runs (lease.hpp). A run's owner holds its lease from before the
+  // row reads `running` until after it no longer does, so a running run whose lease anyone
+  // can take (or whose lease file is gone) has no live owner. ---
+  struct StartedRun {
+    int64_t id = 0;
+    RunLease lease;  // release_and_remove() it once the run has finished
+  };
+  // Takes the lease of `run.uuid` (`<db>.run-<uuid>.lock`), then stores the run as running
+  // with its planned steps in one transaction: a run row never exists without its steps.
+  StartedRun start_run(const RunRecord& run, const std::vector<StepRecord>& steps);
+  // Every running run without a live owner becomes interrupted, with the reason
+  // "process died (pid N)" and an `interrupted` event; returns them as they now read.
+  std::vector<RunRecord> interrupt_dead_runs(const std::string& at);
+  // interrupted -> running, for `bench resume`, in one transaction: takes the lease, stores
+  // `owner_pid`, clears the end, resets every step from `redo_from` on that is not pending
+  // (deleting its samples) and logs a `resumed` event with `message`. DbError when the run
+  // is not interrupted.
+  RunLease resume_run(int64_t run_id, int64_t owner_pid, int redo_from, const std::string& message,
+                      const std::string& at);
+  // The lease file of the run with this uuid, beside the database file.
+  std::string lease_file(const std::string& uuid) const;
   // Any end status but running; an empty `reason` is stored as NULL.
   void finish_run(int64_t run_id, const std::string& status, const std::string& reason,
                   const std::string& ended_at);

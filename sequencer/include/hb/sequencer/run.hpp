@@ -1,7 +1,8 @@
 #pragma once
 // The run state machine: executes a Plan on the instruments, step by step, and reports every
 // step and sample to an observer (the bench stores them and shows progress). On every end,
-// normal or not, it leaves the bench safe: field at zero, output off, watchdog disarmed.
+// normal or not, it leaves the bench safe: field at zero, output off, watchdog disarmed; only
+// then does it tell the observer how the run ended (issue 4 §1).
 #include <atomic>
 #include <chrono>
 #include <cstddef>
@@ -54,6 +55,11 @@ struct RunOptions {
   const std::atomic<bool>* stop_requested = nullptr;    // Ctrl-C / SIGTERM
   double read_timeout_s = 2.0;          // no reading for this long: the sensor is silent
   std::size_t max_invalid_streak = 20;  // consecutive invalid readings within a dwell
+  // A failed read is retried after restarting the sensor stream (a late reply, one bad frame,
+  // a sensor that fell back to polled mode): at most this often per dwell and per run. Each
+  // retry is a `retry` event; a second failure in the same dwell ends the run.
+  std::size_t max_read_retries_per_step = 1;
+  std::size_t max_read_retries = 3;
   // Extra time granted beyond settle_s for the readback to come within tolerance.
   double max_extra_settle_s = 10.0;
   std::chrono::milliseconds watchdog{2000};
@@ -66,10 +72,15 @@ struct RunResult {
   RunOutcome outcome = RunOutcome::completed;
   std::string reason;  // empty when completed
   std::size_t steps_completed = 0;
+  std::size_t retries = 0;  // read retries that were needed (each also an event)
 };
 
-// Runs `plan` from options.first_step. Never throws for instrument failures: they end the run
-// `failed` with the cause; a stop request ends it `aborted`. Either way the safe state follows.
+// Runs `plan` from options.first_step. Never throws: an instrument failure, or any other error
+// (the observer's store included), ends the run `failed` with the cause; a stop request or a
+// declined prompt ends it `aborted`. Either way the safe state comes first, then
+// step_failed() for the step in progress and an event named after the outcome; a failure of
+// those calls is added to the reason. The last event is always `safe-state`, saying what the
+// coil controller reports at the end.
 RunResult run_plan(const Plan& plan, const Bench& bench, RunObserver& observer,
                    const RunOptions& options);
 

@@ -1,0 +1,35 @@
+#pragma once
+// The hold a live process has on a run it is running (product.md "Runs and storage": a run
+// whose process died is found `interrupted`). It is an exclusive flock(2) on a side file: the
+// kernel drops it when the holder dies, however it dies (kill -9, a crash), so a lock anyone
+// can take means the owner is gone; a pid alone could have been reused, and a time-based lease
+// would guess. flock, unlike fcntl locks, conflicts between two opens in one process too, so
+// the rule holds inside a test process. Local file systems only.
+#include <string>
+
+namespace hb::db {
+
+class RunLease {
+ public:
+  RunLease(RunLease&& other) noexcept;
+  RunLease& operator=(RunLease&& other) noexcept;
+  RunLease(const RunLease&) = delete;
+  RunLease& operator=(const RunLease&) = delete;
+  // Releases the lock; the file stays (a later holder takes it again).
+  ~RunLease();
+
+  const std::string& file() const { return file_; }
+  // Removes the file, then releases the lock: for when the run's status no longer reads
+  // `running`, so nobody needs the file again. Idempotent.
+  void release_and_remove();
+
+ private:
+  friend class Store;
+  RunLease(int fd, std::string file) : fd_(fd), file_(std::move(file)) {}
+  void close_fd();
+
+  int fd_ = -1;
+  std::string file_;
+};
+
+}  // namespace hb::db

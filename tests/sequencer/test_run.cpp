@@ -1,0 +1,355 @@
+// The run state machine on the in-process simulated bench (virtual clock): every way a run can
+// end leaves the coil at zero field with its output off, and says why (issue 4 §1).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "hb/instruments/clock.hpp"
+#include "hb/sequencer/recipe.hpp"
+#include "hb/sequencer/run.hpp"
+#include "hb/sim/sim_instruments.hpp"
+
+namespace hb::sequencer {
+namespace {
+
+using instruments::InstrumentError;
+using instruments::MagSample;
+
+// quick.json: 2 power-cycled zero-field sessions, 6 sweep dwells, 2 validation dwells.
+Plan quick_plan() { return load_recipe_file(std::string(HB_SOURCE_DIR) + "/recipes/quick.json"); }
+
+std::size_t first_step_of(const Plan& plan, StepRole role) {
+  for (const auto& s : plan.steps)
+    if (s.role == role) return s.index;
+  throw std::logic_error("no such step");
+}
+
+struct SimBench {
+  std::unique_ptr<instruments::Clock> clock = instruments::make_virtual_clock();
+  sim::SimWorld world{sim::SimConfig{}, *clock};
+  sim::SimCoilController coil{world};
+  sim::SimMagnetometer mag{world};
+  sim::SimPowerSwitch power{world};
+  Bench bench(instruments::Magnetometer* m = nullptr) {
+    return {coil, m ? *m : static_cast<instruments::Magnetometer&>(mag), &power, *clock};
+  }
+};
+
+// Records everything; hooks let a test act at a chosen moment of the run.
+class TestObserver : public RunObserver {
+ public:
+  std::function<void(const PlannedStep&, std::size_t batch)> on_samples;
+  std::function<void(const PlannedStep&)> on_completed;
+  std::vector<std::size_t> started, completed, failed;
+  std::map<std::size_t, std::size_t> samples_of;  // step -> readings received
+  std::vector<std::pair<std::string, std::string>> events;
+  std::vector<Progress> progress_seen;
+
+  void step_started(const PlannedStep& s, const std::optional<Vec3>&) override {
+    started.push_back(s.index);
+    batches_ = 0;
+  }
+  void samples(const PlannedStep& s, const std::vector<MagSample>& batch) override {
+    samples_of[s.index] += batch.size();
+    if (on_samples) on_samples(s, batches_++);
+  }
+  void step_completed(const PlannedStep& s, const std::optional<Vec3>&) override {
+    if (on_completed) on_completed(s);
+    completed.push_back(s.index);
+  }
+  void step_failed(const PlannedStep& s, const std::string&) override { failed.push_back(s.index); }
+  void event(const std::string& kind, const std::string& message) override {
+    events.emplace_back(kind, message);
+  }
+  void progress(const Progress& p) override { progress_seen.push_back(p); }
+
+  std::size_t count(const std::string& kind) const {
+    std::size_t n = 0;
+    for (const auto& e : events) n += e.first == kind;
+    return n;
+  }
+
+ private:
+  std::size_t batches_ = 0;
+};
+
+// The safe state, as the simulated controller itself reports it.
+void expect_safe(SimBench& b, const TestObserver& obs) {
+  EXPECT_FALSE(b.world.coil.status() & sim::CoilSystem::kStatusOutputOn) << "output still on";
+  for (double c : b.world.coil.setpoint_nT()) EXPECT_EQ(c, 0.0) << "setpoint not zero";
+  EXPECT_EQ(b.world.coil.watchdog_ms(), 0) << "watchdog still armed";
+  // With the output off the field decays to the residual noise (0.5 nT rms).
+  b.clock->sleep_for(5.0);
+  for (double c : b.world.coil.readback_nT()) EXPECT_LT(std::abs(c), 5.0) << "field not zero";
+  ASSERT_FALSE(obs.events.empty());
+  EXPECT_EQ(obs.events.back().first, "safe-state");
+  EXPECT_NE(obs.events.back().second.find("output off"), std::string::npos)
+      << obs.events.back().second;
+}
+
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
+
+// Wraps the simulated sensor to fail or corrupt readings on cue.
+class FaultyMagnetometer : public instruments::Magnetometer {
+ public:
+  explicit FaultyMagnetometer(instruments::Magnetometer& inner) : inner_(inner) {}
+  std::function<void(std::size_t call)> before_read;  // may throw
+  std::function<void(std::vector<MagSample>&)> after_read;
+
+  instruments::Identity identify() override { return inner_.identify(); }
+  void configure(const instruments::MagnetometerSettings& s) override {
+    ++configures;
+    inner_.configure(s);
+  }
+  void start_stream() override { inner_.start_stream(); }
+  void stop_stream() override { inner_.stop_stream(); }
+  std::vector<MagSample> read(std::size_t n, double timeout_s) override {
+    const std::size_t call = reads++;
+    if (before_read) before_read(call);
+    auto out = inner_.read(n, timeout_s);
+    if (after_read) after_read(out);
+    return out;
+  }
+  void power_cycled() override { inner_.power_cycled(); }
+  instruments::MagnetometerCounters counters() const override { return inner_.counters(); }
+  std::size_t reads = 0;
+  std::size_t configures = 0;
+
+ private:
+  instruments::Magnetometer& inner_;
+};
+
+class RunPlan : public ::testing::Test {
+ protected:
+  RunOptions options() {
+    RunOptions o;
+    o.assume_yes = true;
+    o.stop_requested = &stop_;
+    return o;
+  }
+  Plan plan_ = quick_plan();
+  SimBench b_;
+  TestObserver obs_;
+  std::atomic<bool> stop_{false};
+};
+
+TEST_F(RunPlan, CompletesEveryStepAndLeavesTheBenchSafe) {
+  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  EXPECT_EQ(r.outcome, RunOutcome::completed) << r.reason;
+  EXPECT_EQ(r.steps_completed, plan_.steps.size());
+  EXPECT_EQ(obs_.completed.size(), plan_.steps.size());
+  EXPECT_TRUE(obs_.failed.empty());
+  EXPECT_EQ(r.retries, 0u);
+  expect_safe(b_, obs_);
+}
+
+TEST_F(RunPlan, AStopMidDwellAbortsSafelyAndKeepsTheReadingsSoFar) {
+  const std::size_t k = first_step_of(plan_, StepRole::fit);
+  obs_.on_samples = [&](const PlannedStep& s, std::size_t batch) {
+    if (s.index == k && batch == 0) stop_ = true;
+  };
+  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  EXPECT_EQ(r.outcome, RunOutcome::aborted);
+  EXPECT_TRUE(contains(r.reason, "operator")) << r.reason;
+  EXPECT_EQ(obs_.failed, std::vector<std::size_t>{k});
+  EXPECT_GT(obs_.samples_of[k], 0u);
+  EXPECT_LT(obs_.samples_of[k], plan_.steps[k].samples);
+  EXPECT_EQ(r.steps_completed, k);
+  EXPECT_EQ(obs_.count("aborted"), 1u);
+  expect_safe(b_, obs_);
+}
+
+TEST_F(RunPlan, AStopBeforeTheStartDrivesNothing) {
+  stop_ = true;
+  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  EXPECT_EQ(r.outcome, RunOutcome::aborted);
+  EXPECT_TRUE(obs_.started.empty());
+  EXPECT_TRUE(obs_.failed.empty());  // no step was in progress
+  expect_safe(b_, obs_);
+}
+
+TEST_F(RunPlan, ASensorThatLosesPowerMidRunFailsWithNoReadingAfterOneRetry) {
+  const std::size_t k = first_step_of(plan_, StepRole::fit) + 1;
+  obs_.on_samples = [&](const PlannedStep& s, std::size_t batch) {
+    if (s.index == k && batch == 0) b_.world.coil.set_dut_power(false);  // cable pulled
+  };
+  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  EXPECT_EQ(r.outcome, RunOutcome::failed);
+  EXPECT_TRUE(contains(r.reason, "no reading")) << r.reason;
+  EXPECT_TRUE(contains(r.reason, "after restarting the stream")) << r.reason;
+  EXPECT_EQ(r.retries, 1u);
+  EXPECT_EQ(obs_.count("retry"), 1u);
+  EXPECT_EQ(obs_.failed, std::vector<std::size_t>{k});
+  EXPECT_EQ(r.steps_completed, k);
+  expect_safe(b_, obs_);
+}
+
+TEST_F(RunPlan, ALatchedCoilFaultMidZeroFieldSessionFailsNamingTheFault) {
+  // At zero field the readback cannot show the dropped output: the status must.
+  const std::size_t k = first_step_of(plan_, StepRole::zero_field);
+  obs_.on_samples = [&](const PlannedStep& s, std::size_t batch) {
+    if (s.index == k && batch == 1)
+      b_.world.coil.latch_fault(
+          static_cast<std::uint16_t>(instruments::CoilFault::over_temperature));
+  };
+  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  EXPECT_EQ(r.outcome, RunOutcome::failed);
+  EXPECT_TRUE(contains(r.reason, "over-temperature")) << r.reason;
+  EXPECT_EQ(obs_.failed, std::vector<std::size_t>{k});
+  expect_safe(b_, obs_);
+  EXPECT_TRUE(contains(obs_.events.back().second, "over-temperature"));
+}
+
+TEST_F(RunPlan, AnInterlockOpenedMidSweepFails) {
+  const std::size_t k = first_step_of(plan_, StepRole::fit);
+  obs_.on_samples = [&](const PlannedStep& s, std::size_t batch) {
+    if (s.index == k && batch == 0) b_.world.coil.set_interlock_closed(false);
+  };
+  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  EXPECT_EQ(r.outcome, RunOutcome::failed);
+  EXPECT_TRUE(contains(r.reason, "interlock open")) << r.reason;
+  EXPECT_TRUE(contains(r.reason, "dropped its output")) << r.reason;
+  expect_safe(b_, obs_);
+}
+
+TEST_F(RunPlan, AReadbackThatNeverComesWithinToleranceFails) {
+  // A controller slewing at 20 nT/s needs 100 s for the first 2000 nT level: far beyond the
+  // settle time plus the granted extra.
+  b_.world.coil.set_slew_nT_per_s(20.0);
+  auto o = options();
+  o.max_extra_settle_s = 3.0;
+  const auto r = run_plan(plan_, b_.bench(), obs_, o);
+  EXPECT_EQ(r.outcome, RunOutcome::failed);
+  EXPECT_TRUE(contains(r.reason, "not within")) << r.reason;
+  const std::size_t k = first_step_of(plan_, StepRole::fit);
+  EXPECT_EQ(obs_.failed, std::vector<std::size_t>{k});
+  EXPECT_EQ(obs_.samples_of.count(k), 0u);  // it never started measuring
+  expect_safe(b_, obs_);
+}
+
+TEST_F(RunPlan, AStreakOfInvalidReadingsFails) {
+  FaultyMagnetometer faulty(b_.mag);
+  const std::size_t k = first_step_of(plan_, StepRole::validation);
+  bool corrupt = false;
+  obs_.on_completed = [&](const PlannedStep& s) { corrupt = corrupt || s.index + 1 == k; };
+  faulty.after_read = [&](std::vector<MagSample>& batch) {
+    if (corrupt)
+      for (auto& m : batch) m.valid = false;
+  };
+  auto o = options();
+  const auto r = run_plan(plan_, b_.bench(&faulty), obs_, o);
+  EXPECT_EQ(r.outcome, RunOutcome::failed);
+  EXPECT_TRUE(contains(r.reason, "invalid readings in a row")) << r.reason;
+  EXPECT_EQ(obs_.failed, std::vector<std::size_t>{k});
+  EXPECT_EQ(obs_.samples_of[k], o.max_invalid_streak + 1);  // the streak itself is kept
+  expect_safe(b_, obs_);
+}
+
+TEST_F(RunPlan, OneTransientReadFailureIsRetriedAndTheRunCompletes) {
+  FaultyMagnetometer faulty(b_.mag);
+  faulty.before_read = [&](std::size_t call) {
+    if (call == 5) throw InstrumentError("magnetometer", "read", "late reply", true);
+  };
+  const auto r = run_plan(plan_, b_.bench(&faulty), obs_, options());
+  EXPECT_EQ(r.outcome, RunOutcome::completed) << r.reason;
+  EXPECT_EQ(r.retries, 1u);
+  ASSERT_EQ(obs_.count("retry"), 1u);
+  for (const auto& [kind, message] : obs_.events)
+    if (kind == "retry") {
+      EXPECT_TRUE(contains(message, "late reply")) << message;
+    }
+  for (const auto& s : plan_.steps)
+    if (s.kind == StepKind::dwell) {
+      EXPECT_GE(obs_.samples_of[s.index], s.samples);
+    }
+  expect_safe(b_, obs_);
+}
+
+TEST_F(RunPlan, RetriesAreBoundedPerStepAndPerRun) {
+  FaultyMagnetometer faulty(b_.mag);
+  // Every fourth read fails: each dwell gets its one retry, until the run's budget is spent.
+  faulty.before_read = [&](std::size_t call) {
+    if (call % 4 == 3) throw InstrumentError("magnetometer", "read", "one bad frame", true);
+  };
+  auto o = options();
+  o.max_read_retries = 2;
+  const auto r = run_plan(plan_, b_.bench(&faulty), obs_, o);
+  EXPECT_EQ(r.outcome, RunOutcome::failed);
+  EXPECT_TRUE(contains(r.reason, "one bad frame")) << r.reason;
+  EXPECT_EQ(r.retries, 2u);
+  EXPECT_EQ(obs_.count("retry"), 2u);
+  expect_safe(b_, obs_);
+}
+
+TEST_F(RunPlan, AnErrorOfAnotherKindFromAnInstrumentStillEndsSafe) {
+  FaultyMagnetometer faulty(b_.mag);
+  faulty.before_read = [&](std::size_t call) {
+    if (call == 3) throw std::out_of_range("driver bug");
+  };
+  const auto r = run_plan(plan_, b_.bench(&faulty), obs_, options());
+  EXPECT_EQ(r.outcome, RunOutcome::failed);
+  EXPECT_TRUE(contains(r.reason, "unexpected error: driver bug")) << r.reason;
+  EXPECT_EQ(obs_.failed.size(), 1u);
+  expect_safe(b_, obs_);
+}
+
+TEST_F(RunPlan, AnObserverThatCannotStoreStillGetsTheBenchSafe) {
+  // The store failing (disk full) mid-run: the run fails, the hardware is safe regardless.
+  const std::size_t k = first_step_of(plan_, StepRole::fit);
+  obs_.on_completed = [&](const PlannedStep& s) {
+    if (s.index == k) throw std::runtime_error("db: complete_step: database or disk is full");
+  };
+  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  EXPECT_EQ(r.outcome, RunOutcome::failed);
+  EXPECT_TRUE(contains(r.reason, "disk is full")) << r.reason;
+  expect_safe(b_, obs_);
+}
+
+TEST_F(RunPlan, AResumeRunsOnlyTheStepsFromTheFirstOneGiven) {
+  const std::size_t from = first_step_of(plan_, StepRole::fit);
+  auto o = options();
+  o.first_step = from;
+  const auto r = run_plan(plan_, b_.bench(), obs_, o);
+  EXPECT_EQ(r.outcome, RunOutcome::completed) << r.reason;
+  EXPECT_EQ(r.steps_completed, plan_.steps.size() - from);
+  ASSERT_FALSE(obs_.started.empty());
+  EXPECT_EQ(obs_.started.front(), from);
+  ASSERT_FALSE(obs_.progress_seen.empty());
+  EXPECT_GT(obs_.progress_seen.front().fraction, 0.0);  // the part already done counts
+  expect_safe(b_, obs_);
+}
+
+TEST_F(RunPlan, ADeclinedPromptAborts) {
+  Plan plan = plan_;
+  PlannedStep prompt;
+  prompt.index = 0;
+  prompt.kind = StepKind::prompt;
+  prompt.label = "operator";
+  prompt.message = "Is the sensor mounted?";
+  plan.steps.insert(plan.steps.begin(), prompt);
+  for (std::size_t i = 0; i < plan.steps.size(); ++i) plan.steps[i].index = i;
+  auto o = options();
+  o.assume_yes = false;
+  std::string asked;
+  o.ask = [&](const std::string& m) {
+    asked = m;
+    return false;
+  };
+  const auto r = run_plan(plan, b_.bench(), obs_, o);
+  EXPECT_EQ(r.outcome, RunOutcome::aborted);
+  EXPECT_EQ(asked, "Is the sensor mounted?");
+  EXPECT_EQ(obs_.failed, std::vector<std::size_t>{0});
+  expect_safe(b_, obs_);
+}
+
+}  // namespace
+}  // namespace hb::sequencer
