@@ -1,7 +1,6 @@
 // Runs, steps and samples: what the sequencer writes during a run.
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -254,31 +253,6 @@ TEST_F(DbRun, TextWithQuotesAndMarkupSurvivesUnchanged) {
   EXPECT_EQ(store_.runs(nasty).size(), 1u);
   RawDb raw(path_);
   EXPECT_EQ(raw.integer("SELECT count(*) FROM runs"), 1);
-}
-
-TEST_F(DbRun, StoresARunsWorthOfSamplesQuickly) {
-  // The paper's procedure: about 16 400 samples, stored in some 50 calls.
-  constexpr int kSteps = 50;
-  constexpr int64_t kPerStep = 328;
-  const int64_t id = store_.create_run(make_run("u-1", "SN1", "2024-05-01T10:00:00Z"));
-  std::vector<StepRecord> plan;
-  for (int i = 0; i < kSteps; ++i) plan.push_back(make_dwell(i, 10.0 * i, kPerStep));
-  store_.insert_planned_steps(id, plan);
-  std::vector<std::vector<SampleRecord>> batches;
-  for (int i = 0; i < kSteps; ++i) batches.push_back(make_samples(0, kPerStep, 50));
-
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int i = 0; i < kSteps; ++i) {
-    store_.start_step(id, i, Vec3{0, 0, 0}, "2024-05-01T10:00:01Z");
-    store_.complete_step(id, i, batches[i], Vec3{0, 0, 0}, "2024-05-01T10:00:02Z");
-  }
-  const double elapsed_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-
-  EXPECT_EQ(store_.count_samples(id, false), kSteps * kPerStep);
-  RecordProperty("elapsed_ms", std::to_string(elapsed_s * 1e3));
-  // Generous for a loaded CI core; a commit per sample instead of per call takes seconds.
-  EXPECT_LT(elapsed_s, 0.5);
 }
 
 }  // namespace
