@@ -33,13 +33,14 @@ extern "C" void on_signal(int) {
   }
 }
 
-// Writes <dir>/<serial>/run-<id>.{md,json}; returns the Markdown path.
+// Writes <dir>/<serial>/run-<id>.{md,html,json}; returns the path without the extension.
 std::string write_reports(const nlohmann::json& doc, const std::string& dir) {
   const std::string base = dir + "/" + safe_file_name(doc.at("serial").get<std::string>()) +
                            "/run-" + std::to_string(doc.at("run").at("id").get<int64_t>());
   write_file_text(base + ".json", doc.dump(2) + "\n");
   write_file_text(base + ".md", report_markdown(doc));
-  return base + ".md";
+  write_file_text(base + ".html", report_html(doc));
+  return base;
 }
 
 }  // namespace
@@ -88,9 +89,9 @@ int analyse_and_report(db::Store& store, int64_t run_id, const std::vector<std::
   const auto& primary = outcomes.front();
   std::cout << validation_table_text(primary.document);
   if (!report_dir.empty()) {
-    const auto path = write_reports(primary.document, report_dir);
-    std::cout << "\nReport for " << primary.document.at("serial").get<std::string>() << ": " << path
-              << "\n";
+    const auto base = write_reports(primary.document, report_dir);
+    std::cout << "\nReport for " << primary.document.at("serial").get<std::string>() << ": " << base
+              << ".md (also .html, .json)\n";
   }
   if (!primary.validated) return kPassed;
   return primary.passed ? kPassed : kValidationFailed;
