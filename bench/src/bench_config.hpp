@@ -22,5 +22,7 @@ struct BenchConfig {
 
 // Throws UsageError ("bench.json: sim.sensor.A[0][1]: must be a number").
 BenchConfig load_bench_config(const std::optional<std::string>& path);
+// The same from parsed JSON; `where` names its origin in errors (a file, or a stored run).
+BenchConfig bench_config_from_json(const nlohmann::json& j, const std::string& where);
 
 }  // namespace hb::bench

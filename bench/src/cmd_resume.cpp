@@ -30,25 +30,11 @@ BenchConfig stored_config(const db::RunRecord& r) {
   json j;
   try {
     j = json::parse(r.config_json);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
     throw UsageError(where + ": malformed JSON: " + e.what());
   }
-  BenchConfig c;
-  auto text = [&](const char* key, std::string& out) {
-    if (!j.contains(key)) return;
-    if (!j[key].is_string()) throw UsageError(where + ": " + key + ": must be a string");
-    out = j[key].get<std::string>();
-  };
-  text("coil", c.coil);
-  text("magnetometer", c.magnetometer);
-  text("power", c.power);
-  try {
-    if (j.contains("sim")) c.sim = sim::sim_config_from_json(j["sim"], where, "sim");
-  } catch (const sim::ConfigError& e) {
-    throw UsageError(e.what());
-  }
+  BenchConfig c = bench_config_from_json(j, where);
   if (r.seed) c.sim.seed = *r.seed;
-  c.raw = j;
   return c;
 }
 

@@ -70,7 +70,8 @@ int cmd_run(const RunArgs& a) {
   config.raw["coil"] = config.coil;
   config.raw["magnetometer"] = config.magnetometer;
   config.raw["power"] = config.power;
-  if (config.all_simulated()) config.raw["seed"] = config.sim.seed;
+  // Stored as a configuration file would say it, so a resume reads it back the same way.
+  if (config.all_simulated()) config.raw["sim"]["seed"] = config.sim.seed;
 
   const bool power_cycles = std::any_of(plan.steps.begin(), plan.steps.end(), [](const auto& s) {
     return s.kind == sequencer::StepKind::power_cycle;

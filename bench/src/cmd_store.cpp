@@ -136,7 +136,7 @@ int cmd_correct(const CorrectArgs& a) {
     source = *a.calibration;
     try {
       doc = nlohmann::json::parse(read_file_text(source));
-    } catch (const nlohmann::json::parse_error& e) {
+    } catch (const nlohmann::json::exception& e) {  // parse_error, or out_of_range for 1e400
       throw UsageError(source + ": (document): malformed JSON: " + e.what());
     }
   } else {

@@ -78,6 +78,12 @@ TEST_F(RecipeErrors, UsageErrorsExitTwo) {
       bench("run " + quote(repo("recipes/quick.json")) + " --config bad-config.json --db bench.db");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("bad-config.json: sim.sensor.A[1][1]"), std::string::npos) << r.err;
+  // A number beyond double range is malformed JSON too (found by fuzz_config).
+  spit(dir_ / "huge.json", R"({"sim": {"seed": 1e400}})");
+  const auto huge =
+      bench("run " + quote(repo("recipes/quick.json")) + " --config huge.json --db bench.db");
+  EXPECT_EQ(huge.exit_code, 2);
+  EXPECT_NE(huge.err.find("huge.json: (document): malformed JSON"), std::string::npos) << huge.err;
   EXPECT_EQ(bench("run --help").exit_code, 0);
 }
 
