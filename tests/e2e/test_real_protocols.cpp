@@ -10,8 +10,12 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include <sqlite3.h>
+
 #include "e2e_support.hpp"
 #include "hb/calib/design.hpp"
+#include "hb/modbus/coil_controller.hpp"
+#include "hb/modbus/packing.hpp"
 
 extern char** environ;
 
@@ -179,6 +183,82 @@ TEST_F(RealProtocols, UnreachableInstrumentsExitThreeNamingTheEndpoint) {
   EXPECT_NE(bad.err.find("coil:"), std::string::npos) << bad.err;
   // No run was stored for instruments that could not be reached.
   EXPECT_FALSE(std::filesystem::exists(dir_ / "reports"));
+}
+
+long long count(const std::filesystem::path& db, const std::string& sql) {
+  sqlite3* h = nullptr;
+  long long v = -1;
+  if (sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
+    sqlite3_busy_timeout(h, 2000);
+    sqlite3_stmt* st = nullptr;
+    if (sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr) == SQLITE_OK &&
+        sqlite3_step(st) == SQLITE_ROW)
+      v = sqlite3_column_int64(st, 0);
+    sqlite3_finalize(st);
+  }
+  sqlite3_close(h);
+  return v;
+}
+
+TEST_F(RealProtocols, CtrlCDuringARealTimeRunLeavesTheCoilsAtZeroWithOutputOff) {
+  write_sim_config();
+  SimProcess sim(dir_, (dir_ / "sim.json").string());
+  const auto db = dir_ / "bench.db";
+  std::vector<std::string> args = {HB_BENCH_EXE,  "run",          repo("recipes/quick.json"),
+                                   "--coil",      sim.coil_uri(), "--mag",
+                                   sim.mag_uri(), "--power",      "coil-relay",
+                                   "--db",        db.string(),    "--quiet"};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, (dir_ / "run.out").c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, 2, (dir_ / "run.err").c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = -1;
+  ASSERT_EQ(posix_spawn(&pid, HB_BENCH_EXE, &actions, nullptr, argv.data(), environ), 0);
+  posix_spawn_file_actions_destroy(&actions);
+
+  // Ctrl-C once the sweep has started, so the coils carry a field when it arrives.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (std::chrono::steady_clock::now() < deadline &&
+         count(db, "SELECT count(*) FROM steps WHERE role = 'fit' AND status <> 'pending'") < 1)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  kill(pid, SIGINT);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 3) << slurp(dir_ / "run.err");
+
+  EXPECT_EQ(count(db, "SELECT count(*) FROM runs WHERE id = 1 AND status = 'aborted'"), 1);
+  // The samples recorded stay recorded: every completed step is whole.
+  EXPECT_GT(
+      count(db, "SELECT count(*) FROM steps WHERE status = 'completed' AND role = 'zero_field'"),
+      0);
+  EXPECT_EQ(
+      count(db,
+            "SELECT count(*) FROM steps s WHERE s.status = 'completed' AND s.kind = 'dwell' AND "
+            "s.samples_planned <> (SELECT count(*) FROM samples m WHERE m.step_id = s.id AND "
+            "m.valid = 1)"),
+      0);
+
+  // The simulator's own view: setpoint zero, output off, field decayed to the safe state's 50 nT.
+  auto clock = instruments::make_real_clock();
+  auto connection =
+      std::make_shared<modbus::Connection>(modbus::parse_endpoint_uri(sim.coil_uri()));
+  modbus::ModbusCoilController coil(connection, *clock);
+  const auto st = coil.status();
+  EXPECT_FALSE(st.output_on);
+  const auto setpoint =
+      modbus::unpack_vec3_float32(connection->read_holding_registers("test", 0, 6));
+  const auto field = coil.read_field();
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(setpoint[static_cast<std::size_t>(i)], 0.0);
+    EXPECT_LT(std::abs(field[static_cast<std::size_t>(i)]), 50.0);
+  }
 }
 
 }  // namespace
