@@ -65,14 +65,19 @@ void check_string(std::span<const std::uint16_t> regs) {
 void check_status(std::span<const std::uint16_t> regs) {
   try {
     const hb::instruments::CoilStatus st = mb::decode_status(regs);
-    if (regs.size() < 2) fail("status accepted a short block");
+    if (regs.size() < static_cast<std::size_t>(mb::kStatusRegisters)) {
+      fail("status accepted a short block");
+    }
     if (st.output_on != ((regs[0] & mb::kStatusOutputOn) != 0) ||
-        st.any_fault != ((regs[0] & mb::kStatusAnyFault) != 0) || st.faults != regs[1]) {
+        st.any_fault != ((regs[0] & mb::kStatusAnyFault) != 0) || st.faults != regs[1] ||
+        st.server_heartbeat != regs[2]) {
       fail("status bits");
     }
     if (hb::instruments::describe_faults(st.faults).empty()) fail("empty fault description");
   } catch (const std::invalid_argument&) {
-    if (regs.size() >= 2) fail("status refused a full block");
+    if (regs.size() >= static_cast<std::size_t>(mb::kStatusRegisters)) {
+      fail("status refused a full block");
+    }
   }
 }
 

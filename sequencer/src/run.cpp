@@ -1,7 +1,9 @@
 #include "hb/sequencer/run.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <sstream>
 #include <stdexcept>
 #include <utility>
@@ -85,6 +87,9 @@ class Runner {
       });
       notify(result, [&] { obs_.event(to_string(result.outcome), result.reason); });
     }
+    // Bad frames are counted by the driver, not returned: the run log keeps the tally so a
+    // run that recovered from them says so.
+    notify(result, [&] { obs_.event("sensor-link", sensor_link_text()); });
     for (const auto& [kind, message] : safe_notes)
       notify(result, [&] { obs_.event(kind, message); });
     if (result.outcome == RunOutcome::completed) {
@@ -111,7 +116,7 @@ class Runner {
     if (needs_power && bench_.power == nullptr)
       throw Stop{RunOutcome::failed,
                  "the recipe power-cycles the sensor but no DUT power switch is configured"};
-    const auto status = bench_.coil.status();
+    const auto status = read_status();
     if (status.any_fault)
       throw Stop{RunOutcome::failed, "coil controller reports latched faults: " +
                                          instruments::describe_faults(status.faults)};
@@ -140,23 +145,84 @@ class Runner {
       throw Stop{RunOutcome::aborted, "stopped by the operator (signal)"};
   }
 
-  void report_progress(const PlannedStep& s) {
+  // `step_done_s`: the estimated lab time of `s` already spent (its readings so far).
+  void report_progress(const PlannedStep& s, double step_done_s = 0.0) {
+    const double done = done_s_ + step_done_s;
     Progress p;
     p.step_index = s.index;
     p.step_count = plan_.steps.size();
     p.label = s.label;
-    p.fraction = total_s_ > 0 ? std::clamp(done_s_ / total_s_, 0.0, 1.0) : 0.0;
-    p.eta_s = std::max(0.0, total_s_ - done_s_);
+    p.fraction = total_s_ > 0 ? std::clamp(done / total_s_, 0.0, 1.0) : 0.0;
+    p.eta_s = std::max(0.0, total_s_ - done);
     obs_.progress(p);
   }
 
-  // Sleeps on the run's clock in slices, so a stop request is seen within ~0.2 s.
-  void wait_for(double dt_s) {
+  // The controller's status; every read also checks that its server heartbeat still advances
+  // (RunOptions::heartbeat_min_interval_s), since a stopped controller may leave every other
+  // register as it was.
+  instruments::CoilStatus read_status() {
+    const auto status = bench_.coil.status();
+    const double now = bench_.clock.now_s();
+    last_status_s_ = now;
+    if (!heartbeat_ || heartbeat_->value != status.server_heartbeat) {
+      heartbeat_ = HeartbeatSeen{status.server_heartbeat, now};
+    } else if (now - heartbeat_->since_s >= opt_.heartbeat_min_interval_s) {
+      std::ostringstream os;
+      os.precision(1);
+      os << std::fixed << "coil controller stopped (server heartbeat frozen at "
+         << status.server_heartbeat << " for " << now - heartbeat_->since_s << " s)";
+      throw Stop{RunOutcome::failed, os.str()};
+    }
+    return status;
+  }
+
+  // While the field is held (after prepare): the controller must be alive, fault-free and
+  // driving its output. `during` says what the run was doing ("during the dwell at ...").
+  void check_coil(const std::string& during) {
+    const auto status = read_status();
+    // A zero-field dwell keeps its readback near zero even when the output dropped: the
+    // controller's own status says whether the field was held.
+    if (status.any_fault || !status.output_on)
+      throw Stop{RunOutcome::failed,
+                 std::string(status.output_on ? "coil controller reported a fault"
+                                              : "coil controller dropped its output") +
+                     " " + during + coil_trouble(status)};
+  }
+
+  // Sleeps on the run's clock in slices, so a stop request is seen within ~0.2 s and, with
+  // `during`, the controller is checked at least every status_period_s.
+  void wait_for(double dt_s, const std::string& during = "") {
     const double until = bench_.clock.now_s() + dt_s;
     while (bench_.clock.now_s() < until) {
       check_stop();
+      if (!during.empty() && bench_.clock.now_s() - last_status_s_ >= opt_.status_period_s)
+        check_coil(during);
       bench_.clock.sleep_until(std::min(until, bench_.clock.now_s() + 0.2));
     }
+  }
+
+  // Counts a valid reading into the identical-readings streak (RunOptions says why the
+  // threshold); invalid readings neither extend nor break it.
+  void watch_stuck(const MagSample& m) {
+    if (!m.valid) return;
+    if (last_raw_ && *last_raw_ == m.raw) {
+      ++identical_;
+    } else {
+      last_raw_ = m.raw;
+      identical_ = 1;
+    }
+  }
+  bool stuck() const { return identical_ >= opt_.max_identical_readings; }
+  std::string stuck_text() const {
+    return "sensor stuck: " + std::to_string(identical_) +
+           " identical readings in a row (raw counts " + std::to_string((*last_raw_)[0]) + ", " +
+           std::to_string((*last_raw_)[1]) + ", " + std::to_string((*last_raw_)[2]) + ")";
+  }
+
+  std::string sensor_link_text() const {
+    const auto c = bench_.magnetometer.counters();
+    return std::to_string(c.frames) + " frames, " + std::to_string(c.bad_frames) + " bad frames, " +
+           std::to_string(c.resyncs) + " resyncs";
   }
 
   void execute(const PlannedStep& s) {
@@ -167,7 +233,7 @@ class Runner {
         return power_cycle(s);
       case StepKind::wait:
         obs_.step_started(s, std::nullopt);
-        wait_for(s.wait_s);
+        wait_for(s.wait_s, "during the wait of step " + std::to_string(s.index));
         obs_.step_completed(s, std::nullopt);
         return;
       case StepKind::prompt:
@@ -189,8 +255,9 @@ class Runner {
   }
 
   void dwell(const PlannedStep& s) {
+    const std::string during = "during the dwell at " + fmt_vec(s.field_nT);
     bench_.coil.set_field(s.field_nT);
-    wait_for(s.settle_s);
+    wait_for(s.settle_s, during);
     // The host checks the readback itself (spec: "settled" is advisory), granting a bounded
     // extra settle for a large jump before it gives up.
     Vec3 readback = bench_.coil.read_field();
@@ -201,7 +268,7 @@ class Runner {
                                            std::to_string(s.field_tolerance_nT) + " nT of " +
                                            fmt_vec(s.field_nT) + " after settling" +
                                            coil_trouble()};
-      wait_for(0.1);
+      wait_for(0.1, during);
       readback = bench_.coil.read_field();
     }
     obs_.step_started(s, readback);
@@ -230,22 +297,22 @@ class Runner {
                      std::to_string(invalid_streak) + " invalid readings in a row from the sensor"};
         }
         kept.push_back(m);
+        watch_stuck(m);
+        if (stuck()) {
+          obs_.samples(s, kept);  // the streak is kept as evidence
+          throw Stop{RunOutcome::failed, stuck_text()};
+        }
       }
       if (!kept.empty()) obs_.samples(s, kept);
+      // Once per batch (about a second of readings): a long dwell shows progress, and a
+      // controller that stopped or dropped its output is noticed within the batch.
+      report_progress(s, s.settle_s + static_cast<double>(valid) / plan_.sensor.rate_hz);
+      check_coil(during);
     }
-    // A zero-field dwell keeps its readback near zero even when the output dropped: the
-    // controller's own status says whether the field was held.
-    const auto status = bench_.coil.status();
-    if (status.any_fault || !status.output_on)
-      throw Stop{RunOutcome::failed,
-                 std::string(status.output_on ? "coil controller reported a fault"
-                                              : "coil controller dropped its output") +
-                     " during the dwell at " + fmt_vec(s.field_nT) + coil_trouble(status)};
     const auto readback_end = bench_.coil.read_field();
     if (!within(readback_end, s.field_nT, s.field_tolerance_nT))
-      throw Stop{RunOutcome::failed, "coil readback drifted to " + fmt_vec(readback_end) +
-                                         " during the dwell at " + fmt_vec(s.field_nT) +
-                                         coil_trouble()};
+      throw Stop{RunOutcome::failed, "coil readback drifted to " + fmt_vec(readback_end) + " " +
+                                         during + coil_trouble()};
     obs_.step_completed(s, readback_end);
   }
 
@@ -259,6 +326,18 @@ class Runner {
     }
     if (!status->any_fault) return "";
     return "; latched faults: " + instruments::describe_faults(status->faults);
+  }
+
+  // "; the DUT power relay is off" when the switch says so (a pulled or tripped supply
+  // explains a silent sensor); empty otherwise, or when the switch cannot be read.
+  std::string dut_power_trouble() {
+    if (bench_.power == nullptr) return "";
+    try {
+      if (!bench_.power->power()) return "; the DUT power relay is off";
+    } catch (const InstrumentError&) {
+      return "";
+    }
+    return "";
   }
 
   std::vector<MagSample> read_with_retry(const PlannedStep& s, std::size_t n,
@@ -278,18 +357,23 @@ class Runner {
         return bench_.magnetometer.read(n, opt_.read_timeout_s);
       } catch (const InstrumentError& again) {
         throw InstrumentError(first.instrument(), first.operation(),
-                              first.detail() + "; after restarting the stream: " + again.what());
+                              first.detail() + "; after restarting the stream: " + again.what() +
+                                  dut_power_trouble());
       }
     }
   }
 
   void power_cycle(const PlannedStep& s) {
+    const std::string during = "during the power cycle of step " + std::to_string(s.index);
     obs_.step_started(s, std::nullopt);
     bench_.magnetometer.stop_stream();
     bench_.power->set_power(false);
-    wait_for(s.off_s);
+    // A sensor that restarts is new evidence: its readings start a new identical streak.
+    last_raw_.reset();
+    identical_ = 0;
+    wait_for(s.off_s, during);
     bench_.power->set_power(true);
-    wait_for(s.on_s);
+    wait_for(s.on_s, during);
     // The sensor restarts from its EEPROM settings: configure it again (spec: hmr2300-serial).
     // Its first readings are invalid; they arrive before the next dwell starts and are dropped.
     bench_.magnetometer.power_cycled();
@@ -311,21 +395,35 @@ class Runner {
   }
 
   // Every path ends here: zero field, output off, watchdog disarmed. Each action is tried on
-  // its own so one failing instrument does not keep the others from being made safe. Returns
-  // the events to record (kind, message), the last one the state the controller reports.
+  // its own so one failing instrument does not keep the others from being made safe, and a
+  // coil action up to kSafeAttempts times (a burst of refusals or a reconnect must not leave
+  // the coil driven). Returns the events to record (kind, message), the last one the state
+  // the controller reports.
   std::vector<std::pair<std::string, std::string>> safe_state() {
+    static constexpr int kSafeAttempts = 3;
     std::vector<std::pair<std::string, std::string>> notes;
-    auto attempt = [&](const char* what, auto&& action) {
-      try {
-        action();
-      } catch (const std::exception& e) {
-        notes.emplace_back("safe-state", std::string(what) + " failed: " + e.what());
+    auto attempt = [&](const char* what, int attempts, auto&& action) {
+      for (int i = 1;; ++i) {
+        try {
+          action();
+          return true;
+        } catch (const std::exception& e) {
+          if (i == attempts) {
+            notes.emplace_back(
+                "safe-state",
+                std::string(what) + " failed" +
+                    (attempts > 1 ? " " + std::to_string(attempts) + " times" : std::string()) +
+                    ": " + e.what());
+            return false;
+          }
+        }
+        bench_.clock.sleep_for(0.2);
       }
     };
-    attempt("stop sensor stream", [&] { bench_.magnetometer.stop_stream(); });
+    attempt("stop sensor stream", 1, [&] { bench_.magnetometer.stop_stream(); });
     std::optional<Vec3> ramped;
     bool zeroed = false;
-    attempt("zero field", [&] {
+    attempt("zero field", kSafeAttempts, [&] {
       bench_.coil.set_field({0.0, 0.0, 0.0});
       zeroed = true;
       // Let the controller ramp down before the output drops (bounded): dropping the output
@@ -337,9 +435,17 @@ class Runner {
         ramped = bench_.coil.read_field();
       }
     });
-    attempt("disable output", [&] { bench_.coil.set_output(false); });
-    if (armed_) attempt("disarm watchdog", [&] { bench_.coil.disarm_watchdog(); });
-    attempt("read the final state", [&] {
+    const bool output_off =
+        attempt("disable output", kSafeAttempts, [&] { bench_.coil.set_output(false); });
+    // The watchdog is the controller's own way to safety: it is disarmed only once the output
+    // is off, so a controller this host cannot command drops its output when the feeding stops.
+    if (armed_ && output_off)
+      attempt("disarm watchdog", kSafeAttempts, [&] { bench_.coil.disarm_watchdog(); });
+    else if (armed_)
+      notes.emplace_back("safe-state",
+                         "watchdog left armed: the controller drops its output once this host "
+                         "stops feeding it");
+    attempt("read the final state", 1, [&] {
       const auto status = bench_.coil.status();
       std::string state =
           std::string(zeroed ? "setpoint zero" : "setpoint NOT zeroed") +
@@ -360,6 +466,14 @@ class Runner {
   double done_s_ = 0.0;
   bool armed_ = false;
   std::size_t retries_ = 0;
+  struct HeartbeatSeen {
+    std::uint16_t value;
+    double since_s;  // the first status read that showed it
+  };
+  std::optional<HeartbeatSeen> heartbeat_;
+  double last_status_s_ = 0.0;
+  std::optional<std::array<std::int32_t, 3>> last_raw_;  // the current identical streak
+  std::size_t identical_ = 0;
 };
 
 }  // namespace

@@ -2,8 +2,11 @@
 // end leaves the coil at zero field with its output off, and says why (issue 4 §1).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
@@ -32,8 +35,9 @@ std::size_t first_step_of(const Plan& plan, StepRole role) {
 }
 
 struct SimBench {
+  explicit SimBench(const sim::SimConfig& config = {}) : world(config, *clock) {}
   std::unique_ptr<instruments::Clock> clock = instruments::make_virtual_clock();
-  sim::SimWorld world{sim::SimConfig{}, *clock};
+  sim::SimWorld world;
   sim::SimCoilController coil{world};
   sim::SimMagnetometer mag{world};
   sim::SimPowerSwitch power{world};
@@ -51,6 +55,9 @@ class TestObserver : public RunObserver {
   std::map<std::size_t, std::size_t> samples_of;  // step -> readings received
   std::vector<std::pair<std::string, std::string>> events;
   std::vector<Progress> progress_seen;
+  double last_sample_t_s = 0.0;
+  // The longest run of consecutive valid readings with identical counts, within a dwell.
+  std::size_t longest_identical = 0;
 
   void step_started(const PlannedStep& s, const std::optional<Vec3>&) override {
     started.push_back(s.index);
@@ -58,6 +65,14 @@ class TestObserver : public RunObserver {
   }
   void samples(const PlannedStep& s, const std::vector<MagSample>& batch) override {
     samples_of[s.index] += batch.size();
+    for (const auto& m : batch) {
+      last_sample_t_s = m.t_s;
+      if (!m.valid) continue;
+      identical_ = s.index == streak_step_ && m.raw == last_raw_ ? identical_ + 1 : 1;
+      streak_step_ = s.index;
+      last_raw_ = m.raw;
+      longest_identical = std::max(longest_identical, identical_);
+    }
     if (on_samples) on_samples(s, batches_++);
   }
   void step_completed(const PlannedStep& s, const std::optional<Vec3>&) override {
@@ -69,6 +84,11 @@ class TestObserver : public RunObserver {
     events.emplace_back(kind, message);
   }
   void progress(const Progress& p) override { progress_seen.push_back(p); }
+  std::string message_of(const std::string& kind) const {
+    for (const auto& e : events)
+      if (e.first == kind) return e.second;
+    return "";
+  }
 
   std::size_t count(const std::string& kind) const {
     std::size_t n = 0;
@@ -78,6 +98,9 @@ class TestObserver : public RunObserver {
 
  private:
   std::size_t batches_ = 0;
+  std::size_t identical_ = 0;
+  std::size_t streak_step_ = 0;
+  std::array<std::int32_t, 3> last_raw_{};
 };
 
 // The safe state, as the simulated controller itself reports it.
@@ -126,6 +149,39 @@ class FaultyMagnetometer : public instruments::Magnetometer {
 
  private:
   instruments::Magnetometer& inner_;
+};
+
+// Wraps the simulated controller so a call can fail on cue.
+class FlakyCoil : public instruments::CoilController {
+ public:
+  explicit FlakyCoil(instruments::CoilController& inner) : inner_(inner) {}
+  std::function<void(const std::string& call)> before;  // may throw
+
+  instruments::Identity identify() override { return inner_.identify(); }
+  double field_limit_nT() override { return inner_.field_limit_nT(); }
+  void set_field(const Vec3& setpoint_nT) override {
+    hook("set_field");
+    inner_.set_field(setpoint_nT);
+  }
+  Vec3 read_field() override { return inner_.read_field(); }
+  Vec3 read_current_A() override { return inner_.read_current_A(); }
+  void set_output(bool enabled) override {
+    hook(enabled ? "set_output(on)" : "set_output(off)");
+    inner_.set_output(enabled);
+  }
+  instruments::CoilStatus status() override { return inner_.status(); }
+  void reset_faults() override { inner_.reset_faults(); }
+  void arm_watchdog(std::chrono::milliseconds timeout) override { inner_.arm_watchdog(timeout); }
+  void disarm_watchdog() override {
+    hook("disarm_watchdog");
+    inner_.disarm_watchdog();
+  }
+
+ private:
+  void hook(const std::string& call) {
+    if (before) before(call);
+  }
+  instruments::CoilController& inner_;
 };
 
 class RunPlan : public ::testing::Test {
@@ -186,6 +242,7 @@ TEST_F(RunPlan, ASensorThatLosesPowerMidRunFailsWithNoReadingAfterOneRetry) {
   EXPECT_EQ(r.outcome, RunOutcome::failed);
   EXPECT_TRUE(contains(r.reason, "no reading")) << r.reason;
   EXPECT_TRUE(contains(r.reason, "after restarting the stream")) << r.reason;
+  EXPECT_TRUE(contains(r.reason, "the DUT power relay is off")) << r.reason;
   EXPECT_EQ(r.retries, 1u);
   EXPECT_EQ(obs_.count("retry"), 1u);
   EXPECT_EQ(obs_.failed, std::vector<std::size_t>{k});
@@ -205,6 +262,9 @@ TEST_F(RunPlan, ALatchedCoilFaultMidZeroFieldSessionFailsNamingTheFault) {
   EXPECT_EQ(r.outcome, RunOutcome::failed);
   EXPECT_TRUE(contains(r.reason, "over-temperature")) << r.reason;
   EXPECT_EQ(obs_.failed, std::vector<std::size_t>{k});
+  // The status is read after every batch: the dwell ends at the next one, not at its end.
+  EXPECT_EQ(obs_.samples_of[k], 2 * static_cast<std::size_t>(plan_.sensor.rate_hz));
+  EXPECT_LT(obs_.samples_of[k], plan_.steps[k].samples);
   expect_safe(b_, obs_);
   EXPECT_TRUE(contains(obs_.events.back().second, "over-temperature"));
 }
@@ -349,6 +409,147 @@ TEST_F(RunPlan, ADeclinedPromptAborts) {
   EXPECT_EQ(asked, "Is the sensor mounted?");
   EXPECT_EQ(obs_.failed, std::vector<std::size_t>{0});
   expect_safe(b_, obs_);
+}
+
+// A world whose schedule holds one fault at `at_s` of the virtual clock.
+sim::SimConfig config_with(sim::FaultKind kind, double at_s) {
+  sim::SimConfig c;
+  sim::FaultSpec f;
+  f.kind = kind;
+  f.at_s = at_s;
+  c.faults.push_back(f);
+  return c;
+}
+
+// quick.json on the virtual clock: the two zero-field sessions end near 11 s, the sweep
+// dwells follow (about 3.5 s each), so 15 s falls in the sweep.
+constexpr double kMidSweep_s = 15.0;
+
+TEST_F(RunPlan, AStuckSensorFailsAfterTheThresholdOfIdenticalReadings) {
+  SimBench b(config_with(sim::FaultKind::sensor_stuck, kMidSweep_s));
+  const auto o = options();
+  const auto r = run_plan(plan_, b.bench(), obs_, o);
+  EXPECT_EQ(r.outcome, RunOutcome::failed);
+  EXPECT_TRUE(contains(r.reason, "sensor stuck: " + std::to_string(o.max_identical_readings) +
+                                     " identical readings in a row"))
+      << r.reason;
+  ASSERT_EQ(obs_.failed.size(), 1u);
+  EXPECT_EQ(plan_.steps[obs_.failed[0]].role, StepRole::fit);
+  // Only the fault's readings (and the one before, which they repeat) make the streak: at
+  // 10 Hz it ends no sooner than 2.4 s after the fault, and within two dwells of it.
+  const double streak_s = static_cast<double>(o.max_identical_readings - 2) / 10.0;
+  EXPECT_GE(obs_.last_sample_t_s, kMidSweep_s + streak_s - 1e-9);
+  EXPECT_LT(obs_.last_sample_t_s, kMidSweep_s + 10.0);
+  EXPECT_EQ(obs_.count("failed"), 1u);
+  expect_safe(b, obs_);
+}
+
+TEST_F(RunPlan, AControllerWhoseServerHeartbeatStopsFailsAsStopped) {
+  SimBench b(config_with(sim::FaultKind::stop_server_heartbeat, kMidSweep_s));
+  const auto r = run_plan(plan_, b.bench(), obs_, options());
+  EXPECT_EQ(r.outcome, RunOutcome::failed);
+  EXPECT_TRUE(contains(r.reason, "coil controller stopped (server heartbeat frozen at"))
+      << r.reason;
+  ASSERT_EQ(obs_.failed.size(), 1u);
+  EXPECT_EQ(plan_.steps[obs_.failed[0]].role, StepRole::fit);
+  // Status reads about a second apart: two of them after the freeze tell, well within 2.5 s.
+  EXPECT_LT(obs_.last_sample_t_s, kMidSweep_s + 2.5);
+  expect_safe(b, obs_);
+}
+
+TEST_F(RunPlan, HonestPaperRunsNeverLookStuck) {
+  const Plan paper = load_recipe_file(std::string(HB_SOURCE_DIR) + "/recipes/hmr2300-paper.json");
+  for (const std::uint64_t seed : {1u, 2u, 3u}) {
+    SCOPED_TRACE(seed);
+    sim::SimConfig c;
+    c.seed = seed;
+    SimBench b(c);
+    TestObserver obs;
+    const auto o = options();
+    const auto r = run_plan(paper, b.bench(), obs, o);
+    EXPECT_EQ(r.outcome, RunOutcome::completed) << r.reason;
+    std::size_t readings = 0;
+    for (const auto& [step, n] : obs.samples_of) readings += n;
+    EXPECT_GE(readings, 16000u);
+    // An honest 5 nT sensor repeats a reading on all three axes with probability ≤ 0.043:
+    // streaks stay far below the threshold.
+    EXPECT_GE(obs.longest_identical, 1u);
+    EXPECT_LT(obs.longest_identical, o.max_identical_readings / 2) << obs.longest_identical;
+  }
+}
+
+TEST_F(RunPlan, ProgressIsReportedForEveryBatchOfReadings) {
+  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  ASSERT_EQ(r.outcome, RunOutcome::completed) << r.reason;
+  const std::size_t k = first_step_of(plan_, StepRole::fit);  // 20 readings at 10 Hz: 2 batches
+  std::vector<double> of_k;
+  for (const auto& p : obs_.progress_seen)
+    if (p.step_index == k) of_k.push_back(p.fraction);
+  ASSERT_EQ(of_k.size(), 3u);  // the step's start, then each batch
+  EXPECT_LT(of_k[0], of_k[1]);
+  EXPECT_LT(of_k[1], of_k[2]);
+  for (std::size_t i = 1; i < obs_.progress_seen.size(); ++i)
+    EXPECT_LE(obs_.progress_seen[i - 1].fraction, obs_.progress_seen[i].fraction + 1e-12);
+  EXPECT_EQ(obs_.progress_seen.back().fraction, 1.0);
+}
+
+TEST_F(RunPlan, TheRunLogTalliesTheSensorLink) {
+  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  ASSERT_EQ(r.outcome, RunOutcome::completed) << r.reason;
+  const auto frames = b_.mag.counters().frames;
+  EXPECT_GT(frames, 0u);
+  EXPECT_EQ(obs_.message_of("sensor-link"),
+            std::to_string(frames) + " frames, 0 bad frames, 0 resyncs");
+}
+
+TEST_F(RunPlan, ASafeStateCommandThatFailsOnceIsRetried) {
+  // A burst of refusals (two in a row) as the run stops: the bench still ends safe.
+  FlakyCoil coil(b_.coil);
+  int refusals = 0;
+  coil.before = [&](const std::string& call) {
+    if (stop_ && (call == "set_field" || call == "set_output(off)") && refusals < 2) {
+      ++refusals;
+      throw InstrumentError("coil controller", call, "Modbus exception 4", false);
+    }
+  };
+  const std::size_t k = first_step_of(plan_, StepRole::fit);
+  obs_.on_samples = [&](const PlannedStep& s, std::size_t) {
+    if (s.index == k) stop_ = true;
+  };
+  const Bench bench{coil, b_.mag, &b_.power, *b_.clock};
+  const auto r = run_plan(plan_, bench, obs_, options());
+  EXPECT_EQ(r.outcome, RunOutcome::aborted);
+  EXPECT_EQ(refusals, 2);
+  for (const auto& [kind, message] : obs_.events)
+    EXPECT_FALSE(contains(message, "failed")) << message;
+  expect_safe(b_, obs_);
+}
+
+TEST_F(RunPlan, AnOutputThatCannotBeSwitchedOffLeavesTheWatchdogArmed) {
+  FlakyCoil coil(b_.coil);
+  std::vector<std::string> calls;
+  coil.before = [&](const std::string& call) {
+    calls.push_back(call);
+    if (call == "set_output(off)")
+      throw InstrumentError("coil controller", call, "connection refused", true);
+  };
+  const std::size_t k = first_step_of(plan_, StepRole::fit);
+  obs_.on_samples = [&](const PlannedStep& s, std::size_t) {
+    if (s.index == k) stop_ = true;
+  };
+  const Bench bench{coil, b_.mag, &b_.power, *b_.clock};
+  const auto r = run_plan(plan_, bench, obs_, options());
+  EXPECT_EQ(r.outcome, RunOutcome::aborted);
+  EXPECT_EQ(std::count(calls.begin(), calls.end(), "set_output(off)"), 3);
+  EXPECT_EQ(std::count(calls.begin(), calls.end(), "disarm_watchdog"), 0);
+  EXPECT_NE(b_.world.coil.watchdog_ms(), 0);
+  EXPECT_TRUE(contains(obs_.message_of("safe-state"), "disable output failed 3 times"))
+      << obs_.message_of("safe-state");
+  std::size_t left_armed = 0;
+  for (const auto& [kind, message] : obs_.events)
+    left_armed += kind == "safe-state" && contains(message, "watchdog left armed");
+  EXPECT_EQ(left_armed, 1u);
+  EXPECT_EQ(obs_.events.back().first, "safe-state");
 }
 
 }  // namespace

@@ -99,6 +99,7 @@ instruments::CoilStatus SimCoilController::status() {
   out.interlock_ok = s & CoilSystem::kStatusInterlockOk;
   out.any_fault = s & CoilSystem::kStatusAnyFault;
   out.faults = world_.coil.faults();
+  out.server_heartbeat = world_.coil.server_heartbeat();
   return out;
 }
 

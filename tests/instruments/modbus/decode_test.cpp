@@ -8,8 +8,10 @@
 namespace hb::modbus {
 namespace {
 
-TEST(Decode, StatusBitsAndFaultWord) {
-  const std::uint16_t regs[] = {kStatusOutputOn | kStatusInterlockOk | kStatusAnyFault, 0x0021};
+TEST(Decode, StatusBitsFaultWordAndServerHeartbeat) {
+  static_assert(kStatusRegisters == 3, "IR 18-20 in one request");
+  const std::uint16_t regs[] = {kStatusOutputOn | kStatusInterlockOk | kStatusAnyFault, 0x0021,
+                                0xFFFE};
   const instruments::CoilStatus s = decode_status(regs);
   EXPECT_TRUE(s.output_on);
   EXPECT_FALSE(s.settled);
@@ -18,7 +20,8 @@ TEST(Decode, StatusBitsAndFaultWord) {
   EXPECT_TRUE(s.interlock_ok);
   EXPECT_TRUE(s.any_fault);
   EXPECT_EQ(s.faults, 0x0021);
-  const std::uint16_t short_block[1] = {};
+  EXPECT_EQ(s.server_heartbeat, 0xFFFE);
+  const std::uint16_t short_block[2] = {};
   EXPECT_THROW(decode_status(short_block), std::invalid_argument);
 }
 

@@ -364,7 +364,7 @@ TEST_F(DriverTest, LateReplyTimesOutWithinTheTimeout) {
   const auto e = expect_error([&] { coil->status(); });
   EXPECT_LT(clock_->now_s() - t0, 2 * 0.1 + 0.3);
   EXPECT_TRUE(e.transient());
-  EXPECT_TRUE(contains(e.detail(), "FC04 read IR 18-19")) << e.what();
+  EXPECT_TRUE(contains(e.detail(), "FC04 read IR 18-20")) << e.what();
   EXPECT_TRUE(contains(e.detail(), "timed out")) << e.what();
   server_.set_response_delay(milliseconds{0});
   // The server still owes the delayed requests it had queued: bounded catch-up.

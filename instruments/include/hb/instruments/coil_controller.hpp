@@ -16,6 +16,8 @@ struct CoilStatus {
   bool interlock_ok = false;
   bool any_fault = false;
   std::uint16_t faults = 0;  // bit meanings: CoilFault below
+  // IR 20: +1 every control cycle (10 ms), wrapping; frozen when the controller stopped.
+  std::uint16_t server_heartbeat = 0;
 };
 
 // Fault bits of input register 19.

@@ -33,7 +33,7 @@ class ModbusCoilController final : public instruments::CoilController {
   instruments::Vec3 read_current_A() override;  // IR 6-11
   // Read-modify-write of HR 6 bit0. Exception 04 becomes "output enable refused: ...".
   void set_output(bool enabled) override;
-  instruments::CoilStatus status() override;  // IR 18-19
+  instruments::CoilStatus status() override;  // IR 18-20
   void reset_faults() override;               // HR 6 with bit1 set, bit0 kept
   // Writes HR 7 and feeds HR 8 from a thread every min(timeout / 4, 250 ms). Timeout must be
   // 1..65535 ms (HR 7 is a uint16).

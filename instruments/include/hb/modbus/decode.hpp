@@ -1,5 +1,5 @@
 #pragma once
-// Register blocks of spec/coil-controller-modbus.md into device meaning: status (IR 18-19)
+// Register blocks of spec/coil-controller-modbus.md into device meaning: status (IR 18-20)
 // and identity (IR 23-39). Pure functions, separate from the driver so any register content
 // can be fuzzed without a transport.
 #include <cstddef>
@@ -15,7 +15,7 @@
 
 namespace hb::modbus {
 
-inline constexpr int kStatusRegisters = addr(Input::faults) + 1 - addr(Input::status);
+inline constexpr int kStatusRegisters = addr(Input::server_heartbeat) + 1 - addr(Input::status);
 inline constexpr int kIdentityRegisters =
     addr(Input::serial) + kStringRegisters - addr(Input::protocol_version);
 
@@ -26,10 +26,11 @@ inline std::string protocol_version_text(std::uint16_t version) {
 
 inline bool protocol_supported(std::uint16_t version) { return (version >> 8) == kProtocolMajor; }
 
-// `regs` is IR 18-19; throws std::invalid_argument if shorter.
+// `regs` is IR 18-20 (status, faults, server heartbeat); throws std::invalid_argument if
+// shorter.
 inline instruments::CoilStatus decode_status(std::span<const std::uint16_t> regs) {
   if (regs.size() < static_cast<std::size_t>(kStatusRegisters)) {
-    throw std::invalid_argument("decode_status: needs 2 registers");
+    throw std::invalid_argument("decode_status: needs 3 registers");
   }
   const std::uint16_t s = regs[0];
   instruments::CoilStatus out;
@@ -40,6 +41,7 @@ inline instruments::CoilStatus decode_status(std::span<const std::uint16_t> regs
   out.interlock_ok = (s & kStatusInterlockOk) != 0;
   out.any_fault = (s & kStatusAnyFault) != 0;
   out.faults = regs[1];
+  out.server_heartbeat = regs[2];
   return out;
 }
 

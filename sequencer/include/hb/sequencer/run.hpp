@@ -62,6 +62,26 @@ struct RunOptions {
   std::size_t max_read_retries = 3;
   // Extra time granted beyond settle_s for the readback to come within tolerance.
   double max_extra_settle_s = 10.0;
+  // A stuck sensor repeats its output exactly. This many consecutive valid readings with the
+  // same counts on all three axes end the run. The streak runs over every kept reading since
+  // the last power-up, across dwells (a field change the readings do not follow is only more
+  // evidence). Why 26, for a false alarm below 1e-6 over a paper run (16 400 readings):
+  // for one axis with a Gaussian noise σ and counts of q = 6.667 nT, N readings fall in
+  // the same count with probability Σ_k p_k^N (p_k: that axis's probability of count k), at
+  // most P_N(σ) = max over the mean's offset within a count; by Hölder's inequality the
+  // same bound holds when the mean changes between readings. With independent axes, a
+  // streak of N starting at a given reading has probability ≤ P_N(σ)³, and a union over the
+  // ≤ 16 400 starting readings gives 16 400 · P_N(σ)³. At the paper's σ = 5 nT a pair
+  // repeats with probability ≤ P_2³ = 0.043 and N = 12 suffices (1.7e-7; N = 11: 1.4e-6).
+  // Quieter sensors repeat more (σ = 3 nT, as a test configuration uses: P_2³ = 0.19), so the
+  // default covers σ ≥ 3 nT: N = 26 gives 5.2e-7 (N = 25: 1.3e-6). At 10 Hz that is 2.6 s.
+  std::size_t max_identical_readings = 26;
+  // The controller's server heartbeat (IR 20, +1 per 10 ms control cycle) must change
+  // between two status reads at least this far apart on the run's clock, or the controller
+  // is taken for stopped. The status is read once per sample batch (about 1 s of readings)
+  // and at least every status_period_s while waiting.
+  double heartbeat_min_interval_s = 0.1;
+  double status_period_s = 1.0;
   std::chrono::milliseconds watchdog{2000};
 };
 
@@ -80,7 +100,9 @@ struct RunResult {
 // declined prompt ends it `aborted`. Either way the safe state comes first, then
 // step_failed() for the step in progress and an event named after the outcome; a failure of
 // those calls is added to the reason. The last event is always `safe-state`, saying what the
-// coil controller reports at the end.
+// coil controller reports at the end; a `sensor-link` event before it tallies the sensor's
+// frames and bad frames. The watchdog stays armed when the output could not be switched off,
+// so the controller still drops it once the feeding stops.
 RunResult run_plan(const Plan& plan, const Bench& bench, RunObserver& observer,
                    const RunOptions& options);
 
