@@ -80,7 +80,16 @@ class Runner {
     }
     result.retries = retries_;
     // Safety before bookkeeping: the observer may be what failed.
-    const auto safe_notes = safe_state();
+    const auto safe = safe_state();
+    // A run whose end could not be made safe is not a success, whatever it measured.
+    if (!safe.confirmed) {
+      static const std::string kUnsafe =
+          "the bench could not be confirmed safe (setpoint zero, output off)";
+      result.reason = result.outcome == RunOutcome::completed ? kUnsafe + " after the run"
+                                                              : result.reason + "; " + kUnsafe;
+      result.outcome = RunOutcome::failed;
+    }
+    const auto& safe_notes = safe.notes;
     if (result.outcome != RunOutcome::completed) {
       notify(result, [&] {
         if (current) obs_.step_failed(*current, result.reason);
@@ -116,7 +125,15 @@ class Runner {
     if (needs_power && bench_.power == nullptr)
       throw Stop{RunOutcome::failed,
                  "the recipe power-cycles the sensor but no DUT power switch is configured"};
-    const auto status = read_status();
+    auto status = read_status();
+    if (status.faults == static_cast<std::uint16_t>(instruments::CoilFault::watchdog)) {
+      // A tripped watchdog alone is what a host that died mid-run leaves behind, by design
+      // (the controller went to zero with its output off): clearing it is part of taking the
+      // bench over, and is logged. Any other latched fault stops the run.
+      bench_.coil.reset_faults();
+      obs_.event("fault-reset", "cleared a watchdog fault left by an earlier host session");
+      status = read_status();
+    }
     if (status.any_fault)
       throw Stop{RunOutcome::failed, "coil controller reports latched faults: " +
                                          instruments::describe_faults(status.faults)};
@@ -399,9 +416,15 @@ class Runner {
   // coil action up to kSafeAttempts times (a burst of refusals or a reconnect must not leave
   // the coil driven). Returns the events to record (kind, message), the last one the state
   // the controller reports.
-  std::vector<std::pair<std::string, std::string>> safe_state() {
-    static constexpr int kSafeAttempts = 3;
+  struct SafeState {
     std::vector<std::pair<std::string, std::string>> notes;
+    bool confirmed = false;  // setpoint zero and output off, as commanded and as read back
+  };
+
+  SafeState safe_state() {
+    static constexpr int kSafeAttempts = 3;
+    SafeState result;
+    auto& notes = result.notes;
     auto attempt = [&](const char* what, int attempts, auto&& action) {
       for (int i = 1;; ++i) {
         try {
@@ -420,7 +443,6 @@ class Runner {
         bench_.clock.sleep_for(0.2);
       }
     };
-    attempt("stop sensor stream", 1, [&] { bench_.magnetometer.stop_stream(); });
     std::optional<Vec3> ramped;
     bool zeroed = false;
     attempt("zero field", kSafeAttempts, [&] {
@@ -445,8 +467,12 @@ class Runner {
       notes.emplace_back("safe-state",
                          "watchdog left armed: the controller drops its output once this host "
                          "stops feeding it");
+    // The sensor last: a dead serial link can take a second to time out, the coils first.
+    attempt("stop sensor stream", 1, [&] { bench_.magnetometer.stop_stream(); });
+    bool output_reads_off = false;
     attempt("read the final state", 1, [&] {
       const auto status = bench_.coil.status();
+      output_reads_off = !status.output_on;
       std::string state =
           std::string(zeroed ? "setpoint zero" : "setpoint NOT zeroed") +
           (ramped ? ", field " + fmt_vec(*ramped) + " before the output dropped" : "") +
@@ -455,7 +481,8 @@ class Runner {
         state += ", latched faults: " + instruments::describe_faults(status.faults);
       notes.emplace_back("safe-state", state);
     });
-    return notes;
+    result.confirmed = zeroed && output_off && output_reads_off;
+    return result;
   }
 
   const Plan& plan_;

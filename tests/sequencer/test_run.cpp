@@ -539,7 +539,10 @@ TEST_F(RunPlan, AnOutputThatCannotBeSwitchedOffLeavesTheWatchdogArmed) {
   };
   const Bench bench{coil, b_.mag, &b_.power, *b_.clock};
   const auto r = run_plan(plan_, bench, obs_, options());
-  EXPECT_EQ(r.outcome, RunOutcome::aborted);
+  // An operator stop that could not be made safe is a failure, and says so.
+  EXPECT_EQ(r.outcome, RunOutcome::failed);
+  EXPECT_TRUE(contains(r.reason, "stopped by the operator")) << r.reason;
+  EXPECT_TRUE(contains(r.reason, "could not be confirmed safe")) << r.reason;
   EXPECT_EQ(std::count(calls.begin(), calls.end(), "set_output(off)"), 3);
   EXPECT_EQ(std::count(calls.begin(), calls.end(), "disarm_watchdog"), 0);
   EXPECT_NE(b_.world.coil.watchdog_ms(), 0);
@@ -550,6 +553,30 @@ TEST_F(RunPlan, AnOutputThatCannotBeSwitchedOffLeavesTheWatchdogArmed) {
     left_armed += kind == "safe-state" && contains(message, "watchdog left armed");
   EXPECT_EQ(left_armed, 1u);
   EXPECT_EQ(obs_.events.back().first, "safe-state");
+}
+
+}  // namespace
+}  // namespace hb::sequencer
+
+namespace hb::sequencer {
+namespace {
+
+TEST_F(RunPlan, AWatchdogTripLeftByADeadHostIsClearedAtTakeoverAndLogged) {
+  // What a killed host leaves on a real controller: the watchdog fault latched.
+  b_.world.coil.latch_fault(static_cast<std::uint16_t>(instruments::CoilFault::watchdog));
+  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  EXPECT_EQ(r.outcome, RunOutcome::completed) << r.reason;
+  EXPECT_TRUE(contains(obs_.message_of("fault-reset"), "watchdog"))
+      << obs_.message_of("fault-reset");
+}
+
+TEST_F(RunPlan, AnyOtherLatchedFaultAtTheStartRefusesTheRun) {
+  b_.world.coil.latch_fault(static_cast<std::uint16_t>(instruments::CoilFault::watchdog) |
+                            static_cast<std::uint16_t>(instruments::CoilFault::over_temperature));
+  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  EXPECT_EQ(r.outcome, RunOutcome::failed);
+  EXPECT_TRUE(contains(r.reason, "over-temperature")) << r.reason;
+  EXPECT_EQ(r.steps_completed, 0u);
 }
 
 }  // namespace

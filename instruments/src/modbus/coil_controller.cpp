@@ -87,7 +87,9 @@ struct ModbusCoilController::Impl {
         ++heartbeats_sent;
         consecutive_failures = 0;
         last_ok_s = clock.now_s();
-      } catch (const InstrumentError& e) {
+      } catch (const std::exception& e) {
+        // Any failure (not only InstrumentError) is counted and surfaced: an exception
+        // escaping this thread would terminate the process before the safe state.
         ++heartbeat_failures;
         ++consecutive_failures;
         const double silent_s = clock.now_s() - last_ok_s;
@@ -181,8 +183,12 @@ void ModbusCoilController::set_output(bool enabled) {
   std::lock_guard lock(impl_->control_mutex);
   std::uint16_t control = impl_->read_control("set_output");
   control = static_cast<std::uint16_t>(control & ~kControlFaultReset);
-  control = enabled ? static_cast<std::uint16_t>(control | kControlOutputEnable)
-                    : static_cast<std::uint16_t>(control & ~kControlOutputEnable);
+  // Enabling always selects closed-loop field mode: in direct-current mode (bit2, left by
+  // someone else) the coils would follow current_setpoint_A, past every field limit checked
+  // by set_field().
+  control =
+      enabled ? static_cast<std::uint16_t>((control | kControlOutputEnable) & ~kControlModeCurrent)
+              : static_cast<std::uint16_t>(control & ~kControlOutputEnable);
   try {
     impl_->conn->write_register("set_output", addr(Holding::control), control);
   } catch (const ModbusError& e) {

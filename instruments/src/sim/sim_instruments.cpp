@@ -79,7 +79,11 @@ instruments::Vec3 SimCoilController::read_current_A() {
 
 void SimCoilController::set_output(bool enabled) {
   feed();
-  const std::uint16_t mode = world_.coil.control() & CoilSystem::kControlModeCurrent;
+  // Enabling selects closed-loop field mode, as the Modbus driver does: direct-current mode
+  // would bypass the field limit of set_field().
+  const std::uint16_t mode =
+      enabled ? 0u
+              : static_cast<std::uint16_t>(world_.coil.control() & CoilSystem::kControlModeCurrent);
   try {
     world_.coil.write_control(
         static_cast<std::uint16_t>(mode | (enabled ? CoilSystem::kControlOutputEnable : 0u)));

@@ -383,3 +383,22 @@ TEST_F(DriverTest, LateReplyTimesOutWithinTheTimeout) {
 
 }  // namespace
 }  // namespace hb::modbus
+
+namespace hb::modbus {
+namespace {
+
+TEST_F(DriverTest, EnablingTheOutputLeavesADirectCurrentModeSomeoneElseSet) {
+  // Another client left the controller in direct-current mode with 1.5 A on x
+  // (135 000 nT at 90 000 nT/A): enabling through the driver must not drive that current.
+  coils_.set_current_setpoint_A({1.5, 0.0, 0.0});
+  coils_.write_control(sim::CoilSystem::kControlModeCurrent);
+  auto coil = driver();
+  coil->set_field({1000.0, 0.0, 0.0});
+  coil->set_output(true);
+  EXPECT_EQ(coils_.control() & sim::CoilSystem::kControlModeCurrent, 0);
+  EXPECT_TRUE(coil->status().output_on);
+  coil->set_output(false);
+}
+
+}  // namespace
+}  // namespace hb::modbus
