@@ -456,8 +456,10 @@ class RecipeParser {
       const std::string n = std::to_string(k + 1) + of;
       if (power_cycle)
         add_power_cycle(off_s, on_s, "power cycle before zero-field session " + n, source);
+      // Sessions are numbered across the whole plan: two zero_field blocks are different
+      // power sessions, and the B0 fit groups dwells by this number.
       add_dwell(StepRole::zero_field, Vec3{0, 0, 0}, dwell, "zero field, session " + n, source,
-                static_cast<int>(k));
+                next_session_++);
     }
   }
 
@@ -712,6 +714,7 @@ class RecipeParser {
   std::string file_;
   Plan plan_;
   DwellSettings defaults_;
+  int next_session_ = 0;
 };
 
 }  // namespace

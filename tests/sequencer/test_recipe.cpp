@@ -459,3 +459,27 @@ TEST(Plan, KindAndRoleNamesRoundTrip) {
 
 }  // namespace
 }  // namespace hb::sequencer
+
+namespace hb::sequencer {
+namespace {
+
+TEST(RecipeSessions, TwoZeroFieldBlocksAreDifferentPowerSessions) {
+  // Zero field before and after the sweep (a drift check): four power sessions, numbered
+  // across the plan, so the B0 fit never pools two different power-ups as one session.
+  const auto plan = load_recipe_text(R"({
+    "recipe": "drift", "format_version": 1,
+    "sensor": {"model": "HMR2300R", "rate_hz": 10, "format": "ascii"},
+    "steps": [
+      {"zero_field": {"sessions": 2, "power_cycle": true, "samples": 10}},
+      {"axis_sweep": {"axes": ["x", "y", "z"], "levels_nT": [1000, 2000]}},
+      {"zero_field": {"sessions": 2, "power_cycle": true, "samples": 10}}
+    ]})",
+                                     "drift.json");
+  std::vector<int> sessions;
+  for (const auto& s : plan.steps)
+    if (s.role == StepRole::zero_field) sessions.push_back(s.session);
+  EXPECT_EQ(sessions, (std::vector<int>{0, 1, 2, 3}));
+}
+
+}  // namespace
+}  // namespace hb::sequencer
