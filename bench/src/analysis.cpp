@@ -1,5 +1,6 @@
 #include "analysis.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -90,15 +91,45 @@ json fit_json(const calib::FitResult& r) {
   return out;
 }
 
-json validation_json(const calib::ValidationResult& v) {
+struct ValidationItem {
+  calib::Vec3 true_nT;
+  calib::Vec3 measured_nT;
+  double limit_per_axis_nT;
+};
+
+// Each vector against the limit of its own validate step (a recipe may hold several); the
+// run's figures are over all of them and its limit, for the Table-1 heading, the strictest.
+calib::ValidationResult validate_each(const calib::Calibration& c,
+                                      const std::vector<ValidationItem>& items) {
+  calib::ValidationResult all;
+  all.passed = !items.empty();
+  all.limit_per_axis_nT = items.empty() ? 0.0 : items.front().limit_per_axis_nT;
+  double modulus_sum = 0.0;
+  for (const auto& item : items) {
+    const auto one = calib::validate(c, {{item.true_nT, item.measured_nT}}, item.limit_per_axis_nT);
+    all.vectors.push_back(one.vectors.front());
+    all.passed = all.passed && one.passed;
+    all.limit_per_axis_nT = std::min(all.limit_per_axis_nT, item.limit_per_axis_nT);
+    all.max_axis_error_nT = std::max(all.max_axis_error_nT, one.max_axis_error_nT);
+    all.max_modulus_nT = std::max(all.max_modulus_nT, one.max_modulus_nT);
+    modulus_sum += one.vectors.front().error_modulus_nT;
+  }
+  if (!items.empty()) all.mean_modulus_nT = modulus_sum / static_cast<double>(items.size());
+  return all;
+}
+
+json validation_json(const calib::ValidationResult& v, const std::vector<ValidationItem>& items) {
   json vectors = json::array();
-  for (const auto& x : v.vectors)
+  for (std::size_t k = 0; k < v.vectors.size(); ++k) {
+    const auto& x = v.vectors[k];
     vectors.push_back({{"true_nT", vec_json(x.true_nT)},
                        {"measured_nT", vec_json(x.measured_nT)},
                        {"corrected_nT", vec_json(x.corrected_nT)},
                        {"error_nT", vec_json(x.error_nT)},
                        {"error_modulus_nT", x.error_modulus_nT},
+                       {"limit_per_axis_nT", items[k].limit_per_axis_nT},
                        {"passed", x.passed}});
+  }
   return vectors;
 }
 
@@ -109,16 +140,12 @@ std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
                                       const std::string& now_iso) {
   const auto data = load_observations(store, run_id);
   std::vector<calib::Observation> observations;
-  std::vector<std::pair<calib::Vec3, calib::Vec3>> validation;
-  double limit = 0.0;
+  std::vector<ValidationItem> validation;
   for (const auto& d : data) {
     observations.push_back(d.observation);
-    if (d.observation.role == calib::Role::validation) {
-      validation.emplace_back(d.observation.applied_nT, d.observation.stats.mean_nT);
-      // One limit per run: the strictest of its validate steps.
-      const double l = d.step.limit_per_axis_nT.value_or(0.0);
-      limit = limit == 0.0 ? l : std::min(limit, l);
-    }
+    if (d.observation.role == calib::Role::validation)
+      validation.push_back({d.observation.applied_nT, d.observation.stats.mean_nT,
+                            d.step.limit_per_axis_nT.value_or(0.0)});
   }
   std::vector<ModelOutcome> out;
   for (const auto& name : models) {
@@ -143,7 +170,7 @@ std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
     o.model = name;
     o.fit_id = store.add_fit(f);
     if (!validation.empty()) {
-      const auto v = calib::validate(result.calibration, validation, limit);
+      const auto v = validate_each(result.calibration, validation);
       db::ValidationRecord r;
       r.fit_id = o.fit_id;
       r.run_id = run_id;
@@ -154,7 +181,7 @@ std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
       r.max_axis_error_nT = v.max_axis_error_nT;
       r.mean_modulus_nT = v.mean_modulus_nT;
       r.max_modulus_nT = v.max_modulus_nT;
-      r.vectors_json = validation_json(v).dump();
+      r.vectors_json = validation_json(v, validation).dump();
       store.add_validation(r);
       o.validated = true;
       o.passed = v.passed;

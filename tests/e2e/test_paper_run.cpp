@@ -179,17 +179,26 @@ TEST_F(PaperRun, ReanalysisAddsAFitAndKeepsTheFirst) {
   EXPECT_NE(show.out.find("completed"), std::string::npos);
 }
 
-TEST_F(PaperRun, ValidationBeyondTheLimitExitsOne) {
-  // The quick recipe with a 1 nT limit: the sensor's 5 nT noise over 20 samples (σ ≈ 1.2 nT
-  // per corrected axis) cannot stay within it on all six axes of both vectors.
+TEST_F(PaperRun, EachVectorIsJudgedAgainstItsOwnLimitAndAFailureExitsOne) {
+  // The quick recipe's two vectors at 50 nT, plus one more at 0.1 nT: with 5 nT noise over
+  // 20 samples (σ ≈ 1.2 nT per corrected axis, before the fit's own error) no vector stays
+  // within 0.1 nT on all three axes ((0.066)³ ≈ 3e-4), while the 50 nT ones pass by far.
   auto recipe = json::parse(slurp(repo("recipes/quick.json")));
-  for (auto& step : recipe["steps"])
-    if (step.contains("validate")) step["validate"]["limit_per_axis_nT"] = 0.1;
+  recipe["steps"].push_back(
+      {{"validate",
+        {{"vectors_nT", {{2000, 2000, 2000}}}, {"samples", 20}, {"limit_per_axis_nT", 0.1}}}});
   spit(dir_ / "strict.json", recipe.dump(2));
   const auto r = bench("run strict.json --db bench.db --quiet");
   EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
   EXPECT_NE(r.out.find("FAIL"), std::string::npos);
   EXPECT_EQ(query_text(dir_ / "bench.db", "SELECT status FROM runs WHERE id = 1"), "completed");
+  const auto v = json::parse(slurp(dir_ / "reports/SIM-0001/run-1.json")).at("validation");
+  ASSERT_EQ(v.at("vectors").size(), 3u);
+  EXPECT_TRUE(v["vectors"][0].at("passed").get<bool>());
+  EXPECT_TRUE(v["vectors"][1].at("passed").get<bool>());
+  EXPECT_FALSE(v["vectors"][2].at("passed").get<bool>());
+  EXPECT_EQ(v["vectors"][2].at("limit_per_axis_nT").get<double>(), 0.1);
+  EXPECT_FALSE(v.at("passed").get<bool>());
 }
 
 TEST_F(PaperRun, ARecipeThatPowerCyclesIsRefusedWithoutAPowerSwitch) {
