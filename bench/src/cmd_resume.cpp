@@ -90,7 +90,7 @@ void check_steps_match(const sequencer::Plan& plan, const std::vector<db::StepRe
 
 int cmd_resume(const ResumeArgs& a) {
   if (!std::filesystem::exists(a.db)) throw UsageError(a.db + ": no such database");
-  auto store = db::Store::open(a.db);
+  auto store = open_store(a.db);
   const auto r = store.run(a.run);
   if (!r) throw UsageError(fmt::format("run {}: no such run in {}", a.run, a.db));
   if (r->status != "interrupted") {

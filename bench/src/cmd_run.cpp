@@ -84,7 +84,7 @@ int cmd_run(const RunArgs& a) {
 
   // Before anything can move: a Ctrl-C from here on ends in the safe state, not in death.
   install_stop_handlers();
-  auto store = db::Store::open(a.db);
+  auto store = open_store(a.db);
   BenchInstruments bench;
   instruments::Identity coil_id, mag_id;
   try {
@@ -127,7 +127,7 @@ int cmd_run(const RunArgs& a) {
 }
 
 int cmd_fit(const std::string& db_path, long long run, const std::vector<std::string>& models) {
-  auto store = db::Store::open(db_path);
+  auto store = open_store(db_path);
   const auto r = store.run(run);
   if (!r) throw UsageError("run " + std::to_string(run) + ": no such run in " + db_path);
   if (r->status != "completed")

@@ -20,7 +20,7 @@ namespace {
 
 db::Store open_existing(const std::string& path) {
   if (!std::ifstream(path)) throw UsageError(path + ": no such database");
-  return db::Store::open(path);
+  return open_store(path);
 }
 
 std::string opt(const std::optional<std::string>& s) { return s ? *s : "-"; }
@@ -142,9 +142,15 @@ int cmd_correct(const CorrectArgs& a) {
   } else {
     auto store = open_existing(a.db);
     source = "serial " + *a.serial;
-    doc = calibration_document(store, resolve_run(store, a.serial, std::nullopt), "");
+    doc = calibration_document(store, resolve_run(store, a.serial, std::nullopt), a.model);
   }
-  const auto cal = calibration_from_document(doc, source, a.model);
+  const auto cal = [&] {
+    try {
+      return calibration_from_document(doc, source, a.model);
+    } catch (const calib::CalibError& e) {  // a singular or non-finite A: a bad document
+      throw UsageError(source + ": parameters: " + e.what());
+    }
+  }();
 
   std::ifstream fin;
   if (a.in) {

@@ -62,7 +62,7 @@ std::string now_iso() { return instruments::make_real_clock()->wall_time_iso(0.0
 
 void notice_dead_runs(const std::string& db_path) {
   if (db_path.empty() || !std::filesystem::exists(db_path)) return;
-  auto store = db::Store::open(db_path);
+  auto store = open_store(db_path);
   for (const auto& r : store.interrupt_dead_runs(now_iso()))
     std::cerr << fmt::format(
         "bench: run {} ({}) was interrupted: {}; `bench resume {}` continues it\n", r.id,
