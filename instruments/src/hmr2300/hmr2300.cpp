@@ -293,14 +293,17 @@ std::unique_ptr<Hmr2300> Hmr2300::from_uri(std::string_view uri, instruments::Cl
 Hmr2300::~Hmr2300() = default;
 
 instruments::Identity Hmr2300::identify() {
+  bool streaming = false;
   bool resume = false;
   {
     std::lock_guard lock(impl_->mutex);
-    resume = impl_->streaming && impl_->format == OutputFormat::binary;
+    streaming = impl_->streaming;
+    resume = streaming && impl_->format == OutputFormat::binary;
   }
   // Replies cannot be told from binary frames, so a binary stream pauses; ASCII replies are
-  // recognised between readings.
-  if (resume) stop_stream();
+  // recognised between readings. A sensor this driver did not start may still be streaming
+  // (binary, from an earlier session): Esc first, so its frames are not taken as the reply.
+  if (resume || !streaming) stop_stream();
   const std::string serial_reply = impl_->query("#", "read serial");
   const std::string firmware_reply = impl_->query("F", "read firmware");
   if (resume) start_stream();
@@ -372,7 +375,6 @@ std::vector<instruments::MagSample> Hmr2300::read(std::size_t n, double timeout_
   if (!impl_->streaming) {
     throw InstrumentError(kInstrument, "read", "no stream running (start_stream() first)");
   }
-  const double t_call = impl_->clock.now_s();
   auto deadline = Steady::now() + to_duration(timeout_s);
   while (out.size() < n) {
     if (!impl_->cv.wait_until(lock, deadline, [&] { return !impl_->readings.empty(); })) {
@@ -383,7 +385,6 @@ std::vector<instruments::MagSample> Hmr2300::read(std::size_t n, double timeout_
     }
     const instruments::MagSample s = impl_->readings.front();
     impl_->readings.pop_front();
-    if (s.t_s < t_call) continue;  // sampled before anyone asked
     out.push_back(s);
     deadline = Steady::now() + to_duration(timeout_s);
   }

@@ -165,7 +165,8 @@ TEST_F(FaultInjectionTest, UnplugOpensTheDutRelayAndSilencesTheSensor) {
   ASSERT_TRUE(wait_until(
       *clock, [&] { return !world->coil.dut_power(); }, 1.0));
   EXPECT_FALSE(world->sensor.powered());
-  EXPECT_THROW(driver.read(1, 0.2), InstrumentError);
+  // Readings queued before the unplug are still handed out; then nothing comes.
+  EXPECT_THROW(driver.read(100, 0.2), InstrumentError);
   // Power back through the relay: the sensor restarts polled, as after any power cycle.
   world->coil.set_dut_power(true);
   driver.power_cycled();

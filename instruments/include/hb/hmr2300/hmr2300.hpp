@@ -3,10 +3,11 @@
 // stays in the implementation, so users of this header never see it (style.md §7).
 //
 // A driver thread reads the port continuously, parses frames and stamps every reading with the
-// injected Clock when the read that completed its frame returns. read() hands out the readings
-// whose frames complete after the call begins: samples taken while nobody asked (during a
-// settle) are discarded, never returned late. Bad frames are counted in counters(), not
-// returned. I/O deadlines (reply and read timeouts) are real time because the link is.
+// injected Clock when the read that completed its frame returns. read() hands out the queued
+// readings oldest first (at most 4096 are kept), including those that arrived between two
+// calls, so a dwell read in batches has no holes; the caller drops readings it does not want
+// (a settle's) by their timestamp. Bad frames are counted in counters(), not returned. I/O
+// deadlines (reply and read timeouts) are real time because the link is.
 #include <memory>
 #include <string>
 #include <string_view>

@@ -44,7 +44,8 @@ class Magnetometer {
   virtual void start_stream() = 0;
   virtual void stop_stream() = 0;
   // Waits for the next `n` readings of the running stream (valid and invalid alike), in
-  // order. Throws InstrumentError when no reading arrives within `timeout_s`.
+  // order; a driver may hand out readings queued before the call, so callers select by
+  // MagSample::t_s. Throws InstrumentError when no reading arrives within `timeout_s`.
   virtual std::vector<MagSample> read(std::size_t n, double timeout_s) = 0;
   // The sensor was power-cycled: forget stream state; configure() follows.
   virtual void power_cycled() = 0;
