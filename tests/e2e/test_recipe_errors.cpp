@@ -84,6 +84,10 @@ TEST_F(RecipeErrors, UsageErrorsExitTwo) {
       bench("run " + quote(repo("recipes/quick.json")) + " --config huge.json --db bench.db");
   EXPECT_EQ(huge.exit_code, 2);
   EXPECT_NE(huge.err.find("huge.json: (document): malformed JSON"), std::string::npos) << huge.err;
+  const auto nodb =
+      bench("run " + quote(repo("recipes/quick.json")) + " --db no/such/folder/bench.db");
+  EXPECT_EQ(nodb.exit_code, 2);
+  EXPECT_NE(nodb.err.find("no/such/folder/bench.db"), std::string::npos) << nodb.err;
   EXPECT_EQ(bench("run --help").exit_code, 0);
 }
 
