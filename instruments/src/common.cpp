@@ -40,8 +40,9 @@ class RealClock final : public AnchoredClock {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   }
   void sleep_until(double t_s) override {
-    std::this_thread::sleep_until(start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                               std::chrono::duration<double>(t_s)));
+    std::this_thread::sleep_until(start_ +
+                                  std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                      std::chrono::duration<double>(t_s)));
   }
   bool is_virtual() const override { return false; }
 
@@ -68,8 +69,9 @@ std::unique_ptr<Clock> make_virtual_clock() { return std::make_unique<VirtualClo
 
 std::string describe_faults(std::uint16_t faults) {
   static constexpr const char* kNames[] = {
-      "overcurrent x", "overcurrent y",       "overcurrent z",  "over-temperature", "interlock open",
-      "watchdog",      "setpoint out of range", "supply comms", "open coil"};
+      "overcurrent x",         "overcurrent y",  "overcurrent z",
+      "over-temperature",      "interlock open", "watchdog",
+      "setpoint out of range", "supply comms",   "open coil"};
   std::string out;
   for (unsigned bit = 0; bit < 16; ++bit) {
     if (!(faults & (1u << bit))) continue;

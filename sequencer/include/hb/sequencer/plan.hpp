@@ -24,17 +24,17 @@ std::optional<StepKind> step_kind_from_string(const std::string& s);
 std::optional<StepRole> step_role_from_string(const std::string& s);
 
 struct PlannedStep {
-  std::size_t index = 0;       // position in the plan, from 0
+  std::size_t index = 0;  // position in the plan, from 0
   StepKind kind = StepKind::dwell;
   StepRole role = StepRole::none;
-  std::string label;           // for people: "zero field, session 3/10", "x = 1500 nT"
-  std::string source;          // JSON path of the recipe step it came from: "steps[1]"
+  std::string label;   // for people: "zero field, session 3/10", "x = 1500 nT"
+  std::string source;  // JSON path of the recipe step it came from: "steps[1]"
   // dwell
   Vec3 field_nT{};
   double settle_s = 0.0;
-  std::size_t samples = 0;     // valid samples to record
+  std::size_t samples = 0;  // valid samples to record
   double field_tolerance_nT = 0.0;
-  int session = -1;            // zero-field session number from 0, else -1
+  int session = -1;                // zero-field session number from 0, else -1
   double limit_per_axis_nT = 0.0;  // validation dwells
   // power_cycle
   double off_s = 0.0;
@@ -52,8 +52,8 @@ struct SensorSpec {
 };
 
 struct Analysis {
-  std::string model = "paper";        // paper | paper-no-b | affine
-  std::vector<std::string> compare;   // further models to fit and store
+  std::string model = "paper";       // paper | paper-no-b | affine
+  std::vector<std::string> compare;  // further models to fit and store
 };
 
 struct Plan {
@@ -64,8 +64,8 @@ struct Plan {
   Analysis analysis;
   std::vector<PlannedStep> steps;
 
-  std::size_t total_samples() const;      // valid samples over all dwells
-  double estimated_lab_time_s() const;    // settle + dwell + power cycles + waits
+  std::size_t total_samples() const;    // valid samples over all dwells
+  double estimated_lab_time_s() const;  // settle + dwell + power cycles + waits
 };
 
 }  // namespace hb::sequencer

@@ -13,8 +13,9 @@ namespace hb::sequencer {
 class RecipeError : public std::runtime_error {
  public:
   RecipeError(std::string file, std::string json_path, std::string reason)
-      : std::runtime_error(file + ": " + (json_path.empty() ? std::string("(document)") : json_path) +
-                           ": " + reason),
+      : std::runtime_error(file + ": " +
+                           (json_path.empty() ? std::string("(document)") : json_path) + ": " +
+                           reason),
         file_(std::move(file)),
         json_path_(std::move(json_path)),
         reason_(std::move(reason)) {}
