@@ -18,6 +18,7 @@
 #include <sstream>
 #include <thread>
 
+#include "bench_sim_process.hpp"
 #include "hb/instruments/coil_controller.hpp"
 #include "hb/modbus/connection.hpp"
 #include "hb/modbus/endpoint.hpp"
@@ -26,70 +27,11 @@
 #include "hb/sim/faults.hpp"
 #include "test_resume_support.hpp"
 
-extern char** environ;
-
 namespace hb::e2e {
 namespace {
 
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
-
-// `bench sim` in its own process, the endpoints from its "ready ..." line.
-class BenchSim {
- public:
-  BenchSim(const fs::path& dir, const fs::path& config) {
-    link_ = (dir / "hmr2300.pty").string();
-    int fds[2];
-    if (pipe(fds) != 0) throw std::runtime_error("pipe");
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_adddup2(&actions, fds[1], 1);
-    posix_spawn_file_actions_addclose(&actions, fds[0]);
-    std::vector<std::string> args = {HB_BENCH_EXE,     "sim", "--coil-listen", "127.0.0.1:0",
-                                     "--hmr2300-link", link_, "--config",      config.string()};
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    const int spawned = posix_spawn(&pid_, HB_BENCH_EXE, &actions, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    close(fds[1]);
-    if (spawned != 0) {
-      close(fds[0]);
-      throw std::runtime_error("spawn bench sim");
-    }
-    std::string line;
-    const auto deadline = Clock::now() + std::chrono::seconds(10);  // a guard against a hang
-    fcntl(fds[0], F_SETFL, O_NONBLOCK);
-    while (Clock::now() < deadline && line.find('\n') == std::string::npos) {
-      char c;
-      if (read(fds[0], &c, 1) == 1)
-        line += c;
-      else
-        std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    }
-    close(fds[0]);
-    const auto p = line.find("coil=");
-    if (line.rfind("ready ", 0) != 0 || p == std::string::npos)
-      throw std::runtime_error("bench sim did not get ready: '" + line + "'");
-    coil_uri_ = line.substr(p + 5, line.find(' ', p) - p - 5);
-    faults_ = line.substr(line.find("faults=") + 7);
-  }
-  BenchSim(const BenchSim&) = delete;
-  BenchSim& operator=(const BenchSim&) = delete;
-  ~BenchSim() {
-    if (pid_ <= 0) return;
-    kill(pid_, SIGTERM);
-    int status = 0;
-    waitpid(pid_, &status, 0);
-  }
-  const std::string& coil_uri() const { return coil_uri_; }
-  std::string mag_uri() const { return "hmr2300://" + link_ + "?baud=9600&id=00"; }
-  const std::string& faults() const { return faults_; }  // "1\n"
-
- private:
-  pid_t pid_ = -1;
-  std::string link_, coil_uri_, faults_;
-};
 
 // What the simulated controller reports once the run is over.
 struct SimState {
@@ -249,8 +191,8 @@ TEST_P(FaultMatrix, EndsRecoveredOrSafeWithTheCauseRecorded) {
   const FaultCase& c = GetParam();
   json sim = {{"seed", 3}, {"coil", {{"tau_s", 0.05}}}, {"faults", json::array({c.fault})}};
   spit(dir_ / "sim.json", json{{"sim", sim}}.dump());
-  BenchSim server(dir_, dir_ / "sim.json");
-  ASSERT_EQ(server.faults(), "1\n");
+  SimProcess server(dir_, (dir_ / "sim.json").string());
+  ASSERT_EQ(server.faults(), 1);
 
   const auto r = bench("run " + quote(repo("recipes/fault-matrix.json")) + " --coil " +
                        quote(server.coil_uri()) + " --mag " + quote(server.mag_uri()) +
