@@ -12,6 +12,7 @@
 #include "errors.hpp"
 #include "hb/db/store.hpp"
 #include "report.hpp"
+#include "run_session.hpp"
 #include "util.hpp"
 
 namespace hb::bench {

@@ -117,41 +117,33 @@ int main(int argc, char** argv) {
 
   try {
     if (db.empty()) db = default_db_path();
-    // Every command that opens a database first finds the runs whose process died.
     if (*c_run) {
       if (run.db.empty()) run.db = default_db_path();
-      notice_dead_runs(run.db);
       return cmd_run(run);
     }
     if (*c_resume) {
       if (resume.db.empty()) resume.db = default_db_path();
-      notice_dead_runs(resume.db);
       return cmd_resume(resume);
     }
     if (*c_check) return cmd_check(check_recipe);
     if (*c_runs) {
-      notice_dead_runs(db);
       return cmd_runs(db, serial);
     }
     if (*c_show) {
-      notice_dead_runs(db);
       return cmd_show(db, show_run);
     }
     if (*c_report) {
       if (rep.db.empty()) rep.db = default_db_path();
       if (!rep.serial && !rep.run) throw UsageError("report: give --serial SN or --run RUN");
-      notice_dead_runs(rep.db);
       return cmd_report(rep);
     }
     if (*c_correct) {
       if (cor.db.empty()) cor.db = default_db_path();
       if (!cor.calibration && !cor.serial)
         throw UsageError("correct: give --calibration FILE or --serial SN");
-      if (cor.serial) notice_dead_runs(cor.db);
       return cmd_correct(cor);
     }
     if (*c_fit) {
-      notice_dead_runs(db);
       return cmd_fit(db, fit_run, fit_models);
     }
     if (*c_sim) return cmd_sim(sim);

@@ -60,13 +60,19 @@ void install_stop_handlers() {
 
 std::string now_iso() { return instruments::make_real_clock()->wall_time_iso(0.0); }
 
-void notice_dead_runs(const std::string& db_path) {
-  if (db_path.empty() || !std::filesystem::exists(db_path)) return;
-  auto store = open_store(db_path);
+db::Store open_store(const std::string& path) {
+  auto store = [&] {
+    try {
+      return db::Store::open(path);
+    } catch (const db::DbError& e) {
+      throw UsageError(path + ": cannot use it as the bench database: " + e.what());
+    }
+  }();
   for (const auto& r : store.interrupt_dead_runs(now_iso()))
     std::cerr << fmt::format(
         "bench: run {} ({}) was interrupted: {}; `bench resume {}` continues it\n", r.id,
         r.dut_serial, r.reason.value_or("process died"), r.id);
+  return store;
 }
 
 std::vector<std::string> analysis_models(const sequencer::Plan& plan) {

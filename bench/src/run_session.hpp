@@ -19,9 +19,11 @@ void install_stop_handlers();
 
 std::string now_iso();
 
-// Marks the runs of `db_path` whose process died as interrupted, telling the user on stderr.
-// Every command that opens a database calls it first. Nothing happens for a missing file.
-void notice_dead_runs(const std::string& db_path);
+// Opens (or creates) the store, then marks the runs whose process died as interrupted,
+// telling the user on stderr: every command that opens a database goes through here. A file
+// that cannot be a bench database (no such folder, not SQLite, a newer schema) is bad input:
+// UsageError naming the file.
+db::Store open_store(const std::string& path);
 
 // Models to fit on a completed run: the recipe's, then the ones it compares.
 std::vector<std::string> analysis_models(const sequencer::Plan& plan);

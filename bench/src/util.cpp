@@ -49,14 +49,6 @@ void write_file_text(const std::string& path, const std::string& text) {
   if (!out) throw UsageError(path + ": write failed");
 }
 
-db::Store open_store(const std::string& path) {
-  try {
-    return db::Store::open(path);
-  } catch (const db::DbError& e) {
-    throw UsageError(path + ": cannot use it as the bench database: " + e.what());
-  }
-}
-
 std::string safe_file_name(const std::string& s) {
   std::string out;
   for (char c : s)
