@@ -4,6 +4,7 @@
 #include <cmath>
 #include <memory>
 
+#include "../test_support.hpp"
 #include "hb/hmr2300/hmr2300.hpp"
 #include "pty_fixture.hpp"
 
@@ -17,16 +18,7 @@ using sim::FaultKind;
 using sim::FaultSchedule;
 using sim::FaultSpec;
 
-// Polls `pred` every 10 ms for at most `limit_s`.
-template <class Pred>
-bool wait_until(instruments::Clock& clock, Pred pred, double limit_s) {
-  const double deadline = clock.now_s() + limit_s;
-  while (!pred()) {
-    if (clock.now_s() > deadline) return false;
-    clock.sleep_for(0.01);
-  }
-  return true;
-}
+using hb::test::wait_until;
 
 class FaultInjectionTest : public testing::PtySimTest {
  protected:

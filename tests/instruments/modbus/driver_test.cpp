@@ -10,6 +10,7 @@
 #include <limits>
 #include <thread>
 
+#include "../test_support.hpp"
 #include "hb/modbus/packing.hpp"
 #include "hb/modbus/register_map.hpp"
 #include "sim_fixture.hpp"
@@ -27,21 +28,8 @@ using testing::wait_until;
 
 constexpr auto kWatchdogFault = static_cast<std::uint16_t>(CoilFault::watchdog);
 
-// Expects `f` to throw an InstrumentError and returns it.
-template <class F>
-InstrumentError expect_error(F f) {
-  try {
-    f();
-  } catch (const InstrumentError& e) {
-    return e;
-  }
-  ADD_FAILURE() << "no InstrumentError";
-  return InstrumentError("", "", "");
-}
-
-bool contains(const std::string& text, const std::string& part) {
-  return text.find(part) != std::string::npos;
-}
+using hb::test::contains;
+using hb::test::expect_error;
 
 using DriverTest = SimServerTest;
 

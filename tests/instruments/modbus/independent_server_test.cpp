@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "../test_support.hpp"
 #include "hb/instruments/clock.hpp"
 #include "hb/modbus/coil_controller.hpp"
 #include "sim_fixture.hpp"
@@ -118,20 +119,8 @@ class PythonServer {
   std::string ready_line_;
 };
 
-template <class F>
-InstrumentError expect_error(F f) {
-  try {
-    f();
-  } catch (const InstrumentError& e) {
-    return e;
-  }
-  ADD_FAILURE() << "no InstrumentError";
-  return InstrumentError("", "", "");
-}
-
-bool contains(const std::string& text, const std::string& part) {
-  return text.find(part) != std::string::npos;
-}
+using hb::test::contains;
+using hb::test::expect_error;
 
 class IndependentServerTest : public ::testing::Test {
  protected:

@@ -8,6 +8,7 @@
 #include <memory>
 #include <string>
 
+#include "../test_support.hpp"
 #include "hb/instruments/clock.hpp"
 #include "hb/modbus/coil_controller.hpp"
 #include "hb/modbus/sim_server.hpp"
@@ -15,16 +16,7 @@
 
 namespace hb::modbus::testing {
 
-// Polls `pred` every 10 ms until it holds or `limit` passes; returns whether it held.
-template <class Pred>
-bool wait_until(instruments::Clock& clock, Pred pred, double limit_s) {
-  const double deadline = clock.now_s() + limit_s;
-  while (!pred()) {
-    if (clock.now_s() > deadline) return false;
-    clock.sleep_for(0.01);
-  }
-  return true;
-}
+using hb::test::wait_until;
 
 class RawClient {
  public:
