@@ -8,8 +8,6 @@ namespace hb::bench {
 namespace {
 
 BenchInstruments make_simulated(const BenchConfig& config) {
-  if (config.power != "sim" && config.power != "none" && config.power != "coil-relay")
-    throw UsageError("power: unknown DUT power switch '" + config.power + "'");
   BenchInstruments b;
   // The in-process bench runs on a virtual clock: the paper's 30-minute procedure takes
   // well under a second (product.md "The main job").

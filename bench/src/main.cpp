@@ -25,7 +25,9 @@ int main(int argc, char** argv) {
                     "Coil controller: sim | modbus-tcp://HOST:PORT?unit=1 | "
                     "modbus-rtu:///dev/ttyX?baud=19200&unit=1");
   c_run->add_option("--mag", run.mag, "Magnetometer: sim | hmr2300:///dev/ttyX?baud=9600&id=00");
-  c_run->add_option("--power", run.power, "DUT power: sim | coil-relay | none");
+  // The same three words the configuration file accepts (bench_config.cpp).
+  c_run->add_option("--power", run.power, "DUT power: sim | coil-relay | none")
+      ->check(CLI::IsMember({"sim", "coil-relay", "none"}));
   c_run->add_option("--report-dir", run.report_dir, "Folder for the reports (default ./reports)");
   c_run->add_flag("--yes", run.yes, "Answer recipe prompts (unattended runs)");
   c_run->add_flag("--quiet", run.quiet, "No progress display");
