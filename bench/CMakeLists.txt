@@ -1,14 +1,26 @@
-file(GLOB HB_BENCH_SOURCES CONFIGURE_DEPENDS src/*.cpp)
-add_executable(bench ${HB_BENCH_SOURCES})
-target_include_directories(bench PRIVATE src)
 find_package(fmt REQUIRED)
 find_package(OpenSSL REQUIRED)
 find_package(CLI11 REQUIRED)
-target_link_libraries(bench PRIVATE hb_sequencer hb_db hb_calib hb_sim nlohmann_json::nlohmann_json fmt::fmt CLI11::CLI11 OpenSSL::Crypto uuid)
-foreach(lib hb_modbus hb_hmr2300)
-  if(TARGET ${lib})
-    target_link_libraries(bench PRIVATE ${lib})
-    string(TOUPPER ${lib} LIBUP)
-    target_compile_definitions(bench PRIVATE ${LIBUP}_AVAILABLE=1)
-  endif()
-endforeach()
+
+# The version and commit, looked up at every build (the commit changes without a re-configure).
+set(HB_VERSION_CPP ${CMAKE_CURRENT_BINARY_DIR}/version_info.cpp)
+add_custom_target(hb_version_info
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DVERSION=${PROJECT_VERSION}
+          -DOUT=${HB_VERSION_CPP} -P ${PROJECT_SOURCE_DIR}/cmake/version.cmake
+  BYPRODUCTS ${HB_VERSION_CPP}
+  COMMENT "" VERBATIM)
+
+# The application: configuration, instruments by URI, the run session and its recorder,
+# analysis, reports and corrections. Everything `bench` does, as a library with unit tests.
+file(GLOB HB_BENCH_SOURCES CONFIGURE_DEPENDS src/*.cpp)
+add_library(hb_bench STATIC ${HB_BENCH_SOURCES} ${HB_VERSION_CPP})
+add_dependencies(hb_bench hb_version_info)
+target_include_directories(hb_bench PUBLIC include)
+target_link_libraries(hb_bench
+  PUBLIC hb_sequencer hb_db hb_calib hb_instruments hb_common nlohmann_json::nlohmann_json
+  PRIVATE hb_sim hb_sim_servers hb_modbus hb_hmr2300 fmt::fmt OpenSSL::Crypto uuid)
+
+# The command line: parsing, the terminal's progress display, signals. Thin.
+file(GLOB HB_CLI_SOURCES CONFIGURE_DEPENDS cli/*.cpp)
+add_executable(bench ${HB_CLI_SOURCES})
+target_link_libraries(bench PRIVATE hb_bench fmt::fmt CLI11::CLI11)

@@ -1,5 +1,5 @@
 // The driver's overhead over bare libmodbus for one set-field-and-read-back cycle, against one
-// ModbusSimServer on loopback (both sides do the same two requests: FC16 HR 0-5, FC04 IR 0-5).
+// ModbusServer on loopback (both sides do the same two requests: FC16 HR 0-5, FC04 IR 0-5).
 #include <benchmark/benchmark.h>
 #include <modbus/modbus.h>
 
@@ -8,15 +8,15 @@
 #include "hb/instruments/clock.hpp"
 #include "hb/modbus/coil_controller.hpp"
 #include "hb/modbus/packing.hpp"
-#include "hb/modbus/sim_server.hpp"
 #include "hb/sim/coil_system.hpp"
+#include "hb/sim/modbus_server.hpp"
 
 namespace {
 
 struct Bench {
   std::unique_ptr<hb::instruments::Clock> clock = hb::instruments::make_real_clock();
   hb::sim::CoilSystem coils{hb::sim::CoilParams{}, *clock, 1};
-  hb::modbus::ModbusSimServer server{coils};
+  hb::sim::ModbusServer server{coils};
   Bench() { server.start(); }
 };
 

@@ -15,5 +15,5 @@ endfunction()
 
 hb_add_fuzzer(fuzz_recipe hb_sequencer)
 hb_add_fuzzer(fuzz_config hb_sim nlohmann_json::nlohmann_json)
-hb_add_fuzzer(fuzz_hmr2300_frames hb_hmr2300)
-hb_add_fuzzer(fuzz_modbus_decode hb_instruments)
+hb_add_fuzzer(fuzz_hmr2300_frames hb_hmr2300_protocol)
+hb_add_fuzzer(fuzz_modbus_decode hb_modbus_protocol)

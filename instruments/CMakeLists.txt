@@ -1,25 +1,34 @@
-# Interfaces and shared helpers (clock, fault names).
-file(GLOB HB_INSTRUMENTS_SOURCES CONFIGURE_DEPENDS src/*.cpp)
-add_library(hb_instruments STATIC ${HB_INSTRUMENTS_SOURCES})
+# The instruments part. Interfaces first; every real driver and every simulator implements
+# them side by side, and no driver library links a simulator (docs/architecture.md).
+
+# Interfaces, time, and the sensor facts every layer shares.
+add_library(hb_instruments STATIC src/clock.cpp src/types.cpp src/sensor_catalog.cpp)
 target_include_directories(hb_instruments PUBLIC include)
 target_link_libraries(hb_instruments PUBLIC Threads::Threads)
 
-# The simulated bench: physics, device models, in-process instruments.
+# Protocol layers, shared by a driver and the simulator that speaks its protocol: the Modbus
+# register map and packing (headers only), HMR2300 framing and parsing.
+add_library(hb_modbus_protocol INTERFACE)
+target_link_libraries(hb_modbus_protocol INTERFACE hb_instruments)
+add_library(hb_hmr2300_protocol STATIC src/hmr2300/protocol.cpp src/hmr2300/frame_parser.cpp)
+target_link_libraries(hb_hmr2300_protocol PUBLIC hb_instruments hb_common)
+
+# Real drivers.
+add_library(hb_modbus STATIC src/modbus/connection.cpp src/modbus/coil_controller.cpp
+                             src/modbus/endpoint.cpp)
+target_link_libraries(hb_modbus PUBLIC hb_modbus_protocol hb_common PRIVATE PkgConfig::MODBUS)
+add_library(hb_hmr2300 STATIC src/hmr2300/hmr2300.cpp)
+target_link_libraries(hb_hmr2300 PUBLIC hb_hmr2300_protocol PRIVATE Boost::headers)
+
+# The simulated bench: one physics model, its in-process instruments and its configuration.
 file(GLOB HB_SIM_SOURCES CONFIGURE_DEPENDS src/sim/*.cpp)
 add_library(hb_sim STATIC ${HB_SIM_SOURCES})
-target_include_directories(hb_sim PUBLIC include)
-target_link_libraries(hb_sim PUBLIC hb_instruments nlohmann_json::nlohmann_json)
+target_link_libraries(hb_sim PUBLIC hb_instruments hb_common)
 
-# Real drivers and the protocol servers of `bench sim` (issue 3).
-file(GLOB HB_MODBUS_SOURCES CONFIGURE_DEPENDS src/modbus/*.cpp)
-if(HB_MODBUS_SOURCES)
-  add_library(hb_modbus STATIC ${HB_MODBUS_SOURCES})
-  target_include_directories(hb_modbus PUBLIC include)
-  target_link_libraries(hb_modbus PUBLIC hb_instruments hb_sim PRIVATE PkgConfig::MODBUS)
-endif()
-file(GLOB HB_HMR2300_SOURCES CONFIGURE_DEPENDS src/hmr2300/*.cpp)
-if(HB_HMR2300_SOURCES)
-  add_library(hb_hmr2300 STATIC ${HB_HMR2300_SOURCES})
-  target_include_directories(hb_hmr2300 PUBLIC include)
-  target_link_libraries(hb_hmr2300 PUBLIC hb_instruments hb_sim PRIVATE Boost::headers util)
-endif()
+# The same physics behind the real protocols (`bench sim`): a Modbus TCP server and an
+# HMR2300 on a pseudo-terminal.
+add_library(hb_sim_servers STATIC src/sim_servers/modbus_server.cpp
+                                  src/sim_servers/modbus_register_bank.cpp
+                                  src/sim_servers/hmr2300_pty.cpp)
+target_link_libraries(hb_sim_servers PUBLIC hb_sim PRIVATE hb_modbus_protocol hb_hmr2300_protocol
+                                                           PkgConfig::MODBUS util)

@@ -1,49 +1,26 @@
-#include "analysis.hpp"
+#include "hb/bench/analysis.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <map>
 
-#include "errors.hpp"
+#include "hb/bench/errors.hpp"
+#include "hb/bench/report.hpp"
+#include "hb/bench/version.hpp"
 #include "hb/calib/fit.hpp"
 #include "hb/calib/step_stats.hpp"
 #include "hb/calib/validation.hpp"
+#include "stored_json.hpp"
 
 namespace hb::bench {
 
-namespace {
+using detail::to_eigen;
 
-using nlohmann::json;
-
-constexpr const char* kDocumentFormat = "helmholtz-bench/calibration@1";
-
-json vec_json(const calib::Vec3& v) { return json::array({v[0], v[1], v[2]}); }
-json mat_json(const calib::Mat3& m) {
-  json rows = json::array();
-  for (int i = 0; i < 3; ++i) rows.push_back(json::array({m(i, 0), m(i, 1), m(i, 2)}));
-  return rows;
-}
-calib::Vec3 to_eigen(const db::Vec3& v) { return {v[0], v[1], v[2]}; }
-
-std::optional<calib::Role> role_of(const std::string& role) {
-  if (role == "zero_field") return calib::Role::zero_field;
-  if (role == "fit") return calib::Role::fit;
-  if (role == "check") return calib::Role::check;
-  if (role == "validation") return calib::Role::validation;
-  return std::nullopt;
-}
-
-struct StepData {
-  db::StepRecord step;
-  calib::Observation observation;
-};
-
-// The completed dwells of a run with their statistics over the valid samples.
-std::vector<StepData> load_observations(db::Store& store, int64_t run_id) {
-  std::vector<StepData> out;
+std::vector<RecordedDwell> recorded_dwells(db::Store& store, int64_t run_id) {
+  std::vector<RecordedDwell> out;
   for (const auto& step : store.steps(run_id)) {
     if (step.kind != "dwell" || step.status != "completed") continue;
-    const auto role = role_of(step.role);
+    const auto role = calib::role_from_string(step.role);
     if (!role) continue;
     std::vector<calib::Vec3> valid;
     std::size_t invalid = 0;
@@ -53,7 +30,7 @@ std::vector<StepData> load_observations(db::Store& store, int64_t run_id) {
       else
         ++invalid;
     }
-    StepData d{step, {}};
+    RecordedDwell d{step, {}};
     d.observation.role = *role;
     d.observation.applied_nT = to_eigen(step.field_nT);
     d.observation.stats = calib::step_stats(valid, invalid);
@@ -63,32 +40,27 @@ std::vector<StepData> load_observations(db::Store& store, int64_t run_id) {
   return out;
 }
 
-json document(db::Store& store, int64_t run_id, const std::string& model_in,
-              const std::vector<StepData>& data);
+namespace {
 
-json fit_json(const calib::FitResult& r) {
+FitSummary summary(const calib::FitResult& r) {
   const auto& c = r.calibration;
-  json params = {
-      {"B0_nT", vec_json(c.B0_nT())}, {"b_nT", vec_json(c.b_nT())}, {"A", mat_json(c.A())}};
-  if (c.b_ij_nT()) params["b_ij_nT"] = mat_json(*c.b_ij_nT());
-  json sig = {{"B0_nT", vec_json(r.B0_sigma_nT)},
-              {"b_nT", vec_json(r.b_sigma_nT)},
-              {"b_ij_nT", mat_json(r.b_ij_sigma_nT)},
-              {"A", mat_json(r.A_sigma)}};
-  json sessions = json::array();
-  for (const auto& m : r.session_means_nT) sessions.push_back(vec_json(m));
-  json out = {
-      {"parameters", params},
-      {"uncertainties", sig},
-      {"zero_field",
-       {{"session_means_nT", sessions}, {"spread_sd_nT", vec_json(r.session_spread_sd_nT)}}},
-      {"fit",
-       {{"cond_A", c.cond_A()},
-        {"residual_rms_nT", mat_json(r.residual_rms_nT)},
-        {"residual_rms_axis_nT", vec_json(r.residual_rms_axis_nT)},
-        {"loo_cv_rms_nT", std::isfinite(r.loo_cv_rms_nT) ? json(r.loo_cv_rms_nT) : json()},
-        {"n_steps", r.n_steps_used}}}};
-  return out;
+  FitSummary f;
+  f.B0_nT = c.B0_nT();
+  f.b_nT = c.b_nT();
+  f.b_ij_nT = c.b_ij_nT();
+  f.A = c.A();
+  f.B0_sigma_nT = r.B0_sigma_nT;
+  f.b_sigma_nT = r.b_sigma_nT;
+  f.b_ij_sigma_nT = r.b_ij_sigma_nT;
+  f.A_sigma = r.A_sigma;
+  f.session_means_nT = r.session_means_nT;
+  f.session_spread_sd_nT = r.session_spread_sd_nT;
+  f.cond_A = c.cond_A();
+  f.residual_rms_nT = r.residual_rms_nT;
+  f.residual_rms_axis_nT = r.residual_rms_axis_nT;
+  if (std::isfinite(r.loo_cv_rms_nT)) f.loo_cv_rms_nT = r.loo_cv_rms_nT;
+  f.n_steps = r.n_steps_used;
+  return f;
 }
 
 struct ValidationItem {
@@ -118,19 +90,15 @@ calib::ValidationResult validate_each(const calib::Calibration& c,
   return all;
 }
 
-json validation_json(const calib::ValidationResult& v, const std::vector<ValidationItem>& items) {
-  json vectors = json::array();
+std::vector<ValidationRow> validation_rows(const calib::ValidationResult& v,
+                                           const std::vector<ValidationItem>& items) {
+  std::vector<ValidationRow> rows;
   for (std::size_t k = 0; k < v.vectors.size(); ++k) {
     const auto& x = v.vectors[k];
-    vectors.push_back({{"true_nT", vec_json(x.true_nT)},
-                       {"measured_nT", vec_json(x.measured_nT)},
-                       {"corrected_nT", vec_json(x.corrected_nT)},
-                       {"error_nT", vec_json(x.error_nT)},
-                       {"error_modulus_nT", x.error_modulus_nT},
-                       {"limit_per_axis_nT", items[k].limit_per_axis_nT},
-                       {"passed", x.passed}});
+    rows.push_back({x.true_nT, x.measured_nT, x.corrected_nT, x.error_nT, x.error_modulus_nT,
+                    items[k].limit_per_axis_nT, x.passed});
   }
-  return vectors;
+  return rows;
 }
 
 }  // namespace
@@ -138,7 +106,7 @@ json validation_json(const calib::ValidationResult& v, const std::vector<Validat
 std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
                                       const std::vector<std::string>& models,
                                       const std::string& now_iso) {
-  const auto data = load_observations(store, run_id);
+  const auto data = recorded_dwells(store, run_id);
   std::vector<calib::Observation> observations;
   std::vector<ValidationItem> validation;
   for (const auto& d : data) {
@@ -150,14 +118,14 @@ std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
   std::vector<ModelOutcome> out;
   for (const auto& name : models) {
     const auto model = calib::model_from_string(name);
-    if (!model) throw UsageError("unknown model '" + name + "' (paper, paper-no-b, affine)");
+    if (!model) throw InputError("unknown model '" + name + "' (" + calib::known_models() + ")");
     const auto result = calib::fit(*model, observations);
     db::FitRecord f;
     f.run_id = run_id;
     f.model = name;
     f.created_at = now_iso;
-    f.software_version = HB_VERSION;
-    f.parameters_json = fit_json(result).dump();
+    f.software_version = software_identity();
+    f.parameters_json = summary(result).to_json().dump();
     for (int i = 0; i < 3; ++i)
       f.B0_nT[static_cast<std::size_t>(i)] = result.calibration.B0_nT()[i];
     if (*model == calib::Model::paper) {
@@ -181,192 +149,14 @@ std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
       r.max_axis_error_nT = v.max_axis_error_nT;
       r.mean_modulus_nT = v.mean_modulus_nT;
       r.max_modulus_nT = v.max_modulus_nT;
-      r.vectors_json = validation_json(v, validation).dump();
+      r.vectors_json = detail::validation_rows_json(validation_rows(v, validation)).dump();
       store.add_validation(r);
       o.validated = true;
       o.passed = v.passed;
     }
     out.push_back(std::move(o));
   }
-  for (auto& o : out) o.document = document(store, run_id, o.model, data);
   return out;
-}
-
-namespace {
-
-json document(db::Store& store, int64_t run_id, const std::string& model_in,
-              const std::vector<StepData>& data) {
-  const auto run = store.run(run_id);
-  if (!run) throw UsageError("run " + std::to_string(run_id) + ": no such run");
-  const auto fits = store.fits(run_id);
-  if (fits.empty())
-    throw UsageError("run " + std::to_string(run_id) + " (" + run->status +
-                     "): no calibration has been fitted for it");
-  const std::string model = model_in.empty() ? fits.front().model : model_in;
-  const auto fit = store.latest_fit(run_id, model);
-  if (!fit) throw UsageError("run " + std::to_string(run_id) + ": no fit of model '" + model + "'");
-  const json stored = json::parse(fit->parameters_json);
-  json cfg = json::object();
-  if (!run->config_json.empty()) cfg = json::parse(run->config_json);
-  json doc = {
-      {"format", kDocumentFormat},
-      {"serial", run->dut_serial},
-      {"model", model},
-      {"parameters", stored.at("parameters")},
-      {"uncertainties", stored.at("uncertainties")},
-      {"zero_field", stored.at("zero_field")},
-      {"fit", stored.at("fit")},
-      {"run",
-       {{"id", run->id},
-        {"uuid", run->uuid},
-        {"recipe", run->recipe_name},
-        {"recipe_sha256", run->recipe_sha256},
-        {"status", run->status},
-        {"started", run->started_at},
-        {"ended", run->ended_at ? json(*run->ended_at) : json()},
-        {"operator", run->operator_name},
-        {"software_version", run->software_version},
-        {"seed", run->seed ? json(*run->seed) : json()},
-        {"instruments",
-         {{"coil",
-           {{"model", run->coil_model},
-            {"serial", run->coil_serial},
-            {"firmware", run->coil_firmware}}},
-          {"magnetometer",
-           {{"model", run->mag_model},
-            {"serial", run->mag_serial},
-            {"firmware", run->mag_firmware}}}}},
-        {"config", cfg}}},
-  };
-  doc["fit"]["id"] = fit->id;
-  doc["fit"]["created_at"] = fit->created_at;
-  doc["fit"]["software_version"] = fit->software_version;
-  if (const auto v = store.latest_validation(run_id, model)) {
-    doc["validation"] = {
-        {"limit_per_axis_nT", v->limit_per_axis_nT}, {"passed", v->passed},
-        {"max_axis_error_nT", v->max_axis_error_nT}, {"mean_modulus_nT", v->mean_modulus_nT},
-        {"max_modulus_nT", v->max_modulus_nT},       {"vectors", json::parse(v->vectors_json)}};
-  }
-  // The run's other models, side by side (latest fit of each).
-  json comparison = json::array();
-  std::map<std::string, bool> seen;
-  for (const auto& f : fits) {
-    if (seen[f.model]) continue;
-    seen[f.model] = true;
-    json row = {{"model", f.model}};
-    if (const auto v = store.latest_validation(run_id, f.model)) {
-      row["passed"] = v->passed;
-      row["max_axis_error_nT"] = v->max_axis_error_nT;
-      row["mean_modulus_nT"] = v->mean_modulus_nT;
-      row["max_modulus_nT"] = v->max_modulus_nT;
-    }
-    comparison.push_back(row);
-  }
-  doc["comparison"] = comparison;
-
-  // Step means for the plots (paper Fig. 1 and Fig. 3, residuals).
-  json steps = json::array();
-  for (const auto& d : data) {
-    const auto& st = d.observation.stats;
-    steps.push_back(
-        {{"index", d.step.idx},
-         {"role", d.step.role},
-         {"applied_nT", vec_json(d.observation.applied_nT)},
-         {"mean_nT", vec_json(st.mean_nT)},
-         {"sem_nT", vec_json(st.sem_nT)},
-         {"n", st.n},
-         {"n_invalid", st.n_invalid},
-         {"session", d.observation.session >= 0 ? json(d.observation.session) : json()}});
-  }
-  doc["steps"] = steps;
-
-  // The serial's history: this model's latest fit of every completed run, oldest first.
-  json history = json::array();
-  const auto runs = store.runs(run->dut_serial);
-  for (auto it = runs.rbegin(); it != runs.rend(); ++it) {
-    if (it->status != "completed") continue;
-    const auto f = store.latest_fit(it->id, model);
-    if (!f) continue;
-    const json p = json::parse(f->parameters_json).at("parameters");
-    json row = {{"run", it->id},
-                {"started", it->started_at},
-                {"B0_nT", p.at("B0_nT")},
-                {"b_nT", p.at("b_nT")},
-                {"A", p.at("A")}};
-    if (const auto v = store.latest_validation(it->id, model)) row["passed"] = v->passed;
-    history.push_back(row);
-  }
-  doc["history"] = history;
-  return doc;
-}
-
-}  // namespace
-
-json calibration_document(db::Store& store, int64_t run_id, const std::string& model) {
-  return document(store, run_id, model, load_observations(store, run_id));
-}
-
-namespace {
-
-calib::Vec3 read_vec(const json& j, const std::string& file, const std::string& path) {
-  if (!j.is_array() || j.size() != 3)
-    throw UsageError(file + ": " + path + ": must be an array of 3 numbers");
-  calib::Vec3 v;
-  for (int i = 0; i < 3; ++i) {
-    const auto& e = j[static_cast<std::size_t>(i)];
-    if (!e.is_number() || !std::isfinite(e.get<double>()))
-      throw UsageError(file + ": " + path + "[" + std::to_string(i) + "]: must be a finite number");
-    v[i] = e.get<double>();
-  }
-  return v;
-}
-
-calib::Mat3 read_mat(const json& j, const std::string& file, const std::string& path) {
-  if (!j.is_array() || j.size() != 3)
-    throw UsageError(file + ": " + path + ": must be a 3×3 array of numbers");
-  calib::Mat3 m;
-  for (int i = 0; i < 3; ++i)
-    m.row(i) = read_vec(j[static_cast<std::size_t>(i)], file, path + "[" + std::to_string(i) + "]")
-                   .transpose();
-  return m;
-}
-
-}  // namespace
-
-calib::Calibration calibration_from_document(const json& doc, const std::string& file,
-                                             const std::string& model_override) {
-  if (!doc.is_object()) throw UsageError(file + ": (document): must be a JSON object");
-  std::string model_name = model_override;
-  if (model_name.empty()) {
-    if (!doc.contains("model") || !doc["model"].is_string())
-      throw UsageError(file + ": model: missing (or give --model)");
-    model_name = doc["model"].get<std::string>();
-  }
-  const auto model = calib::model_from_string(model_name);
-  if (!model) throw UsageError(file + ": model: unknown model '" + model_name + "'");
-  if (!doc.contains("parameters") || !doc["parameters"].is_object())
-    throw UsageError(file + ": parameters: missing");
-  const auto& p = doc["parameters"];
-  auto need = [&](const char* key) -> const json& {
-    if (!p.contains(key)) throw UsageError(file + ": parameters." + key + ": missing");
-    return p[key];
-  };
-  const auto A = read_mat(need("A"), file, "parameters.A");
-  const auto B0 = read_vec(need("B0_nT"), file, "parameters.B0_nT");
-  const std::string stored_model = doc.value("model", model_name);
-  if (*model == calib::Model::affine) {
-    if (stored_model != "affine")
-      throw UsageError(file + ": model: an affine correction needs an affine calibration, not '" +
-                       stored_model + "'");
-    return calib::Calibration::affine(B0, A);
-  }
-  if (stored_model == "affine")
-    throw UsageError(file + ": model: an affine calibration cannot be applied as '" + model_name +
-                     "'");
-  if (p.contains("b_ij_nT"))
-    return calib::Calibration::from_b_ij(*model, B0,
-                                         read_mat(p["b_ij_nT"], file, "parameters.b_ij_nT"), A);
-  return calib::Calibration(*model, B0, read_vec(need("b_nT"), file, "parameters.b_nT"), A);
 }
 
 }  // namespace hb::bench

@@ -1,33 +1,18 @@
-#include "recorder.hpp"
-
-#include <thread>
+#include "hb/bench/recorder.hpp"
 
 namespace hb::bench {
 
 namespace {
 // A long dwell (a 2-minute zero-field session) is committed in pieces too, so a crash loses
 // seconds of lab time, not the session's data; the step still counts only when complete.
-// Lab time on either clock: a simulated run stores what a real one would, so the kill tests
-// meet the same partly stored steps a crash of a real run leaves.
+// Lab time on either clock: a simulated run stores what a real one would, so a kill of a
+// simulated run meets the same partly stored steps a crash of a real run leaves.
 constexpr double kFlushInterval_s = 2.0;
 }  // namespace
 
 Recorder::Recorder(db::Store& store, int64_t run_id, instruments::Clock& clock,
-                   ProgressDisplay& display, double pace_lab_s_per_s)
-    : store_(store),
-      run_id_(run_id),
-      clock_(clock),
-      display_(display),
-      pace_(clock.is_virtual() ? pace_lab_s_per_s : 0.0),
-      lab_start_s_(clock.now_s()),
-      real_start_(std::chrono::steady_clock::now()) {}
-
-void Recorder::pace() const {
-  if (pace_ <= 0.0) return;
-  const double lab_s = clock_.now_s() - lab_start_s_;
-  std::this_thread::sleep_until(real_start_ + std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                                  std::chrono::duration<double>(lab_s / pace_)));
-}
+                   sequencer::RunObserver* live)
+    : store_(store), run_id_(run_id), clock_(clock), live_(live) {}
 
 std::string Recorder::now() const { return clock_.wall_time_iso(clock_.now_s()); }
 
@@ -38,7 +23,7 @@ void Recorder::step_started(const sequencer::PlannedStep& step,
   store_.start_step(run_id_, static_cast<int>(step.index), readback_nT, now());
   step_open_ = true;
   last_flush_s_ = clock_.now_s();
-  pace();
+  if (live_) live_->step_started(step, readback_nT);
 }
 
 void Recorder::samples(const sequencer::PlannedStep& step,
@@ -53,7 +38,7 @@ void Recorder::samples(const sequencer::PlannedStep& step,
     pending_.push_back(r);
   }
   if (clock_.now_s() - last_flush_s_ >= kFlushInterval_s) flush(static_cast<int>(step.index));
-  pace();
+  if (live_) live_->samples(step, batch);
 }
 
 void Recorder::flush(int idx) {
@@ -68,7 +53,7 @@ void Recorder::step_completed(const sequencer::PlannedStep& step,
   store_.complete_step(run_id_, static_cast<int>(step.index), pending_, readback_nT, now());
   pending_.clear();
   step_open_ = false;
-  pace();
+  if (live_) live_->step_completed(step, readback_nT);
 }
 
 void Recorder::step_failed(const sequencer::PlannedStep& step, const std::string& reason) {
@@ -78,14 +63,17 @@ void Recorder::step_failed(const sequencer::PlannedStep& step, const std::string
   flush(idx);
   store_.fail_step(run_id_, idx, reason, now());
   step_open_ = false;
+  if (live_) live_->step_failed(step, reason);
 }
 
 void Recorder::event(const std::string& kind, const std::string& message) {
   store_.add_event(run_id_, kind, message, now());
-  display_.note(kind + ": " + message);
+  if (live_) live_->event(kind, message);
 }
 
-void Recorder::progress(const sequencer::Progress& p) { display_.update(p); }
+void Recorder::progress(const sequencer::Progress& p) {
+  if (live_) live_->progress(p);
+}
 
 std::vector<db::StepRecord> to_step_records(const sequencer::Plan& plan) {
   std::vector<db::StepRecord> out;

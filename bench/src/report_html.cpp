@@ -1,4 +1,4 @@
-// The HTML report: one self-contained file with inline SVG plots (product.md "Reports"):
+// The HTML report: one self-contained file with inline SVG plots:
 // zero-field session means (paper Fig. 1), output − B0 against input with the fitted lines
 // (Fig. 3), the fit residuals, the validation errors against the limit, the serial's history.
 #include <algorithm>
@@ -7,7 +7,7 @@
 
 #include <fmt/format.h>
 
-#include "report.hpp"
+#include "hb/bench/report.hpp"
 
 namespace hb::bench {
 
@@ -39,15 +39,7 @@ std::string html_escape(const std::string& s) {
 
 namespace {
 
-using nlohmann::json;
-
 std::string esc(const std::string& s) { return html_escape(s); }
-
-std::string text(const json& j) {
-  if (j.is_string()) return esc(j.get<std::string>());
-  if (j.is_null()) return "";
-  return esc(j.dump());
-}
 
 constexpr const char* kAxis[] = {"x", "y", "z"};
 constexpr const char* kColour[] = {"#c0392b", "#27ae60", "#2c6fbb"};
@@ -137,17 +129,17 @@ class Chart {
   bool integer_x_ = false;
 };
 
-double at(const json& v, std::size_t i) { return v.at(i).get<double>(); }
+std::string pass_class(bool ok) { return ok ? "pass" : "fail"; }
+std::string pass_word(bool ok) { return ok ? "PASS" : "FAIL"; }
 
-}  // namespace
+std::string v3(const Vec3& a, int digits) {
+  return fmt::format("({:.{}f}, {:.{}f}, {:.{}f})", a[0], digits, a[1], digits, a[2], digits);
+}
 
-std::string report_html(const json& doc) {
-  const auto& p = doc.at("parameters");
-  const auto& u = doc.at("uncertainties");
-  const auto& run = doc.at("run");
-  const bool validated = doc.contains("validation");
-  const bool passed = validated && doc["validation"].value("passed", false);
-  std::string out = fmt::format(
+std::string header(const Report& r) {
+  const bool validated = r.validation.has_value();
+  const bool passed = validated && r.validation->figures.passed;
+  return fmt::format(
       "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>Calibration {}</title>"
       "<style>body{{font-family:sans-serif;max-width:1320px;margin:1em auto;color:#222}}"
       "table{{border-collapse:collapse;margin:.5em 0}}td,th{{border:1px solid #bbb;padding:2px "
@@ -156,159 +148,165 @@ std::string report_html(const json& doc) {
       "4px}}</style>"
       "</head><body><h1>Calibration report: sensor {}</h1>"
       "<p class=\"{}\">{}</p><p>model <code>{}</code>, run {} ({}), recipe {}</p>",
-      text(doc.at("serial")), text(doc.at("serial")), passed ? "pass" : "fail",
-      validated ? (passed ? "PASS" : "FAIL") : "NOT VALIDATED", text(doc.at("model")),
-      text(run.at("id")), text(run.at("started")), text(run.at("recipe")));
+      esc(r.serial), esc(r.serial), passed ? "pass" : "fail",
+      validated ? pass_word(passed) : "NOT VALIDATED", esc(r.model), r.run.id, esc(r.run.started),
+      esc(r.run.recipe));
+}
 
-  out +=
+std::string parameters(const FitSummary& p) {
+  std::string out =
       "<h2>Parameters (1&sigma;)</h2><table><tr><th>axis</th><th>B0 (nT)</th><th>b (nT)</th>"
       "<th>A<sub>i1</sub></th><th>A<sub>i2</sub></th><th>A<sub>i3</sub></th></tr>";
-  for (std::size_t i = 0; i < 3; ++i) {
-    out += fmt::format(
-        "<tr><th>{}</th><td>{:.2f} &plusmn; {:.2f}</td><td>{:.3f} &plusmn; {:.2f}</td>", kAxis[i],
-        at(p["B0_nT"], i), at(u["B0_nT"], i), at(p["b_nT"], i), at(u["b_nT"], i));
-    for (std::size_t j = 0; j < 3; ++j)
-      out += fmt::format("<td>{:.5f} &plusmn; {:.5f}</td>", at(p["A"][i], j), at(u["A"][i], j));
+  for (int i = 0; i < 3; ++i) {
+    out +=
+        fmt::format("<tr><th>{}</th><td>{:.2f} &plusmn; {:.2f}</td><td>{:.3f} &plusmn; {:.2f}</td>",
+                    kAxis[i], p.B0_nT[i], p.B0_sigma_nT[i], p.b_nT[i], p.b_sigma_nT[i]);
+    for (int j = 0; j < 3; ++j)
+      out += fmt::format("<td>{:.5f} &plusmn; {:.5f}</td>", p.A(i, j), p.A_sigma(i, j));
     out += "</tr>";
   }
-  out += fmt::format("</table><p>cond(A) = {:.4f}</p>", doc.at("fit").at("cond_A").get<double>());
+  return out + fmt::format("</table><p>cond(A) = {:.4f}</p>", p.cond_A);
+}
 
-  const json steps = doc.value("steps", json::array());
-  // Fig. 1: zero-field session means, per axis, with their mean.
-  const auto& zf = doc.at("zero_field");
-  if (!zf.at("session_means_nT").empty()) {
-    out += "<h2>Zero-field sessions (paper Fig. 1)</h2>";
-    for (std::size_t i = 0; i < 3; ++i) {
-      Chart c(fmt::format("B0 {} per power session", kAxis[i]), "session", "nT");
-      c.integer_x();
-      Series s{kColour[i], {}, false};
-      int k = 1;
-      for (const auto& m : zf["session_means_nT"]) s.points.emplace_back(k++, at(m, i));
-      c.add(s);
-      c.hline(at(p["B0_nT"], i), "#555");
-      out += c.svg();
-    }
-  }
-  // Fig. 3: W_i − B0_i against B_j for the single-axis steps, with the fitted line, and the
-  // residuals of that line.
-  if (p.contains("b_ij_nT")) {
-    std::string lines, residuals;
-    for (std::size_t j = 0; j < 3; ++j) {
-      Chart c(fmt::format("output − B0 vs input on {}", kAxis[j]),
-              fmt::format("B{} (nT)", kAxis[j]), "nT");
-      Chart r(fmt::format("residuals, input on {}", kAxis[j]), fmt::format("B{} (nT)", kAxis[j]),
-              "nT");
-      for (std::size_t i = 0; i < 3; ++i) {
-        Series pts{kColour[i], {}, false}, fit{kColour[i], {}, true}, res{kColour[i], {}, false};
-        for (const auto& s : steps) {
-          if (s.at("role") != "fit") continue;
-          const auto& a = s.at("applied_nT");
-          bool single = at(a, j) != 0.0;
-          for (std::size_t k = 0; k < 3; ++k) single = single && (k == j || at(a, k) == 0.0);
-          if (!single) continue;
-          const double x = at(a, j), y = at(s.at("mean_nT"), i) - at(p["B0_nT"], i);
-          const double line = at(p["b_ij_nT"][i], j) + at(p["A"][i], j) * x;
-          pts.points.emplace_back(x, y);
-          fit.points.emplace_back(x, line);
-          res.points.emplace_back(x, y - line);
-        }
-        std::sort(fit.points.begin(), fit.points.end());
-        c.add(pts);
-        c.add(fit);
-        r.add(res);
-      }
-      r.hline(0.0, "#555");
-      lines += c.svg();
-      residuals += r.svg();
-    }
-    out +=
-        "<h2>Output against input (paper Fig. 3)</h2><p>red x, green y, blue z; lines: the "
-        "fit</p>" +
-        lines;
-    out += "<h2>Residuals</h2>" + residuals;
-  }
-  if (validated) {
-    const auto& v = doc["validation"];
-    const double limit = v.at("limit_per_axis_nT").get<double>();
-    out += fmt::format("<h2>Validation (paper Table 1), limit {:.1f} nT per axis</h2>", limit);
-    Chart c("per-axis error of each vector", "vector", "nT");
+// Paper Fig. 1: zero-field session means, per axis, with their mean.
+std::string zero_field(const FitSummary& p) {
+  if (p.session_means_nT.empty()) return "";
+  std::string out = "<h2>Zero-field sessions (paper Fig. 1)</h2>";
+  for (int i = 0; i < 3; ++i) {
+    Chart c(fmt::format("B0 {} per power session", kAxis[i]), "session", "nT");
     c.integer_x();
-    for (std::size_t i = 0; i < 3; ++i) {
-      Series s{kColour[i], {}, false};
-      int k = 1;
-      for (const auto& x : v.at("vectors")) s.points.emplace_back(k++, at(x.at("error_nT"), i));
-      c.add(s);
-    }
-    c.hline(limit, "#b00020");
-    c.hline(-limit, "#b00020");
+    Series s{kColour[i], {}, false};
+    int k = 1;
+    for (const auto& m : p.session_means_nT) s.points.emplace_back(k++, m[i]);
+    c.add(s);
+    c.hline(p.B0_nT[i], "#555");
     out += c.svg();
-    out +=
-        "<table><tr><th>true input (nT)</th><th>corrected (nT)</th><th>error (nT)</th><th>|e| "
-        "(nT)</th>"
-        "<th>measured (nT)</th><th></th></tr>";
-    auto v3 = [](const json& a, int digits) {
-      return fmt::format("({:.{}f}, {:.{}f}, {:.{}f})", at(a, 0), digits, at(a, 1), digits,
-                         at(a, 2), digits);
-    };
-    for (const auto& x : v.at("vectors")) {
-      const bool ok = x.at("passed").get<bool>();
-      out += fmt::format(
-          "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.1f}</td><td>{}</td><td "
-          "class=\"{}\">{}</td></tr>",
-          v3(x.at("true_nT"), 0), v3(x.at("corrected_nT"), 1), v3(x.at("error_nT"), 1),
-          x.at("error_modulus_nT").get<double>(), v3(x.at("measured_nT"), 1), ok ? "pass" : "fail",
-          ok ? "PASS" : "FAIL");
-    }
-    out += fmt::format(
-        "</table><p>largest per-axis error {:.1f} nT; mean |e| {:.1f} nT; largest |e| {:.1f} "
-        "nT</p>",
-        v.at("max_axis_error_nT").get<double>(), v.at("mean_modulus_nT").get<double>(),
-        v.at("max_modulus_nT").get<double>());
   }
-  if (doc.contains("comparison") && doc["comparison"].size() > 1) {
-    out +=
-        "<h2>Models compared</h2><table><tr><th>model</th><th>largest per-axis error (nT)</th>"
-        "<th>mean |e| (nT)</th><th></th></tr>";
-    for (const auto& c : doc["comparison"]) {
-      if (!c.contains("passed")) continue;
-      const bool ok = c.at("passed").get<bool>();
-      out += fmt::format(
-          "<tr><td>{}</td><td>{:.1f}</td><td>{:.1f}</td><td class=\"{}\">{}</td></tr>",
-          text(c.at("model")), c.at("max_axis_error_nT").get<double>(),
-          c.at("mean_modulus_nT").get<double>(), ok ? "pass" : "fail", ok ? "PASS" : "FAIL");
-    }
-    out += "</table>";
-  }
-  const json history = doc.value("history", json::array());
-  if (history.size() > 1) {
-    out += "<h2>History of this serial (drift of B0 and of A)</h2>";
-    Chart b0("B0 per run", "run", "nT"), diag("A diagonal per run", "run", "");
-    b0.integer_x();
-    diag.integer_x();
-    for (std::size_t i = 0; i < 3; ++i) {
-      Series s{kColour[i], {}, true}, d{kColour[i], {}, true};
-      for (const auto& h : history) {
-        s.points.emplace_back(h.at("run").get<double>(), at(h.at("B0_nT"), i));
-        d.points.emplace_back(h.at("run").get<double>(), at(h.at("A")[i], i));
+  return out;
+}
+
+// Paper Fig. 3: W_i − B0_i against B_j for the single-axis steps, with the fitted line, and
+// the residuals of that line.
+std::string output_against_input(const Report& r) {
+  const FitSummary& p = r.parameters;
+  if (!p.b_ij_nT) return "";
+  std::string lines, residuals;
+  for (int j = 0; j < 3; ++j) {
+    Chart c(fmt::format("output − B0 vs input on {}", kAxis[j]), fmt::format("B{} (nT)", kAxis[j]),
+            "nT");
+    Chart res_chart(fmt::format("residuals, input on {}", kAxis[j]),
+                    fmt::format("B{} (nT)", kAxis[j]), "nT");
+    for (int i = 0; i < 3; ++i) {
+      Series pts{kColour[i], {}, false}, fit{kColour[i], {}, true}, res{kColour[i], {}, false};
+      for (const auto& s : r.steps) {
+        if (s.role != "fit") continue;
+        const Vec3& a = s.applied_nT;
+        bool single = a[j] != 0.0;
+        for (int k = 0; k < 3; ++k) single = single && (k == j || a[k] == 0.0);
+        if (!single) continue;
+        const double x = a[j], y = s.mean_nT[i] - p.B0_nT[i];
+        const double line = (*p.b_ij_nT)(i, j) + p.A(i, j) * x;
+        pts.points.emplace_back(x, y);
+        fit.points.emplace_back(x, line);
+        res.points.emplace_back(x, y - line);
       }
-      b0.add(s);
-      diag.add(d);
+      std::sort(fit.points.begin(), fit.points.end());
+      c.add(pts);
+      c.add(fit);
+      res_chart.add(res);
     }
-    out += b0.svg() + diag.svg();
+    res_chart.hline(0.0, "#555");
+    lines += c.svg();
+    residuals += res_chart.svg();
   }
-  const auto& ins = run.at("instruments");
-  out += fmt::format(
+  return "<h2>Output against input (paper Fig. 3)</h2><p>red x, green y, blue z; lines: the "
+         "fit</p>" +
+         lines + "<h2>Residuals</h2>" + residuals;
+}
+
+std::string validation(const Validation& v) {
+  const ValidationFigures& f = v.figures;
+  std::string out = fmt::format("<h2>Validation (paper Table 1), limit {:.1f} nT per axis</h2>",
+                                f.limit_per_axis_nT);
+  Chart c("per-axis error of each vector", "vector", "nT");
+  c.integer_x();
+  for (int i = 0; i < 3; ++i) {
+    Series s{kColour[i], {}, false};
+    int k = 1;
+    for (const auto& x : v.vectors) s.points.emplace_back(k++, x.error_nT[i]);
+    c.add(s);
+  }
+  c.hline(f.limit_per_axis_nT, "#b00020");
+  c.hline(-f.limit_per_axis_nT, "#b00020");
+  out += c.svg();
+  out +=
+      "<table><tr><th>true input (nT)</th><th>corrected (nT)</th><th>error (nT)</th><th>|e| "
+      "(nT)</th><th>measured (nT)</th><th></th></tr>";
+  for (const auto& x : v.vectors)
+    out += fmt::format(
+        "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.1f}</td><td>{}</td><td "
+        "class=\"{}\">{}</td></tr>",
+        v3(x.true_nT, 0), v3(x.corrected_nT, 1), v3(x.error_nT, 1), x.error_modulus_nT,
+        v3(x.measured_nT, 1), pass_class(x.passed), pass_word(x.passed));
+  return out + fmt::format(
+                   "</table><p>largest per-axis error {:.1f} nT; mean |e| {:.1f} nT; largest |e| "
+                   "{:.1f} nT</p>",
+                   f.max_axis_error_nT, f.mean_modulus_nT, f.max_modulus_nT);
+}
+
+std::string comparison(const std::vector<ModelComparison>& models) {
+  std::string out =
+      "<h2>Models compared</h2><table><tr><th>model</th><th>largest per-axis error (nT)</th>"
+      "<th>mean |e| (nT)</th><th></th></tr>";
+  for (const auto& c : models)
+    if (c.validation)
+      out +=
+          fmt::format("<tr><td>{}</td><td>{:.1f}</td><td>{:.1f}</td><td class=\"{}\">{}</td></tr>",
+                      esc(c.model), c.validation->max_axis_error_nT, c.validation->mean_modulus_nT,
+                      pass_class(c.validation->passed), pass_word(c.validation->passed));
+  return out + "</table>";
+}
+
+std::string history(const std::vector<HistoryPoint>& points) {
+  std::string out = "<h2>History of this serial (drift of B0 and of A)</h2>";
+  Chart b0("B0 per run", "run", "nT"), diag("A diagonal per run", "run", "");
+  b0.integer_x();
+  diag.integer_x();
+  for (int i = 0; i < 3; ++i) {
+    Series s{kColour[i], {}, true}, d{kColour[i], {}, true};
+    for (const auto& h : points) {
+      s.points.emplace_back(static_cast<double>(h.run), h.B0_nT[i]);
+      d.points.emplace_back(static_cast<double>(h.run), h.A(i, i));
+    }
+    b0.add(s);
+    diag.add(d);
+  }
+  return out + b0.svg() + diag.svg();
+}
+
+std::string provenance(const Report& r) {
+  const RunInfo& run = r.run;
+  return fmt::format(
       "<h2>Provenance</h2><ul><li>run {} (uuid {}), status {}</li><li>recipe {} (sha256 {})</li>"
       "<li>started {}, ended {}</li><li>operator {}</li><li>coil controller {} {} ({})</li>"
       "<li>magnetometer {} {} ({})</li><li>helmholtz-bench {}</li><li>configuration "
       "<code>{}</code></li></ul>",
-      text(run.at("id")), text(run.at("uuid")), text(run.at("status")), text(run.at("recipe")),
-      text(run.at("recipe_sha256")), text(run.at("started")), text(run.at("ended")),
-      text(run.at("operator")), text(ins["coil"]["model"]), text(ins["coil"]["serial"]),
-      text(ins["coil"]["firmware"]), text(ins["magnetometer"]["model"]),
-      text(ins["magnetometer"]["serial"]), text(ins["magnetometer"]["firmware"]),
-      text(run.at("software_version")), esc(run.at("config").dump()));
-  return out + "</body></html>\n";
+      run.id, esc(run.uuid), esc(run.status), esc(run.recipe), esc(run.recipe_sha256),
+      esc(run.started), esc(run.ended.value_or("")), esc(run.operator_name), esc(run.coil.model),
+      esc(run.coil.serial), esc(run.coil.firmware), esc(run.magnetometer.model),
+      esc(run.magnetometer.serial), esc(run.magnetometer.firmware), esc(run.software_version),
+      esc(run.config.dump()));
+}
+
+}  // namespace
+
+std::string render_html(const Report& r) {
+  std::string out =
+      header(r) + parameters(r.parameters) + zero_field(r.parameters) + output_against_input(r);
+  if (r.validation) out += validation(*r.validation);
+  if (r.comparison.size() > 1) out += comparison(r.comparison);
+  if (r.history.size() > 1) out += history(r.history);
+  return out + provenance(r) + "</body></html>\n";
 }
 
 }  // namespace hb::bench

@@ -9,7 +9,8 @@
 #include <string>
 
 #include <Eigen/Cholesky>
-#include <Eigen/SVD>
+
+#include "hb/calib/design.hpp"
 
 namespace hb::calib {
 namespace {
@@ -152,12 +153,17 @@ double rms(double sum_of_squares, double count) {
   return count > 0.0 ? std::sqrt(sum_of_squares / count) : 0.0;
 }
 
+// The recipe check and the fit refuse the same designs (design.hpp).
+void require_design(Model model, const std::vector<Observation>& observations) {
+  std::vector<DesignPoint> points;
+  for (const Observation& o : observations) points.push_back({o.role, o.applied_nT});
+  if (const auto why = design_shortfall(model, points))
+    throw CalibError(std::string(to_string(model)) + ": " + *why);
+}
+
 FitResult fit_paper(Model model, const std::vector<Observation>& observations) {
+  require_design(model, observations);
   const ZeroField z = zero_field(observations);
-  if (z.session_means_nT.empty()) {
-    throw CalibError(std::string(to_string(model)) +
-                     ": no zero-field step; B0 needs at least one (paper eq. 1-3)");
-  }
   // Single-axis fit steps per excitation axis j: B_j ≠ 0 and the other two exactly 0.
   std::array<std::vector<const Observation*>, 3> sweeps;
   for (const Observation& o : observations) {
@@ -171,16 +177,7 @@ FitResult fit_paper(Model model, const std::vector<Observation>& observations) {
     }
   }
   bool weighted = true;
-  for (int j = 0; j < 3; ++j) {
-    std::set<double> levels;
-    for (const Observation* o : sweeps[j]) levels.insert(o->applied_nT(j));
-    if (levels.size() < 2) {
-      throw CalibError(std::string("axis ") + axis_name(j) +
-                       ": needs at least 2 distinct non-zero levels, got " +
-                       std::to_string(levels.size()));
-    }
-    weighted = weighted && all_sems_positive(sweeps[j]);
-  }
+  for (int j = 0; j < 3; ++j) weighted = weighted && all_sems_positive(sweeps[j]);
 
   Mat3 A, b_ij, A_sigma, intercept_sigma, residual_rms;
   Vec3 ss_axis = Vec3::Zero();
@@ -269,9 +266,7 @@ FitResult fit_affine(const std::vector<Observation>& observations) {
     col_scale(c) = m > 0.0 ? 1.0 / m : 1.0;
   }
   const Eigen::MatrixXd Xs = X * col_scale.asDiagonal();
-  const auto svd = Eigen::JacobiSVD<Eigen::MatrixXd>(Xs);
-  const auto sv = svd.singularValues();
-  if (!(sv(p - 1) > 1e-10 * sv(0))) throw CalibError(too_few);
+  require_design(Model::affine, observations);
   const bool weighted = all_sems_positive(steps);
 
   Vec3 offset, rss_axis = Vec3::Zero(), sigma_o;
@@ -333,6 +328,26 @@ FitResult fit_affine(const std::vector<Observation>& observations) {
 }
 
 }  // namespace
+
+const char* to_string(Role role) {
+  switch (role) {
+    case Role::zero_field:
+      return "zero_field";
+    case Role::fit:
+      return "fit";
+    case Role::check:
+      return "check";
+    case Role::validation:
+      return "validation";
+  }
+  return "unknown";
+}
+
+std::optional<Role> role_from_string(std::string_view name) {
+  for (Role r : {Role::zero_field, Role::fit, Role::check, Role::validation})
+    if (name == to_string(r)) return r;
+  return std::nullopt;
+}
 
 FitResult fit(Model model, const std::vector<Observation>& observations) {
   return model == Model::affine ? fit_affine(observations) : fit_paper(model, observations);

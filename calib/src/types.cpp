@@ -14,11 +14,19 @@ const char* to_string(Model model) {
   return "unknown";
 }
 
+std::vector<Model> all_models() { return {Model::paper, Model::paper_no_b, Model::affine}; }
+
 std::optional<Model> model_from_string(std::string_view name) {
-  for (Model m : {Model::paper, Model::paper_no_b, Model::affine}) {
+  for (Model m : all_models()) {
     if (name == to_string(m)) return m;
   }
   return std::nullopt;
+}
+
+std::string known_models() {
+  std::string out;
+  for (Model m : all_models()) out += (out.empty() ? "" : ", ") + std::string(to_string(m));
+  return out;
 }
 
 const char* axis_name(int axis) {

@@ -14,12 +14,11 @@ constexpr std::array<std::pair<StepKind, const char*>, 4> kKindNames{{
     {StepKind::wait, "wait"},
 }};
 
-constexpr std::array<std::pair<StepRole, const char*>, 5> kRoleNames{{
-    {StepRole::none, "none"},
-    {StepRole::zero_field, "zero_field"},
-    {StepRole::fit, "fit"},
-    {StepRole::check, "check"},
-    {StepRole::validation, "validation"},
+constexpr std::array<std::pair<StepRole, calib::Role>, 4> kDwellRoles{{
+    {StepRole::zero_field, calib::Role::zero_field},
+    {StepRole::fit, calib::Role::fit},
+    {StepRole::check, calib::Role::check},
+    {StepRole::validation, calib::Role::validation},
 }};
 
 template <typename E, std::size_t N>
@@ -42,13 +41,27 @@ std::optional<E> value_of(const std::array<std::pair<E, const char*>, N>& names,
 }  // namespace
 
 const char* to_string(StepKind k) { return name_of(kKindNames, k); }
-const char* to_string(StepRole r) { return name_of(kRoleNames, r); }
+std::optional<calib::Role> calib_role(StepRole r) {
+  for (const auto& [step, role] : kDwellRoles)
+    if (step == r) return role;
+  return std::nullopt;
+}
+
+const char* to_string(StepRole r) {
+  const auto role = calib_role(r);
+  return role ? calib::to_string(*role) : "none";
+}
 
 std::optional<StepKind> step_kind_from_string(const std::string& s) {
   return value_of(kKindNames, s);
 }
 std::optional<StepRole> step_role_from_string(const std::string& s) {
-  return value_of(kRoleNames, s);
+  if (s == "none") return StepRole::none;
+  const auto role = calib::role_from_string(s);
+  if (!role) return std::nullopt;
+  for (const auto& [step, r] : kDwellRoles)
+    if (r == *role) return step;
+  return std::nullopt;
 }
 
 std::size_t Plan::total_samples() const {

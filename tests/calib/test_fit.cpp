@@ -108,7 +108,7 @@ TEST(FitPaper, OneLevelOnAnAxisIsRefusedNamingTheAxis) {
     FAIL() << "fit accepted one level on y";
   } catch (const CalibError& e) {
     EXPECT_THAT(e.what(), HasSubstr("axis y"));
-    EXPECT_THAT(e.what(), HasSubstr("got 1"));
+    EXPECT_THAT(e.what(), HasSubstr("(found 1)"));
   }
   // Multi-axis steps do not count as levels of a single-axis sweep.
   for (Observation& o : obs) {

@@ -1,13 +1,12 @@
-# One executable per instrument family, so the parts can grow independently.
+# One executable per instrument family, so the parts can grow independently. The driver
+# tests run the real drivers against the simulators that speak their protocols.
 foreach(part sim modbus hmr2300)
   file(GLOB HB_TEST_SOURCES CONFIGURE_DEPENDS ${part}/*.cpp)
   if(HB_TEST_SOURCES)
     hb_add_test(test_instruments_${part} ${HB_TEST_SOURCES})
     target_link_libraries(test_instruments_${part} PRIVATE hb_sim nlohmann_json::nlohmann_json)
-    if(TARGET hb_${part})
-      target_link_libraries(test_instruments_${part} PRIVATE hb_${part})
-    endif()
     if(NOT part STREQUAL "sim")
+      target_link_libraries(test_instruments_${part} PRIVATE hb_${part} hb_sim_servers)
       add_dependencies(test_instruments_${part} bench)
     endif()
   endif()

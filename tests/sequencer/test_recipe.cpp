@@ -1,4 +1,4 @@
-// Recipe parsing, validation and expansion (spec/recipes.md).
+// Recipe parsing, validation and expansion (docs/recipes.md).
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "hb/instruments/sensor_catalog.hpp"
 #include "hb/sequencer/recipe.hpp"
 
 namespace hb::sequencer {
@@ -325,14 +326,15 @@ TEST(Recipe, SensorRateAndFormatAreChecked) {
   r = base_recipe();
   r["sensor"]["model"] = "HMC5883";
   EXPECT_REFUSED(r, "sensor.model", "unknown sensor model 'HMC5883' (known: HMR2300, HMR2300R)");
-  EXPECT_TRUE(offered_rates_hz("HMC5883").empty());
-  EXPECT_EQ(offered_rates_hz("HMR2300").size(), 10u);
+  EXPECT_EQ(instruments::find_sensor_model("HMC5883"), nullptr);
+  ASSERT_NE(instruments::find_sensor_model("HMR2300"), nullptr);
+  EXPECT_EQ(instruments::find_sensor_model("HMR2300")->rates_sps.size(), 10u);
 }
 
 TEST(Recipe, ModelsTheStepsCannotSupportAreRefused) {
   Json r = base_recipe();
   r["steps"].erase(0);
-  EXPECT_REFUSED(r, "analysis.model", "model 'paper' needs a zero_field step");
+  EXPECT_REFUSED(r, "analysis.model", "model 'paper' needs a zero-field step");
 
   r = base_recipe();
   r["steps"][1]["axis_sweep"]["axes"] = {"x", "y"};

@@ -29,10 +29,6 @@ bool iequals_prefix(std::string_view s, std::string_view prefix) {
   return true;
 }
 
-[[noreturn]] void uri_error(std::string_view uri, const std::string& why) {
-  throw instruments::InstrumentError("HMR2300", "parse URI '" + std::string(uri) + "'", why);
-}
-
 // Digits only, no sign or spaces: "09" -> 9.
 bool parse_uint(std::string_view s, int& out) {
   if (s.empty() || s.size() > 6) return false;
@@ -45,17 +41,6 @@ bool parse_uint(std::string_view s, int& out) {
 instruments::Vec3 counts_to_nT(const Counts& counts) {
   return {counts[0] * kNanoteslaPerCount, counts[1] * kNanoteslaPerCount,
           counts[2] * kNanoteslaPerCount};
-}
-
-bool is_supported_rate(int rate_sps) {
-  return std::find(kRatesSps.begin(), kRatesSps.end(), rate_sps) != kRatesSps.end();
-}
-
-int max_rate_sps(instruments::OutputFormat format, int baud) {
-  const bool ascii = format == instruments::OutputFormat::ascii;
-  if (baud == 9600) return ascii ? 30 : 100;
-  if (baud == 19200) return ascii ? 50 : 154;
-  return 0;
 }
 
 std::string command(int device_id, std::string_view body) {
@@ -87,40 +72,23 @@ std::string firmware_from_reply(std::string_view reply) {
   return std::string(reply);
 }
 
-Hmr2300Uri parse_uri(std::string_view uri) {
-  constexpr std::string_view kScheme = "hmr2300://";
-  if (uri.substr(0, kScheme.size()) != kScheme) {
-    uri_error(uri, "expected hmr2300:///dev/ttyX?baud=9600&id=00");
-  }
-  std::string_view rest = uri.substr(kScheme.size());
-  const std::size_t q = rest.find('?');
+Hmr2300Uri parse_uri(std::string_view text) {
+  const common::Uri uri = common::parse_uri(text, "hmr2300 URI");
+  if (uri.scheme != "hmr2300") uri.fail("expected hmr2300:///dev/ttyX?baud=9600&id=00");
+  if (!uri.host.empty() || uri.port || uri.path.empty() || uri.path.front() != '/')
+    uri.fail("the device path must be absolute, e.g. hmr2300:///dev/ttyUSB0");
   Hmr2300Uri out;
-  out.path = std::string(rest.substr(0, q));
-  if (out.path.empty() || out.path.front() != '/') {
-    uri_error(uri, "the device path must be absolute, e.g. hmr2300:///dev/ttyUSB0");
+  out.path = uri.path;
+  common::QueryReader q(uri);
+  if (const auto baud = q.text("baud")) {
+    if (!parse_uint(*baud, out.baud) || (out.baud != 9600 && out.baud != 19200))
+      uri.fail("baud must be 9600 or 19200, got '" + *baud + "'");
   }
-  if (q == std::string_view::npos) return out;
-  std::string_view query = rest.substr(q + 1);
-  while (!query.empty()) {
-    const std::size_t amp = query.find('&');
-    const std::string_view item = query.substr(0, amp);
-    query = amp == std::string_view::npos ? std::string_view{} : query.substr(amp + 1);
-    const std::size_t eq = item.find('=');
-    const std::string_view key = item.substr(0, eq);
-    const std::string_view value =
-        eq == std::string_view::npos ? std::string_view{} : item.substr(eq + 1);
-    if (key == "baud") {
-      if (!parse_uint(value, out.baud) || (out.baud != 9600 && out.baud != 19200)) {
-        uri_error(uri, "baud must be 9600 or 19200, got '" + std::string(value) + "'");
-      }
-    } else if (key == "id") {
-      if (value.size() > 2 || !parse_uint(value, out.device_id) || out.device_id > 98) {
-        uri_error(uri, "id must be a device id 00-98, got '" + std::string(value) + "'");
-      }
-    } else {
-      uri_error(uri, "unknown parameter '" + std::string(key) + "' (known: baud, id)");
-    }
+  if (const auto id = q.text("id")) {
+    if (id->size() > 2 || !parse_uint(*id, out.device_id) || out.device_id > 98)
+      uri.fail("id must be a device id 00-98, got '" + *id + "'");
   }
+  q.finish("known: baud, id");
   return out;
 }
 

@@ -6,11 +6,6 @@
 
 namespace hb::sim {
 
-bool SensorModel::is_supported_rate(int rate_sps) {
-  static constexpr int kRates[] = {10, 20, 25, 30, 40, 50, 60, 100, 123, 154};
-  return std::find(std::begin(kRates), std::end(kRates), rate_sps) != std::end(kRates);
-}
-
 SensorModel::SensorModel(const SensorTruth& truth, std::function<Vec3(double t_s)> field_at,
                          std::uint64_t seed)
     : truth_(truth), field_at_(std::move(field_at)), rng_(seed) {

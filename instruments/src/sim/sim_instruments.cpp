@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "hb/instruments/sensor_catalog.hpp"
+
 namespace hb::sim {
 
 namespace {
@@ -17,11 +19,11 @@ std::string format_s(double s) {
   return buf;
 }
 
-// The link's capacity (hmr2300-serial.md): beyond it the real sensor returns wrong
-// readings, so the simulator refuses the combination instead of imitating garbage.
+// Beyond the link's capacity the real sensor returns wrong readings, so the simulator
+// refuses the combination instead of imitating garbage.
 int max_rate_sps(bool binary, int baud) {
-  if (binary) return baud >= 19200 ? 154 : 100;
-  return baud >= 19200 ? 50 : 30;
+  return instruments::kHmr2300.max_rate_sps(
+      binary ? instruments::OutputFormat::binary : instruments::OutputFormat::ascii, baud);
 }
 
 }  // namespace

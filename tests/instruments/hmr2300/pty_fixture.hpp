@@ -12,8 +12,8 @@
 #include <memory>
 #include <string>
 
-#include "hb/hmr2300/pty_sim.hpp"
 #include "hb/instruments/clock.hpp"
+#include "hb/sim/hmr2300_pty.hpp"
 #include "hb/sim/sensor_model.hpp"
 
 namespace hb::hmr2300::testing {
@@ -34,7 +34,7 @@ class PtySimTest : public ::testing::Test {
 
   std::unique_ptr<instruments::Clock> clock;
   std::unique_ptr<sim::SimWorld> world;
-  Hmr2300PtySim sim;
+  sim::Hmr2300Pty sim;
 };
 
 // The host end for raw exchanges, with bounded waits.

@@ -62,9 +62,9 @@ void expect_uri_error(const std::string& uri, const std::string& mentions) {
   try {
     parse_uri(uri);
     ADD_FAILURE() << uri << " was accepted";
-  } catch (const InstrumentError& e) {
+  } catch (const common::UriError& e) {
     EXPECT_NE(std::string(e.what()).find(mentions), std::string::npos) << e.what();
-    EXPECT_FALSE(e.transient());
+    EXPECT_NE(std::string(e.what()).find(uri), std::string::npos) << "names the URI";
   }
 }
 
@@ -76,7 +76,7 @@ TEST(Hmr2300Protocol, UriErrorsNameTheProblem) {
   expect_uri_error("hmr2300:///dev/ttyS0?baud=", "baud must be");
   expect_uri_error("hmr2300:///dev/ttyS0?id=99", "id must be a device id 00-98");
   expect_uri_error("hmr2300:///dev/ttyS0?id=-1", "id must be");
-  expect_uri_error("hmr2300:///dev/ttyS0?rate=10", "unknown parameter 'rate'");
+  expect_uri_error("hmr2300:///dev/ttyS0?rate=10", "unknown key 'rate' (known: baud, id)");
 }
 
 }  // namespace

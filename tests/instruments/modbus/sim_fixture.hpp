@@ -1,5 +1,5 @@
 #pragma once
-// A CoilSystem on the real clock behind a ModbusSimServer on an ephemeral loopback port, and a
+// A CoilSystem on the real clock behind a ModbusServer on an ephemeral loopback port, and a
 // raw libmodbus client for requests the driver would never send.
 #include <gtest/gtest.h>
 #include <modbus/modbus.h>
@@ -11,8 +11,8 @@
 #include "../test_support.hpp"
 #include "hb/instruments/clock.hpp"
 #include "hb/modbus/coil_controller.hpp"
-#include "hb/modbus/sim_server.hpp"
 #include "hb/sim/coil_system.hpp"
+#include "hb/sim/modbus_server.hpp"
 
 namespace hb::modbus::testing {
 
@@ -56,7 +56,7 @@ class SimServerTest : public ::testing::Test {
 
   std::unique_ptr<instruments::Clock> clock_;
   sim::CoilSystem coils_;
-  ModbusSimServer server_;
+  sim::ModbusServer server_;
 };
 
 }  // namespace hb::modbus::testing

@@ -12,7 +12,7 @@ using nlohmann::json;
 std::string error_of(const json& j) {
   try {
     sim_config_from_json(j, "bench.json");
-  } catch (const ConfigError& e) {
+  } catch (const common::JsonError& e) {
     return e.what();
   }
   return "no error";
@@ -62,21 +62,21 @@ TEST(SimConfig, ErrorsNameTheFileAndThePath) {
                                       "b_ij_nT": [[0,0,0],[0,0,0],[0,0,0]]}})")),
             "bench.json: sim.sensor: give b_ij_nT or b_nT, not both");
   EXPECT_EQ(error_of(json::parse(R"({"sensor": {"A": [[1,0,0],[0,1,"x"],[0,0,1]]}})")),
-            "bench.json: sim.sensor.A[1][2]: must be a number");
+            "bench.json: sim.sensor.A[1][2]: must be a number, not a string");
   EXPECT_EQ(error_of(json::parse(R"({"sensor": {"gain": 2}})")),
-            "bench.json: sim.sensor.gain: unknown key");
-  EXPECT_EQ(error_of(json::parse(R"({"speed": 2})")), "bench.json: sim.speed: unknown key");
+            "bench.json: sim.sensor: unknown key 'gain'");
+  EXPECT_EQ(error_of(json::parse(R"({"speed": 2})")), "bench.json: sim: unknown key 'speed'");
   EXPECT_EQ(error_of(json::parse(R"({"coil": {"tau_s": 0}})")),
             "bench.json: sim.coil.tau_s: must be > 0");
   EXPECT_EQ(error_of(json::parse(R"({"sensor": {"noise_nT": -1}})")),
             "bench.json: sim.sensor.noise_nT: must be >= 0");
   EXPECT_EQ(error_of(json::parse(R"({"seed": -3})")),
-            "bench.json: sim.seed: must be an unsigned integer");
+            "bench.json: sim.seed: must be an integer 0 or more");
   EXPECT_EQ(error_of(json::parse(R"({"sensor": {"B0_nT": [1, 2]}})")),
-            "bench.json: sim.sensor.B0_nT: must be an array of 3 numbers");
+            "bench.json: sim.sensor.B0_nT: must be an array of 3 numbers [x, y, z]");
   EXPECT_EQ(error_of(json::parse(R"({"sensor": {"quantize": 1}})")),
-            "bench.json: sim.sensor.quantize: must be true or false");
-  EXPECT_EQ(error_of(json::array()), "bench.json: sim: must be an object");
+            "bench.json: sim.sensor.quantize: must be true or false, not a number");
+  EXPECT_EQ(error_of(json::array()), "bench.json: sim: must be an object, not an array");
 }
 
 }  // namespace

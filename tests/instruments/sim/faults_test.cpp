@@ -22,7 +22,7 @@ using nlohmann::json;
 std::string error_of(const std::string& faults) {
   try {
     sim_config_from_json(json::parse(R"({"faults": )" + faults + "}"), "bench.json");
-  } catch (const ConfigError& e) {
+  } catch (const common::JsonError& e) {
     return e.what();
   }
   return "no error";
@@ -84,13 +84,13 @@ TEST(FaultConfig, ErrorsNameTheFileAndThePath) {
             "stop_server_heartbeat, sensor_silent, sensor_garbage, sensor_truncated, "
             "sensor_flip_bytes, sensor_stuck, sensor_unplug)");
   EXPECT_EQ(error_of(R"([{"fault": "drop_connection", "at_request": 1, "bits": 3}])"),
-            "bench.json: sim.faults[0].bits: unknown key for drop_connection (fault, "
+            "bench.json: sim.faults[0]: unknown key 'bits' for drop_connection (fault, "
             "at_request, at_s, count)");
   EXPECT_EQ(error_of(R"([{"fault": "latch_fault", "at_s": 1, "bits": 8, "for_s": 2}])"),
-            "bench.json: sim.faults[0].for_s: unknown key for latch_fault (fault, at_request, "
+            "bench.json: sim.faults[0]: unknown key 'for_s' for latch_fault (fault, at_request, "
             "at_s, bits)");
   EXPECT_EQ(error_of(R"([{"fault": "sensor_stuck", "at_s": 1, "count": 2}])"),
-            "bench.json: sim.faults[0].count: unknown key for sensor_stuck (fault, at_request, "
+            "bench.json: sim.faults[0]: unknown key 'count' for sensor_stuck (fault, at_request, "
             "at_s, for_s)");
   EXPECT_EQ(error_of(R"([{"fault": "interlock_open"}])"),
             "bench.json: sim.faults[0]: give exactly one trigger: at_request or at_s");
@@ -101,27 +101,27 @@ TEST(FaultConfig, ErrorsNameTheFileAndThePath) {
   EXPECT_EQ(error_of(R"([{"fault": "late_reply", "at_request": 3}])"),
             "bench.json: sim.faults[0]: missing key 'delay_ms' for late_reply");
   EXPECT_EQ(error_of(R"([{"fault": "modbus_exception", "at_request": 3, "code": 12}])"),
-            "bench.json: sim.faults[0].code: must be an integer 1-11");
+            "bench.json: sim.faults[0].code: must be an integer 1..11");
   EXPECT_EQ(error_of(R"([{"fault": "latch_fault", "at_s": 1, "bits": 65536}])"),
-            "bench.json: sim.faults[0].bits: must be an integer 1-65535");
+            "bench.json: sim.faults[0].bits: must be an integer 1..65535");
   EXPECT_EQ(error_of(R"([{"fault": "drop_connection", "at_request": 0}])"),
             "bench.json: sim.faults[0].at_request: must be an integer 1 or more");
   EXPECT_EQ(error_of(R"([{"fault": "drop_connection", "at_request": 2.5}])"),
-            "bench.json: sim.faults[0].at_request: must be an integer 1 or more");
+            "bench.json: sim.faults[0].at_request: must be an integer");
   EXPECT_EQ(error_of(R"([{"fault": "drop_connection", "at_request": 2, "count": 0}])"),
             "bench.json: sim.faults[0].count: must be an integer 1 or more");
   EXPECT_EQ(error_of(R"([{"fault": "sensor_silent", "at_s": -1}])"),
-            "bench.json: sim.faults[0].at_s: must be a finite number >= 0");
+            "bench.json: sim.faults[0].at_s: must be >= 0");
   EXPECT_EQ(error_of(R"([{"fault": "sensor_silent", "at_s": 1, "for_s": 0}])"),
-            "bench.json: sim.faults[0].for_s: must be a finite number > 0");
+            "bench.json: sim.faults[0].for_s: must be > 0");
   EXPECT_EQ(error_of(R"([{"fault": "sensor_garbage", "at_s": 1, "bytes": ""}])"),
-            "bench.json: sim.faults[0].bytes: must be a non-empty string");
-  EXPECT_EQ(error_of(R"([{"at_s": 1}])"), "bench.json: sim.faults[0]: missing key 'fault'");
+            "bench.json: sim.faults[0].bytes: must not be empty");
+  EXPECT_EQ(error_of(R"([{"at_s": 1}])"), "bench.json: sim.faults[0].fault: is required");
   EXPECT_EQ(error_of(R"([{"fault": 3, "at_s": 1}])"),
-            "bench.json: sim.faults[0].fault: must be a string");
-  EXPECT_EQ(error_of(R"([3])"), "bench.json: sim.faults[0]: must be an object");
+            "bench.json: sim.faults[0].fault: must be a string, not a number");
+  EXPECT_EQ(error_of(R"([3])"), "bench.json: sim.faults[0]: must be an object, not a number");
   EXPECT_EQ(error_of(R"({"fault": "sensor_unplug"})"),
-            "bench.json: sim.faults: must be an array of faults");
+            "bench.json: sim.faults: must be an array, not an object");
 }
 
 FaultSpec spec(FaultKind kind) {

@@ -4,11 +4,25 @@
 // tolerances come from the design and not from hand-picked constants (calibration.md
 // "Accuracy on simulated data").
 #include <cstddef>
+#include <optional>
+#include <string>
 #include <vector>
 
+#include "hb/calib/fit.hpp"
 #include "hb/calib/types.hpp"
 
 namespace hb::calib {
+
+// A step of a planned or recorded run, as far as a fit's design is concerned.
+struct DesignPoint {
+  Role role = Role::fit;
+  Vec3 applied_nT = Vec3::Zero();
+};
+
+// What a run of these steps lacks for `model` to be fitted, in words ("needs a zero-field
+// step", "needs at least 2 distinct non-zero single-axis levels on axis y (found 1)"), or
+// nothing when it can be fitted. The recipe check and the fits ask the same question here.
+std::optional<std::string> design_shortfall(Model model, const std::vector<DesignPoint>& points);
 
 struct PaperDesign {
   std::vector<double> levels_nT;        // per axis, e.g. 500, 1000, …, 5000

@@ -2,6 +2,7 @@
 // Fitting the models of calibration.md to a run's step statistics.
 #include <cstddef>
 #include <optional>
+#include <string_view>
 #include <vector>
 
 #include "hb/calib/calibration.hpp"
@@ -15,6 +16,10 @@ enum class Role {
   check,       // measured and reported, used by no fit
   validation,  // a Table-1 vector, held out of every fit
 };
+
+// "zero_field", "fit", "check", "validation": the names stored with every step.
+const char* to_string(Role role);
+std::optional<Role> role_from_string(std::string_view name);
 
 struct Observation {
   Role role = Role::fit;

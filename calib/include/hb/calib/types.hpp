@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -19,9 +20,13 @@ enum class Model {
   affine,      // W = o + M·B, 12 parameters over every non-zero fit step (beyond the paper)
 };
 
-// "paper", "paper-no-b", "affine".
+// "paper", "paper-no-b", "affine": the names recipes, documents and the command line use.
 const char* to_string(Model model);
 std::optional<Model> model_from_string(std::string_view name);
+// Every model, in the order above.
+std::vector<Model> all_models();
+// "paper, paper-no-b, affine", for messages.
+std::string known_models();
 
 // Every failure of this library: data that cannot support the requested fit or correction.
 // The message names what is missing, e.g. "axis y: needs at least 2 distinct non-zero

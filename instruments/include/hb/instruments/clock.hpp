@@ -16,8 +16,6 @@ class Clock {
   void sleep_for(double dt_s) { sleep_until(now_s() + dt_s); }
   // Wall-clock time of `t_s` on this time line, as ISO-8601 UTC with milliseconds.
   virtual std::string wall_time_iso(double t_s) const = 0;
-  // True when time only moves because someone sleeps (simulation).
-  virtual bool is_virtual() const = 0;
 };
 
 // std::chrono::steady_clock; wall time anchored to system_clock at construction.
@@ -25,5 +23,8 @@ std::unique_ptr<Clock> make_real_clock();
 // Starts at 0; sleep_until jumps. Wall time is anchored at the real time of construction, so
 // stored timestamps remain meaningful.
 std::unique_ptr<Clock> make_virtual_clock();
+// A virtual clock that runs at most `speed` times faster than real time: a simulated run
+// that can be watched (`--sim-speed`), or interrupted at a chosen moment.
+std::unique_ptr<Clock> make_paced_clock(double speed);
 
 }  // namespace hb::instruments

@@ -7,6 +7,8 @@
 #include <string_view>
 #include <variant>
 
+#include "hb/common/uri.hpp"
+
 namespace hb::modbus {
 
 struct TcpEndpoint {
@@ -26,11 +28,8 @@ struct RtuEndpoint {
 
 using Endpoint = std::variant<TcpEndpoint, RtuEndpoint>;
 
-// A malformed URI: "modbus URI 'modbus-tcp://h:0': port must be 1..65535".
-class UriError : public std::invalid_argument {
- public:
-  using std::invalid_argument::invalid_argument;
-};
+// A malformed URI: "modbus URI 'modbus-tcp://h:0': port 0 outside 1..65535".
+using common::UriError;
 
 // modbus-tcp://HOST[:PORT][?unit=N]            (port 502, unit 1 by default)
 // modbus-rtu:///dev/ttyX[?baud=B][&unit=N]     (19200 8N1, unit 1 by default)

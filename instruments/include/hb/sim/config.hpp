@@ -5,24 +5,19 @@
 //  "at_request": N | "at_s": T, "count", "for_s", "bits", "delay_ms", "code", "bytes"}]}
 // (faults.hpp says what each fault does and which keys it takes). Missing keys keep the
 // defaults.
-#include <stdexcept>
 #include <string>
 
-#include <nlohmann/json_fwd.hpp>
-
+#include "hb/common/json_reader.hpp"
 #include "hb/sim/physics.hpp"
 
 namespace hb::sim {
 
-// "bench.json: sim.sensor.A[1][2]: must be a number"
-class ConfigError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+// "bench.json: sim.sensor.A[1][2]: must be a number, not a string"
+using ConfigError = common::JsonError;
 
 // `where` is the JSON path of `j` in its file ("sim"); `file` names the file in errors.
 // Unknown keys are refused.
-SimConfig sim_config_from_json(const nlohmann::json& j, const std::string& file,
+SimConfig sim_config_from_json(const common::Json& j, const std::string& file,
                                const std::string& where = "sim");
 
 }  // namespace hb::sim

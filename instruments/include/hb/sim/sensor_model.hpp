@@ -11,6 +11,7 @@
 #include <random>
 #include <string>
 
+#include "hb/instruments/sensor_catalog.hpp"
 #include "hb/sim/coil_system.hpp"
 #include "hb/sim/faults.hpp"
 #include "hb/sim/physics.hpp"
@@ -36,11 +37,12 @@ struct SensorReading {
 
 class SensorModel {
  public:
-  static constexpr double kNanoteslaPerCount = 100000.0 / 15000.0;  // datasheet: 15 000 cnt/G
+  static constexpr double kNanoteslaPerCount = instruments::kHmr2300.nT_per_count;
   static constexpr int kInvalidAfterPulse = 3;
-  static constexpr std::int32_t kMaxCounts = 30000;  // range ±2 G
-  // The rates `*ddR=nnn` accepts (hmr2300-serial.md).
-  static bool is_supported_rate(int rate_sps);
+  static constexpr std::int32_t kMaxCounts = instruments::kHmr2300.max_counts;
+  static bool is_supported_rate(int rate_sps) {
+    return instruments::kHmr2300.offers_rate(rate_sps);
+  }
 
   // `field_at(t)` is the true field at the sensor (the coils').
   // The sensor starts powered, with a first δ_session draw.

@@ -1,11 +1,12 @@
 #pragma once
-// A recipe expanded into a flat list of atomic steps (spec/recipes.md). The plan, not the
+// A recipe expanded into a flat list of atomic steps (docs/recipes.md). The plan, not the
 // recipe, is what runs, what is stored step by step, and what `resume` continues.
 #include <cstddef>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "hb/calib/fit.hpp"
 #include "hb/instruments/magnetometer.hpp"
 #include "hb/instruments/types.hpp"
 
@@ -15,8 +16,10 @@ using instruments::Vec3;
 
 enum class StepKind { dwell, power_cycle, prompt, wait };
 // What a dwell's samples are for. zero_field dwells feed B0, fit dwells the fits, validation
-// dwells the Table-1 validation; check dwells are recorded only.
+// dwells the Table-1 validation; check dwells are recorded only. The dwell roles are the
+// calibration's own (calib::Role); `none` is every other kind of step.
 enum class StepRole { none, zero_field, fit, check, validation };
+std::optional<calib::Role> calib_role(StepRole r);
 
 const char* to_string(StepKind k);
 const char* to_string(StepRole r);

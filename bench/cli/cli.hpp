@@ -1,0 +1,48 @@
+#pragma once
+// The `bench` command line: one function per command adds its subcommand and what it does.
+// Each command returns the process exit status.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "hb/bench/session.hpp"
+
+namespace hb::cli {
+
+// Exit statuses: what a script or a CI job can rely on.
+enum ExitCode : int { kPassed = 0, kValidationFailed = 1, kBadInput = 2, kFault = 3 };
+
+// The command line itself is wrong (a missing option, two that exclude each other).
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct Command {
+  CLI::App* app;
+  std::function<int()> run;
+};
+using Commands = std::vector<Command>;
+
+void add_run_commands(CLI::App& app, Commands& commands);    // run, resume, check, fit
+void add_store_commands(CLI::App& app, Commands& commands);  // runs, show, report, correct
+void add_sim_command(CLI::App& app, Commands& commands);     // sim
+
+// --db FILE, read from $BENCH_DB when not given, ./bench.db otherwise.
+CLI::Option* add_db_option(CLI::App& command, std::string& db);
+
+// The exit status of a finished run.
+int exit_status(bench::Verdict verdict);
+
+// Ctrl-C, SIGTERM and SIGHUP ask for a safe stop (the first one; later ones only say that it
+// is under way: the safe state is never skipped). SIGPIPE is ignored so a closed output pipe
+// cannot end the process mid-run.
+void install_stop_handlers();
+const std::atomic<bool>& stop_requested();
+
+// Lines for the technician on stderr: interrupted runs found at start-up, and the like.
+void notice(const std::string& line);
+
+}  // namespace hb::cli

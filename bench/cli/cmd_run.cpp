@@ -1,0 +1,223 @@
+// bench run / resume / check / fit: a recipe from file to stored, fitted, validated and
+// reported run.
+#include <iostream>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "cli.hpp"
+#include "hb/bench/errors.hpp"
+#include "hb/bench/session.hpp"
+#include "progress_display.hpp"
+
+namespace hb::cli {
+
+namespace {
+
+// What the technician at a terminal sees and answers during a run.
+struct TerminalRun {
+  ProgressDisplay display;
+  bench::RunHooks hooks;
+
+  TerminalRun(bool quiet, bool yes) : display(stderr, quiet) {
+    hooks.live = &display;
+    hooks.assume_yes = yes;
+    hooks.stop = &stop_requested();
+    hooks.out = &std::cout;
+    hooks.err = &std::cerr;
+    hooks.measured = [this] { display.finish(); };
+    hooks.ask = [this](const std::string& message) {
+      display.note("operator: " + message + " [Enter to continue, q to abort]");
+      std::string line;
+      if (!std::getline(std::cin, line)) return false;
+      return line != "q" && line != "Q";
+    };
+  }
+};
+
+int run_end(TerminalRun& terminal, const bench::RunEnd& end) {
+  terminal.display.finish();
+  return exit_status(end.verdict);
+}
+
+void add_session_flags(CLI::App* c, bool& yes, bool& quiet, std::string& report_dir,
+                       double& sim_speed) {
+  c->add_option("--report-dir", report_dir, "Folder for the reports")->capture_default_str();
+  c->add_flag("--yes", yes, "Answer recipe prompts (unattended runs)");
+  c->add_flag("--quiet", quiet, "No progress display");
+  c->add_option("--sim-speed", sim_speed,
+                "Pace the in-process simulated bench at this many times real time (0: as fast "
+                "as it computes)")
+      ->capture_default_str();
+}
+
+struct RunArgs {
+  std::string recipe;
+  std::optional<std::string> config;
+  std::string db;
+  std::optional<std::string> serial;
+  std::string operator_name;
+  std::optional<unsigned long long> seed;
+  std::optional<std::string> coil, mag, power;
+  std::string report_dir = "reports";
+  bool yes = false;
+  bool quiet = false;
+  double sim_speed = 0.0;
+};
+
+int run(const RunArgs& a) {
+  // Everything that can be refused is refused before an instrument moves or a run is stored.
+  const bench::RecipeFile recipe = bench::load_recipe(a.recipe);
+  bench::NewRun run;
+  run.config = bench::load_bench_config(a.config);
+  if (a.coil) run.config.coil = *a.coil;
+  if (a.mag) run.config.magnetometer = *a.mag;
+  if (a.power) run.config.power = *a.power;
+  run.instruments.seed = a.seed;
+  run.instruments.sim_speed = a.sim_speed;
+  run.serial = a.serial;
+  run.operator_name = a.operator_name;
+  run.db_path = a.db;
+  run.report_dir = a.report_dir;
+  bench::check_new_run(recipe, run);
+
+  // Before anything can move: a Ctrl-C from here on ends in the safe state, not in death.
+  install_stop_handlers();
+  auto store = bench::open_store(a.db, notice);
+  TerminalRun terminal(a.quiet, a.yes);
+  try {
+    return run_end(terminal, bench::run_recipe(store, recipe, run, terminal.hooks));
+  } catch (const instruments::InstrumentError& e) {
+    std::cerr << "bench: cannot reach the instruments: " << e.what() << "\n";
+    return kFault;
+  }
+}
+
+struct ResumeArgs {
+  long long run = 0;
+  std::string db;
+  std::optional<std::string> config;
+  std::string report_dir = "reports";
+  bool yes = false;
+  bool quiet = false;
+  double sim_speed = 0.0;
+};
+
+int resume(const ResumeArgs& a) {
+  auto store = bench::open_existing_store(a.db, notice);
+  bench::Resumption r;
+  r.run_id = a.run;
+  if (a.config) r.config = bench::load_bench_config(a.config);
+  r.db_path = a.db;
+  r.report_dir = a.report_dir;
+  r.sim_speed = a.sim_speed;
+  install_stop_handlers();
+  TerminalRun terminal(a.quiet, a.yes);
+  try {
+    return run_end(terminal, bench::resume_run(store, r, terminal.hooks));
+  } catch (const instruments::InstrumentError& e) {
+    std::cerr << "bench: cannot reach the instruments: " << e.what() << "\n";
+    return kFault;
+  }
+}
+
+int check(const std::string& path) {
+  const auto plan = bench::load_recipe(path).plan;
+  std::cout << fmt::format("{}: recipe '{}', sensor {} at {} Hz {}\n", path, plan.recipe_name,
+                           plan.sensor.model, plan.sensor.rate_hz,
+                           instruments::to_string(plan.sensor.format));
+  std::cout << fmt::format("{:>4}  {:<11} {:<10} {:<40} {:>8} {:>8}\n", "#", "kind", "role", "step",
+                           "settle_s", "samples");
+  for (const auto& s : plan.steps)
+    std::cout << fmt::format("{:>4}  {:<11} {:<10} {:<40} {:>8.1f} {:>8}\n", s.index,
+                             sequencer::to_string(s.kind), sequencer::to_string(s.role), s.label,
+                             s.kind == sequencer::StepKind::dwell ? s.settle_s : 0.0, s.samples);
+  std::cout << fmt::format(
+      "{} steps, {} samples in total, estimated lab time {:.0f} s ({}); analysis {}",
+      plan.steps.size(), plan.total_samples(), plan.estimated_lab_time_s(),
+      format_duration(plan.estimated_lab_time_s()), plan.analysis.model);
+  for (const auto& m : plan.analysis.compare) std::cout << ", " << m;
+  std::cout << "\n";
+  return kPassed;
+}
+
+int fit(const std::string& db_path, long long run, const std::vector<std::string>& models) {
+  auto store = bench::open_existing_store(db_path, notice);
+  const auto r = store.run(run);
+  if (!r) throw bench::NotFoundError(fmt::format("run {}: no such run in {}", run, db_path));
+  if (r->status != "completed")
+    throw bench::InputError(fmt::format("run {} is {}, not completed", run, r->status));
+  bench::RunHooks hooks;
+  hooks.out = &std::cout;
+  hooks.err = &std::cerr;
+  return exit_status(bench::analyse_and_report(store, run, models, "", hooks).verdict);
+}
+
+std::vector<std::string> model_names() {
+  std::vector<std::string> names;
+  for (const auto m : calib::all_models()) names.emplace_back(calib::to_string(m));
+  return names;
+}
+
+}  // namespace
+
+void add_run_commands(CLI::App& app, Commands& commands) {
+  auto run_args = std::make_shared<RunArgs>();
+  auto* c_run = app.add_subcommand("run", "Run a recipe, store it, fit, validate and report");
+  c_run->add_option("recipe", run_args->recipe, "Recipe file (JSON)")->required();
+  c_run->add_option("--config", run_args->config, "Bench configuration file (JSON)");
+  add_db_option(*c_run, run_args->db);
+  c_run->add_option("--serial", run_args->serial, "DUT serial (default: read from the sensor)");
+  c_run->add_option("--operator", run_args->operator_name, "Operator name stored with the run");
+  c_run->add_option("--seed", run_args->seed, "Seed of the simulated bench");
+  c_run->add_option("--coil", run_args->coil,
+                    "Coil controller: sim | modbus-tcp://HOST:PORT?unit=1 | "
+                    "modbus-rtu:///dev/ttyX?baud=19200&unit=1 (default: the configuration's, "
+                    "else sim)");
+  c_run->add_option("--mag", run_args->mag,
+                    "Magnetometer: sim | hmr2300:///dev/ttyX?baud=9600&id=00 (default: the "
+                    "configuration's, else sim)");
+  c_run
+      ->add_option("--power", run_args->power,
+                   "DUT power: sim | coil-relay | none (default: the configuration's, else sim)")
+      ->check(CLI::IsMember({"sim", "coil-relay", "none"}));
+  add_session_flags(c_run, run_args->yes, run_args->quiet, run_args->report_dir,
+                    run_args->sim_speed);
+  commands.push_back({c_run, [run_args] { return run(*run_args); }});
+
+  auto resume_args = std::make_shared<ResumeArgs>();
+  auto* c_resume = app.add_subcommand(
+      "resume", "Continue an interrupted run on its stored recipe and configuration");
+  c_resume->add_option("run", resume_args->run, "Run id (an interrupted run)")->required();
+  add_db_option(*c_resume, resume_args->db);
+  c_resume->add_option("--config", resume_args->config,
+                       "Bench configuration to use instead of the stored one (the instruments "
+                       "must identify as the run's)");
+  add_session_flags(c_resume, resume_args->yes, resume_args->quiet, resume_args->report_dir,
+                    resume_args->sim_speed);
+  commands.push_back({c_resume, [resume_args] { return resume(*resume_args); }});
+
+  auto check_recipe = std::make_shared<std::string>();
+  auto* c_check =
+      app.add_subcommand("check", "Validate a recipe and print its plan; touches nothing");
+  c_check->add_option("recipe", *check_recipe, "Recipe file (JSON)")->required();
+  commands.push_back({c_check, [check_recipe] { return check(*check_recipe); }});
+
+  struct FitArgs {
+    long long run = 0;
+    std::vector<std::string> models;
+    std::string db;
+  };
+  auto fit_args = std::make_shared<FitArgs>();
+  auto* c_fit =
+      app.add_subcommand("fit", "Re-analyse a stored run (adds fit rows, never overwrites)");
+  c_fit->add_option("run", fit_args->run, "Run id")->required();
+  c_fit->add_option("--model", fit_args->models, "Model(s) to fit")
+      ->required()
+      ->check(CLI::IsMember(model_names()));
+  add_db_option(*c_fit, fit_args->db);
+  commands.push_back(
+      {c_fit, [fit_args] { return fit(fit_args->db, fit_args->run, fit_args->models); }});
+}
+
+}  // namespace hb::cli

@@ -1,0 +1,68 @@
+// bench sim: the simulated bench behind the real protocols, in real time, until SIGINT or
+// SIGTERM.
+#include <csignal>
+#include <cstdio>
+#include <memory>
+
+#include "cli.hpp"
+#include "hb/bench/errors.hpp"
+#include "hb/bench/instrument_factory.hpp"
+#include "hb/common/uri.hpp"
+
+namespace hb::cli {
+
+namespace {
+
+struct SimArgs {
+  std::string coil_listen = "127.0.0.1:1502";
+  std::optional<std::string> hmr2300_link;
+  std::optional<std::string> config;
+  std::optional<unsigned long long> seed;
+};
+
+int sim(const SimArgs& a) {
+  const auto config = bench::load_bench_config(a.config);
+  bench::ProtocolSimulator::Options options;
+  try {
+    const auto listen = common::parse_host_port(a.coil_listen, "--coil-listen");
+    options.coil_host = listen.host;
+    options.coil_port = listen.port;
+  } catch (const common::UriError& e) {
+    throw bench::InputError(e.what());
+  }
+  options.hmr2300_link = a.hmr2300_link;
+  options.seed = a.seed;
+
+  // Signals are taken synchronously by this thread; block them before any server thread
+  // starts so that none of those threads receives them.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  bench::ProtocolSimulator simulator(config, options);
+  std::printf("%s\n", simulator.ready_line().c_str());
+  std::fflush(stdout);
+  int sig = 0;
+  sigwait(&signals, &sig);
+  simulator.stop();
+  std::fprintf(stderr, "bench sim: stopped (%s)\n", sig == SIGINT ? "SIGINT" : "SIGTERM");
+  return kPassed;
+}
+
+}  // namespace
+
+void add_sim_command(CLI::App& app, Commands& commands) {
+  auto a = std::make_shared<SimArgs>();
+  auto* c = app.add_subcommand(
+      "sim", "The simulated bench behind the real protocols (Modbus TCP + HMR2300 pty)");
+  c->add_option("--coil-listen", a->coil_listen, "Modbus TCP HOST:PORT")->capture_default_str();
+  c->add_option("--hmr2300-link", a->hmr2300_link,
+                "Path of the HMR2300 pty link (default: no sensor)");
+  c->add_option("--config", a->config, "Bench configuration (its \"sim\" object)");
+  c->add_option("--seed", a->seed, "Seed (default: the configuration's, else 1)");
+  commands.push_back({c, [a] { return sim(*a); }});
+}
+
+}  // namespace hb::cli

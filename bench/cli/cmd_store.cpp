@@ -1,0 +1,201 @@
+// bench runs / show / report / correct: reading the store and applying calibrations.
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "cli.hpp"
+#include "hb/bench/correct.hpp"
+#include "hb/bench/errors.hpp"
+#include "hb/bench/files.hpp"
+#include "hb/bench/report.hpp"
+
+namespace hb::cli {
+
+namespace {
+
+std::string opt(const std::optional<std::string>& s) { return s ? *s : "-"; }
+
+int runs(const std::string& db_path, const std::optional<std::string>& serial) {
+  auto store = bench::open_existing_store(db_path, notice);
+  std::cout << fmt::format("{:>5}  {:<14} {:<18} {:<12} {:<25} {:<25}\n", "id", "serial", "recipe",
+                           "status", "started", "ended");
+  for (const auto& r : store.runs(serial))
+    std::cout << fmt::format("{:>5}  {:<14} {:<18} {:<12} {:<25} {:<25}\n", r.id, r.dut_serial,
+                             r.recipe_name, r.status, r.started_at, opt(r.ended_at));
+  return kPassed;
+}
+
+int show(const std::string& db_path, long long run_id) {
+  auto store = bench::open_existing_store(db_path, notice);
+  const auto r = store.run(run_id);
+  if (!r) throw bench::NotFoundError(fmt::format("run {}: no such run in {}", run_id, db_path));
+  std::cout << fmt::format("run {} ({})\n  recipe     {} (sha256 {})\n  status     {}{}\n", r->id,
+                           r->uuid, r->recipe_name, r->recipe_sha256, r->status,
+                           r->reason && !r->reason->empty() ? ": " + *r->reason : "");
+  std::cout << fmt::format("  DUT        {} ({} {}, firmware {})\n", r->dut_serial, r->mag_model,
+                           r->mag_serial, r->mag_firmware);
+  std::cout << fmt::format("  controller {} {} ({})\n", r->coil_model, r->coil_serial,
+                           r->coil_firmware);
+  std::cout << fmt::format("  operator   {}\n  started    {}\n  ended      {}\n", r->operator_name,
+                           r->started_at, opt(r->ended_at));
+  const auto steps = store.steps(run_id);
+  std::map<std::string, int> by_status;
+  for (const auto& s : steps) ++by_status[s.status];
+  std::cout << fmt::format("  steps      {} planned:", steps.size());
+  for (const auto& [status, n] : by_status) std::cout << fmt::format(" {} {}", n, status);
+  std::cout << fmt::format("\n  samples    {} valid, {} in all\n",
+                           store.count_samples(run_id, true), store.count_samples(run_id, false));
+  for (const auto& f : store.fits(run_id)) {
+    std::cout << fmt::format("  fit {:<4}   model {:<11} at {}", f.id, f.model, f.created_at);
+    if (const auto v = store.latest_validation(run_id, f.model))
+      std::cout << fmt::format("  validation {} (max per-axis error {:.1f} nT)",
+                               v->passed ? "PASS" : "FAIL", v->max_axis_error_nT);
+    std::cout << "\n";
+  }
+  const auto events = store.events(run_id);
+  if (!events.empty()) std::cout << "  events\n";
+  for (const auto& e : events)
+    std::cout << fmt::format("    {}  {}: {}\n", e.at, e.kind, e.message);
+  return kPassed;
+}
+
+int64_t resolve_run(db::Store& store, const std::optional<std::string>& serial,
+                    const std::optional<long long>& run) {
+  if (run) {
+    if (!store.run(*run)) throw bench::NotFoundError(fmt::format("run {}: no such run", *run));
+    return *run;
+  }
+  const auto id = store.latest_completed_run(*serial);
+  if (!id) throw bench::NotFoundError("serial " + *serial + ": no completed run");
+  return *id;
+}
+
+struct ReportArgs {
+  std::string db;
+  std::optional<std::string> serial;
+  std::optional<long long> run;
+  std::string format = "md";
+  std::optional<std::string> out;
+  std::string model;
+};
+
+int report(const ReportArgs& a) {
+  if (!a.serial && !a.run) throw UsageError("report: give --serial SN or --run RUN");
+  auto store = bench::open_existing_store(a.db, notice);
+  const auto r = bench::build_report(store, resolve_run(store, a.serial, a.run), a.model);
+  const std::string text = a.format == "json"   ? bench::render_json(r).dump(2) + "\n"
+                           : a.format == "html" ? bench::render_html(r)
+                                                : bench::render_markdown(r);
+  if (a.out)
+    bench::write_file_text(*a.out, text);
+  else
+    std::cout << text;
+  return kPassed;
+}
+
+struct CorrectArgs {
+  std::optional<std::string> calibration;
+  std::optional<std::string> serial;
+  std::string db;
+  std::string model;
+  std::optional<std::string> in, out;
+};
+
+int correct(const CorrectArgs& a) {
+  if (!a.calibration && !a.serial)
+    throw UsageError("correct: give --calibration FILE or --serial SN");
+  nlohmann::json doc;
+  std::string source;
+  if (a.calibration) {
+    source = *a.calibration;
+    try {
+      doc = common::parse_json(bench::read_file_text(source), source);
+    } catch (const common::JsonError& e) {
+      throw bench::InputError(e.what());
+    }
+  } else {
+    auto store = bench::open_existing_store(a.db, notice);
+    source = "serial " + *a.serial;
+    doc = bench::render_json(
+        bench::build_report(store, resolve_run(store, a.serial, std::nullopt), a.model));
+  }
+  const auto cal = bench::calibration_from_document(doc, source, a.model);
+  std::ifstream fin;
+  if (a.in) {
+    fin.open(*a.in);
+    if (!fin) throw bench::InputError(*a.in + ": cannot read the input CSV");
+  }
+  std::istream& in = a.in ? static_cast<std::istream&>(fin) : std::cin;
+  const std::string out = bench::correct_csv(in, a.in ? *a.in : "stdin", cal);
+  // Written only once every line converted: a bad line leaves no half-written output.
+  if (a.out)
+    bench::write_file_text(*a.out, out);
+  else
+    std::cout << out;
+  return kPassed;
+}
+
+std::vector<std::string> model_names() {
+  std::vector<std::string> names;
+  for (const auto m : calib::all_models()) names.emplace_back(calib::to_string(m));
+  return names;
+}
+
+}  // namespace
+
+void add_store_commands(CLI::App& app, Commands& commands) {
+  struct ListArgs {
+    std::string db;
+    std::optional<std::string> serial;
+  };
+  auto list = std::make_shared<ListArgs>();
+  auto* c_runs = app.add_subcommand("runs", "List stored runs");
+  add_db_option(*c_runs, list->db);
+  c_runs->add_option("--serial", list->serial, "Only runs of this DUT serial");
+  commands.push_back({c_runs, [list] { return runs(list->db, list->serial); }});
+
+  struct ShowArgs {
+    std::string db;
+    long long run = 0;
+  };
+  auto shown = std::make_shared<ShowArgs>();
+  auto* c_show = app.add_subcommand("show", "Show one stored run");
+  c_show->add_option("run", shown->run, "Run id")->required();
+  add_db_option(*c_show, shown->db);
+  commands.push_back({c_show, [shown] { return show(shown->db, shown->run); }});
+
+  auto rep = std::make_shared<ReportArgs>();
+  auto* c_report = app.add_subcommand(
+      "report", "Report a calibration (latest completed run of a serial, or a run)");
+  auto* o_serial = c_report->add_option("--serial", rep->serial, "DUT serial");
+  auto* o_run = c_report->add_option("--run", rep->run, "Run id");
+  o_serial->excludes(o_run);
+  c_report->add_option("--format", rep->format, "md | html | json")
+      ->check(CLI::IsMember({"json", "md", "html"}))
+      ->capture_default_str();
+  c_report->add_option("--out", rep->out, "Output file (default: stdout)");
+  c_report->add_option("--model", rep->model, "Model (default: the run's primary model)")
+      ->check(CLI::IsMember(model_names()));
+  add_db_option(*c_report, rep->db);
+  commands.push_back({c_report, [rep] { return report(*rep); }});
+
+  auto cor = std::make_shared<CorrectArgs>();
+  auto* c_correct =
+      app.add_subcommand("correct", "Apply a calibration to readings (CSV x_nT,y_nT,z_nT)");
+  auto* o_cal =
+      c_correct->add_option("--calibration", cor->calibration, "Calibration document (JSON)");
+  auto* o_cser =
+      c_correct->add_option("--serial", cor->serial, "Use the stored calibration of this serial");
+  o_cal->excludes(o_cser);
+  c_correct->add_option("--model", cor->model, "Model to apply (default: the document's)")
+      ->check(CLI::IsMember(model_names()));
+  c_correct->add_option("--in", cor->in, "Input CSV (default: stdin)");
+  c_correct->add_option("--out", cor->out, "Output CSV (default: stdout)");
+  add_db_option(*c_correct, cor->db)->description("SQLite database, with --serial");
+  commands.push_back({c_correct, [cor] { return correct(*cor); }});
+}
+
+}  // namespace hb::cli

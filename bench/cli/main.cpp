@@ -1,0 +1,77 @@
+// bench: the helmholtz-bench command-line program.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
+#include <iostream>
+
+#include "cli.hpp"
+#include "hb/bench/errors.hpp"
+#include "hb/bench/version.hpp"
+#include "suggest.hpp"
+
+namespace {
+
+using namespace hb::cli;
+
+// `bench help [COMMAND]`: the same text as `bench [COMMAND] --help`.
+int help(CLI::App& app, const std::string& name) {
+  if (name.empty()) {
+    std::cout << app.help();
+    return kPassed;
+  }
+  for (CLI::App* sub : app.get_subcommands({}))
+    if (sub->get_name() == name) {
+      std::cout << sub->help();
+      return kPassed;
+    }
+  throw UsageError(unknown_command_message(app, name));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"helmholtz-bench: automated magnetometer calibration on a Helmholtz-coil bench",
+               "bench"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", hb::bench::version_text());
+  app.footer(
+      "Exit status: 0 passed, 1 validation failed, 2 bad input or usage, 3 instrument "
+      "fault or abort.\nbench help COMMAND (or bench COMMAND --help) tells more.");
+
+  Commands commands;
+  add_run_commands(app, commands);
+  add_store_commands(app, commands);
+  add_sim_command(app, commands);
+  auto help_topic = std::make_shared<std::string>();
+  auto* c_help = app.add_subcommand("help", "Show the help of bench or of one command");
+  c_help->add_option("command", *help_topic, "A command");
+  commands.push_back({c_help, [&app, help_topic] { return help(app, *help_topic); }});
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "bench: " << parse_error_message(app, e, argc, argv) << "\n";
+    return kBadInput;
+  }
+
+  try {
+    for (const auto& c : commands)
+      if (c.app->parsed()) return c.run();
+  } catch (const UsageError& e) {
+    std::cerr << "bench: " << e.what() << "\n";
+    return kBadInput;
+  } catch (const hb::bench::InputError& e) {
+    std::cerr << "bench: " << e.what() << "\n";
+    return kBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << "bench: " << e.what() << "\n";
+    return kFault;
+  }
+  return kBadInput;
+}

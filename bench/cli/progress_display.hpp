@@ -1,0 +1,41 @@
+#pragma once
+// Progress for the technician: a one-line bar with step name, percentage and ETA on a
+// terminal; plain lines (one per step) otherwise, so logs and CI stay readable. It observes a
+// run after the store (bench::Recorder) and prints its events as notes.
+#include <cstdio>
+#include <string>
+
+#include "hb/sequencer/run.hpp"
+
+namespace hb::cli {
+
+class ProgressDisplay final : public sequencer::RunObserver {
+ public:
+  // `out` is normally stderr; results go to stdout.
+  ProgressDisplay(std::FILE* out, bool quiet);
+  ~ProgressDisplay() override { finish(); }
+
+  void step_started(const sequencer::PlannedStep&, const std::optional<sequencer::Vec3>&) override {
+  }
+  void samples(const sequencer::PlannedStep&, const std::vector<instruments::MagSample>&) override {
+  }
+  void step_completed(const sequencer::PlannedStep&,
+                      const std::optional<sequencer::Vec3>&) override {}
+  void step_failed(const sequencer::PlannedStep&, const std::string&) override {}
+  void event(const std::string& kind, const std::string& message) override;
+  void progress(const sequencer::Progress& p) override;
+
+  void note(const std::string& line);  // a line that must not be overwritten by the bar
+  void finish();
+
+ private:
+  std::FILE* out_;
+  bool tty_;
+  bool quiet_;
+  bool bar_shown_ = false;
+  std::size_t last_step_ = static_cast<std::size_t>(-1);
+};
+
+std::string format_duration(double s);
+
+}  // namespace hb::cli

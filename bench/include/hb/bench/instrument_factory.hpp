@@ -1,0 +1,68 @@
+#pragma once
+// Builds the instruments a configuration names. Only this part of the program knows which are
+// simulated: everything past it sees the instrument interfaces.
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "hb/bench/config.hpp"
+#include "hb/instruments/clock.hpp"
+#include "hb/instruments/coil_controller.hpp"
+#include "hb/instruments/magnetometer.hpp"
+#include "hb/instruments/power_switch.hpp"
+
+namespace hb::bench {
+
+struct InstrumentOptions {
+  // Replaces the simulated bench's configured seed (a run's --seed, a resumption's draw).
+  std::optional<std::uint64_t> seed;
+  // > 0: the in-process simulated bench runs at most this many times faster than real time.
+  double sim_speed = 0.0;
+};
+
+struct BenchInstruments {
+  std::unique_ptr<instruments::Clock> clock;
+  // What the instruments share and must outlive them: a simulated world, a Modbus connection.
+  std::shared_ptr<void> shared;
+  std::unique_ptr<instruments::CoilController> coil;
+  std::unique_ptr<instruments::Magnetometer> magnetometer;
+  std::unique_ptr<instruments::PowerSwitch> power;  // null for "none"
+  // The simulation's seed, when the bench is simulated: stored with the run.
+  std::optional<std::uint64_t> seed;
+};
+
+// Checks the URIs, the power word, the simulated bench's settings and the options without
+// opening anything. InputError naming the configuration and the key.
+void check_instrument_settings(const BenchConfig& config, const InstrumentOptions& options = {});
+
+// InputError for a malformed URI or an unsupported combination, instruments::InstrumentError
+// when a real instrument cannot be reached.
+BenchInstruments make_instruments(const BenchConfig& config, const InstrumentOptions& options = {});
+
+// The simulated bench behind the real protocols, in real time (`bench sim`): the coil
+// controller as a Modbus TCP server and the HMR2300 on a pseudo-terminal, one physics model.
+class ProtocolSimulator {
+ public:
+  struct Options {
+    std::string coil_host = "127.0.0.1";
+    std::uint16_t coil_port = 1502;
+    std::optional<std::string> hmr2300_link;  // no sensor without it
+    std::optional<std::uint64_t> seed;
+  };
+  // Starts serving; InputError for bad settings, std::system_error when it cannot bind.
+  ProtocolSimulator(const BenchConfig& config, const Options& options);
+  ~ProtocolSimulator();
+  ProtocolSimulator(const ProtocolSimulator&) = delete;
+  ProtocolSimulator& operator=(const ProtocolSimulator&) = delete;
+
+  // "ready coil=… hmr2300=… serial=… seed=… faults=N", the line a test or script waits for.
+  std::string ready_line() const;
+  void stop();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace hb::bench
