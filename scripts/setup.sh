@@ -1,24 +1,64 @@
 #!/usr/bin/env bash
-# Installs every Debian 12 package the build, the tests and the benchmarks need.
-# Idempotent: skips apt entirely when everything is already installed.
+# Installs every Debian 12 package the build, the tests and the benchmarks use, then checks
+# that each tool and module the tests start really works, naming the package of anything
+# missing. Idempotent: apt runs only when a package is missing.
 set -euo pipefail
+
 packages=(
-  cmake g++ ninja-build pkg-config git
-  libeigen3-dev libmodbus-dev libsqlite3-dev sqlite3 nlohmann-json3-dev
-  libboost1.81-dev libcli11-dev libfmt-dev libssl-dev uuid-dev
-  libgtest-dev libgmock-dev libbenchmark-dev
+  # build
+  cmake g++ ninja-build pkg-config git ccache
+  libeigen3-dev libmodbus-dev libsqlite3-dev nlohmann-json3-dev
+  libboost1.81-dev libboost-url1.81-dev libcli11-dev libfmt-dev libssl-dev uuid-dev
+  # tests and benchmarks
+  libgtest-dev libgmock-dev libbenchmark-dev sqlite3 hyperfine
   clang clang-format libclang-rt-14-dev
-  mbpoll python3-pymodbus socat hyperfine
+  # protocol peers: a third-party Modbus master, a serial line pair, an independent server
+  mbpoll socat python3-pymodbus python3-serial python3-serial-asyncio
+  # the recipe schema's third-party validator
+  python3-jsonschema
+  # the installable program: man page, .deb, and the clean-root check of scripts/fresh-check.sh
+  help2man dpkg-dev file mmdebstrap
 )
+
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
-if [ ${#missing[@]} -eq 0 ]; then
-  exit 0
+if [ ${#missing[@]} -gt 0 ]; then
+  sudo_cmd=()
+  [ "$(id -u)" -eq 0 ] || sudo_cmd=(sudo)
+  echo "setup: installing ${missing[*]}" >&2
+  "${sudo_cmd[@]}" apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends \
+    "${missing[@]}"
 fi
-sudo_cmd=()
-[ "$(id -u)" -eq 0 ] || sudo_cmd=(sudo)
-echo "setup: installing ${missing[*]}" >&2
-"${sudo_cmd[@]}" apt-get update -qq
-DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+
+# What the tests start, tried for real: a package can be installed and still not work (a
+# module that needs a package that was only recommended, say).
+failed=0
+check() {
+  local package=$1
+  shift
+  if ! "$@" >/dev/null 2>&1; then
+    echo "setup: '$*' does not work: install the Debian package $package" >&2
+    failed=1
+  fi
+}
+# Debian's interpreter: the one the python3-* packages install for, whatever python3 comes
+# first on PATH.
+py=/usr/bin/python3
+check python3 test -x "$py"
+check "python3-pymodbus python3-serial python3-serial-asyncio" "$py" -c "import pymodbus.server"
+check python3-jsonschema "$py" -c "import jsonschema; jsonschema.Draft202012Validator"
+check mbpoll sh -c "command -v mbpoll"
+check socat socat -V
+check sqlite3 sqlite3 -version
+check help2man help2man --version
+check dpkg-dev dpkg-shlibdeps --version
+check cmake cmake --version
+check ninja-build ninja --version
+check clang-format clang-format --version
+if [ "$failed" -ne 0 ]; then
+  echo "setup: incomplete; see above" >&2
+  exit 1
+fi

@@ -16,12 +16,13 @@ using namespace hb::cli;
 // `bench help [COMMAND]`: the same text as `bench [COMMAND] --help`.
 int help(CLI::App& app, const std::string& name) {
   if (name.empty()) {
-    std::cout << app.help();
+    // Not app.help(): that would describe the selected subcommand, `help` itself.
+    std::cout << app.get_formatter()->make_help(&app, app.get_name(), CLI::AppFormatMode::Normal);
     return kPassed;
   }
   for (CLI::App* sub : app.get_subcommands({}))
     if (sub->get_name() == name) {
-      std::cout << sub->help();
+      std::cout << sub->help(app.get_name());
       return kPassed;
     }
   throw UsageError(unknown_command_message(app, name));

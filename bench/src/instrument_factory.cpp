@@ -46,6 +46,7 @@ BenchInstruments make_simulated(const BenchConfig& config, const InstrumentOptio
   if (config.power != "none") b.power = std::make_unique<sim::SimPowerSwitch>(*world);
   b.shared = world;
   b.seed = s.seed;
+  b.sensor_baud = sim::SensorSettings{}.baud;  // the simulated sensor starts at its factory baud
   return b;
 }
 
@@ -74,6 +75,7 @@ BenchInstruments make_real(const BenchConfig& config) {
   b.shared = connection;
   b.coil = std::make_unique<modbus::ModbusCoilController>(connection, *b.clock);
   b.magnetometer = hmr2300::Hmr2300::from_uri(config.magnetometer, *b.clock);
+  b.sensor_baud = hmr2300::parse_uri(config.magnetometer).baud;
   if (config.power == "coil-relay")
     b.power = std::make_unique<modbus::ModbusPowerSwitch>(connection);
   return b;

@@ -23,7 +23,7 @@ void Recorder::step_started(const sequencer::PlannedStep& step,
   store_.start_step(run_id_, static_cast<int>(step.index), readback_nT, now());
   step_open_ = true;
   last_flush_s_ = clock_.now_s();
-  if (live_) live_->step_started(step, readback_nT);
+  tell_live([&](sequencer::RunObserver& o) { o.step_started(step, readback_nT); });
 }
 
 void Recorder::samples(const sequencer::PlannedStep& step,
@@ -38,7 +38,7 @@ void Recorder::samples(const sequencer::PlannedStep& step,
     pending_.push_back(r);
   }
   if (clock_.now_s() - last_flush_s_ >= kFlushInterval_s) flush(static_cast<int>(step.index));
-  if (live_) live_->samples(step, batch);
+  tell_live([&](sequencer::RunObserver& o) { o.samples(step, batch); });
 }
 
 void Recorder::flush(int idx) {
@@ -53,7 +53,7 @@ void Recorder::step_completed(const sequencer::PlannedStep& step,
   store_.complete_step(run_id_, static_cast<int>(step.index), pending_, readback_nT, now());
   pending_.clear();
   step_open_ = false;
-  if (live_) live_->step_completed(step, readback_nT);
+  tell_live([&](sequencer::RunObserver& o) { o.step_completed(step, readback_nT); });
 }
 
 void Recorder::step_failed(const sequencer::PlannedStep& step, const std::string& reason) {
@@ -63,16 +63,29 @@ void Recorder::step_failed(const sequencer::PlannedStep& step, const std::string
   flush(idx);
   store_.fail_step(run_id_, idx, reason, now());
   step_open_ = false;
-  if (live_) live_->step_failed(step, reason);
+  tell_live([&](sequencer::RunObserver& o) { o.step_failed(step, reason); });
 }
 
 void Recorder::event(const std::string& kind, const std::string& message) {
   store_.add_event(run_id_, kind, message, now());
-  if (live_) live_->event(kind, message);
+  tell_live([&](sequencer::RunObserver& o) { o.event(kind, message); });
 }
 
 void Recorder::progress(const sequencer::Progress& p) {
-  if (live_) live_->progress(p);
+  tell_live([&](sequencer::RunObserver& o) { o.progress(p); });
+}
+
+// What a person watches must never stop what the bench records: a live view that fails (a
+// closed terminal pipe, a broken viewer) is dropped, and the run log says so.
+void Recorder::tell_live(const std::function<void(sequencer::RunObserver&)>& call) {
+  if (live_ == nullptr) return;
+  try {
+    call(*live_);
+  } catch (const std::exception& e) {
+    live_ = nullptr;
+    store_.add_event(run_id_, "live-view",
+                     std::string("the live view failed and was dropped: ") + e.what(), now());
+  }
 }
 
 std::vector<db::StepRecord> to_step_records(const sequencer::Plan& plan) {

@@ -15,6 +15,7 @@
 #include "hb/bench/report.hpp"
 #include "hb/bench/version.hpp"
 #include "hb/calib/types.hpp"
+#include "hb/instruments/sensor_catalog.hpp"
 #include "hb/sequencer/recipe.hpp"
 
 namespace hb::bench {
@@ -150,6 +151,23 @@ void check_steps_match(const sequencer::Plan& plan, const std::vector<db::StepRe
         run_id));
 }
 
+// The connected sensor must be the recipe's, on a link that carries the recipe's rate: found
+// after `identify`, before the run row exists, so a mismatch is refused with nothing stored.
+void check_sensor(const sequencer::Plan& plan, const instruments::Identity& sensor, int baud) {
+  const auto* wanted = instruments::find_sensor_model(plan.sensor.model);
+  const auto* found = instruments::find_sensor_model(sensor.model);
+  if (found != wanted)
+    throw InputError(fmt::format("the recipe is for a {} but the magnetometer identifies as {} {}",
+                                 plan.sensor.model, sensor.model, sensor.serial));
+  const int max_rate = wanted->max_rate_sps(plan.sensor.format, baud);
+  if (plan.sensor.rate_hz > max_rate)
+    throw InputError(fmt::format(
+        "the recipe asks for {} Hz in {}, but the sensor's link at {} baud carries at most {} Hz "
+        "in {} (a faster link: baud={} in the magnetometer URI)",
+        plan.sensor.rate_hz, instruments::to_string(plan.sensor.format), baud, max_rate,
+        instruments::to_string(plan.sensor.format), wanted->bauds.back()));
+}
+
 }  // namespace
 
 db::Store open_store(const std::string& path,
@@ -231,6 +249,7 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
   BenchInstruments bench = make_instruments(run.config, run.instruments);
   const instruments::Identity coil_id = bench.coil->identify();
   const instruments::Identity mag_id = bench.magnetometer->identify();
+  check_sensor(plan, mag_id, bench.sensor_baud);
 
   db::RunRecord r;
   r.uuid = new_uuid();
@@ -324,8 +343,9 @@ RunEnd resume_run(db::Store& store, const Resumption& a, const RunHooks& hooks) 
 
   db::RunLease lease = [&] {
     try {
+      // On the run's own time line, as every step and event the resumed part records.
       return store.resume_run(a.run_id, static_cast<int64_t>(getpid()), static_cast<int>(from),
-                              message, now_iso());
+                              message, bench.clock->wall_time_iso(bench.clock->now_s()));
     } catch (const db::DbError& e) {
       throw InputError(e.what());  // another resume got there first
     }

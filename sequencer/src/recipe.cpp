@@ -47,8 +47,10 @@ Plan RecipeParser::parse(const JsonReader& doc) {
   const JsonReader version = doc.at("format_version");
   if (!version.json().is_number() || version.json().get<double>() != 1.0)
     version.fail("must be 1 (the only format this program reads)");
-  doc.object({"recipe", "format_version", "description", "sensor", "defaults", "limits", "steps",
-              "analysis"});
+  // "$schema" lets an editor find the recipe schema for completion; it means nothing here.
+  doc.object({"$schema", "recipe", "format_version", "description", "sensor", "defaults",
+              "limits", "steps", "analysis"});
+  if (const auto s = doc.get("$schema")) s->string();
   plan_.recipe_name = doc.at("recipe").string(true);
   if (const auto d = doc.get("description")) plan_.description = d->string();
   parse_sensor(doc.at("sensor"));

@@ -50,12 +50,14 @@ class BenchTest : public ::testing::Test {
   }
 
   // Runs `bench ARGS` in the test folder; ARGS are shell words already quoted as needed.
-  Result bench(const std::string& args, const std::string& stdin_text = "") const {
+  // `env` is prefixed as shell assignments ("BENCH_DB=x.db").
+  Result bench(const std::string& args, const std::string& stdin_text = "",
+               const std::string& env = "") const {
     const auto out = dir_ / "stdout.txt", err = dir_ / "stderr.txt", in = dir_ / "stdin.txt";
     spit(in, stdin_text);
-    const std::string cmd = "cd " + quote(dir_.string()) + " && " + quote(HB_BENCH_EXE) + " " +
-                            args + " <" + quote(in.string()) + " >" + quote(out.string()) + " 2>" +
-                            quote(err.string());
+    const std::string cmd = "cd " + quote(dir_.string()) + " && " + env + " " +
+                            quote(HB_BENCH_EXE) + " " + args + " <" + quote(in.string()) + " >" +
+                            quote(out.string()) + " 2>" + quote(err.string());
     const int status = std::system(cmd.c_str());
     Result r;
     r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

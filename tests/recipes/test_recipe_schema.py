@@ -151,6 +151,7 @@ ACCEPTED = {
     "format_version written 1.0, samples written 20.0": apply(all_of(
         set_in(["format_version"], 1.0), set_in(["defaults", "samples"], 20.0))),
     "analysis without compare": apply(set_in(["analysis"], {"model": "paper"})),
+    "a $schema key naming the schema for editors": apply(set_in(["$schema"], "./recipe.schema.json")),
     "empty analysis object": apply(set_in(["analysis"], {})),
 }
 
@@ -161,8 +162,6 @@ VALIDATE = ["steps", 2, "validate"]
 BROKEN = {
     # unknown keys
     "unknown key at the top level": set_in(["stpes"], []),
-    "a $schema key (the loader refuses it: map the schema by file name)":
-        set_in(["$schema"], "./recipe.schema.json"),
     "unknown key in sensor": set_in(["sensor", "baud"], 9600),
     "unknown key in defaults": set_in(["defaults", "settle"], 1),
     "unknown key in limits": set_in(["limits", "max_current_A"], 1),

@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """An independent VMS-12-style coil controller: Modbus TCP with pymodbus (Debian 3.0.0rc1).
 
-Written from spec/coil-controller-modbus.md alone, sharing nothing with the C++ simulator, so
+Written from the register map in docs/protocols/coil-controller-modbus.md alone, sharing
+nothing with the C++ simulator, so
 that the driver is proved against a second reading of the contract. The physics is minimal: a
 setpoint is reached at once (the readback mirrors it and "settled" is set), currents and
 voltages follow from fixed coil constants and resistances.
@@ -19,16 +20,23 @@ import struct
 import sys
 import time
 
-from pymodbus.datastore import ModbusServerContext
-from pymodbus.interfaces import IModbusSlaveContext
-from pymodbus.pdu import ModbusExceptions
-from pymodbus.register_read_message import ReadWriteMultipleRegistersRequest
-from pymodbus.register_write_message import (
-    MaskWriteRegisterRequest,
-    WriteMultipleRegistersRequest,
-    WriteSingleRegisterRequest,
-)
-from pymodbus.server.async_io import ModbusTcpServer
+try:
+    from pymodbus.datastore import ModbusServerContext
+    from pymodbus.interfaces import IModbusSlaveContext
+    from pymodbus.pdu import ModbusExceptions
+    from pymodbus.register_read_message import ReadWriteMultipleRegistersRequest
+    from pymodbus.register_write_message import (
+        MaskWriteRegisterRequest,
+        WriteMultipleRegistersRequest,
+        WriteSingleRegisterRequest,
+    )
+    from pymodbus.server.async_io import ModbusTcpServer
+except ImportError as missing:
+    # One line where the test shows it, instead of a traceback: pymodbus's server needs
+    # pyserial and its asyncio support, which Debian only recommends.
+    print(f"missing Python module ({missing}): install the Debian packages python3-pymodbus "
+          "python3-serial python3-serial-asyncio (scripts/setup.sh does)", flush=True)
+    sys.exit(2)
 
 UNIT = 1
 MODEL = "VMS-12"

@@ -124,11 +124,9 @@ using hb::test::expect_error;
 
 class IndependentServerTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    const std::string probe = std::string(kPython) + " -c 'import pymodbus' >/dev/null 2>&1";
-    if (std::system(probe.c_str()) != 0) GTEST_SKIP() << kPython << " cannot import pymodbus";
-    start();
-  }
+  // A missing Python module makes the server print which Debian packages to install
+  // instead of its ready line: start() fails with that line.
+  void SetUp() override { start(); }
 
   void TearDown() override {
     coil_.reset();

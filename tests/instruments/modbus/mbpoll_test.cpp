@@ -24,7 +24,8 @@ struct MbpollRun {
 class MbpollTest : public testing::SimServerTest {
  protected:
   void SetUp() override {
-    if (std::system("command -v mbpoll >/dev/null 2>&1") != 0) GTEST_SKIP() << "mbpoll missing";
+    if (std::system("command -v mbpoll >/dev/null 2>&1") != 0)
+      FAIL() << "mbpoll is missing: install the Debian package mbpoll (scripts/setup.sh does)";
   }
 
   // `args` go between the fixed options and the host; `values` (if any) after it. mbpoll's

@@ -27,7 +27,8 @@ namespace fs = std::filesystem;
 class RtuTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (std::system("command -v socat >/dev/null 2>&1") != 0) GTEST_SKIP() << "socat missing";
+    if (std::system("command -v socat >/dev/null 2>&1") != 0)
+      FAIL() << "socat is missing: install the Debian package socat (scripts/setup.sh does)";
     dir_ = fs::temp_directory_path() / ("hb-rtu-" + std::to_string(getpid()));
     fs::create_directories(dir_);
     host_ = (dir_ / "host").string();

@@ -30,6 +30,8 @@ struct BenchInstruments {
   std::unique_ptr<instruments::PowerSwitch> power;  // null for "none"
   // The simulation's seed, when the bench is simulated: stored with the run.
   std::optional<std::uint64_t> seed;
+  // The magnetometer's serial link, which limits the rates a recipe may ask for.
+  int sensor_baud = 9600;
 };
 
 // Checks the URIs, the power word, the simulated bench's settings and the options without

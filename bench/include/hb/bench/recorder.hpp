@@ -2,6 +2,7 @@
 // The observer of a run that stores it (every step and sample, at least at every step
 // boundary), then passes each call on to a live observer (a progress display, the station's
 // event stream). The store comes first: what a person sees has been recorded.
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,7 @@ class Recorder final : public sequencer::RunObserver {
  private:
   std::string now() const;
   void flush(int idx);
+  void tell_live(const std::function<void(sequencer::RunObserver&)>& call);
 
   db::Store& store_;
   int64_t run_id_;

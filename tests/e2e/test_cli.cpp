@@ -1,0 +1,108 @@
+// The command line speaks in one voice: parse errors start with "bench:", exit 2 and suggest
+// the nearest command or option; help names the program and every environment variable and
+// default; the version names the commit.
+#include <regex>
+
+#include "e2e_support.hpp"
+#include "test_resume_support.hpp"
+
+namespace hb::e2e {
+namespace {
+
+class Cli : public BenchTest {};
+
+const char* const kCommands[] = {"run",  "resume", "check",   "fit", "runs",
+                                 "show", "report", "correct", "sim"};
+
+TEST_F(Cli, ParseErrorsSpeakAsBenchAndSuggestTheNearestOption) {
+  const auto r = bench("run r.json --seriall X");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err.rfind("bench: run: unknown option '--seriall' (did you mean --serial?)", 0), 0u)
+      << r.err;
+  const auto rep = bench("report --serail SN");
+  EXPECT_EQ(rep.exit_code, 2);
+  EXPECT_NE(rep.err.find("did you mean --serial?"), std::string::npos) << rep.err;
+  // Nothing near enough: no guess, but the help to read.
+  const auto far = bench("check r.json --zzzzzzzz");
+  EXPECT_EQ(far.exit_code, 2);
+  EXPECT_EQ(far.err.find("did you mean"), std::string::npos) << far.err;
+  EXPECT_NE(far.err.find("see 'bench check --help'"), std::string::npos) << far.err;
+}
+
+TEST_F(Cli, AnUnknownCommandGetsTheNearestCommand) {
+  for (const auto& [typed, meant] :
+       {std::pair{"rnu", "run"}, {"rport", "report"}, {"chek", "check"}}) {
+    const auto r = bench(typed);
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_EQ(r.err, std::string("bench: unknown command '") + typed + "' (did you mean " + meant +
+                         "?)\n");
+  }
+  const auto none = bench("");
+  EXPECT_EQ(none.exit_code, 2);
+  EXPECT_EQ(none.err.rfind("bench: no command given", 0), 0u) << none.err;
+}
+
+TEST_F(Cli, HelpOfEveryCommandNamesTheProgramTheEnvironmentAndTheDefaults) {
+  for (const char* c : kCommands) {
+    const auto help = bench(std::string("help ") + c);
+    ASSERT_EQ(help.exit_code, 0) << c << ": " << help.err;
+    EXPECT_EQ(help.out, bench(std::string(c) + " --help").out) << c;
+    EXPECT_NE(help.out.find(std::string("Usage: bench ") + c), std::string::npos) << help.out;
+    EXPECT_EQ(help.out.find(HB_BENCH_EXE), std::string::npos) << "no build path: " << help.out;
+    // Whatever reads the database says where it comes from and what the default is.
+    if (help.out.find("--db") != std::string::npos) {
+      EXPECT_NE(help.out.find("=bench.db"), std::string::npos) << c;
+      EXPECT_NE(help.out.find("Env:BENCH_DB"), std::string::npos) << c;
+    }
+  }
+  EXPECT_NE(bench("help report").out.find("--format TEXT:{json,md,html}=md"), std::string::npos);
+  EXPECT_NE(bench("help run").out.find("--report-dir TEXT=reports"), std::string::npos);
+  const auto top = bench("help");
+  EXPECT_EQ(top.exit_code, 0);
+  for (const char* c : kCommands) EXPECT_NE(top.out.find(c), std::string::npos) << c;
+  EXPECT_EQ(bench("help frobnicate").exit_code, 2);
+}
+
+TEST_F(Cli, BenchDbFromTheEnvironmentIsUsedWhenNoFlagIsGiven) {
+  const auto r = bench("runs");  // no database in the test folder: refused, naming the default
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("bench.db: no such database"), std::string::npos) << r.err;
+  const auto env = bench("runs", "", "BENCH_DB=elsewhere.db");
+  EXPECT_EQ(env.exit_code, 2);
+  EXPECT_NE(env.err.find("elsewhere.db: no such database"), std::string::npos) << env.err;
+}
+
+TEST_F(Cli, VersionNamesTheCommit) {
+  const auto r = bench("--version");
+  ASSERT_EQ(r.exit_code, 0);
+  EXPECT_TRUE(std::regex_search(
+      r.out,
+      std::regex(
+          R"(^bench \(helmholtz-bench\) \d+\.\d+\.\d+, commit ([0-9a-f]{12}(-dirty)?|unknown)\n$)")))
+      << r.out;
+}
+
+TEST_F(Cli, AClosedOutputPipeNeverEndsARun) {
+  // The terminal's reader went away (`bench run ... | head`): the run goes on, and says so.
+  const auto r =
+      bench("run " + quote(repo("recipes/quick.json")) + " --db bench.db 2>&1 | head -c 1", "");
+  Query q(dir_ / "bench.db");
+  EXPECT_EQ(q.text("SELECT status FROM runs WHERE id = 1"), "completed");
+  EXPECT_EQ(q.text("SELECT count(*) FROM events WHERE kind = 'live-view'"), "1");
+}
+
+TEST_F(Cli, ARecipeTheSensorOrItsLinkCannotDoIsRefusedBeforeARunIsStored) {
+  // The in-process sensor streams at 9600 baud, which carries ASCII up to 30 Hz.
+  std::string recipe = slurp(repo("recipes/quick.json"));
+  recipe.replace(recipe.find("\"rate_hz\": 10"), 13, "\"rate_hz\": 50");
+  spit(dir_ / "fast.json", recipe);
+  ASSERT_EQ(bench("check fast.json").exit_code, 0) << "fine for a 19200-baud link";
+  const auto r = bench("run fast.json --db bench.db --quiet");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("at 9600 baud carries at most 30 Hz in ascii"), std::string::npos) << r.err;
+  Query q(dir_ / "bench.db");
+  EXPECT_EQ(q.text("SELECT count(*) FROM runs"), "0");
+}
+
+}  // namespace
+}  // namespace hb::e2e
