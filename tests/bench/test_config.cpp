@@ -1,0 +1,87 @@
+// The bench configuration and the instrument factory: what is refused, and where it says so.
+#include "bench_fixture.hpp"
+#include "hb/bench/config.hpp"
+#include "hb/bench/errors.hpp"
+#include "hb/bench/instrument_factory.hpp"
+
+namespace hb::bench::test {
+namespace {
+
+std::string refusal(const std::string& text) {
+  try {
+    bench_config_from_json(common::parse_json(text, "bench.json"), "bench.json");
+  } catch (const InputError& e) {
+    return e.what();
+  } catch (const common::JsonError& e) {
+    return e.what();
+  }
+  return "accepted";
+}
+
+TEST(BenchConfig, RefusalsNameTheFileAndTheKey) {
+  EXPECT_EQ(refusal(R"({"coil": "sim", "coils": "sim"})"),
+            "bench.json: (document): unknown key 'coils'");
+  EXPECT_EQ(refusal(R"({"power": "maybe"})"),
+            "bench.json: power: must be 'sim', 'coil-relay' or 'none', not 'maybe'");
+  EXPECT_EQ(refusal(R"({"coil": "sim", "coil": "sim"})"),
+            "bench.json: (document): duplicate key 'coil'");
+  EXPECT_EQ(refusal(R"({"sim": {"seed": "x"}})"),
+            "bench.json: sim.seed: must be an integer, not a string");
+  EXPECT_NE(refusal(R"({"coil": "modbus-tcp://h:0", "magnetometer": "hmr2300:///dev/x"})")
+                .find("bench.json: coil: modbus URI 'modbus-tcp://h:0': port 0 outside 1..65535"),
+            std::string::npos);
+  EXPECT_NE(
+      refusal(R"({"coil": "modbus-tcp://h", "magnetometer": "sim"})").find("cannot share a field"),
+      std::string::npos);
+  EXPECT_NE(refusal(R"({"coil": "modbus-tcp://h", "magnetometer": "hmr2300:///dev/x"})")
+                .find("power: 'sim' is the in-process simulated relay"),
+            std::string::npos);
+  EXPECT_EQ(refusal(R"({"coil": "modbus-tcp://h", "magnetometer": "hmr2300:///dev/x",
+                        "power": "coil-relay"})"),
+            "accepted");
+}
+
+TEST(BenchConfig, ItIsStoredAsAFileWouldSayIt) {
+  const auto c = bench_config_from_json(
+      common::parse_json(R"({"power": "none", "sim": {"seed": 7}})", "f"), "f");
+  const auto back = bench_config_from_json(c.to_json(), "stored");
+  EXPECT_EQ(back.power, "none");
+  EXPECT_EQ(back.sim, c.sim);
+  EXPECT_EQ(back.source, "stored");
+}
+
+TEST(InstrumentFactory, PacingIsForTheSimulatedBenchOnly) {
+  BenchConfig real;
+  real.coil = "modbus-tcp://127.0.0.1:1";
+  real.magnetometer = "hmr2300:///dev/null";
+  real.power = "none";
+  InstrumentOptions paced;
+  paced.sim_speed = 10;
+  EXPECT_THROW(check_instrument_settings(real, paced), InputError);
+  paced.sim_speed = -1;
+  EXPECT_THROW(check_instrument_settings(BenchConfig{}, paced), InputError);
+}
+
+TEST(InstrumentFactory, APacedSimulatedBenchTakesRealTime) {
+  InstrumentOptions paced;
+  paced.sim_speed = 100;  // 1 s of lab time in 10 ms
+  auto b = make_instruments(BenchConfig{}, paced);
+  ASSERT_TRUE(b.seed);
+  const auto start = std::chrono::steady_clock::now();
+  b.clock->sleep_for(5.0);
+  const double real_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_DOUBLE_EQ(b.clock->now_s(), 5.0);
+  EXPECT_GE(real_s, 0.05 - 1e-3);
+}
+
+TEST(InstrumentFactory, TheSeedOptionReplacesTheConfiguredOne) {
+  BenchConfig c = bench_config_from_json(common::parse_json(R"({"sim": {"seed": 7}})", "f"), "f");
+  EXPECT_EQ(*make_instruments(c).seed, 7u);
+  InstrumentOptions o;
+  o.seed = 99;
+  EXPECT_EQ(*make_instruments(c, o).seed, 99u);
+}
+
+}  // namespace
+}  // namespace hb::bench::test

@@ -1,0 +1,93 @@
+// The report model and its renderers: one typed model, every format from it, every string
+// from the run escaped.
+#include <filesystem>
+
+#include "bench_fixture.hpp"
+#include "hb/bench/errors.hpp"
+#include "hb/bench/report.hpp"
+
+namespace hb::bench::test {
+namespace {
+
+class ReportTest : public BenchLibraryTest {
+ protected:
+  void SetUp() override { store_.emplace(open_store(db_path())); }
+  std::optional<db::Store> store_;
+};
+
+TEST_F(ReportTest, TheModelCarriesTheRunTheFitAndTheValidation) {
+  const auto end = run(*store_, "quick.json");
+  const Report r = build_report(*store_, end.run_id, "");
+  EXPECT_EQ(r.serial, "SIM-0001");
+  EXPECT_EQ(r.model, "paper") << "the primary model by default";
+  EXPECT_EQ(r.run.recipe, "quick");
+  EXPECT_EQ(r.run.status, "completed");
+  ASSERT_TRUE(r.validation);
+  EXPECT_EQ(r.validation->vectors.size(), 2u);
+  EXPECT_EQ(r.comparison.size(), 2u);
+  EXPECT_EQ(r.history.size(), 1u);
+  EXPECT_EQ(r.parameters.session_means_nT.size(), 2u);
+  EXPECT_TRUE(r.parameters.b_ij_nT);
+  EXPECT_EQ(build_report(*store_, end.run_id, "paper-no-b").model, "paper-no-b");
+  EXPECT_THROW(build_report(*store_, end.run_id, "affine"), NotFoundError);
+  EXPECT_THROW(build_report(*store_, 99, ""), NotFoundError);
+}
+
+TEST_F(ReportTest, TheJsonDocumentIsTheModelAndReadsBackTheSame) {
+  const auto end = run(*store_, "quick.json");
+  const Report r = build_report(*store_, end.run_id, "");
+  const auto doc = render_json(r);
+  EXPECT_EQ(doc.at("format"), "helmholtz-bench/calibration@1");
+  EXPECT_EQ(doc.at("serial"), "SIM-0001");
+  EXPECT_EQ(doc.at("run").at("id"), end.run_id);
+  const FitSummary back = FitSummary::from_json(doc, "doc");
+  EXPECT_EQ(back.A, r.parameters.A);
+  EXPECT_EQ(back.B0_sigma_nT, r.parameters.B0_sigma_nT);
+  EXPECT_EQ(*back.b_ij_nT, *r.parameters.b_ij_nT);
+  EXPECT_EQ(doc.at("validation").at("vectors").size(), 2u);
+  EXPECT_EQ(doc.at("steps").size(), r.steps.size());
+}
+
+TEST_F(ReportTest, EveryFormatShowsTheVerdictAndTheTable) {
+  const auto end = run(*store_, "quick.json");
+  const Report r = build_report(*store_, end.run_id, "");
+  const std::string text = render_text(r), md = render_markdown(r), html = render_html(r);
+  EXPECT_NE(text.find("Validation (Table 1), limit 50.0 nT per axis"), std::string::npos) << text;
+  EXPECT_NE(md.find("**Result: PASS**"), std::string::npos) << md;
+  EXPECT_NE(md.find("## Validation (paper Table 1)"), std::string::npos);
+  EXPECT_NE(html.find("<svg"), std::string::npos);
+  EXPECT_NE(html.find("class=\"pass\">PASS"), std::string::npos);
+  EXPECT_EQ(html.rfind("</html>\n"), html.size() - 8);
+}
+
+TEST_F(ReportTest, StringsFromTheRunAreTextNeverMarkup) {
+  const auto end = run(*store_, "quick.json", 1, "<script>x</script>|*");
+  const Report r = build_report(*store_, end.run_id, "");
+  const std::string md = render_markdown(r), html = render_html(r);
+  EXPECT_EQ(html.find("<script>"), std::string::npos);
+  EXPECT_NE(html.find("&lt;script&gt;x&lt;/script&gt;"), std::string::npos);
+  EXPECT_EQ(md.find("<script>"), std::string::npos);
+  EXPECT_NE(md.find("&lt;script&gt;x&lt;/script&gt;\\|\\*"), std::string::npos) << md;
+}
+
+TEST_F(ReportTest, ReportFilesGoUnderTheSerialsFolder) {
+  const auto end = run(*store_, "quick.json");
+  const std::string base =
+      write_report_files(build_report(*store_, end.run_id, ""), dir_.file("reports"));
+  for (const char* ext : {".json", ".md", ".html"})
+    EXPECT_TRUE(std::filesystem::exists(base + ext)) << base << ext;
+  EXPECT_NE(base.find("SIM-0001"), std::string::npos);
+}
+
+TEST_F(ReportTest, TheHistoryIsTheSerialsCompletedRunsOldestFirst) {
+  run(*store_, "quick.json", 1);
+  run(*store_, "quick.json", 2);
+  const auto last = run(*store_, "quick.json", 3);
+  const Report r = build_report(*store_, last.run_id, "");
+  ASSERT_EQ(r.history.size(), 3u);
+  EXPECT_LT(r.history[0].run, r.history[2].run);
+  EXPECT_EQ(r.history.back().run, last.run_id);
+}
+
+}  // namespace
+}  // namespace hb::bench::test
