@@ -1,5 +1,5 @@
 // Storing a run's samples: the paper's procedure stores 16 400 samples in some 50 step
-// commits (one transaction per step, product.md "Runs and storage").
+// commits (one transaction per step, docs/storage.md).
 #include <benchmark/benchmark.h>
 
 #include <filesystem>

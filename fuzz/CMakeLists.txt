@@ -1,4 +1,4 @@
-# libFuzzer targets, one per hostile input surface (issue 4 §4). Only with clang: libFuzzer is
+# libFuzzer targets, one per hostile input surface. Only with clang: libFuzzer is
 # part of its runtime. The top level compiles every library with fuzzer-no-link + ASan + UBSan
 # when HB_FUZZ is on, so coverage and sanitizers reach into the code under test.
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")

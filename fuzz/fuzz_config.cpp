@@ -1,4 +1,4 @@
-// The "sim" object of the bench configuration on arbitrary text (issue 4 §4). Text the JSON
+// The "sim" object of the bench configuration on arbitrary text. Text the JSON
 // parser refuses (a syntax error, or out_of_range 406 for a number beyond double) and
 // ConfigError are the documented failures; any other exception (a json type_error from an
 // unchecked access, say) or a sanitizer report is a finding.

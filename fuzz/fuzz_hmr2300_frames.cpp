@@ -1,4 +1,4 @@
-// HMR2300 stream parser on arbitrary bytes (issue 4 §4). Byte 0 picks the mode (bit 0) and the
+// HMR2300 stream parser on arbitrary bytes. Byte 0 picks the mode (bit 0) and the
 // chunk size (bits 1-7, 1..128 bytes); the rest is the serial stream. Besides the sanitizers
 // it checks what the driver relies on: readings within the datasheet's ±30 000 counts, text
 // replies printable, statistics that match the events, bounded buffering, and the same events

@@ -1,4 +1,4 @@
-// The coil controller's register decoding on arbitrary register contents (issue 4 §4): what a
+// The coil controller's register decoding on arbitrary register contents: what a
 // Modbus response's payload becomes once libmodbus has framed it. Input bytes are registers,
 // high byte first. Besides the sanitizers it checks that packing inverts unpacking exactly
 // and that decoded strings and bits are what the registers hold.

@@ -1,4 +1,4 @@
-// Recipe loader on arbitrary text (issue 4 §4). RecipeError is the loader's one documented
+// Recipe loader on arbitrary text. RecipeError is the loader's one documented
 // failure; anything else escaping, or a sanitizer report, is a finding.
 #include <cstddef>
 #include <cstdint>

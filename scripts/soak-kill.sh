@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The kill -9 soak (issue 4 "What it must show"): the suite's kill test with N kills instead
+# The kill -9 soak: the suite's kill test with N kills instead
 # of 24 (default 200), same schedule and checks (tests/e2e/test_resume.cpp documents the
 # distribution of kill times), then its figures: kills, where they landed, integrity, found
 # interrupted, resumes ok, and the largest parameter difference from an uninterrupted run of

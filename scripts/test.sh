@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds and runs every test (ctest), with the output of failing tests shown; then the whole
-# suite again built with AddressSanitizer + UndefinedBehaviorSanitizer into ./build-asan
-# (issue 4 §4), which CI runs too. HB_SKIP_SANITIZE=1 skips the second pass for local use.
+# suite again built with AddressSanitizer + UndefinedBehaviorSanitizer into ./build-asan,
+# which CI runs too. HB_SKIP_SANITIZE=1 skips the second pass for local use.
 # Extra arguments go to cmake for both builds.
 set -euo pipefail
 cd "$(dirname "$0")/.."

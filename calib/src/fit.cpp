@@ -236,7 +236,7 @@ FitResult fit_paper(Model model, const std::vector<Observation>& observations) {
   return r;
 }
 
-// W = o + M·B over every non-zero fit step (calibration.md, beyond the paper). Zero-field
+// W = o + M·B over every non-zero fit step (docs/calibration.md, beyond the paper). Zero-field
 // steps are not used: the paper finds the field-on offset differs from B0 (its b), so o is
 // the offset of the field-on steps alone. Each output axis is its own 4-parameter linear
 // LS problem on the same design [1, B]; the axes' noises are independent, so the 12×12
@@ -295,7 +295,7 @@ FitResult fit_affine(const std::vector<Observation>& observations) {
       const double loo = 1.0 - h > kMinOneMinusLeverage ? e(k) / (1.0 - h) : kInf;
       ss_loo += loo * loo;
     }
-    // calibration.md: covariance σ̂²(XᵀX)⁻¹, σ̂² = RSS/(n − p) (weighted: χ²/(n − p) with
+    // docs/calibration.md: covariance σ̂²(XᵀX)⁻¹, σ̂² = RSS/(n − p) (weighted: χ²/(n − p) with
     // (XᵀWX)⁻¹). Always scaled: pooled single- and multi-axis steps see the paper's
     // b switching on per axis, a misfit the sems cannot show. With n = p: exact sems
     // weighted, unknown (+inf) unweighted.

@@ -1,4 +1,4 @@
-// The 12-parameter affine model W = o + M·B (calibration.md, beyond the paper).
+// The 12-parameter affine model W = o + M·B (docs/calibration.md, beyond the paper).
 #include <cmath>
 #include <random>
 

@@ -137,7 +137,7 @@ TEST(FitUncertainty, PredictedSigmasEqualReportedForThePaperDesign) {
   EXPECT_LE(((r.b_ij_sigma_nT - p.b_ij_nT).array() / p.b_ij_nT.array()).abs().maxCoeff(), kRel);
   EXPECT_LE(((r.b_sigma_nT - p.b_nT).array() / p.b_nT.array()).abs().maxCoeff(), kRel);
   EXPECT_LE(((r.B0_sigma_nT - p.B0_nT).array() / p.B0_nT.array()).abs().maxCoeff(), kRel);
-  // calibration.md: slope errors ~1e-4 for this design. By hand: Sxx = 500²·82.5 =
+  // docs/calibration.md: slope errors ~1e-4 for this design. By hand: Sxx = 500²·82.5 =
   // 20 625 000 nT², σ_m = 0.5 nT, σ_slope = 0.5/4541.5 = 1.1010e-4.
   EXPECT_NEAR(p.A(0, 0), 1.1010e-4, 0.0001e-4);
   // b_i carries the session offset 3× over: σ(b) > 3·σ_session.

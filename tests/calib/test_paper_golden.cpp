@@ -1,4 +1,4 @@
-// Golden checks from the paper's own numbers (calibration.md "Golden checks").
+// Golden checks from the paper's own numbers (docs/calibration.md "Golden checks").
 #include <cmath>
 #include <utility>
 #include <vector>

@@ -1,5 +1,5 @@
 // `bench correct` with the paper's own calibration on the paper's printed "measured" column
-// (calibration.md "Golden checks", summary-en.md "A finding").
+// (docs/calibration.md "Golden checks", docs/calibration.md, the printed Table 1).
 #include <Eigen/LU>
 #include <nlohmann/json.hpp>
 
@@ -62,7 +62,7 @@ TEST_F(Correct, PaperNoBReproducesThePrintedTable1) {
   const auto got = corrected(r.out);
   ASSERT_EQ(got.size(), calib::kPaperTable1Rows);
   // Printed to 0.1 nT (±0.05 each in W and in the printed result) with A to 4 decimals:
-  // calibration.md allows 0.3 nT, which row 3's z (0.28 nT) needs.
+  // docs/calibration.md allows 0.3 nT, which row 3's z (0.28 nT) needs.
   for (std::size_t i = 0; i < got.size(); ++i)
     for (int k = 0; k < 3; ++k)
       EXPECT_NEAR(got[i][k], calib::paper_table1()[i].corrected_nT[k], 0.3) << "row " << i + 1;

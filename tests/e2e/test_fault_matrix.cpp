@@ -1,4 +1,4 @@
-// The fault matrix (issue 4 §3): every fault `bench sim` can inject, one per run of the real
+// The fault matrix: every fault `bench sim` can inject, one per run of the real
 // `bench run` with the real Modbus and HMR2300 drivers, in real time. A transient fault ends
 // in a completed run that shows what it survived; a persistent one in a failed run whose
 // recorded cause names it. Either way the simulator, asked over Modbus afterwards, has its

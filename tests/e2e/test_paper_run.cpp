@@ -114,7 +114,7 @@ TEST_F(PaperRun, DefaultSimulatedBenchRecoversThePapersSensorAndPasses) {
 
   const Mat3 A = calib::paper_A();
   Truth t{calib::paper_B0_nT(), Mat3::Zero(), A};
-  for (int j = 0; j < 3; ++j) t.b_ij.col(j) = calib::paper_b_nT() / 3.0;  // simulation.md
+  for (int j = 0; j < 3; ++j) t.b_ij.col(j) = calib::paper_b_nT() / 3.0;  // docs/simulation.md
   expect_recovered(doc.at("parameters"), t, paper_sigmas(A, 5.0, 3.0));
 
   // The report for the serial is the stored calibration of its latest completed run.

@@ -1,4 +1,4 @@
-// The real drivers against `bench sim` in another process (issue 3): Modbus TCP on loopback
+// The real drivers against `bench sim` in another process: Modbus TCP on loopback
 // and the HMR2300 on a pseudo-terminal, in real time, through `bench run`.
 #include <fcntl.h>
 #include <signal.h>

@@ -1,5 +1,5 @@
 // Broken recipes are refused by `bench check` and `bench run` with exit 2 and an error naming
-// the file and the JSON path; nothing is stored (product.md "Recipes").
+// the file and the JSON path; nothing is stored (docs/recipes.md).
 #include <nlohmann/json.hpp>
 
 #include "e2e_support.hpp"

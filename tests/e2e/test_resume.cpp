@@ -1,4 +1,4 @@
-// Crash and resume (issue 4 §2, "What it must show"): a real `bench run` process killed with
+// Crash and resume: a real `bench run` process killed with
 // SIGKILL at random moments; every time the file is intact, no sample of a completed step is
 // missing, the next command finds the run interrupted, and `bench resume` completes it with
 // parameters that match an uninterrupted run of the same seed within noise.
@@ -8,7 +8,7 @@
 // - one kill in three: the run at full speed (~0.15 s of run between ~0.05 s of start-up and
 //   ~0.03 s of analysis), killed at U(0, 250 ms) after the process started: start-up, the
 //   schema, mid-transaction writes, the analysis and after the end;
-// - the others: paced with the hidden `--sim-speed 4000` (the paper's 1778 s of lab time in
+// - the others: paced with `--sim-speed 4000` (the paper's 1778 s of lab time in
 //   ~0.45 s), killed at U(0, 450 ms) after the run announced itself (its row exists), which
 //   spreads them over the whole lab time line: mid-dwell with part of the dwell committed,
 //   between steps, in power cycles.

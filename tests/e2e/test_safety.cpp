@@ -1,5 +1,5 @@
-// Safe stops of a real `bench` process and a database another process is reading (issue 4
-// §1 and §5). The runs are paced with the hidden --sim-speed so a signal can arrive mid-run.
+// Safe stops of a real `bench` process and a database another process is reading. The runs
+// are paced with --sim-speed so a signal can arrive mid-run.
 #include <signal.h>
 
 #include "hb/db/store.hpp"

@@ -1,4 +1,4 @@
-// calibration.md "Accuracy on simulated data": the paper recipe on the simulated bench,
+// docs/calibration.md "Accuracy on simulated data": the paper recipe on the simulated bench,
 // repeated over seeds, recovers B0, b_ij and A with errors whose spread is the one the design
 // predicts, and the k-σ intervals cover the truth at the expected rate. In-process (plan,
 // run engine, simulated instruments, calib) so a hundred runs take a few seconds.
@@ -69,7 +69,7 @@ TEST(SimulatedAccuracy, PaperRecipeErrorsHaveTheDesignSpreadOverSeeds) {
       sequencer::load_recipe_file(std::string(HB_SOURCE_DIR) + "/recipes/hmr2300-paper.json");
   const calib::Mat3 A = calib::paper_A();
   calib::Mat3 b_ij;
-  for (int j = 0; j < 3; ++j) b_ij.col(j) = calib::paper_b_nT() / 3.0;  // simulation.md
+  for (int j = 0; j < 3; ++j) b_ij.col(j) = calib::paper_b_nT() / 3.0;  // docs/simulation.md
   calib::PaperDesign d;
   d.levels_nT = calib::paper_sweep_levels_nT();
   d.samples_per_step = 100;

@@ -1,5 +1,5 @@
 // The run state machine on the in-process simulated bench (virtual clock): every way a run can
-// end leaves the coil at zero field with its output off, and says why (issue 4 §1).
+// end leaves the coil at zero field with its output off, and says why.
 #include <gtest/gtest.h>
 
 #include <algorithm>

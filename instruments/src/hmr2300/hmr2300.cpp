@@ -217,7 +217,7 @@ struct Hmr2300::Impl {
   }
 
   // Drivers disagree on which commands need write enable, so every configuration command gets
-  // its own `*ddWE` → OK first (spec/hmr2300-serial.md).
+  // its own `*ddWE` → OK first (docs/protocols/hmr2300.md).
   void write_enabled(std::string_view body, std::string_view expected, const std::string& op) {
     std::optional<std::string> last;
     std::string_view failed = body;

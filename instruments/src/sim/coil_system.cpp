@@ -9,7 +9,8 @@ namespace hb::sim {
 
 namespace {
 
-constexpr double kControlCycleS = 0.010;  // server_heartbeat period (coil-controller-modbus.md)
+constexpr double kControlCycleS =
+    0.010;  // server_heartbeat period (docs/protocols/coil-controller-modbus.md)
 constexpr auto kWatchdogBit = static_cast<std::uint16_t>(instruments::CoilFault::watchdog);
 constexpr auto kInterlockBit = static_cast<std::uint16_t>(instruments::CoilFault::interlock_open);
 

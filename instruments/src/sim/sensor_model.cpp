@@ -77,7 +77,7 @@ SensorReading SensorModel::sample(double t_s) {
   if (invalid_left_ > 0) --invalid_left_;
   constexpr double kMaxNt = kMaxCounts * kNanoteslaPerCount;
   for (std::size_t i = 0; i < 3; ++i) {
-    // W = B0 + δ_session + Σ_j b_ij·[B_j ≠ 0] + A·B + noise (paper eq. 6, spec/simulation.md).
+    // W = B0 + δ_session + Σ_j b_ij·[B_j ≠ 0] + A·B + noise (paper eq. 6, docs/simulation.md).
     double w = truth_.B0_nT[i] + delta_session_nT_[i];
     for (std::size_t j = 0; j < 3; ++j) {
       if (std::abs(B[j]) > truth_.b_threshold_nT) w += truth_.b_ij_nT[i][j];

@@ -380,7 +380,7 @@ void Hmr2300Pty::start() {
   if (s.thread.joinable()) return;
   if (::openpty(&s.master, &s.slave, nullptr, nullptr, nullptr) != 0) sys_error("openpty");
   // Raw before anything is written, or the line discipline turns CR into LF and echoes
-  // (spec/hmr2300-serial.md, "Testing on a pseudo-terminal").
+  // (docs/protocols/hmr2300.md, "Testing on a pseudo-terminal").
   termios tio{};
   if (::tcgetattr(s.slave, &tio) != 0) sys_error("tcgetattr");
   ::cfmakeraw(&tio);

@@ -94,7 +94,7 @@ TEST_F(DriverTest, SetFieldReachesTheCoilsAndTheReadbackSettles) {
   EXPECT_TRUE(status.interlock_ok);
   EXPECT_FALSE(status.any_fault);
   const Vec3 current = coil->read_current_A();
-  EXPECT_NEAR(current[0], 500.0 / 90000.0, 0.001);  // 90 000 nT/A (simulation.md)
+  EXPECT_NEAR(current[0], 500.0 / 90000.0, 0.001);  // 90 000 nT/A (docs/simulation.md)
 }
 
 TEST_F(DriverTest, LimitAndFinitenessAreCheckedBeforeAnyWrite) {

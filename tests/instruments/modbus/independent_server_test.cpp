@@ -1,5 +1,5 @@
 // The driver, unchanged, against an independent implementation of the spec: a pymodbus server
-// (independent_server.py) written from spec/coil-controller-modbus.md alone, in another
+// (independent_server.py) written from docs/protocols/coil-controller-modbus.md alone, in another
 // process. Raw expectations use bit patterns worked out by hand, not the driver's packing.
 #include <fcntl.h>
 #include <gtest/gtest.h>

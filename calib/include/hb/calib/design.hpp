@@ -1,7 +1,7 @@
 #pragma once
 // Uncertainties the paper's procedure should give, from the least-squares formulas alone.
 // Tests compare a fit's reported σ and a simulated run's errors against these, so their
-// tolerances come from the design and not from hand-picked constants (calibration.md
+// tolerances come from the design and not from hand-picked constants (docs/calibration.md
 // "Accuracy on simulated data").
 #include <cstddef>
 #include <optional>

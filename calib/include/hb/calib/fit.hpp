@@ -1,5 +1,5 @@
 #pragma once
-// Fitting the models of calibration.md to a run's step statistics.
+// Fitting the models of docs/calibration.md to a run's step statistics.
 #include <cstddef>
 #include <optional>
 #include <string_view>

@@ -1,5 +1,5 @@
 #pragma once
-// Per-step statistics, the input of every fit (calibration.md "Step statistics").
+// Per-step statistics, the input of every fit (docs/calibration.md "Step statistics").
 #include <cstddef>
 #include <vector>
 

@@ -1,6 +1,6 @@
 #pragma once
 // Vocabulary of the calibration library: vectors in nT in the sensor's axes (x, y, z), the
-// three models of calibration.md and the library's one error kind.
+// three models of docs/calibration.md and the library's one error kind.
 #include <optional>
 #include <stdexcept>
 #include <string>

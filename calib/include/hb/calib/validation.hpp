@@ -1,5 +1,5 @@
 #pragma once
-// The paper's Table-1 validation (calibration.md "Validation").
+// The paper's Table-1 validation (docs/calibration.md "Validation").
 #include <utility>
 #include <vector>
 

@@ -1,5 +1,5 @@
 #pragma once
-// The hold a live process has on a run it is running (product.md "Runs and storage": a run
+// The hold a live process has on a run it is running (docs/storage.md: a run
 // whose process died is found `interrupted`). It is an exclusive flock(2) on a side file: the
 // kernel drops it when the holder dies, however it dies (kill -9, a crash), so a lock anyone
 // can take means the owner is gone; a pid alone could have been reused, and a time-based lease

@@ -1,6 +1,6 @@
 #pragma once
 // The run store: one SQLite file holding runs, their planned steps, every sample, fits,
-// validations and the run log (product.md "Runs and storage"). Rows map one to one to the
+// validations and the run log (docs/storage.md). Rows map one to one to the
 // structs below, so what the bench writes is what a plain `sqlite3` query reads.
 //
 // Times are ISO 8601 UTC text supplied by the caller (the store never reads a clock).

@@ -1,6 +1,6 @@
 #pragma once
-// The HMR2300 driver on a serial port (spec/hmr2300-serial.md). The transport (Boost.Asio)
-// stays in the implementation, so users of this header never see it (style.md §7).
+// The HMR2300 driver on a serial port (docs/protocols/hmr2300.md). The transport (Boost.Asio)
+// stays in the implementation, so users of this header never see it.
 //
 // A driver thread reads the port continuously, parses frames and stamps every reading with the
 // injected Clock when the read that completed its frame returns. read() hands out the queued

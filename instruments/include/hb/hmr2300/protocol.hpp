@@ -1,5 +1,5 @@
 #pragma once
-// HMR2300 protocol facts (spec/hmr2300-serial.md): command framing, scale, rates, link limits,
+// HMR2300 protocol facts (docs/protocols/hmr2300.md): command framing, scale, rates, link limits,
 // lenient reply parsing and the magnetometer URI. Pure: no I/O, no transport headers.
 #include <array>
 #include <cstdint>

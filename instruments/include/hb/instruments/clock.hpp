@@ -1,7 +1,8 @@
 #pragma once
-// Time is injected (style.md §4): everything below bench/ that waits or timestamps takes a
-// Clock. The interface lives in instruments/ because both the drivers (timeouts) and the
-// sequencer (settle, dwell) wait, and the sequencer depends on instruments, not the reverse.
+// Time is injected, so a simulated run takes no time and a test controls it: everything below
+// bench/ that waits or timestamps takes a Clock. The interface lives in instruments/ because both
+// the drivers (timeouts) and the sequencer (settle, dwell) wait, and the sequencer depends on
+// instruments, not the reverse.
 #include <memory>
 #include <string>
 

@@ -1,5 +1,5 @@
 #pragma once
-// The coil controller as the sequencer needs it (spec/coil-controller-modbus.md gives the
+// The coil controller as the sequencer needs it (docs/protocols/coil-controller-modbus.md gives the
 // device behind it). Implemented by the Modbus driver and by the simulator.
 #include <chrono>
 #include <cstdint>

@@ -1,5 +1,6 @@
 #pragma once
-// Plain data shared by every instrument interface. No transport headers here (style.md §7).
+// Plain data shared by every instrument interface. No transport headers here: a
+// caller of an interface never compiles libmodbus or Asio.
 #include <array>
 #include <stdexcept>
 #include <string>

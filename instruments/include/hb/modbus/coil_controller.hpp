@@ -1,6 +1,6 @@
 #pragma once
-// The VMS-12-style coil controller over Modbus (spec/coil-controller-modbus.md) and its DUT
-// power relay (coil 0), on one shared Connection.
+// The VMS-12-style coil controller over Modbus (docs/protocols/coil-controller-modbus.md) and its
+// DUT power relay (coil 0), on one shared Connection.
 #include <chrono>
 #include <cstdint>
 #include <memory>

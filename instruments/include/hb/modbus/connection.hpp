@@ -1,6 +1,6 @@
 #pragma once
-// One Modbus client connection (libmodbus behind a pimpl, style.md §7), shared by the coil
-// controller, its watchdog feeder thread and the DUT relay: a mutex serialises every
+// One Modbus client connection (libmodbus behind a pimpl, so callers never see modbus.h), shared by
+// the coil controller, its watchdog feeder thread and the DUT relay: a mutex serialises every
 // transaction because a libmodbus context is not thread-safe.
 //
 // Failure policy: bounded timeouts, no libmodbus error recovery. A transient failure (a

@@ -1,6 +1,6 @@
 #pragma once
-// Register blocks of spec/coil-controller-modbus.md into device meaning: status (IR 18-20)
-// and identity (IR 23-39). Pure functions, separate from the driver so any register content
+// Register blocks of docs/protocols/coil-controller-modbus.md into device meaning: status (IR
+// 18-20) and identity (IR 23-39). Pure functions, separate from the driver so any register content
 // can be fuzzed without a transport.
 #include <cstddef>
 #include <cstdint>

@@ -1,6 +1,6 @@
 #pragma once
-// Where a Modbus coil controller is: the URIs of spec/product.md "Instruments are chosen by
-// URI" and the transport defaults of spec/coil-controller-modbus.md.
+// Where a Modbus coil controller is: the URIs of docs/configuration.md and the transport defaults
+// of docs/protocols/coil-controller-modbus.md.
 #include <cstdint>
 #include <stdexcept>
 #include <string>

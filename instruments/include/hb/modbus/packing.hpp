@@ -1,6 +1,6 @@
 #pragma once
-// Register packing of spec/coil-controller-modbus.md "Transport": float32 and uint32 in two
-// registers, high word first (ABCD); strings 2 ASCII chars per register, high byte first,
+// Register packing of docs/protocols/coil-controller-modbus.md "Transport": float32 and uint32 in
+// two registers, high word first (ABCD); strings 2 ASCII chars per register, high byte first,
 // NUL-padded. Done here rather than with libmodbus 3.1.6's modbus_set_float_abcd, which packs
 // wrongly (the spec's note). Pure functions, no transport headers.
 #include <array>

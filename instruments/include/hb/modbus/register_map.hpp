@@ -1,5 +1,5 @@
 #pragma once
-// The register map of spec/coil-controller-modbus.md, in one place for the driver and the
+// The register map of docs/protocols/coil-controller-modbus.md, in one place for the driver and the
 // simulator's server. PDU addresses (starting at 0).
 #include <cstdint>
 

@@ -1,7 +1,7 @@
 #pragma once
 // The simulated VMS-12-style coil controller as a device: the behaviour of
-// spec/coil-controller-modbus.md without the registers. The Modbus server maps registers onto
-// it; the in-process SimCoilController calls it directly. All methods are thread-safe.
+// docs/protocols/coil-controller-modbus.md without the registers. The Modbus server maps registers
+// onto it; the in-process SimCoilController calls it directly. All methods are thread-safe.
 //
 // The state is evaluated lazily: every call first integrates the loop from the last evaluated
 // time to clock.now_s() (analytically, so the first-order lag is exact). Time never runs

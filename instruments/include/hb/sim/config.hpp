@@ -1,5 +1,5 @@
 #pragma once
-// The "sim" object of the bench configuration file (spec/simulation.md, issue 2 §8):
+// The "sim" object of the bench configuration file (docs/simulation.md):
 // {"seed": N, "sensor": {serial, B0_nT[3], b_ij_nT[3][3] | b_nT[3], A[3][3], noise_nT,
 //  session_sigma_nT, quantize}, "coil": {tau_s, noise_nT}, "faults": [{"fault": NAME,
 //  "at_request": N | "at_s": T, "count", "for_s", "bits", "delay_ms", "code", "bytes"}]}

@@ -1,5 +1,5 @@
 #pragma once
-// Scheduled fault injection for the simulators (spec/simulation.md, "Faults a test can
+// Scheduled fault injection for the simulators (docs/simulation.md, "Faults a test can
 // inject"), configured in the "faults" array of the "sim" object (config.hpp).
 //
 // A fault is armed by exactly one trigger: `at_request` (the N-th Modbus request the coil

@@ -1,5 +1,5 @@
 #pragma once
-// The HMR2300 side of `bench sim`: serves the sensor's command set (spec/hmr2300-serial.md) on
+// The HMR2300 side of `bench sim`: serves the sensor's command set (docs/protocols/hmr2300.md) on
 // a pseudo-terminal, streaming the readings of a SensorModel in real time on the given Clock.
 //
 // Choices for what the spec leaves open ([?]) or that real devices disagree on:

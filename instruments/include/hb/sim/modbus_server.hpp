@@ -1,5 +1,5 @@
 #pragma once
-// The Modbus TCP side of `bench sim`: serves spec/coil-controller-modbus.md from a
+// The Modbus TCP side of `bench sim`: serves docs/protocols/coil-controller-modbus.md from a
 // sim::CoilSystem, to several clients at once (one thread, a select() loop, like libmodbus's
 // tests/bandwidth-server-many-up.c).
 //
@@ -43,7 +43,7 @@ class ModbusServer {
   std::uint16_t port() const;  // the bound port, once started
   std::string uri() const;     // "modbus-tcp://127.0.0.1:PORT?unit=1"
 
-  // --- fault injection (spec/simulation.md "Faults a test can inject") ---
+  // --- fault injection (docs/simulation.md "Faults a test can inject") ---
   // Waits this long before handling each request. The loop is single-threaded, so every
   // client waits, as behind a busy single-core controller.
   void set_response_delay(std::chrono::milliseconds delay);

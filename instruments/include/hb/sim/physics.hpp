@@ -1,5 +1,5 @@
 #pragma once
-// The simulated bench's one physics model (spec/simulation.md). Every simulated instrument,
+// The simulated bench's one physics model (docs/simulation.md). Every simulated instrument,
 // in-process or behind the real protocols in `bench sim`, is a view of one SimWorld, so the
 // sensor sees the field the coils make. Device models are thread-safe (one mutex per world):
 // `bench sim` serves Modbus clients and the pty sensor from different threads.

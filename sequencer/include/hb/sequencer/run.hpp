@@ -2,7 +2,7 @@
 // The run state machine: executes a Plan on the instruments, step by step, and reports every
 // step and sample to an observer (the bench stores them and shows progress). On every end,
 // normal or not, it leaves the bench safe: field at zero, output off, watchdog disarmed; only
-// then does it tell the observer how the run ended (issue 4 §1).
+// then does it tell the observer how the run ended.
 #include <atomic>
 #include <chrono>
 #include <cstddef>

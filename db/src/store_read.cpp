@@ -1,0 +1,140 @@
+// Reading runs, steps, samples, events, fits and validations back.
+#include "schema.hpp"
+#include "store_impl.hpp"
+
+namespace hb::db {
+
+int Store::schema_version() { return detail::file_version(impl_->db, "schema_version"); }
+
+std::optional<RunRecord> Store::run(int64_t id) {
+  constexpr const char* op = "run";
+  Use q(impl_->stmt(op, "SELECT " HB_RUN_COLUMNS " FROM runs WHERE id = ?"), op);
+  q->bind(id);
+  if (!q->step()) return std::nullopt;
+  return read_run(*q);
+}
+
+std::optional<RunRecord> Store::run_by_uuid(const std::string& uuid) {
+  constexpr const char* op = "run_by_uuid";
+  Use q(impl_->stmt(op, "SELECT " HB_RUN_COLUMNS " FROM runs WHERE uuid = ?"), op);
+  q->bind(uuid);
+  if (!q->step()) return std::nullopt;
+  return read_run(*q);
+}
+
+std::vector<RunRecord> Store::runs(const std::optional<std::string>& dut_serial) {
+  constexpr const char* op = "runs";
+  Use q(impl_->stmt(op, "SELECT " HB_RUN_COLUMNS " FROM runs WHERE ?1 IS NULL OR dut_serial = ?1"
+                        " ORDER BY started_at DESC, id DESC"),
+        op);
+  q->bind(dut_serial);
+  std::vector<RunRecord> out;
+  while (q->step()) out.push_back(read_run(*q));
+  return out;
+}
+
+std::optional<int64_t> Store::latest_completed_run(const std::string& dut_serial) {
+  constexpr const char* op = "latest_completed_run";
+  Use q(impl_->stmt(op,
+                    "SELECT id FROM runs WHERE dut_serial = ? AND status = 'completed' "
+                    "ORDER BY started_at DESC, id DESC LIMIT 1"),
+        op);
+  q->bind(dut_serial);
+  if (!q->step()) return std::nullopt;
+  return Row(*q).integer();
+}
+
+std::vector<StepRecord> Store::steps(int64_t run_id) {
+  constexpr const char* op = "steps";
+  Use q(impl_->stmt(op, "SELECT " HB_STEP_COLUMNS " FROM steps WHERE run_id = ? ORDER BY idx"), op);
+  q->bind(run_id);
+  std::vector<StepRecord> out;
+  while (q->step()) out.push_back(read_step(*q));
+  return out;
+}
+
+std::vector<SampleRecord> Store::samples(int64_t run_id, int idx) {
+  constexpr const char* op = "samples";
+  Use q(impl_->stmt(op,
+                    "SELECT s.seq, s.t_s, s.x_nT, s.y_nT, s.z_nT, s.raw_x, s.raw_y, s.raw_z, "
+                    "s.valid FROM samples s JOIN steps st ON st.id = s.step_id "
+                    "WHERE st.run_id = ? AND st.idx = ? ORDER BY s.seq"),
+        op);
+  q->bind(run_id).bind(idx);
+  std::vector<SampleRecord> out;
+  while (q->step()) {
+    Row r(*q);
+    SampleRecord s;
+    s.seq = r.integer();
+    s.t_s = r.real();
+    s.field_nT = vec3_or_nan(r);
+    for (int32_t& c : s.raw) c = static_cast<int32_t>(r.integer());
+    s.valid = r.boolean();
+    out.push_back(s);
+  }
+  return out;
+}
+
+int64_t Store::count_samples(int64_t run_id, bool valid_only) {
+  constexpr const char* op = "count_samples";
+  Use q(impl_->stmt(op,
+                    "SELECT count(*) FROM samples s JOIN steps st ON st.id = s.step_id "
+                    "WHERE st.run_id = ? AND (? = 0 OR s.valid = 1)"),
+        op);
+  q->bind(run_id).bind(valid_only);
+  q->step();
+  return Row(*q).integer();
+}
+
+std::vector<EventRecord> Store::events(int64_t run_id) {
+  constexpr const char* op = "events";
+  Use q(impl_->stmt(op,
+                    "SELECT id, run_id, at, kind, message FROM events WHERE run_id = ? "
+                    "ORDER BY id"),
+        op);
+  q->bind(run_id);
+  std::vector<EventRecord> out;
+  while (q->step()) {
+    Row r(*q);
+    EventRecord e;
+    e.id = r.integer();
+    e.run_id = r.integer();
+    e.at = r.text();
+    e.kind = r.text();
+    e.message = r.text();
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+std::optional<FitRecord> Store::latest_fit(int64_t run_id, const std::string& model) {
+  constexpr const char* op = "latest_fit";
+  Use q(impl_->stmt(op, "SELECT " HB_FIT_COLUMNS
+                        " FROM fits WHERE run_id = ? AND model = ? ORDER BY id DESC LIMIT 1"),
+        op);
+  q->bind(run_id).bind(model);
+  if (!q->step()) return std::nullopt;
+  return read_fit(*q);
+}
+
+std::vector<FitRecord> Store::fits(int64_t run_id) {
+  constexpr const char* op = "fits";
+  Use q(impl_->stmt(op, "SELECT " HB_FIT_COLUMNS " FROM fits WHERE run_id = ? ORDER BY id"), op);
+  q->bind(run_id);
+  std::vector<FitRecord> out;
+  while (q->step()) out.push_back(read_fit(*q));
+  return out;
+}
+
+std::optional<ValidationRecord> Store::latest_validation(int64_t run_id, const std::string& model) {
+  constexpr const char* op = "latest_validation";
+  Use q(impl_->stmt(op, "SELECT " HB_VALIDATION_COLUMNS
+                        " FROM validations WHERE run_id = ? AND model = ? "
+                        "ORDER BY id DESC LIMIT 1"),
+        op);
+  q->bind(run_id).bind(model);
+  if (!q->step()) return std::nullopt;
+  return read_validation(*q);
+}
+
+}  // namespace hb::db

@@ -1,0 +1,115 @@
+// What a run writes: its row, its steps and samples, its events, fits and validations. Each
+// call is one transaction.
+#include "store_impl.hpp"
+
+namespace hb::db {
+
+int64_t Store::create_run(const RunRecord& run) { return impl_->insert_run("create_run", run); }
+
+void Store::finish_run(int64_t run_id, const std::string& status, const std::string& reason,
+                       const std::string& ended_at) {
+  constexpr const char* op = "finish_run";
+  if (status == "running") throw DbError(op, "a run cannot finish as running");
+  Use q(impl_->stmt(op, "UPDATE runs SET status = ?, reason = ?, ended_at = ? WHERE id = ?"), op);
+  // No reason is NULL, so `WHERE reason IS NULL` finds the runs that ended cleanly.
+  q->bind(status);
+  if (reason.empty()) {
+    q->bind(std::nullopt);
+  } else {
+    q->bind(reason);
+  }
+  if (q->bind(ended_at).bind(run_id).run() == 0) {
+    throw DbError(op, "there is no run " + std::to_string(run_id));
+  }
+}
+
+void Store::add_event(int64_t run_id, const std::string& kind, const std::string& message,
+                      const std::string& at) {
+  impl_->insert_event("add_event", run_id, kind, message, at);
+}
+
+void Store::insert_planned_steps(int64_t run_id, const std::vector<StepRecord>& steps) {
+  constexpr const char* op = "insert_planned_steps";
+  Transaction tx(impl_->db, op);
+  impl_->insert_steps(op, run_id, steps);
+  tx.commit();
+}
+
+void Store::start_step(int64_t run_id, int idx, std::optional<Vec3> readback_start_nT,
+                       const std::string& at) {
+  constexpr const char* op = "start_step";
+  Transaction tx(impl_->db, op);
+  const auto step = impl_->find_step_in(op, run_id, idx, {"pending"});
+  {
+    Use q(impl_->stmt(op,
+                      "UPDATE steps SET status = 'running', started_at = ?, "
+                      "readback_start_x_nT = ?, readback_start_y_nT = ?, readback_start_z_nT = ? "
+                      "WHERE id = ?"),
+          op);
+    q->bind(at).bind(readback_start_nT).bind(step.id).run();
+  }
+  tx.commit();
+}
+
+void Store::append_samples(int64_t run_id, int idx, const std::vector<SampleRecord>& samples) {
+  constexpr const char* op = "append_samples";
+  Transaction tx(impl_->db, op);
+  const auto step = impl_->find_step_in(op, run_id, idx, {"running"});
+  impl_->insert_samples(op, step.id, samples);
+  tx.commit();
+}
+
+void Store::complete_step(int64_t run_id, int idx, const std::vector<SampleRecord>& last_samples,
+                          std::optional<Vec3> readback_end_nT, const std::string& at) {
+  constexpr const char* op = "complete_step";
+  Transaction tx(impl_->db, op);
+  const auto step = impl_->find_step_in(op, run_id, idx, {"running"});
+  impl_->insert_samples(op, step.id, last_samples);
+  impl_->end_step(op, step.id, "completed", readback_end_nT, at);
+  tx.commit();
+}
+
+void Store::fail_step(int64_t run_id, int idx, const std::string& reason, const std::string& at) {
+  constexpr const char* op = "fail_step";
+  Transaction tx(impl_->db, op);
+  // A step may fail before it started, e.g. when the coil refuses the commanded field.
+  const auto step = impl_->find_step_in(op, run_id, idx, {"pending", "running"});
+  impl_->end_step(op, step.id, "failed", std::nullopt, at);
+  impl_->insert_event(op, run_id, "step_failed", "step " + std::to_string(idx) + ": " + reason, at);
+  tx.commit();
+}
+
+void Store::reset_step(int64_t run_id, int idx) {
+  constexpr const char* op = "reset_step";
+  Transaction tx(impl_->db, op);
+  const auto step = impl_->find_step(op, run_id, idx);
+  impl_->reset_step_row(op, step.id);
+  tx.commit();
+}
+
+int64_t Store::add_fit(const FitRecord& fit) {
+  constexpr const char* op = "add_fit";
+  Use q(impl_->stmt(op,
+                    "INSERT INTO fits (run_id, model, created_at, software_version, "
+                    "parameters_json, B0_x_nT, B0_y_nT, B0_z_nT, b_x_nT, b_y_nT, b_z_nT, cond_A) "
+                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"),
+        op);
+  q->bind(fit.run_id).bind(fit.model).bind(fit.created_at).bind(fit.software_version);
+  q->bind(fit.parameters_json).bind(fit.B0_nT).bind(fit.b_nT).bind(fit.cond_A).run();
+  return sqlite3_last_insert_rowid(impl_->db);
+}
+
+int64_t Store::add_validation(const ValidationRecord& v) {
+  constexpr const char* op = "add_validation";
+  Use q(impl_->stmt(op,
+                    "INSERT INTO validations (fit_id, run_id, model, created_at, "
+                    "limit_per_axis_nT, passed, max_axis_error_nT, mean_modulus_nT, "
+                    "max_modulus_nT, vectors_json) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"),
+        op);
+  q->bind(v.fit_id).bind(v.run_id).bind(v.model).bind(v.created_at).bind(v.limit_per_axis_nT);
+  q->bind(v.passed).bind(v.max_axis_error_nT).bind(v.mean_modulus_nT).bind(v.max_modulus_nT);
+  q->bind(v.vectors_json).run();
+  return sqlite3_last_insert_rowid(impl_->db);
+}
+
+}  // namespace hb::db
