@@ -165,7 +165,10 @@ void add_run_commands(CLI::App& app, Commands& commands) {
   auto run_args = std::make_shared<RunArgs>();
   auto* c_run = app.add_subcommand("run", "Run a recipe, store it, fit, validate and report");
   c_run->add_option("recipe", run_args->recipe, "Recipe file (JSON)")->required();
-  c_run->add_option("--config", run_args->config, "Bench configuration file (JSON)");
+  c_run
+      ->add_option("--config", run_args->config,
+                   "Bench configuration file (JSON): instruments, station, simulated truth")
+      ->envname("BENCH_CONFIG");
   add_db_option(*c_run, run_args->db);
   c_run->add_option("--serial", run_args->serial, "DUT serial (default: read from the sensor)");
   c_run->add_option("--operator", run_args->operator_name, "Operator name stored with the run");

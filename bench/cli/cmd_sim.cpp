@@ -60,7 +60,8 @@ void add_sim_command(CLI::App& app, Commands& commands) {
   c->add_option("--coil-listen", a->coil_listen, "Modbus TCP HOST:PORT")->capture_default_str();
   c->add_option("--hmr2300-link", a->hmr2300_link,
                 "Path of the HMR2300 pty link (default: no sensor)");
-  c->add_option("--config", a->config, "Bench configuration (its \"sim\" object)");
+  c->add_option("--config", a->config, "Bench configuration (its \"sim\" object)")
+      ->envname("BENCH_CONFIG");
   c->add_option("--seed", a->seed, "Seed (default: the configuration's, else 1)");
   commands.push_back({c, [a] { return sim(*a); }});
 }

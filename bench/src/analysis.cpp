@@ -95,8 +95,15 @@ std::vector<ValidationRow> validation_rows(const calib::ValidationResult& v,
   std::vector<ValidationRow> rows;
   for (std::size_t k = 0; k < v.vectors.size(); ++k) {
     const auto& x = v.vectors[k];
-    rows.push_back({x.true_nT, x.measured_nT, x.corrected_nT, x.error_nT, x.error_modulus_nT,
-                    items[k].limit_per_axis_nT, x.passed});
+    ValidationRow row;
+    row.true_nT = x.true_nT;
+    row.measured_nT = x.measured_nT;
+    row.corrected_nT = x.corrected_nT;
+    row.error_nT = x.error_nT;
+    row.error_modulus_nT = x.error_modulus_nT;
+    row.limit_per_axis_nT = items[k].limit_per_axis_nT;
+    row.passed = x.passed;
+    rows.push_back(row);
   }
   return rows;
 }

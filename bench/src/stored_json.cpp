@@ -42,6 +42,10 @@ json validation_rows_json(const std::vector<ValidationRow>& rows) {
                    {"error_modulus_nT", x.error_modulus_nT},
                    {"limit_per_axis_nT", x.limit_per_axis_nT},
                    {"passed", x.passed}});
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    if (rows[k].U_nT) out[k]["U_nT"] = vec_json(*rows[k].U_nT);
+    if (!rows[k].decision.empty()) out[k]["decision"] = rows[k].decision;
+  }
   return out;
 }
 
@@ -61,12 +65,61 @@ std::vector<ValidationRow> validation_rows_from_json(const json& j, const std::s
       v.error_modulus_nT = x.at("error_modulus_nT").number();
       v.limit_per_axis_nT = x.at("limit_per_axis_nT").number();
       v.passed = x.at("passed").boolean();
+      if (const auto u = x.get("U_nT")) v.U_nT = read_vec(*u);
+      if (const auto d = x.get("decision")) v.decision = d->string();
       rows.push_back(v);
     }
   } catch (const common::JsonError& e) {
     throw InputError(e.what());
   }
   return rows;
+}
+
+namespace {
+
+// How the scale, non-orthogonality and misalignment compose A; docs/calibration.md.
+constexpr const char* kDecompositionConvention =
+    "A = R(misalignment) · T(non_orthogonality) · diag(scale)";
+
+json decomposition_json(const Decomposition& d) {
+  return {{"scale", vec_json(d.scale)},
+          {"non_orthogonality_deg", vec_json(d.non_orthogonality_deg)},
+          {"misalignment_deg", vec_json(d.misalignment_deg)},
+          {"convention", kDecompositionConvention}};
+}
+
+Decomposition read_decomposition(const common::JsonReader& j) {
+  Decomposition d;
+  d.scale = read_vec(j.at("scale"));
+  d.non_orthogonality_deg = read_vec(j.at("non_orthogonality_deg"));
+  d.misalignment_deg = read_vec(j.at("misalignment_deg"));
+  return d;
+}
+
+}  // namespace
+
+json figures_json(const ParameterFigures& f) {
+  json j = {{"B0_nT", vec_json(f.B0_nT)},
+            {"b_nT", vec_json(f.b_nT)},
+            {"b_ij_nT", mat_json(f.b_ij_nT)},
+            {"A", mat_json(f.A)}};
+  if (f.decomposition) j["decomposition"] = decomposition_json(*f.decomposition);
+  return j;
+}
+
+ParameterFigures read_figures(const common::JsonReader& j) {
+  ParameterFigures f;
+  f.B0_nT = read_vec(j.at("B0_nT"));
+  f.b_nT = read_vec(j.at("b_nT"));
+  f.b_ij_nT = read_mat(j.at("b_ij_nT"));
+  f.A = read_mat(j.at("A"));
+  if (const auto d = j.get("decomposition")) f.decomposition = read_decomposition(*d);
+  return f;
+}
+
+json decomposition_value_json(const Decomposition& d) { return decomposition_json(d); }
+Decomposition read_decomposition_value(const common::JsonReader& j) {
+  return read_decomposition(j);
 }
 
 }  // namespace detail
@@ -80,22 +133,33 @@ nlohmann::json FitSummary::to_json() const {
   using nlohmann::json;
   json params = {{"B0_nT", vec_json(B0_nT)}, {"b_nT", vec_json(b_nT)}, {"A", mat_json(A)}};
   if (b_ij_nT) params["b_ij_nT"] = mat_json(*b_ij_nT);
+  if (decomposition) params["decomposition"] = detail::decomposition_value_json(*decomposition);
   json sig = {{"B0_nT", vec_json(B0_sigma_nT)},
               {"b_nT", vec_json(b_sigma_nT)},
               {"b_ij_nT", mat_json(b_ij_sigma_nT)},
               {"A", mat_json(A_sigma)}};
   json sessions = json::array();
   for (const auto& m : session_means_nT) sessions.push_back(vec_json(m));
-  return {{"parameters", params},
-          {"uncertainties", sig},
-          {"zero_field",
-           {{"session_means_nT", sessions}, {"spread_sd_nT", vec_json(session_spread_sd_nT)}}},
-          {"fit",
-           {{"cond_A", cond_A},
-            {"residual_rms_nT", mat_json(residual_rms_nT)},
-            {"residual_rms_axis_nT", vec_json(residual_rms_axis_nT)},
-            {"loo_cv_rms_nT", loo_cv_rms_nT ? json(*loo_cv_rms_nT) : json()},
-            {"n_steps", n_steps}}}};
+  json diags = json::array();
+  for (const auto& d : diagnostics) {
+    json row = {{"code", d.code}, {"message", d.message}};
+    if (d.step) row["step"] = *d.step;
+    diags.push_back(row);
+  }
+  json out = {{"parameters", params},
+              {"uncertainties", sig},
+              {"diagnostics", diags},
+              {"zero_field",
+               {{"session_means_nT", sessions}, {"spread_sd_nT", vec_json(session_spread_sd_nT)}}},
+              {"fit",
+               {{"cond_A", cond_A},
+                {"residual_rms_nT", mat_json(residual_rms_nT)},
+                {"residual_rms_axis_nT", vec_json(residual_rms_axis_nT)},
+                {"loo_cv_rms_nT", loo_cv_rms_nT ? json(*loo_cv_rms_nT) : json()},
+                {"n_steps", n_steps}}}};
+  if (expanded) out["expanded_uncertainties"] = detail::figures_json(*expanded);
+  if (coverage_factors) out["coverage_factors"] = detail::figures_json(*coverage_factors);
+  return out;
 }
 
 FitSummary FitSummary::from_json(const nlohmann::json& stored, const std::string& where) {
@@ -108,6 +172,18 @@ FitSummary FitSummary::from_json(const nlohmann::json& stored, const std::string
     f.b_nT = read_vec(p.at("b_nT"));
     f.A = read_mat(p.at("A"));
     if (const auto b = p.get("b_ij_nT")) f.b_ij_nT = read_mat(*b);
+    if (const auto d = p.get("decomposition"))
+      f.decomposition = detail::read_decomposition_value(*d);
+    if (const auto e = r.get("expanded_uncertainties")) f.expanded = detail::read_figures(*e);
+    if (const auto k = r.get("coverage_factors")) f.coverage_factors = detail::read_figures(*k);
+    if (const auto diags = r.get("diagnostics")) {
+      for (std::size_t k = 0, n = diags->array(false); k < n; ++k) {
+        const auto d = (*diags)[k];
+        Diagnostic x{d.at("code").string(), d.at("message").string(), std::nullopt};
+        if (const auto step = d.get("step")) x.step = static_cast<int>(step->integer(0, 1u << 30));
+        f.diagnostics.push_back(x);
+      }
+    }
     const auto u = r.at("uncertainties");
     f.B0_sigma_nT = read_vec(u.at("B0_nT"));
     f.b_sigma_nT = read_vec(u.at("b_nT"));

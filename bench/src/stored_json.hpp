@@ -17,6 +17,9 @@ Vec3 read_vec(const common::JsonReader& j);
 Mat3 read_mat(const common::JsonReader& j);
 Vec3 to_eigen(const db::Vec3& v);
 
+nlohmann::json figures_json(const ParameterFigures& f);
+ParameterFigures read_figures(const common::JsonReader& j);
+
 nlohmann::json validation_rows_json(const std::vector<ValidationRow>& rows);
 std::vector<ValidationRow> validation_rows_from_json(const nlohmann::json& j,
                                                      const std::string& where);

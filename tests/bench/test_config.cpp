@@ -41,6 +41,32 @@ TEST(BenchConfig, RefusalsNameTheFileAndTheKey) {
             "accepted");
 }
 
+TEST(BenchConfig, TheStationIsReadWholeAndRefusedByKey) {
+  const auto c = bench_config_from_json(common::parse_json(R"({"station": {
+      "id": "cage-2", "name": "Cage 2",
+      "lab": {"name": "Magnetics Lab", "address": "1 Field Rd", "accreditation_id": "D-K-12345"},
+      "reference": {"description": "VMS-12 coil system", "certificate": "RC-2026-017",
+                    "calibrated": "2026-03-01", "due": "2027-03-01"},
+      "uncertainty": {"coil_constant_rel": 5e-4, "orthogonality_deg": 0.02,
+                      "residual_field_nT": 1.0, "reference_magnetometer_nT": 0.5,
+                      "sensor_repeatability_nT": 3.0},
+      "recalibration_interval_days": 730,
+      "sync_to": "postgresql://lab@db.example/fleet"}})",
+                                                           "station.json"),
+                                        "station.json");
+  EXPECT_EQ(c.station.id, "cage-2");
+  EXPECT_EQ(c.station.lab.accreditation_id, "D-K-12345");
+  EXPECT_EQ(c.station.reference.due, "2027-03-01");
+  EXPECT_DOUBLE_EQ(c.station.uncertainty.coil_constant_rel, 5e-4);
+  EXPECT_EQ(c.station.uncertainty.sensor_repeatability_nT, 3.0);
+  EXPECT_EQ(c.station.recalibration_interval_days, 730);
+  EXPECT_EQ(bench_config_from_json(c.to_json(), "stored").station, c.station);
+  EXPECT_EQ(refusal(R"({"station": {"lab": {"phone": "1"}}})"),
+            "bench.json: station.lab: unknown key 'phone'");
+  EXPECT_EQ(refusal(R"({"station": {"uncertainty": {"residual_field_nT": -1}}})"),
+            "bench.json: station.uncertainty.residual_field_nT: must be >= 0");
+}
+
 TEST(BenchConfig, ItIsStoredAsAFileWouldSayIt) {
   const auto c = bench_config_from_json(
       common::parse_json(R"({"power": "none", "sim": {"seed": 7}})", "f"), "f");

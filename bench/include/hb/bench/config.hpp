@@ -4,6 +4,7 @@
 #include <optional>
 #include <string>
 
+#include "hb/bench/station.hpp"
 #include "hb/common/json_reader.hpp"
 
 namespace hb::bench {
@@ -14,6 +15,8 @@ struct BenchConfig {
   std::string power = "sim";         // sim | coil-relay | none
   // The simulated bench's own object; only the instrument factory reads it.
   common::Json sim = common::Json::object();
+  // The laboratory, the reference standard and its uncertainty terms.
+  Station station;
   // Where this configuration came from, for errors: a file, or a stored run.
   std::string source = "(built-in defaults)";
 
@@ -22,7 +25,7 @@ struct BenchConfig {
 };
 
 // The file (or the built-in defaults without one), checked whole: unknown keys, malformed
-// URIs and a bad `sim` object are InputErrors naming the file and the key.
+// URIs and a bad `sim` or `station` object are InputErrors naming the file and the key.
 BenchConfig load_bench_config(const std::optional<std::string>& path);
 // The same from parsed JSON; `where` names its origin in errors.
 BenchConfig bench_config_from_json(const common::Json& j, const std::string& where);

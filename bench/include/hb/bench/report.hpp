@@ -16,6 +16,33 @@ namespace hb::bench {
 using calib::Mat3;
 using calib::Vec3;
 
+// A as a metrologist reads it: per-axis scale factors, the non-orthogonality of the sensor's
+// axes and their misalignment to the coil frame (docs/calibration.md gives the convention
+// that composes A from them).
+struct Decomposition {
+  Vec3 scale = Vec3::Ones();
+  Vec3 non_orthogonality_deg = Vec3::Zero();
+  Vec3 misalignment_deg = Vec3::Zero();
+};
+
+// Numbers in the shape of the parameters: their uncertainties, coverage factors or degrees
+// of freedom, key for key.
+struct ParameterFigures {
+  Vec3 B0_nT = Vec3::Zero();
+  Vec3 b_nT = Vec3::Zero();
+  Mat3 b_ij_nT = Mat3::Zero();
+  Mat3 A = Mat3::Zero();
+  std::optional<Decomposition> decomposition;
+};
+
+// Something the analysis found that a reader must know: saturation, a single zero-field
+// session, lack of fit, hysteresis, ...
+struct Diagnostic {
+  std::string code;  // saturation | single_session | lack_of_fit | hysteresis | ...
+  std::string message;
+  std::optional<int> step;  // the plan index it concerns, if one
+};
+
 // What the analysis stores for each fit (the fits table's parameters_json), and reads back.
 struct FitSummary {
   Vec3 B0_nT = Vec3::Zero();  // the offset o for an affine fit
@@ -34,6 +61,13 @@ struct FitSummary {
   Vec3 residual_rms_axis_nT = Vec3::Zero();
   std::optional<double> loo_cv_rms_nT;  // none when some step determines its own prediction
   std::size_t n_steps = 0;
+  // The uncertainty budget, where the analysis computed one (docs/calibration.md): expanded
+  // uncertainties U at 95 % coverage and their coverage factors k, and the values' metrological
+  // reading of A.
+  std::optional<Decomposition> decomposition;
+  std::optional<ParameterFigures> expanded;
+  std::optional<ParameterFigures> coverage_factors;
+  std::vector<Diagnostic> diagnostics;
 
   nlohmann::json to_json() const;
   static FitSummary from_json(const nlohmann::json& stored, const std::string& where);
@@ -47,6 +81,9 @@ struct ValidationRow {
   double error_modulus_nT = 0.0;
   double limit_per_axis_nT = 0.0;
   bool passed = false;
+  std::optional<Vec3> U_nT;  // expanded uncertainty of the corrected vector, where known
+  // Under the stated decision rule: "pass", "fail" or "conditional" (the limit within U).
+  std::string decision;
 };
 
 struct ValidationFigures {
