@@ -7,6 +7,7 @@
 
 #include "cli.hpp"
 #include "hb/bench/errors.hpp"
+#include "hb/bench/plan_summary.hpp"
 #include "hb/bench/session.hpp"
 #include "progress_display.hpp"
 
@@ -121,8 +122,21 @@ int resume(const ResumeArgs& a) {
   }
 }
 
-int check(const std::string& path) {
-  const auto plan = bench::load_recipe(path).plan;
+struct CheckArgs {
+  std::string recipe;
+  std::optional<std::string> config;
+  bool json = false;
+};
+
+int check(const CheckArgs& a) {
+  const auto recipe = bench::load_recipe(a.recipe);
+  const auto config = bench::load_bench_config(a.config);
+  if (a.json) {
+    std::cout << bench::plan_summary(recipe, config).dump(2) << "\n";
+    return kPassed;
+  }
+  const std::string& path = a.recipe;
+  const auto& plan = recipe.plan;
   std::cout << fmt::format("{}: recipe '{}', sensor {} at {} Hz {}\n", path, plan.recipe_name,
                            plan.sensor.model, plan.sensor.rate_hz,
                            instruments::to_string(plan.sensor.format));
@@ -200,11 +214,16 @@ void add_run_commands(CLI::App& app, Commands& commands) {
                     resume_args->sim_speed);
   commands.push_back({c_resume, [resume_args] { return resume(*resume_args); }});
 
-  auto check_recipe = std::make_shared<std::string>();
+  auto check_args = std::make_shared<CheckArgs>();
   auto* c_check =
       app.add_subcommand("check", "Validate a recipe and print its plan; touches nothing");
-  c_check->add_option("recipe", *check_recipe, "Recipe file (JSON)")->required();
-  commands.push_back({c_check, [check_recipe] { return check(*check_recipe); }});
+  c_check->add_option("recipe", check_args->recipe, "Recipe file (JSON)")->required();
+  c_check
+      ->add_option("--config", check_args->config,
+                   "Bench configuration the plan would run on (JSON)")
+      ->envname("BENCH_CONFIG");
+  c_check->add_flag("--json", check_args->json, "The plan as JSON, for programs");
+  commands.push_back({c_check, [check_args] { return check(*check_args); }});
 
   struct FitArgs {
     long long run = 0;

@@ -1,0 +1,15 @@
+#pragma once
+// A recipe's plan as data, before anything moves: what `bench check --json` prints and what
+// the station shows before a run starts.
+#include <nlohmann/json.hpp>
+
+#include "hb/bench/config.hpp"
+#include "hb/bench/session.hpp"
+
+namespace hb::bench {
+
+// {"recipe", "file", "description", "sensor", "steps": [...], "total_samples", "lab_time_s",
+//  "analysis"}. `config` is the bench the plan would run on.
+nlohmann::json plan_summary(const RecipeFile& recipe, const BenchConfig& config);
+
+}  // namespace hb::bench
