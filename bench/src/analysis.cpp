@@ -16,7 +16,7 @@ namespace hb::bench {
 
 using detail::to_eigen;
 
-std::vector<RecordedDwell> recorded_dwells(db::Store& store, int64_t run_id) {
+std::vector<RecordedDwell> recorded_dwells(db::RunReader& store, int64_t run_id) {
   std::vector<RecordedDwell> out;
   for (const auto& step : store.steps(run_id)) {
     if (step.kind != "dwell" || step.status != "completed") continue;

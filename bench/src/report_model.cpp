@@ -37,7 +37,7 @@ RunInfo run_info(const db::RunRecord& r) {
 
 }  // namespace
 
-std::vector<StepPoint> completed_dwells(db::Store& store, int64_t run_id) {
+std::vector<StepPoint> completed_dwells(db::RunReader& store, int64_t run_id) {
   std::vector<StepPoint> out;
   for (const auto& d : recorded_dwells(store, run_id)) {
     const auto& st = d.observation.stats;
@@ -55,7 +55,7 @@ std::vector<StepPoint> completed_dwells(db::Store& store, int64_t run_id) {
   return out;
 }
 
-Report build_report(db::Store& store, int64_t run_id, const std::string& model_in) {
+Report build_report(db::RunReader& store, int64_t run_id, const std::string& model_in) {
   const auto run = store.run(run_id);
   if (!run) throw NotFoundError(fmt::format("run {}: no such run", run_id));
   const auto fits = store.fits(run_id);

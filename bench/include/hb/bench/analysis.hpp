@@ -28,6 +28,6 @@ struct RecordedDwell {
   db::StepRecord step;
   calib::Observation observation;
 };
-std::vector<RecordedDwell> recorded_dwells(db::Store& store, int64_t run_id);
+std::vector<RecordedDwell> recorded_dwells(db::RunReader& store, int64_t run_id);
 
 }  // namespace hb::bench

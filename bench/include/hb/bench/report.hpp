@@ -162,9 +162,9 @@ struct Report {
 
 // The report of the latest fit of `model` of a run (its primary model when empty).
 // NotFoundError for an unknown run or an absent fit.
-Report build_report(db::Store& store, int64_t run_id, const std::string& model);
+Report build_report(db::RunReader& store, int64_t run_id, const std::string& model);
 // The completed dwells of a run with their statistics over the valid samples.
-std::vector<StepPoint> completed_dwells(db::Store& store, int64_t run_id);
+std::vector<StepPoint> completed_dwells(db::RunReader& store, int64_t run_id);
 
 // The calibration document (`bench report --format json`, the input of `bench correct`).
 nlohmann::json render_json(const Report& r);

@@ -1,0 +1,125 @@
+#pragma once
+// The rows of the run store as plain structs, one to one with its tables, so what the bench
+// writes is what a plain `sqlite3` query reads (docs/storage.md).
+//
+// Times are ISO 8601 UTC text supplied by the caller (the store never reads a clock).
+// Status, kind and role are the lower-case words of the schema's CHECK constraints. SQLite
+// cannot store NaN: a NaN reading is stored as NULL and read back as NaN.
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+namespace hb::db {
+
+using Vec3 = std::array<double, 3>;
+
+// The one error kind of db/: which store operation failed and SQLite's (or our) reason.
+class DbError : public std::runtime_error {
+ public:
+  // `code` is SQLite's extended result code, or 0 when the store itself refused.
+  DbError(std::string operation, std::string detail, int code = 0);
+  const std::string& operation() const { return operation_; }
+  const std::string& detail() const { return detail_; }
+  int code() const { return code_; }
+
+ private:
+  std::string operation_;
+  std::string detail_;
+  int code_;
+};
+
+struct RunRecord {
+  int64_t id = 0;  // assigned by create_run
+  std::string uuid;
+  std::string recipe_name;
+  std::string recipe_text;
+  std::string recipe_sha256;
+  std::string config_json;
+  std::string coil_model;
+  std::string coil_serial;
+  std::string coil_firmware;
+  std::string mag_model;
+  std::string mag_serial;
+  std::string mag_firmware;
+  std::string dut_serial;
+  std::string operator_name;  // column `operator`
+  std::string software_version;
+  // Stored as the signed 64-bit integer with the same bits: SQLite integers are signed.
+  std::optional<uint64_t> seed;
+  std::string started_at;
+  std::optional<std::string> ended_at;
+  std::string status = "running";  // running | completed | failed | aborted | interrupted
+  std::optional<std::string> reason;
+  std::optional<int64_t> owner_pid;  // the process that ran it last (for messages)
+  // Unused by this code: liveness is the run's lease (lease.hpp), not a time.
+  std::optional<std::string> lease_until;
+};
+
+struct StepRecord {
+  int64_t id = 0;              // assigned by insert_planned_steps
+  int64_t run_id = 0;          // assigned by insert_planned_steps
+  int idx = 0;                 // position in the plan, from 0
+  std::string kind = "dwell";  // dwell | power_cycle | prompt | wait
+  std::string role = "none";   // none | zero_field | fit | check | validation
+  std::string label;
+  std::string source;
+  Vec3 field_nT{};
+  double settle_s = 0.0;
+  int64_t samples_planned = 0;
+  double tolerance_nT = 0.0;
+  std::optional<int64_t> session;
+  std::optional<double> limit_per_axis_nT;
+  std::optional<Vec3> readback_start_nT;
+  std::optional<Vec3> readback_end_nT;
+  std::string status = "pending";  // pending | running | completed | failed | skipped
+  std::optional<std::string> started_at;
+  std::optional<std::string> ended_at;
+  int64_t n_valid = 0;  // counted from the stored samples when the step ends
+  int64_t n_invalid = 0;
+};
+
+struct SampleRecord {
+  int64_t seq = 0;  // order within the step
+  double t_s = 0.0;
+  Vec3 field_nT{};
+  std::array<int32_t, 3> raw{};
+  bool valid = true;
+};
+
+struct EventRecord {
+  int64_t id = 0;
+  int64_t run_id = 0;
+  std::string at;
+  std::string kind;  // free word: resumed, aborted, warning, step_failed, ...
+  std::string message;
+};
+
+struct FitRecord {
+  int64_t id = 0;  // assigned by add_fit
+  int64_t run_id = 0;
+  std::string model;
+  std::string created_at;
+  std::string software_version;
+  std::string parameters_json;  // the full fit result, as the caller serialised it
+  Vec3 B0_nT{};
+  std::optional<Vec3> b_nT;  // absent for models without the b term
+  std::optional<double> cond_A;
+};
+
+struct ValidationRecord {
+  int64_t id = 0;  // assigned by add_validation
+  int64_t fit_id = 0;
+  int64_t run_id = 0;  // must be the fit's run
+  std::string model;   // must be the fit's model
+  std::string created_at;
+  double limit_per_axis_nT = 0.0;
+  bool passed = false;
+  double max_axis_error_nT = 0.0;
+  double mean_modulus_nT = 0.0;
+  double max_modulus_nT = 0.0;
+  std::string vectors_json;
+};
+
+}  // namespace hb::db
