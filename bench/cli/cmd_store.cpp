@@ -19,7 +19,8 @@ namespace {
 std::string opt(const std::optional<std::string>& s) { return s ? *s : "-"; }
 
 int runs(const std::string& db_path, const std::optional<std::string>& serial) {
-  auto store = bench::open_existing_store(db_path, notice);
+  auto reader = bench::open_reader(db_path, notice);
+  auto& store = *reader;
   std::cout << fmt::format("{:>5}  {:<14} {:<18} {:<12} {:<25} {:<25}\n", "id", "serial", "recipe",
                            "status", "started", "ended");
   for (const auto& r : store.runs(serial))
@@ -29,7 +30,8 @@ int runs(const std::string& db_path, const std::optional<std::string>& serial) {
 }
 
 int show(const std::string& db_path, long long run_id) {
-  auto store = bench::open_existing_store(db_path, notice);
+  auto reader = bench::open_reader(db_path, notice);
+  auto& store = *reader;
   const auto r = store.run(run_id);
   if (!r) throw bench::NotFoundError(fmt::format("run {}: no such run in {}", run_id, db_path));
   std::cout << fmt::format("run {} ({})\n  recipe     {} (sha256 {})\n  status     {}{}\n", r->id,
@@ -62,7 +64,7 @@ int show(const std::string& db_path, long long run_id) {
   return kPassed;
 }
 
-int64_t resolve_run(db::Store& store, const std::optional<std::string>& serial,
+int64_t resolve_run(db::RunReader& store, const std::optional<std::string>& serial,
                     const std::optional<long long>& run) {
   if (run) {
     if (!store.run(*run)) throw bench::NotFoundError(fmt::format("run {}: no such run", *run));
@@ -84,7 +86,8 @@ struct ReportArgs {
 
 int report(const ReportArgs& a) {
   if (!a.serial && !a.run) throw UsageError("report: give --serial SN or --run RUN");
-  auto store = bench::open_existing_store(a.db, notice);
+  auto reader = bench::open_reader(a.db, notice);
+  auto& store = *reader;
   const auto r = bench::build_report(store, resolve_run(store, a.serial, a.run), a.model);
   const std::string text = a.format == "json"   ? bench::render_json(r).dump(2) + "\n"
                            : a.format == "html" ? bench::render_html(r)
@@ -117,7 +120,8 @@ int correct(const CorrectArgs& a) {
       throw bench::InputError(e.what());
     }
   } else {
-    auto store = bench::open_existing_store(a.db, notice);
+    auto reader = bench::open_reader(a.db, notice);
+    auto& store = *reader;
     source = "serial " + *a.serial;
     doc = bench::render_json(
         bench::build_report(store, resolve_run(store, a.serial, std::nullopt), a.model));

@@ -192,6 +192,11 @@ db::Store open_existing_store(const std::string& path,
   return open_store(path, notice);
 }
 
+std::unique_ptr<db::RunReader> open_reader(const std::string& name,
+                                           const std::function<void(const std::string&)>& notice) {
+  return std::make_unique<db::Store>(open_existing_store(name, notice));
+}
+
 RecipeFile load_recipe(const std::string& path) {
   try {
     RecipeFile r;

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <functional>
 #include <iosfwd>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -26,6 +27,11 @@ db::Store open_store(const std::string& path,
 // The same for a database that must already exist (NotFoundError otherwise).
 db::Store open_existing_store(const std::string& path,
                               const std::function<void(const std::string&)>& notice = {});
+
+// A store to read runs from, named as the command line names it: a bench's SQLite file
+// (which must exist). Listings, reports, exports and corrections read through this.
+std::unique_ptr<db::RunReader> open_reader(
+    const std::string& name, const std::function<void(const std::string&)>& notice = {});
 
 // A recipe loaded for running: its plan and its exact text, stored with its SHA-256.
 struct RecipeFile {
