@@ -18,14 +18,32 @@ namespace {
 
 std::string opt(const std::optional<std::string>& s) { return s ? *s : "-"; }
 
-int runs(const std::string& db_path, const std::optional<std::string>& serial) {
+std::string verdict_word(const db::RunSummary& r) {
+  if (r.status != "completed") return "-";
+  if (!r.passed) return r.model ? "NOT VALIDATED" : "NO FIT";
+  return *r.passed ? "PASS" : "FAIL";
+}
+
+int runs(const std::string& db_path, const std::optional<std::string>& serial, std::size_t limit) {
   auto reader = bench::open_reader(db_path, notice);
   auto& store = *reader;
-  std::cout << fmt::format("{:>5}  {:<14} {:<18} {:<12} {:<25} {:<25}\n", "id", "serial", "recipe",
-                           "status", "started", "ended");
-  for (const auto& r : store.runs(serial))
-    std::cout << fmt::format("{:>5}  {:<14} {:<18} {:<12} {:<25} {:<25}\n", r.id, r.dut_serial,
-                             r.recipe_name, r.status, r.started_at, opt(r.ended_at));
+  const auto total = store.count_runs(serial);
+  if (total == 0) {
+    std::cout << (serial ? "serial " + *serial + ": no run in " + db_path : "no run in " + db_path)
+              << "\n";
+    return kPassed;
+  }
+  std::cout << fmt::format("{:>5}  {:<14} {:<18} {:<11} {:<10} {:<11} {:<13} {:<22} {:<24}\n", "id",
+                           "serial", "recipe", "purpose", "model", "status", "verdict",
+                           "certificate", "started");
+  const auto rows = store.run_summaries(serial, limit);
+  for (const auto& r : rows)
+    std::cout << fmt::format("{:>5}  {:<14} {:<18} {:<11} {:<10} {:<11} {:<13} {:<22} {:<24}\n",
+                             r.id, r.dut_serial, r.recipe_name, r.purpose, r.model.value_or("-"),
+                             r.status, verdict_word(r), r.certificate.value_or("-"), r.started_at);
+  if (static_cast<std::size_t>(total) > rows.size())
+    std::cout << fmt::format("({} older runs not shown; --limit N shows more)\n",
+                             static_cast<std::size_t>(total) - rows.size());
   return kPassed;
 }
 
@@ -64,21 +82,31 @@ int show(const std::string& db_path, long long run_id) {
   return kPassed;
 }
 
+// The run a report or a correction is about: the one given, else the serial's latest
+// completed calibration (or its latest completed run of the given recipe).
 int64_t resolve_run(db::RunReader& store, const std::optional<std::string>& serial,
-                    const std::optional<long long>& run) {
+                    const std::optional<long long>& run,
+                    const std::optional<std::string>& recipe = std::nullopt) {
   if (run) {
     if (!store.run(*run)) throw bench::NotFoundError(fmt::format("run {}: no such run", *run));
     return *run;
   }
-  const auto id = store.latest_completed_run(*serial);
-  if (!id) throw bench::NotFoundError("serial " + *serial + ": no completed run");
-  return *id;
+  const auto id = recipe ? store.latest_completed_run(*serial, std::nullopt, *recipe)
+                         : store.latest_completed_run(*serial, std::string("calibration"));
+  if (id) return *id;
+  if (store.count_runs(*serial) == 0) throw bench::NotFoundError("serial " + *serial + ": no run");
+  if (recipe)
+    throw bench::NotFoundError("serial " + *serial + ": no completed run of recipe '" + *recipe +
+                               "'");
+  throw bench::NotFoundError(
+      "serial " + *serial + ": no completed calibration (checks are shown with --recipe or --run)");
 }
 
 struct ReportArgs {
   std::string db;
   std::optional<std::string> serial;
   std::optional<long long> run;
+  std::optional<std::string> recipe;
   std::string format = "md";
   std::optional<std::string> out;
   std::string model;
@@ -88,7 +116,8 @@ int report(const ReportArgs& a) {
   if (!a.serial && !a.run) throw UsageError("report: give --serial SN or --run RUN");
   auto reader = bench::open_reader(a.db, notice);
   auto& store = *reader;
-  const auto r = bench::build_report(store, resolve_run(store, a.serial, a.run), a.model);
+  if (a.recipe && !a.serial) throw UsageError("report: --recipe needs --serial");
+  const auto r = bench::build_report(store, resolve_run(store, a.serial, a.run, a.recipe), a.model);
   const std::string text = a.format == "json"   ? bench::render_json(r).dump(2) + "\n"
                            : a.format == "html" ? bench::render_html(r)
                                                 : bench::render_markdown(r);
@@ -154,12 +183,14 @@ void add_store_commands(CLI::App& app, Commands& commands) {
   struct ListArgs {
     std::string db;
     std::optional<std::string> serial;
+    std::size_t limit = 50;
   };
   auto list = std::make_shared<ListArgs>();
-  auto* c_runs = app.add_subcommand("runs", "List stored runs");
+  auto* c_runs = app.add_subcommand("runs", "List stored runs, newest first");
   add_db_option(*c_runs, list->db);
   c_runs->add_option("--serial", list->serial, "Only runs of this DUT serial");
-  commands.push_back({c_runs, [list] { return runs(list->db, list->serial); }});
+  c_runs->add_option("--limit", list->limit, "At most this many runs")->capture_default_str();
+  commands.push_back({c_runs, [list] { return runs(list->db, list->serial, list->limit); }});
 
   struct ShowArgs {
     std::string db;
@@ -173,10 +204,15 @@ void add_store_commands(CLI::App& app, Commands& commands) {
 
   auto rep = std::make_shared<ReportArgs>();
   auto* c_report = app.add_subcommand(
-      "report", "Report a calibration (latest completed run of a serial, or a run)");
+      "report", "Report a calibration (a serial's latest completed calibration, or a run)");
   auto* o_serial = c_report->add_option("--serial", rep->serial, "DUT serial");
   auto* o_run = c_report->add_option("--run", rep->run, "Run id");
   o_serial->excludes(o_run);
+  c_report
+      ->add_option("--recipe", rep->recipe,
+                   "With --serial: its latest completed run of this recipe (default: its "
+                   "latest completed calibration)")
+      ->excludes(o_run);
   c_report->add_option("--format", rep->format, "md | html | json")
       ->check(CLI::IsMember({"json", "md", "html"}))
       ->capture_default_str();

@@ -3,6 +3,11 @@
 #include <openssl/evp.h>
 #include <uuid/uuid.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -48,6 +53,39 @@ void write_file_text(const std::string& path, const std::string& text) {
   if (!out) throw InputError(path + ": cannot write the file");
   out << text;
   if (!out) throw InputError(path + ": write failed");
+}
+
+void write_new_file(const std::string& path, const std::string& text) {
+  const auto parent = std::filesystem::path(path).parent_path();
+  std::error_code ec;
+  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0) throw InputError(path + ": cannot create the file: " + std::strerror(errno));
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int err = errno;
+      ::close(fd);
+      throw InputError(path + ": write failed: " + std::strerror(err));
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  if (::close(fd) != 0) throw InputError(path + ": write failed: " + std::strerror(errno));
+}
+
+void check_writable_folder(const std::string& path, const std::string& what) {
+  std::error_code ec;
+  std::filesystem::create_directories(path, ec);
+  if (ec) throw InputError(what + " " + path + ": cannot create the folder: " + ec.message());
+  std::string probe = (std::filesystem::path(path) / ".bench-write-test-XXXXXX").string();
+  const int fd = mkstemp(probe.data());
+  if (fd < 0) throw InputError(what + " " + path + ": cannot write there: " + std::strerror(errno));
+  const bool written = ::write(fd, "x", 1) == 1;
+  ::close(fd);
+  ::unlink(probe.c_str());
+  if (!written) throw InputError(what + " " + path + ": cannot write there");
 }
 
 std::string safe_file_name(const std::string& s) {

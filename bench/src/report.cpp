@@ -1,4 +1,6 @@
 // The report as text: the terminal's Table-1 layout, and Markdown.
+#include <algorithm>
+
 #include <fmt/format.h>
 
 #include "hb/bench/files.hpp"
@@ -197,12 +199,20 @@ std::string render_markdown(const Report& r) {
   return out + md_provenance(r);
 }
 
+std::string report_file_base(const Report& r, const std::string& dir) {
+  // serial, UTC date and a short run UUID: unique in every database, and sorted by date in
+  // a serial's folder.
+  std::string date = r.run.started.substr(0, std::min<std::size_t>(10, r.run.started.size()));
+  date.erase(std::remove(date.begin(), date.end(), '-'), date.end());
+  const std::string serial = safe_file_name(r.serial);
+  return dir + "/" + serial + "/" + serial + "_" + date + "_" + r.run.uuid.substr(0, 8);
+}
+
 std::string write_report_files(const Report& r, const std::string& dir) {
-  const std::string base =
-      dir + "/" + safe_file_name(r.serial) + "/run-" + std::to_string(r.run.id);
-  write_file_text(base + ".json", render_json(r).dump(2) + "\n");
-  write_file_text(base + ".md", render_markdown(r));
-  write_file_text(base + ".html", render_html(r));
+  const std::string base = report_file_base(r, dir);
+  write_new_file(base + ".json", render_json(r).dump(2) + "\n");
+  write_new_file(base + ".md", render_markdown(r));
+  write_new_file(base + ".html", render_html(r));
   return base;
 }
 

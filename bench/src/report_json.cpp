@@ -1,4 +1,6 @@
 // The calibration document: the report as JSON, loadable by `bench correct --calibration`.
+#include <fmt/format.h>
+
 #include "hb/bench/report.hpp"
 #include "stored_json.hpp"
 
@@ -26,6 +28,68 @@ json identity_json(const InstrumentIdentity& i) {
 
 }  // namespace
 
+std::string conformity_statement(const Report& r) {
+  if (!r.validation) return "No validation was measured: no statement of conformity is made.";
+  const auto& v = *r.validation;
+  std::size_t conditional = 0;
+  for (const auto& x : v.vectors) conditional += x.decision == "conditional";
+  const std::string limit = fmt::format("{:g} nT per axis", v.figures.limit_per_axis_nT);
+  if (!v.figures.passed)
+    return "The corrected field does not conform to the limit of " + limit + ": FAIL.";
+  if (conditional > 0)
+    return fmt::format(
+        "The corrected field conforms to the limit of {}, {} of {} vectors within the "
+        "expanded uncertainty of the limit: PASS (conditional).",
+        limit, conditional, v.vectors.size());
+  return "The corrected field conforms to the limit of " + limit +
+         " at every validation vector: PASS.";
+}
+
+std::string decision_rule_text(const Report& r) {
+  if (r.validation && !r.validation->decision_rule.empty()) return r.validation->decision_rule;
+  return "Simple acceptance (ILAC-G8): a vector conforms when the error of every axis of the "
+         "corrected field is within the limit; the run conforms when every vector does.";
+}
+
+namespace {
+
+json certificate_json(const Report& r) {
+  const CertificateInfo& c = *r.certificate;
+  const Station& st = r.station;
+  json env = json::object();
+  return {{"number", c.number},
+          {"issued", c.issued_at},
+          {"calibration_date", c.calibration_date},
+          {"recalibration_date", c.recalibration_date},
+          {"laboratory",
+           {{"name", st.lab.name},
+            {"address", st.lab.address},
+            {"accreditation_id", st.lab.accreditation_id}}},
+          {"station", {{"id", st.id}, {"name", st.name}}},
+          {"customer", r.run.customer},
+          {"item",
+           {{"model", r.run.magnetometer.model},
+            {"serial", r.serial},
+            {"firmware", r.run.magnetometer.firmware}}},
+          {"operator", r.run.operator_name},
+          {"method",
+           {{"reference", kMethodReference},
+            {"recipe", r.run.recipe},
+            {"recipe_sha256", r.run.recipe_sha256},
+            {"software", r.run.software_version}}},
+          {"reference_standard",
+           {{"description", st.reference.description},
+            {"coil_controller", identity_json(r.run.coil)},
+            {"certificate", st.reference.certificate},
+            {"calibrated", st.reference.calibrated},
+            {"due", st.reference.due}}},
+          {"environment", env},
+          {"decision_rule", decision_rule_text(r)},
+          {"conformity", conformity_statement(r)}};
+}
+
+}  // namespace
+
 json render_json(const Report& r) {
   json doc = r.parameters.to_json();
   doc["format"] = kDocumentFormat;
@@ -48,7 +112,10 @@ json render_json(const Report& r) {
       {"seed", run.seed ? json(*run.seed) : json()},
       {"instruments",
        {{"coil", identity_json(run.coil)}, {"magnetometer", identity_json(run.magnetometer)}}},
-      {"config", run.config}};
+      {"config", run.config},
+      {"purpose", run.purpose},
+      {"customer", run.customer}};
+  if (r.certificate) doc["certificate"] = certificate_json(r);
   if (r.validation) {
     doc["validation"] = figures_json(r.validation->figures);
     doc["validation"]["vectors"] = detail::validation_rows_json(r.validation->vectors);
@@ -84,6 +151,9 @@ json render_json(const Report& r) {
                 {"b_nT", vec_json(h.b_nT)},
                 {"A", mat_json(h.A)}};
     if (h.passed) row["passed"] = *h.passed;
+    if (h.certificate) row["certificate"] = *h.certificate;
+    row["U"] = detail::figures_json(h.U);
+    if (h.drift_in_U) row["drift_in_U"] = detail::figures_json(*h.drift_in_U);
     history.push_back(row);
   }
   doc["history"] = history;

@@ -1,5 +1,9 @@
 // The report model, built from the store: the run, its latest fit of the model, the
 // validation, the other models, the step statistics and the serial's history.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <limits>
 #include <map>
 
 #include <fmt/format.h>
@@ -32,10 +36,64 @@ RunInfo run_info(const db::RunRecord& r) {
   info.coil = {r.coil_model, r.coil_serial, r.coil_firmware};
   info.magnetometer = {r.mag_model, r.mag_serial, r.mag_firmware};
   if (!r.config_json.empty()) info.config = nlohmann::json::parse(r.config_json);
+  info.purpose = r.purpose;
+  info.customer = r.customer;
   return info;
 }
 
+// The station of the run's stored configuration, which is what the run was made on.
+Station stored_station(const db::RunRecord& r) {
+  if (r.config_json.empty()) return {};
+  const std::string where = fmt::format("run {}'s stored configuration", r.id);
+  const common::Json config = common::parse_json(r.config_json, where);
+  const common::JsonReader j(config, where);
+  if (!j.is_object() || !j.has("station")) return {};
+  return station_from_json(j.at("station"));
+}
+
+std::string date_of(const std::string& iso) {
+  return iso.substr(0, std::min<std::size_t>(10, iso.size()));
+}
+
+std::string add_days(const std::string& date, int days) {
+  int y = 0, m = 0, d = 0;
+  if (std::sscanf(date.c_str(), "%d-%d-%d", &y, &m, &d) != 3) return "";
+  const std::chrono::sys_days t =
+      std::chrono::sys_days(std::chrono::year{y} / std::chrono::month{static_cast<unsigned>(m)} /
+                            std::chrono::day{static_cast<unsigned>(d)}) +
+      std::chrono::days{days};
+  const std::chrono::year_month_day ymd{t};
+  return fmt::format("{:04}-{:02}-{:02}", static_cast<int>(ymd.year()),
+                     static_cast<unsigned>(ymd.month()), static_cast<unsigned>(ymd.day()));
+}
+
+// U where the fit has it, else twice its 1σ: the coverage of a drift stays comparable.
+ParameterFigures expanded_or_2sigma(const FitSummary& f) {
+  if (f.expanded) return *f.expanded;
+  ParameterFigures u;
+  u.B0_nT = 2.0 * f.B0_sigma_nT;
+  u.b_nT = 2.0 * f.b_sigma_nT;
+  u.b_ij_nT = 2.0 * f.b_ij_sigma_nT;
+  u.A = 2.0 * f.A_sigma;
+  return u;
+}
+
+template <class T>
+T in_units(const T& delta, const T& u_prev, const T& u) {
+  const T combined = (u_prev.array().square() + u.array().square()).sqrt().matrix();
+  return delta.binaryExpr(combined, [](double d, double c) {
+    return c > 0.0 ? d / c : std::numeric_limits<double>::quiet_NaN();
+  });
+}
+
 }  // namespace
+
+std::string certificate_prefix(const Station& station, const db::RunRecord& run) {
+  const std::string& when = run.ended_at ? *run.ended_at : run.started_at;
+  return (station.id.empty() ? std::string("HB") : station.id) + "-" + when.substr(0, 4) + "-";
+}
+
+namespace {}  // namespace
 
 std::vector<StepPoint> completed_dwells(db::RunReader& store, int64_t run_id) {
   std::vector<StepPoint> out;
@@ -74,8 +132,9 @@ Report build_report(db::RunReader& store, int64_t run_id, const std::string& mod
   r.fit_software_version = fit->software_version;
   r.run = run_info(*run);
   if (const auto v = store.latest_validation(run_id, r.model))
-    r.validation = Validation{figures(*v), detail::validation_rows_from_json(
-                                               nlohmann::json::parse(v->vectors_json), where)};
+    r.validation = Validation{
+        figures(*v),
+        detail::validation_rows_from_json(nlohmann::json::parse(v->vectors_json), where), ""};
   // The run's other models, side by side (latest fit of each).
   std::map<std::string, bool> seen;
   for (const auto& f : fits) {
@@ -86,17 +145,33 @@ Report build_report(db::RunReader& store, int64_t run_id, const std::string& mod
     r.comparison.push_back(c);
   }
   r.steps = completed_dwells(store, run_id);
-  // The serial's history: this model's latest fit of every completed run, oldest first.
-  const auto runs = store.runs(run->dut_serial);
-  for (auto it = runs.rbegin(); it != runs.rend(); ++it) {
-    if (it->status != "completed") continue;
-    const auto f = store.latest_fit(it->id, r.model);
-    if (!f) continue;
-    const auto p = FitSummary::from_json(nlohmann::json::parse(f->parameters_json),
-                                         fmt::format("run {}'s fit {}", it->id, f->id));
-    HistoryPoint h{it->id, it->started_at, p.B0_nT, p.b_nT, p.A, std::nullopt};
-    if (const auto v = store.latest_validation(it->id, r.model)) h.passed = v->passed;
+  // The serial's history: this model's latest fit of its newest completed calibrations,
+  // oldest first, each with its drift from the one before in units of U.
+  const auto records = store.history(run->dut_serial, r.model, kHistoryLength);
+  for (auto it = records.rbegin(); it != records.rend(); ++it) {
+    const auto p = FitSummary::from_json(nlohmann::json::parse(it->parameters_json),
+                                         fmt::format("run {}'s fit", it->run_id));
+    HistoryPoint h{it->run_id,      it->started_at,        p.B0_nT,     p.b_nT, p.A, it->passed,
+                   it->certificate, expanded_or_2sigma(p), std::nullopt};
+    if (!r.history.empty()) {
+      const HistoryPoint& prev = r.history.back();
+      ParameterFigures d;
+      d.B0_nT = in_units<Vec3>(h.B0_nT - prev.B0_nT, prev.U.B0_nT, h.U.B0_nT);
+      d.b_nT = in_units<Vec3>(h.b_nT - prev.b_nT, prev.U.b_nT, h.U.b_nT);
+      d.A = in_units<Mat3>(h.A - prev.A, prev.U.A, h.U.A);
+      h.drift_in_U = d;
+    }
     r.history.push_back(h);
+  }
+  r.station = stored_station(*run);
+  if (const auto c = store.certificate(run_id)) {
+    CertificateInfo info;
+    info.number = c->number;
+    info.issued_at = c->issued_at;
+    info.calibration_date = date_of(run->ended_at.value_or(run->started_at));
+    info.recalibration_date =
+        add_days(info.calibration_date, r.station.recalibration_interval_days);
+    r.certificate = info;
   }
   return r;
 }

@@ -85,12 +85,13 @@ RunEnd execute(Execution& e, const RunHooks& hooks) {
   say(hooks.out, fmt::format("run {} completed: {} valid samples stored in {}\n", e.run_id,
                              e.store.count_samples(e.run_id, true), e.db_path));
   const AnalysisEnd analysis =
-      analyse_and_report(e.store, e.run_id, analysis_models(e.plan), e.report_dir, hooks);
+      analyse_and_report(e.store, e.run_id, analysis_models(e.plan), "", hooks);
   e.store.finish_run(e.run_id, "completed", "", ended);
   e.lease.release_and_remove();
   end.status = "completed";
   end.verdict = analysis.verdict;
-  end.report_base = analysis.report_base;
+  // After the row is final, so the reports say what the store says: status, end, verdict.
+  if (analysis.fitted) end.report_base = publish(e.store, e.run_id, e.report_dir, hooks);
   return end;
 }
 
@@ -228,20 +229,42 @@ AnalysisEnd analyse_and_report(db::Store& store, int64_t run_id,
     store.add_event(run_id, "fit_failed", e.what(), now_iso());
     return end;
   }
+  end.fitted = true;
   const auto& primary = outcomes.front();
-  const Report report = build_report(store, run_id, primary.model);
-  if (hooks.out) *hooks.out << render_text(report);
-  if (!report_dir.empty()) {
-    end.report_base = write_report_files(report, report_dir);
-    say(hooks.out,
-        "\nReport for " + report.serial + ": " + *end.report_base + ".md (also .html, .json)");
-  }
+  if (hooks.out) *hooks.out << render_text(build_report(store, run_id, primary.model));
+  if (!report_dir.empty()) end.report_base = publish(store, run_id, report_dir, hooks);
   end.verdict = !primary.validated || primary.passed ? Verdict::passed : Verdict::validation_failed;
   return end;
 }
 
+std::optional<std::string> publish(db::Store& store, int64_t run_id, const std::string& report_dir,
+                                   const RunHooks& hooks) {
+  try {
+    const auto run = store.run(run_id);
+    if (run && run->status == "completed" && run->purpose == "calibration" &&
+        !store.certificate(run_id))
+      store.issue_certificate(run_id, certificate_prefix(stored_config(*run).station, *run),
+                              now_iso());
+    if (report_dir.empty()) return std::nullopt;
+    const Report report = build_report(store, run_id, "");
+    const std::string base = write_report_files(report, report_dir);
+    say(hooks.out, "\nReport for " + report.serial +
+                       (report.certificate ? ", certificate " + report.certificate->number : "") +
+                       ": " + base + ".pdf (also .html, .md, .json)");
+    return base;
+  } catch (const std::exception& e) {
+    // The run stays what it is; the report can be made again from the store.
+    const std::string why = std::string("the report could not be written: ") + e.what();
+    store.add_event(run_id, "report_failed", why, now_iso());
+    say(hooks.err,
+        fmt::format("bench: run {}: {}; `bench report --run {}` writes it", run_id, why, run_id));
+    return std::nullopt;
+  }
+}
+
 void check_new_run(const RecipeFile& recipe, const NewRun& run) {
   check_instrument_settings(run.config, run.instruments);
+  if (!run.report_dir.empty()) check_writable_folder(run.report_dir, "--report-dir");
   if (power_cycles(recipe.plan) && run.config.power == "none")
     throw InputError(recipe.path +
                      ": the recipe power-cycles the sensor, but the DUT power switch is 'none'");
@@ -271,6 +294,8 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
   r.mag_firmware = mag_id.firmware;
   r.dut_serial = run.serial ? *run.serial : mag_id.serial;
   r.operator_name = run.operator_name;
+  r.customer = run.customer;
+  r.purpose = plan.purpose;
   r.software_version = software_identity();
   r.seed = bench.seed;
   r.started_at = bench.clock->wall_time_iso(bench.clock->now_s());

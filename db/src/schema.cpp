@@ -133,7 +133,25 @@ CREATE TABLE events (
 CREATE INDEX events_run ON events (run_id);
 )sql";
 
-constexpr std::array<Migration, 1> kMigrations{{{1, kV1}}};
+// Version 2: what a run is for (a calibration that earns a certificate, or a check), who it
+// was for, and the certificates issued. A certificate's sequence is AUTOINCREMENT so a number
+// is never given twice, even after a row is deleted. The index serves a serial's history and
+// its latest calibration however many runs the file holds.
+constexpr const char* kV2 = R"sql(
+ALTER TABLE runs ADD COLUMN purpose TEXT NOT NULL DEFAULT 'calibration'
+  CHECK (purpose IN ('calibration', 'check'));
+ALTER TABLE runs ADD COLUMN customer TEXT NOT NULL DEFAULT '';
+CREATE INDEX runs_serial_purpose ON runs (dut_serial, purpose, status, started_at);
+
+CREATE TABLE certificates (
+  sequence INTEGER PRIMARY KEY AUTOINCREMENT,
+  run_id INTEGER NOT NULL UNIQUE REFERENCES runs (id) ON DELETE CASCADE,
+  number TEXT NOT NULL UNIQUE,
+  issued_at TEXT NOT NULL
+);
+)sql";
+
+constexpr std::array<Migration, 2> kMigrations{{{1, kV1}, {2, kV2}}};
 
 int latest(std::span<const Migration> list) { return list.empty() ? 0 : list.back().version; }
 

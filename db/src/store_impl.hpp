@@ -42,7 +42,8 @@ std::optional<Vec3> opt_vec3_or_nan(Row& r);
 #define HB_RUN_COLUMNS                                                                        \
   "id, uuid, recipe_name, recipe_text, recipe_sha256, config_json, coil_model, coil_serial, " \
   "coil_firmware, mag_model, mag_serial, mag_firmware, dut_serial, operator, "                \
-  "software_version, seed, started_at, ended_at, status, reason, owner_pid, lease_until"
+  "software_version, seed, started_at, ended_at, status, reason, owner_pid, lease_until, "     \
+  "purpose, customer"
 #define HB_STEP_COLUMNS                                                                \
   "id, run_id, idx, kind, role, label, source, field_x_nT, field_y_nT, field_z_nT, "   \
   "settle_s, samples_planned, tolerance_nT, session, limit_per_axis_nT, "              \
@@ -156,8 +157,8 @@ struct Store::Impl {
                "INSERT INTO runs (uuid, recipe_name, recipe_text, recipe_sha256, config_json, "
                "coil_model, coil_serial, coil_firmware, mag_model, mag_serial, mag_firmware, "
                "dut_serial, operator, software_version, seed, started_at, status, owner_pid, "
-               "lease_until) "
-               "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 'running', ?, ?)"),
+               "lease_until, purpose, customer) "
+               "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 'running', ?, ?, ?, ?)"),
           op);
     q->bind(run.uuid).bind(run.recipe_name).bind(run.recipe_text).bind(run.recipe_sha256);
     q->bind(run.config_json).bind(run.coil_model).bind(run.coil_serial).bind(run.coil_firmware);
@@ -168,7 +169,8 @@ struct Store::Impl {
     } else {
       q->bind(std::nullopt);
     }
-    q->bind(run.started_at).bind(run.owner_pid).bind(run.lease_until).run();
+    q->bind(run.started_at).bind(run.owner_pid).bind(run.lease_until);
+    q->bind(run.purpose).bind(run.customer).run();
     return sqlite3_last_insert_rowid(db);
   }
 

@@ -33,15 +33,113 @@ std::vector<RunRecord> Store::runs(const std::optional<std::string>& dut_serial)
   return out;
 }
 
-std::optional<int64_t> Store::latest_completed_run(const std::string& dut_serial) {
+std::optional<int64_t> Store::latest_completed_run(const std::string& dut_serial,
+                                                   const std::optional<std::string>& purpose,
+                                                   const std::optional<std::string>& recipe) {
   constexpr const char* op = "latest_completed_run";
   Use q(impl_->stmt(op,
-                    "SELECT id FROM runs WHERE dut_serial = ? AND status = 'completed' "
+                    "SELECT id FROM runs WHERE dut_serial = ?1 AND status = 'completed' "
+                    "AND (?2 IS NULL OR purpose = ?2) AND (?3 IS NULL OR recipe_name = ?3) "
                     "ORDER BY started_at DESC, id DESC LIMIT 1"),
         op);
-  q->bind(dut_serial);
+  q->bind(dut_serial).bind(purpose).bind(recipe);
   if (!q->step()) return std::nullopt;
   return Row(*q).integer();
+}
+
+// The first model fitted is the recipe's own: the listing's verdict is its latest validation.
+std::vector<RunSummary> Store::run_summaries(const std::optional<std::string>& dut_serial,
+                                             std::size_t limit) {
+  constexpr const char* op = "run_summaries";
+  Use q(impl_->stmt(
+            op,
+            "SELECT r.id, r.uuid, r.dut_serial, r.recipe_name, r.purpose, r.status, r.started_at, "
+            "r.ended_at, f.model, "
+            "(SELECT v.passed FROM validations v WHERE v.run_id = r.id AND v.model = f.model "
+            " ORDER BY v.id DESC LIMIT 1), "
+            "c.number "
+            "FROM runs r "
+            "LEFT JOIN fits f ON f.id = (SELECT min(id) FROM fits WHERE run_id = r.id) "
+            "LEFT JOIN certificates c ON c.run_id = r.id "
+            "WHERE ?1 IS NULL OR r.dut_serial = ?1 "
+            "ORDER BY r.started_at DESC, r.id DESC LIMIT ?2"),
+        op);
+  q->bind(dut_serial).bind(static_cast<int64_t>(limit));
+  std::vector<RunSummary> out;
+  while (q->step()) {
+    Row r(*q);
+    RunSummary s;
+    s.id = r.integer();
+    s.uuid = r.text();
+    s.dut_serial = r.text();
+    s.recipe_name = r.text();
+    s.purpose = r.text();
+    s.status = r.text();
+    s.started_at = r.text();
+    s.ended_at = r.opt_text();
+    s.model = r.opt_text();
+    if (const auto passed = r.opt_integer()) s.passed = *passed != 0;
+    s.certificate = r.opt_text();
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+int64_t Store::count_runs(const std::optional<std::string>& dut_serial) {
+  constexpr const char* op = "count_runs";
+  Use q(impl_->stmt(op, "SELECT count(*) FROM runs WHERE ?1 IS NULL OR dut_serial = ?1"), op);
+  q->bind(dut_serial);
+  q->step();
+  return Row(*q).integer();
+}
+
+std::vector<HistoryRecord> Store::history(const std::string& dut_serial, const std::string& model,
+                                          std::size_t limit) {
+  constexpr const char* op = "history";
+  Use q(impl_->stmt(op,
+                    "SELECT r.id, r.started_at, r.ended_at, f.parameters_json, "
+                    "(SELECT v.passed FROM validations v WHERE v.fit_id = f.id "
+                    " ORDER BY v.id DESC LIMIT 1), "
+                    "c.number "
+                    "FROM runs r "
+                    "JOIN fits f ON f.id = (SELECT max(id) FROM fits WHERE run_id = r.id "
+                    "                       AND model = ?2) "
+                    "LEFT JOIN certificates c ON c.run_id = r.id "
+                    "WHERE r.dut_serial = ?1 AND r.purpose = 'calibration' "
+                    "AND r.status = 'completed' "
+                    "ORDER BY r.started_at DESC, r.id DESC LIMIT ?3"),
+        op);
+  q->bind(dut_serial).bind(model).bind(static_cast<int64_t>(limit));
+  std::vector<HistoryRecord> out;
+  while (q->step()) {
+    Row r(*q);
+    HistoryRecord h;
+    h.run_id = r.integer();
+    h.started_at = r.text();
+    h.ended_at = r.opt_text();
+    h.parameters_json = r.text();
+    if (const auto passed = r.opt_integer()) h.passed = *passed != 0;
+    h.certificate = r.opt_text();
+    out.push_back(std::move(h));
+  }
+  return out;
+}
+
+std::optional<CertificateRecord> Store::certificate(int64_t run_id) {
+  constexpr const char* op = "certificate";
+  Use q(impl_->stmt(op,
+                    "SELECT sequence, run_id, number, issued_at FROM certificates "
+                    "WHERE run_id = ?"),
+        op);
+  q->bind(run_id);
+  if (!q->step()) return std::nullopt;
+  Row r(*q);
+  CertificateRecord c;
+  c.sequence = r.integer();
+  c.run_id = r.integer();
+  c.number = r.text();
+  c.issued_at = r.text();
+  return c;
 }
 
 std::vector<StepRecord> Store::steps(int64_t run_id) {

@@ -1,5 +1,7 @@
 // What a run writes: its row, its steps and samples, its events, fits and validations. Each
 // call is one transaction.
+#include <cstdio>
+
 #include "store_impl.hpp"
 
 namespace hb::db {
@@ -110,6 +112,32 @@ int64_t Store::add_validation(const ValidationRecord& v) {
   q->bind(v.passed).bind(v.max_axis_error_nT).bind(v.mean_modulus_nT).bind(v.max_modulus_nT);
   q->bind(v.vectors_json).run();
   return sqlite3_last_insert_rowid(impl_->db);
+}
+
+CertificateRecord Store::issue_certificate(int64_t run_id, const std::string& prefix,
+                                           const std::string& issued_at) {
+  constexpr const char* op = "issue_certificate";
+  Transaction tx(impl_->db, op);
+  if (auto existing = certificate(run_id)) return *existing;
+  if (!impl_->run_status(op, run_id))
+    throw DbError(op, "there is no run " + std::to_string(run_id));
+  // The sequence first, the number from it: AUTOINCREMENT never hands out a value twice.
+  {
+    Use q(impl_->stmt(op,
+                      "INSERT INTO certificates (run_id, number, issued_at) "
+                      "VALUES (?, 'pending-' || ?, ?)"),
+          op);
+    q->bind(run_id).bind(run_id).bind(issued_at).run();
+  }
+  const int64_t sequence = sqlite3_last_insert_rowid(impl_->db);
+  char digits[32];
+  std::snprintf(digits, sizeof digits, "%06lld", static_cast<long long>(sequence));
+  {
+    Use q(impl_->stmt(op, "UPDATE certificates SET number = ? WHERE sequence = ?"), op);
+    q->bind(prefix + digits).bind(sequence).run();
+  }
+  tx.commit();
+  return CertificateRecord{sequence, run_id, prefix + digits, issued_at};
 }
 
 }  // namespace hb::db

@@ -3,6 +3,8 @@
 // through the library itself (no `bench` process).
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <sstream>
 #include <string>
 
 #include "db_fixture.hpp"
@@ -17,7 +19,20 @@ class BenchLibraryTest : public ::testing::Test {
     return std::string(HB_SOURCE_DIR) + "/recipes/" + name;
   }
 
-  // Runs a shipped recipe on the in-process simulated bench, silently, without reports.
+  // quick.json as a calibration rather than a check: a copy in the test folder.
+  std::string quick_calibration() const {
+    std::ifstream in(recipe("quick.json"));
+    std::stringstream text;
+    text << in.rdbuf();
+    std::string s = text.str();
+    s.replace(s.find("\"purpose\": \"check\""), 18, "\"purpose\": \"calibration\"");
+    const std::string path = dir_.file("quick-calibration.json");
+    std::ofstream(path) << s;
+    return path;
+  }
+
+  // Runs a shipped recipe (or a recipe file given by its path) on the in-process simulated
+  // bench, silently, without reports.
   RunEnd run(db::Store& store, const std::string& recipe_name, std::uint64_t seed = 1,
              const std::string& serial = "") {
     NewRun run;
@@ -26,7 +41,9 @@ class BenchLibraryTest : public ::testing::Test {
     run.db_path = db_path();
     RunHooks hooks;
     hooks.assume_yes = true;
-    return run_recipe(store, load_recipe(recipe(recipe_name)), run, hooks);
+    const std::string path =
+        recipe_name.find('/') == std::string::npos ? recipe(recipe_name) : recipe_name;
+    return run_recipe(store, load_recipe(path), run, hooks);
   }
 
   db::test::TempDir dir_;

@@ -16,7 +16,7 @@ class ReportTest : public BenchLibraryTest {
 };
 
 TEST_F(ReportTest, TheModelCarriesTheRunTheFitAndTheValidation) {
-  const auto end = run(*store_, "quick.json");
+  const auto end = run(*store_, quick_calibration());
   const Report r = build_report(*store_, end.run_id, "");
   EXPECT_EQ(r.serial, "SIM-0001");
   EXPECT_EQ(r.model, "paper") << "the primary model by default";
@@ -79,14 +79,49 @@ TEST_F(ReportTest, ReportFilesGoUnderTheSerialsFolder) {
   EXPECT_NE(base.find("SIM-0001"), std::string::npos);
 }
 
-TEST_F(ReportTest, TheHistoryIsTheSerialsCompletedRunsOldestFirst) {
-  run(*store_, "quick.json", 1);
-  run(*store_, "quick.json", 2);
-  const auto last = run(*store_, "quick.json", 3);
+TEST_F(ReportTest, TheHistoryIsTheSerialsCompletedCalibrationsOldestFirst) {
+  const std::string calibration = quick_calibration();
+  run(*store_, calibration, 1);
+  run(*store_, "quick.json", 2);  // a check: measured, never part of the history
+  run(*store_, calibration, 3);
+  const auto last = run(*store_, calibration, 4);
   const Report r = build_report(*store_, last.run_id, "");
   ASSERT_EQ(r.history.size(), 3u);
-  EXPECT_LT(r.history[0].run, r.history[2].run);
+  EXPECT_EQ(r.history[0].run, 1);
+  EXPECT_EQ(r.history[1].run, 3);
   EXPECT_EQ(r.history.back().run, last.run_id);
+  EXPECT_FALSE(r.history[0].drift_in_U);
+  ASSERT_TRUE(r.history[1].drift_in_U);
+  // Two calibrations of one simulated sensor differ by their noise: a drift of the order of
+  // one combined uncertainty, not many.
+  EXPECT_LT(r.history[1].drift_in_U->A.cwiseAbs().maxCoeff(), 5.0);
+}
+
+TEST_F(ReportTest, TheHistoryHasAFixedLength) {
+  const std::string calibration = quick_calibration();
+  for (std::uint64_t seed = 1; seed <= kHistoryLength + 3; ++seed) run(*store_, calibration, seed);
+  const auto r = build_report(*store_, kHistoryLength + 3, "");
+  ASSERT_EQ(r.history.size(), kHistoryLength);
+  EXPECT_EQ(r.history.front().run, 4);
+  EXPECT_EQ(r.history.back().run, static_cast<int64_t>(kHistoryLength) + 3);
+}
+
+TEST_F(ReportTest, ACompletedCalibrationHasACertificateACheckHasNone) {
+  const auto check = run(*store_, "quick.json");
+  RunHooks hooks;
+  EXPECT_FALSE(publish(*store_, check.run_id, "", hooks));
+  EXPECT_FALSE(build_report(*store_, check.run_id, "").certificate);
+  const auto cal = run(*store_, quick_calibration());
+  publish(*store_, cal.run_id, "", hooks);
+  const auto r = build_report(*store_, cal.run_id, "");
+  ASSERT_TRUE(r.certificate);
+  EXPECT_EQ(r.certificate->number.rfind("HB-20", 0), 0u) << r.certificate->number;
+  // Issued once: publishing again keeps the number.
+  publish(*store_, cal.run_id, "", hooks);
+  EXPECT_EQ(build_report(*store_, cal.run_id, "").certificate->number, r.certificate->number);
+  const auto json = render_json(r);
+  EXPECT_EQ(json.at("certificate").at("number"), r.certificate->number);
+  EXPECT_EQ(json.at("certificate").at("item").at("serial"), "SIM-0001");
 }
 
 }  // namespace

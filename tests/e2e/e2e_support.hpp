@@ -10,6 +10,8 @@
 #include <sstream>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 namespace hb::e2e {
 
 struct Result {
@@ -67,6 +69,21 @@ class BenchTest : public ::testing::Test {
   }
 
   static std::string repo(const std::string& rel) { return std::string(HB_SOURCE_DIR) + "/" + rel; }
+
+  // The report file of run `run_id` written under `folder` (relative to the test folder), in
+  // the format `ext`: found by the run id its JSON document names.
+  std::filesystem::path report_of(const std::string& folder, long long run_id,
+                                  const std::string& ext = ".json") const {
+    const auto root = dir_ / folder;
+    if (!std::filesystem::exists(root)) return root / "(no report folder)";
+    for (const auto& e : std::filesystem::recursive_directory_iterator(root)) {
+      if (e.path().extension() != ".json") continue;
+      const auto doc = nlohmann::json::parse(slurp(e.path()), nullptr, false);
+      if (doc.is_object() && doc.contains("run") && doc["run"].value("id", -1LL) == run_id)
+        return e.path().parent_path() / (e.path().stem().string() + ext);
+    }
+    return root / "(no report of that run)";
+  }
   std::filesystem::path dir_;
 };
 

@@ -107,15 +107,21 @@ TEST_F(Correct, StdinToStdoutAndBadInputNamesTheLine) {
 }
 
 TEST_F(Correct, StoredCalibrationOfASerialIsTheLatestCompletedRunsDocument) {
-  const std::string recipe = quote(repo("recipes/quick.json"));
+  // A calibration, not a check: only a calibration stands as the serial's.
+  std::string text = slurp(repo("recipes/quick.json"));
+  text.replace(text.find("\"purpose\": \"check\""), 18, "\"purpose\": \"calibration\"");
+  spit(dir_ / "quick-calibration.json", text);
+  const std::string recipe = "quick-calibration.json";
   ASSERT_EQ(bench("run " + recipe + " --db bench.db --quiet --seed 1").exit_code, 0);
   ASSERT_EQ(bench("run " + recipe + " --db bench.db --quiet --seed 2").exit_code, 0);
   const auto by_serial = bench("correct --serial SIM-0001 --db bench.db --in measured.csv");
   ASSERT_EQ(by_serial.exit_code, 0) << by_serial.err;
-  const auto by_file = bench("correct --calibration reports/SIM-0001/run-2.json --in measured.csv");
+  const auto by_file = bench("correct --calibration " + quote(report_of("reports", 2).string()) +
+                             " --in measured.csv");
   ASSERT_EQ(by_file.exit_code, 0) << by_file.err;
   EXPECT_EQ(by_serial.out, by_file.out);
-  const auto older = bench("correct --calibration reports/SIM-0001/run-1.json --in measured.csv");
+  const auto older = bench("correct --calibration " + quote(report_of("reports", 1).string()) +
+                           " --in measured.csv");
   EXPECT_NE(by_serial.out, older.out);
 }
 

@@ -104,7 +104,7 @@ TEST_F(PaperRun, DefaultSimulatedBenchRecoversThePapersSensorAndPasses) {
   EXPECT_EQ(query_int(db, "SELECT count(*) FROM steps WHERE status <> 'completed'"), 0);
   EXPECT_EQ(query_int(db, "SELECT count(*) FROM fits WHERE run_id = 1"), 3);  // paper, no-b, affine
 
-  const auto doc = json::parse(slurp(dir_ / "reports/SIM-0001/run-1.json"));
+  const auto doc = json::parse(slurp(report_of("reports", 1, ".json")));
   EXPECT_EQ(doc.at("format"), "helmholtz-bench/calibration@1");
   EXPECT_EQ(doc.at("serial"), "SIM-0001");
   EXPECT_EQ(doc.at("model"), "paper");
@@ -121,7 +121,7 @@ TEST_F(PaperRun, DefaultSimulatedBenchRecoversThePapersSensorAndPasses) {
   const auto rep = bench("report --serial SIM-0001 --format json --db bench.db");
   ASSERT_EQ(rep.exit_code, 0) << rep.err;
   EXPECT_EQ(json::parse(rep.out).at("parameters"), doc.at("parameters"));
-  EXPECT_TRUE(std::filesystem::exists(dir_ / "reports/SIM-0001/run-1.md"));
+  EXPECT_TRUE(std::filesystem::exists(report_of("reports", 1, ".md")));
 }
 
 TEST_F(PaperRun, SensorFromConfigIsRecoveredAndReportedUnderItsSerial) {
@@ -143,7 +143,7 @@ TEST_F(PaperRun, SensorFromConfigIsRecoveredAndReportedUnderItsSerial) {
   const auto r = bench("run " + quote(repo("recipes/hmr2300-paper.json")) +
                        " --config bench.json --db bench.db --quiet");
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
-  const auto doc = json::parse(slurp(dir_ / "reports/DUT-4711/run-1.json"));
+  const auto doc = json::parse(slurp(report_of("reports", 1, ".json")));
   EXPECT_EQ(doc.at("serial"), "DUT-4711");
   expect_recovered(doc.at("parameters"), t, paper_sigmas(t.A, 3.0, 2.0));
 
@@ -158,9 +158,9 @@ TEST_F(PaperRun, SameSeedGivesTheSameCalibrationAndAnotherSeedAnother) {
   ASSERT_EQ(bench("run " + recipe + " --db a.db --seed 11 --quiet --report-dir ra").exit_code, 0);
   ASSERT_EQ(bench("run " + recipe + " --db b.db --seed 11 --quiet --report-dir rb").exit_code, 0);
   ASSERT_EQ(bench("run " + recipe + " --db c.db --seed 12 --quiet --report-dir rc").exit_code, 0);
-  const auto a = json::parse(slurp(dir_ / "ra/SIM-0001/run-1.json")).at("parameters");
-  const auto b = json::parse(slurp(dir_ / "rb/SIM-0001/run-1.json")).at("parameters");
-  const auto c = json::parse(slurp(dir_ / "rc/SIM-0001/run-1.json")).at("parameters");
+  const auto a = json::parse(slurp(report_of("ra", 1, ".json"))).at("parameters");
+  const auto b = json::parse(slurp(report_of("rb", 1, ".json"))).at("parameters");
+  const auto c = json::parse(slurp(report_of("rc", 1, ".json"))).at("parameters");
   EXPECT_EQ(a, b);
   EXPECT_NE(a, c);
 }
@@ -192,7 +192,7 @@ TEST_F(PaperRun, EachVectorIsJudgedAgainstItsOwnLimitAndAFailureExitsOne) {
   EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
   EXPECT_NE(r.out.find("FAIL"), std::string::npos);
   EXPECT_EQ(query_text(dir_ / "bench.db", "SELECT status FROM runs WHERE id = 1"), "completed");
-  const auto v = json::parse(slurp(dir_ / "reports/SIM-0001/run-1.json")).at("validation");
+  const auto v = json::parse(slurp(report_of("reports", 1, ".json"))).at("validation");
   ASSERT_EQ(v.at("vectors").size(), 3u);
   EXPECT_TRUE(v["vectors"][0].at("passed").get<bool>());
   EXPECT_TRUE(v["vectors"][1].at("passed").get<bool>());

@@ -72,7 +72,7 @@ TEST_F(RealProtocols, QuickRecipeOverModbusTcpAndAsciiPtyRecoversTheSensor) {
             " --mag " + quote(sim.mag_uri()) + " --power coil-relay --db bench.db --quiet");
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   // The serial is the sensor's own answer to *00#, not a flag.
-  const auto doc = json::parse(slurp(dir_ / "reports/PTY-0042/run-1.json"));
+  const auto doc = json::parse(slurp(report_of("reports", 1, ".json")));
   EXPECT_EQ(doc.at("serial"), "PTY-0042");
   EXPECT_EQ(doc.at("run").at("instruments").at("coil").at("model"), "VMS-12");
   expect_recovered(doc);
@@ -94,7 +94,7 @@ TEST_F(RealProtocols, BinaryFormatFromAConfigFileGivesTheSameCalibration) {
            .dump());
   const auto r = bench("run quick-binary.json --config bench.json --db bench.db --quiet");
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
-  const auto doc = json::parse(slurp(dir_ / "reports/PTY-0042/run-1.json"));
+  const auto doc = json::parse(slurp(report_of("reports", 1, ".json")));
   expect_recovered(doc);
 }
 

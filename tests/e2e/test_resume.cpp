@@ -91,7 +91,7 @@ TEST_F(KillResume, ARunKilledAtRandomMomentsIsFoundInterruptedAndResumesToTheSam
   const std::string recipe = repo("recipes/hmr2300-paper.json");
   const auto reference = bench("run " + quote(recipe) + " --db ref.db --quiet --report-dir ref");
   ASSERT_EQ(reference.exit_code, 0) << reference.err;
-  const json ref = json::parse(slurp(dir_ / "ref/SIM-0001/run-1.json")).at("parameters");
+  const json ref = json::parse(slurp(report_of("ref", 1, ".json"))).at("parameters");
   const auto sigmas = paper_sigmas();
 
   std::mt19937 rng(kKillSeed);
@@ -180,7 +180,7 @@ TEST_F(KillResume, ARunKilledAtRandomMomentsIsFoundInterruptedAndResumesToTheSam
     }
     EXPECT_EQ(db::Store::open(db.string()).integrity_check(), "ok");
     EXPECT_TRUE(ok) << resumed.err;
-    const fs::path doc = dir_ / name / "SIM-0001/run-1.json";
+    const fs::path doc = report_of(name, 1);
     if (ok && fs::exists(doc)) {
       const double dev =
           max_deviation_sigmas(json::parse(slurp(doc)).at("parameters"), ref, sigmas);

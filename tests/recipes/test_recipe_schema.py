@@ -152,6 +152,7 @@ ACCEPTED = {
         set_in(["format_version"], 1.0), set_in(["defaults", "samples"], 20.0))),
     "analysis without compare": apply(set_in(["analysis"], {"model": "paper"})),
     "a $schema key naming the schema for editors": apply(set_in(["$schema"], "./recipe.schema.json")),
+    "purpose check": apply(set_in(["purpose"], "check")),
     "empty analysis object": apply(set_in(["analysis"], {})),
 }
 
@@ -163,6 +164,7 @@ BROKEN = {
     # unknown keys
     "unknown key at the top level": set_in(["stpes"], []),
     "unknown key in sensor": set_in(["sensor", "baud"], 9600),
+    "a purpose that is neither calibration nor check": set_in(["purpose"], "demo"),
     "unknown key in defaults": set_in(["defaults", "settle"], 1),
     "unknown key in limits": set_in(["limits", "max_current_A"], 1),
     "unknown key in analysis": set_in(["analysis", "models"], ["paper"]),

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "hb/bench/station.hpp"
 #include "hb/calib/types.hpp"
 #include "hb/db/store.hpp"
 
@@ -97,7 +98,16 @@ struct ValidationFigures {
 struct Validation {
   ValidationFigures figures;
   std::vector<ValidationRow> vectors;
+  // How pass and fail are decided (the guard band, if any), in words; empty: simple
+  // acceptance, every |error| within the limit.
+  std::string decision_rule;
 };
+
+// The method every calibration follows, as a certificate cites it.
+inline constexpr const char* kMethodReference =
+    "Hao Dong, Sheng Tao, Chen Xiaoqian: The error correction of three-axis magnetometer "
+    "measurement. Spacecraft Environment Engineering 28(5), 2011, pp. 463-466, "
+    "doi:10.3969/j.issn.1673-1379.2011.05.012";
 
 // The run's other models beside the reported one.
 struct ModelComparison {
@@ -125,6 +135,21 @@ struct HistoryPoint {
   Vec3 b_nT = Vec3::Zero();
   Mat3 A = Mat3::Identity();
   std::optional<bool> passed;
+  std::optional<std::string> certificate;
+  // The expanded uncertainty of this calibration's parameters, where it has one, or twice
+  // its 1σ.
+  ParameterFigures U;
+  // The change from the previous calibration in units of the uncertainty of that change,
+  // √(U_prev² + U²); absent for the first.
+  std::optional<ParameterFigures> drift_in_U;
+};
+
+// The certificate of a completed calibration (its number is stored and never reused).
+struct CertificateInfo {
+  std::string number;
+  std::string issued_at;           // ISO 8601 time of the first issue
+  std::string calibration_date;    // YYYY-MM-DD: the day the run ended
+  std::string recalibration_date;  // YYYY-MM-DD: the station's interval later
 };
 
 struct InstrumentIdentity {
@@ -144,6 +169,8 @@ struct RunInfo {
   std::optional<std::uint64_t> seed;
   InstrumentIdentity coil, magnetometer;
   nlohmann::json config = nlohmann::json::object();
+  std::string purpose;   // calibration | check
+  std::string customer;  // may be empty
 };
 
 struct Report {
@@ -157,8 +184,18 @@ struct Report {
   std::optional<Validation> validation;
   std::vector<ModelComparison> comparison;
   std::vector<StepPoint> steps;
-  std::vector<HistoryPoint> history;  // oldest first
+  std::vector<HistoryPoint> history;  // oldest first, at most kHistoryLength
+  // The laboratory and reference standard, from the run's stored configuration.
+  Station station;
+  std::optional<CertificateInfo> certificate;
 };
+
+// How many calibrations a report's history shows (the newest): a fixed length, so a report
+// costs the same however many runs a serial has.
+inline constexpr std::size_t kHistoryLength = 20;
+
+// The prefix of a run's certificate number: the station's id (or "HB") and the year.
+std::string certificate_prefix(const Station& station, const db::RunRecord& run);
 
 // The report of the latest fit of `model` of a run (its primary model when empty).
 // NotFoundError for an unknown run or an absent fit.
@@ -175,7 +212,15 @@ std::string render_markdown(const Report& r);
 // Self-contained HTML with inline SVG plots; every string from the run is escaped.
 std::string render_html(const Report& r);
 
-// Writes <dir>/<serial>/run-<id>.{md,html,json}; returns the path without the extension.
+// The certificate's statement of conformity under its decision rule, and that rule, in words.
+std::string conformity_statement(const Report& r);
+std::string decision_rule_text(const Report& r);
+
+// <dir>/<serial>/<serial>_<YYYYMMDD>_<first 8 of the run's UUID>: the reports' path without
+// the extension.
+std::string report_file_base(const Report& r, const std::string& dir);
+// Writes the report in every format at report_file_base(); a file that exists already is
+// never overwritten (InputError). Returns the path without the extension.
 std::string write_report_files(const Report& r, const std::string& dir);
 
 // Text from a run (serials, operator names, recipe names) is data, never markup: HTML

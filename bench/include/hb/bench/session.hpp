@@ -70,6 +70,7 @@ struct NewRun {
   InstrumentOptions instruments;
   std::optional<std::string> serial;  // else the sensor's own
   std::string operator_name;
+  std::string customer;
   std::string db_path;
   std::string report_dir;  // empty: no report files
 };
@@ -97,6 +98,7 @@ struct Resumption {
 RunEnd resume_run(db::Store& store, const Resumption& resumption, const RunHooks& hooks);
 
 struct AnalysisEnd {
+  bool fitted = false;  // false: a model could not be fitted (an event says why)
   Verdict verdict = Verdict::validation_failed;
   std::optional<std::string> report_base;
 };
@@ -106,5 +108,11 @@ struct AnalysisEnd {
 AnalysisEnd analyse_and_report(db::Store& store, int64_t run_id,
                                const std::vector<std::string>& models,
                                const std::string& report_dir, const RunHooks& hooks);
+
+// A finished run's certificate (a completed calibration gets one, once) and its report files
+// in `report_dir` (none when empty). A failure is recorded as the run's `report_failed` event
+// and changes nothing else; returns the reports' path without the extension.
+std::optional<std::string> publish(db::Store& store, int64_t run_id, const std::string& report_dir,
+                                   const RunHooks& hooks);
 
 }  // namespace hb::bench

@@ -55,6 +55,8 @@ struct RunRecord {
   std::optional<int64_t> owner_pid;  // the process that ran it last (for messages)
   // Unused by this code: liveness is the run's lease (lease.hpp), not a time.
   std::optional<std::string> lease_until;
+  std::string purpose = "calibration";  // calibration | check
+  std::string customer;                 // whom the calibration is for; may be empty
 };
 
 struct StepRecord {
@@ -106,6 +108,39 @@ struct FitRecord {
   Vec3 B0_nT{};
   std::optional<Vec3> b_nT;  // absent for models without the b term
   std::optional<double> cond_A;
+};
+
+struct CertificateRecord {
+  int64_t sequence = 0;  // assigned by issue_certificate: monotonic, never reused
+  int64_t run_id = 0;
+  std::string number;
+  std::string issued_at;
+};
+
+// A run as a listing shows it: no recipe text, no configuration, the primary model's verdict.
+struct RunSummary {
+  int64_t id = 0;
+  std::string uuid;
+  std::string dut_serial;
+  std::string recipe_name;
+  std::string purpose;
+  std::string status;
+  std::string started_at;
+  std::optional<std::string> ended_at;
+  std::optional<std::string> model;  // the first model fitted (the recipe's)
+  std::optional<bool> passed;        // its latest validation
+  std::optional<std::string> certificate;
+};
+
+// One calibration of a serial for its history: the latest fit of a model of a completed
+// calibration run.
+struct HistoryRecord {
+  int64_t run_id = 0;
+  std::string started_at;
+  std::optional<std::string> ended_at;
+  std::string parameters_json;
+  std::optional<bool> passed;
+  std::optional<std::string> certificate;
 };
 
 struct ValidationRecord {

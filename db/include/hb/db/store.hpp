@@ -87,6 +87,11 @@ class Store final : public RunReader {
   // Any status -> pending, deleting the step's samples, so a resume can redo it.
   void reset_step(int64_t run_id, int idx);
 
+  // The run's certificate: the one it has, or a new one numbered `prefix` + its sequence
+  // (zero-padded to 6 digits), in one transaction. A number is never given twice.
+  CertificateRecord issue_certificate(int64_t run_id, const std::string& prefix,
+                                      const std::string& issued_at);
+
   // Fits and validations: every call adds a row; nothing is overwritten.
   int64_t add_fit(const FitRecord& fit);
   int64_t add_validation(const ValidationRecord& validation);
@@ -96,7 +101,15 @@ class Store final : public RunReader {
   // Newest first (by started_at, then id); every run when no `dut_serial` is given.
   std::vector<RunRecord> runs(const std::optional<std::string>& dut_serial = std::nullopt) override;
   // The newest by started_at of the serial's completed runs.
-  std::optional<int64_t> latest_completed_run(const std::string& dut_serial) override;
+  std::optional<int64_t> latest_completed_run(
+      const std::string& dut_serial, const std::optional<std::string>& purpose = std::nullopt,
+      const std::optional<std::string>& recipe = std::nullopt) override;
+  std::vector<RunSummary> run_summaries(const std::optional<std::string>& dut_serial,
+                                        std::size_t limit) override;
+  int64_t count_runs(const std::optional<std::string>& dut_serial) override;
+  std::vector<HistoryRecord> history(const std::string& dut_serial, const std::string& model,
+                                     std::size_t limit) override;
+  std::optional<CertificateRecord> certificate(int64_t run_id) override;
   std::vector<StepRecord> steps(int64_t run_id) override;               // by idx
   std::vector<SampleRecord> samples(int64_t run_id, int idx) override;  // by seq
   int64_t count_samples(int64_t run_id, bool valid_only) override;

@@ -62,6 +62,9 @@ struct Analysis {
 struct Plan {
   std::string recipe_name;
   std::string description;
+  // "calibration": a run whose result is certified for its serial; "check": a run that
+  // measures and validates but never stands as the serial's calibration.
+  std::string purpose = "calibration";
   SensorSpec sensor;
   double max_field_nT = 0.0;
   Analysis analysis;
