@@ -12,13 +12,19 @@ add_custom_target(hb_version_info
 
 # The application: configuration, instruments by URI, the run session and its recorder,
 # analysis, reports and corrections. Everything `bench` does, as a library with unit tests.
-file(GLOB HB_BENCH_SOURCES CONFIGURE_DEPENDS src/*.cpp)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo pangocairo)
+# libcsv ships no pkg-config file.
+find_library(HB_LIBCSV csv REQUIRED)
+find_path(HB_LIBCSV_INCLUDE csv.h REQUIRED)
+file(GLOB HB_BENCH_SOURCES CONFIGURE_DEPENDS src/*.cpp src/figures/*.cpp)
 add_library(hb_bench STATIC ${HB_BENCH_SOURCES} ${HB_VERSION_CPP})
 add_dependencies(hb_bench hb_version_info)
 target_include_directories(hb_bench PUBLIC include)
 target_link_libraries(hb_bench
   PUBLIC hb_sequencer hb_db hb_calib hb_instruments hb_common nlohmann_json::nlohmann_json
-  PRIVATE hb_sim hb_sim_servers hb_modbus hb_hmr2300 fmt::fmt OpenSSL::Crypto uuid)
+  PRIVATE hb_sim hb_sim_servers hb_modbus hb_hmr2300 fmt::fmt OpenSSL::Crypto uuid
+          PkgConfig::CAIRO ${HB_LIBCSV})
+target_include_directories(hb_bench PRIVATE ${HB_LIBCSV_INCLUDE})
 
 # The command line: parsing, the terminal's progress display, signals. Thin.
 file(GLOB HB_CLI_SOURCES CONFIGURE_DEPENDS cli/*.cpp)

@@ -120,6 +120,7 @@ int report(const ReportArgs& a) {
   const auto r = bench::build_report(store, resolve_run(store, a.serial, a.run, a.recipe), a.model);
   const std::string text = a.format == "json"   ? bench::render_json(r).dump(2) + "\n"
                            : a.format == "html" ? bench::render_html(r)
+                           : a.format == "pdf"  ? bench::render_pdf(r)
                                                 : bench::render_markdown(r);
   if (a.out)
     bench::write_file_text(*a.out, text);
@@ -213,8 +214,8 @@ void add_store_commands(CLI::App& app, Commands& commands) {
                    "With --serial: its latest completed run of this recipe (default: its "
                    "latest completed calibration)")
       ->excludes(o_run);
-  c_report->add_option("--format", rep->format, "md | html | json")
-      ->check(CLI::IsMember({"json", "md", "html"}))
+  c_report->add_option("--format", rep->format, "md | html | json | pdf")
+      ->check(CLI::IsMember({"json", "md", "html", "pdf"}))
       ->capture_default_str();
   c_report->add_option("--out", rep->out, "Output file (default: stdout)");
   c_report->add_option("--model", rep->model, "Model (default: the run's primary model)")

@@ -158,6 +158,60 @@ std::string md_comparison(const std::vector<ModelComparison>& models) {
   return out;
 }
 
+std::string md_certificate(const Report& r) {
+  if (!r.certificate) return "";
+  const CertificateInfo& c = *r.certificate;
+  const Station& st = r.station;
+  std::string out = fmt::format("**Calibration certificate No. {}**\n\n", md_escape(c.number));
+  if (!st.lab.name.empty())
+    out += fmt::format("{}{}{}\n\n", md_escape(st.lab.name),
+                       st.lab.address.empty() ? "" : ", " + md_escape(st.lab.address),
+                       st.lab.accreditation_id.empty()
+                           ? ""
+                           : " (accreditation " + md_escape(st.lab.accreditation_id) + ")");
+  out += "| | |\n|---|---|\n";
+  out += fmt::format("| item | {} {}, firmware {} |\n", md_escape(r.run.magnetometer.model),
+                     md_escape(r.serial), md_escape(r.run.magnetometer.firmware));
+  if (!r.run.customer.empty()) out += fmt::format("| customer | {} |\n", md_escape(r.run.customer));
+  out += fmt::format("| calibrated | {} |\n| issued | {} |\n| recalibration | {} |\n",
+                     c.calibration_date, c.issued_at.substr(0, 10), c.recalibration_date);
+  out += fmt::format(
+      "| reference standard | {} {}{} |\n", md_escape(r.run.coil.model),
+      md_escape(r.run.coil.serial),
+      st.reference.certificate.empty()
+          ? ""
+          : ", certificate " + md_escape(st.reference.certificate) +
+                (st.reference.due.empty() ? "" : ", due " + md_escape(st.reference.due)));
+  out += fmt::format("| method | {} |\n\n", md_escape(kMethodReference));
+  return out;
+}
+
+std::string md_conformity(const Report& r) {
+  if (!r.validation) return "";
+  return "\n**" + md_escape(conformity_statement(r)) + "**\n\n" + md_escape(decision_rule_text(r)) +
+         "\n";
+}
+
+std::string md_history(const Report& r) {
+  if (r.history.empty()) return "";
+  std::string out = fmt::format(
+      "\n## History of this serial\n\nIts last {} calibrations with model `{}`. Drift: the change "
+      "from the calibration before in units of √(U²before + U²), the largest over the axes.\n\n"
+      "| run | started | certificate | verdict | drift B0 | drift b | drift A |\n"
+      "|---|---|---|---|---|---|---|\n",
+      r.history.size(), md_escape(r.model));
+  for (const auto& h : r.history) {
+    auto drift = [](const auto& m) { return fmt::format("{:.2f}", m.cwiseAbs().maxCoeff()); };
+    out +=
+        fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", h.run, md_escape(h.started),
+                    md_escape(h.certificate.value_or("-")), h.passed ? pass_word(*h.passed) : "-",
+                    h.drift_in_U ? drift(h.drift_in_U->B0_nT) : "-",
+                    h.drift_in_U ? drift(h.drift_in_U->b_nT) : "-",
+                    h.drift_in_U ? drift(h.drift_in_U->A) : "-");
+  }
+  return out;
+}
+
 std::string md_provenance(const Report& r) {
   const RunInfo& run = r.run;
   std::string out = "\n## Provenance\n\n";
@@ -192,11 +246,12 @@ std::string render_markdown(const Report& r) {
   out += fmt::format("**Result: {}** (model `{}`, run {} of {})\n\n",
                      r.validation ? pass_word(r.validation->figures.passed) : "NOT VALIDATED",
                      md_escape(r.model), r.run.id, md_escape(r.run.started));
+  out += md_certificate(r);
   out += md_parameters(r);
   out += md_zero_field(r.parameters);
-  if (r.validation) out += md_validation(*r.validation);
+  if (r.validation) out += md_validation(*r.validation) + md_conformity(r);
   if (r.comparison.size() > 1) out += md_comparison(r.comparison);
-  return out + md_provenance(r);
+  return out + md_history(r) + md_provenance(r);
 }
 
 std::string report_file_base(const Report& r, const std::string& dir) {
@@ -213,6 +268,7 @@ std::string write_report_files(const Report& r, const std::string& dir) {
   write_new_file(base + ".json", render_json(r).dump(2) + "\n");
   write_new_file(base + ".md", render_markdown(r));
   write_new_file(base + ".html", render_html(r));
+  write_new_file(base + ".pdf", render_pdf(r));
   return base;
 }
 

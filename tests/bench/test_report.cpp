@@ -55,7 +55,7 @@ TEST_F(ReportTest, EveryFormatShowsTheVerdictAndTheTable) {
   EXPECT_NE(text.find("Validation (Table 1), limit 50.0 nT per axis"), std::string::npos) << text;
   EXPECT_NE(md.find("**Result: PASS**"), std::string::npos) << md;
   EXPECT_NE(md.find("## Validation (paper Table 1)"), std::string::npos);
-  EXPECT_NE(html.find("<svg"), std::string::npos);
+  EXPECT_NE(html.find("data:image/svg+xml;base64,"), std::string::npos);
   EXPECT_NE(html.find("class=\"pass\">PASS"), std::string::npos);
   EXPECT_EQ(html.rfind("</html>\n"), html.size() - 8);
 }

@@ -211,6 +211,8 @@ std::string render_text(const Report& r);
 std::string render_markdown(const Report& r);
 // Self-contained HTML with inline SVG plots; every string from the run is escaped.
 std::string render_html(const Report& r);
+// A4 PDF: the certificate of a completed calibration, or the report of any other run.
+std::string render_pdf(const Report& r);
 
 // The certificate's statement of conformity under its decision rule, and that rule, in words.
 std::string conformity_statement(const Report& r);
