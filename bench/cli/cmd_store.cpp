@@ -9,6 +9,7 @@
 #include "cli.hpp"
 #include "hb/bench/correct.hpp"
 #include "hb/bench/errors.hpp"
+#include "hb/bench/export.hpp"
 #include "hb/bench/files.hpp"
 #include "hb/bench/report.hpp"
 
@@ -172,6 +173,30 @@ int correct(const CorrectArgs& a) {
   return kPassed;
 }
 
+struct ExportArgs {
+  long long run = 0;
+  std::string what;
+  std::string format = "csv";
+  std::optional<std::string> out;
+  std::string db;
+};
+
+int export_run(const ExportArgs& a) {
+  auto reader = bench::open_reader(a.db, notice);
+  const auto what = a.what == "samples"      ? bench::ExportWhat::samples
+                    : a.what == "steps"      ? bench::ExportWhat::steps
+                    : a.what == "validation" ? bench::ExportWhat::validation
+                                             : bench::ExportWhat::fits;
+  const std::string text =
+      bench::export_run(*reader, a.run, what,
+                        a.format == "json" ? bench::ExportFormat::json : bench::ExportFormat::csv);
+  if (a.out)
+    bench::write_file_text(*a.out, text);
+  else
+    std::cout << text;
+  return kPassed;
+}
+
 std::vector<std::string> model_names() {
   std::vector<std::string> names;
   for (const auto m : calib::all_models()) names.emplace_back(calib::to_string(m));
@@ -222,6 +247,20 @@ void add_store_commands(CLI::App& app, Commands& commands) {
       ->check(CLI::IsMember(model_names()));
   add_db_option(*c_report, rep->db);
   commands.push_back({c_report, [rep] { return report(*rep); }});
+
+  auto exp = std::make_shared<ExportArgs>();
+  auto* c_export = app.add_subcommand(
+      "export", "A run's samples, steps, validation or fits as CSV (RFC 4180) or JSON");
+  c_export->add_option("run", exp->run, "Run id")->required();
+  c_export->add_option("--what", exp->what, "samples | steps | validation | fits")
+      ->required()
+      ->check(CLI::IsMember({"samples", "steps", "validation", "fits"}));
+  c_export->add_option("--format", exp->format, "csv | json")
+      ->check(CLI::IsMember({"csv", "json"}))
+      ->capture_default_str();
+  c_export->add_option("--out", exp->out, "Output file (default: stdout)");
+  add_db_option(*c_export, exp->db);
+  commands.push_back({c_export, [exp] { return export_run(*exp); }});
 
   auto cor = std::make_shared<CorrectArgs>();
   auto* c_correct =

@@ -1,5 +1,6 @@
 #include "hb/bench/correct.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <istream>
@@ -8,6 +9,7 @@
 
 #include <fmt/format.h>
 
+#include "hb/bench/csv.hpp"
 #include "hb/bench/errors.hpp"
 #include "hb/calib/types.hpp"
 #include "stored_json.hpp"
@@ -16,32 +18,17 @@ namespace hb::bench {
 
 namespace {
 
-// RFC 4180 fields: quoted fields may hold commas and doubled quotes. Fields are kept as
-// written (quotes included) so passed-through columns come out byte for byte.
-std::vector<std::string> split_csv(const std::string& line) {
-  std::vector<std::string> out;
-  std::string field;
-  bool quoted = false;
-  for (char c : line) {
-    if (c == '"') quoted = !quoted;
-    if (c == ',' && !quoted) {
-      out.push_back(field);
-      field.clear();
-    } else {
-      field += c;
-    }
+// A number as a spreadsheet may write it: where ';' separates fields, ',' is the decimal mark.
+bool parse_number(std::string v, char delimiter, double& out, bool& decimal_comma) {
+  while (!v.empty() && v.back() == ' ') v.pop_back();
+  while (!v.empty() && v.front() == ' ') v.erase(0, 1);
+  if (delimiter == ';' && v.find(',') != std::string::npos) {
+    std::replace(v.begin(), v.end(), ',', '.');
+    decimal_comma = true;
   }
-  out.push_back(field);
-  return out;
-}
-
-std::string unquote(std::string s) {
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\r')) s.pop_back();
-  std::size_t b = 0;
-  while (b < s.size() && s[b] == ' ') ++b;
-  s = s.substr(b);
-  if (s.size() >= 2 && s.front() == '"' && s.back() == '"') s = s.substr(1, s.size() - 2);
-  return s;
+  char* end = nullptr;
+  out = std::strtod(v.c_str(), &end);
+  return !v.empty() && end == v.c_str() + v.size() && std::isfinite(out);
 }
 
 }  // namespace
@@ -88,42 +75,50 @@ calib::Calibration calibration_from_document(const nlohmann::json& doc_in, const
 
 std::string correct_csv(std::istream& in, const std::string& in_name,
                         const calib::Calibration& cal) {
-  std::ostringstream out;
-  std::string line;
-  if (!std::getline(in, line)) throw InputError(in_name + ": empty input, expected a CSV header");
-  if (!line.empty() && line.back() == '\r') line.pop_back();
-  const auto header = split_csv(line);
+  const CsvTable table = read_csv(in, in_name);
   int col[3] = {-1, -1, -1};
   static const char* kNames[] = {"x_nT", "y_nT", "z_nT"};
-  for (std::size_t i = 0; i < header.size(); ++i)
+  for (std::size_t i = 0; i < table.header.size(); ++i)
     for (int k = 0; k < 3; ++k)
-      if (unquote(header[i]) == kNames[k]) col[k] = static_cast<int>(i);
+      if (table.header[i] == kNames[k]) col[k] = static_cast<int>(i);
   for (int k = 0; k < 3; ++k)
-    if (col[k] < 0) throw InputError(in_name + ": line 1: no column '" + kNames[k] + "'");
-  out << line << ",x_corr_nT,y_corr_nT,z_corr_nT\n";
-  int line_no = 1;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty()) continue;
-    const auto fields = split_csv(line);
+    if (col[k] < 0)
+      throw InputError(in_name + ": line 1: no column '" + kNames[k] + "' (columns: " + [&] {
+        std::string names;
+        for (const auto& h : table.header) names += (names.empty() ? "" : ", ") + h;
+        return names;
+      }() + ")");
+  std::vector<std::vector<std::string>> rows;
+  bool decimal_comma = false;
+  for (const auto& row : table.rows) {
+    if (row.fields.size() == 1 && row.fields[0].empty()) continue;
     calib::Vec3 W;
     for (int k = 0; k < 3; ++k) {
       const auto idx = static_cast<std::size_t>(col[k]);
-      if (idx >= fields.size())
+      if (idx >= row.fields.size())
         throw InputError(
-            fmt::format("{}: line {}: missing column '{}'", in_name, line_no, kNames[k]));
-      const std::string v = unquote(fields[idx]);
-      char* end = nullptr;
-      W[k] = std::strtod(v.c_str(), &end);
-      if (v.empty() || end != v.c_str() + v.size() || !std::isfinite(W[k]))
-        throw InputError(
-            fmt::format("{}: line {}: {}: '{}' is not a number", in_name, line_no, kNames[k], v));
+            fmt::format("{}: line {}: missing column '{}'", in_name, row.line, kNames[k]));
+      if (!parse_number(row.fields[idx], table.delimiter, W[k], decimal_comma))
+        throw InputError(fmt::format("{}: line {}: {}: '{}' is not a number", in_name, row.line,
+                                     kNames[k], row.fields[idx]));
     }
     const auto B = cal.correct(W);
-    out << line << fmt::format(",{:.3f},{:.3f},{:.3f}\n", B[0], B[1], B[2]);
+    std::vector<std::string> fields = row.fields;
+    for (int k = 0; k < 3; ++k) fields.push_back(fmt::format("{:.3f}", B[k]));
+    rows.push_back(std::move(fields));
   }
-  return out.str();
+  // The output as the input was written: its separator, decimal mark, line ends and BOM.
+  std::string out = table.byte_order_mark ? "\xEF\xBB\xBF" : "";
+  std::vector<std::string> header = table.header;
+  for (const char* c : {"x_corr_nT", "y_corr_nT", "z_corr_nT"}) header.emplace_back(c);
+  out += csv_record(header, table.delimiter, table.line_end);
+  for (auto& fields : rows) {
+    if (decimal_comma)
+      for (std::size_t k = fields.size() - 3; k < fields.size(); ++k)
+        std::replace(fields[k].begin(), fields[k].end(), '.', ',');
+    out += csv_record(fields, table.delimiter, table.line_end);
+  }
+  return out;
 }
 
 }  // namespace hb::bench
