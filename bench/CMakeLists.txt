@@ -12,7 +12,7 @@ add_custom_target(hb_version_info
 
 # The application: configuration, instruments by URI, the run session and its recorder,
 # analysis, reports and corrections. Everything `bench` does, as a library with unit tests.
-pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo pangocairo)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET GLOBAL cairo pangocairo)
 # libcsv ships no pkg-config file.
 find_library(HB_LIBCSV csv REQUIRED)
 find_path(HB_LIBCSV_INCLUDE csv.h REQUIRED)

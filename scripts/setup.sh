@@ -9,13 +9,14 @@ packages=(
   cmake g++ ninja-build pkg-config git ccache
   libeigen3-dev libmodbus-dev libsqlite3-dev nlohmann-json3-dev
   libboost1.81-dev libboost-url1.81-dev libcli11-dev libfmt-dev libssl-dev uuid-dev
+  libcairo2-dev libpango1.0-dev fonts-dejavu-core libcsv-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev sqlite3 hyperfine
   clang clang-format libclang-rt-14-dev
   # protocol peers: a third-party Modbus master, a serial line pair, an independent server
   mbpoll socat python3-pymodbus python3-serial python3-serial-asyncio
-  # the recipe schema's third-party validator
-  python3-jsonschema
+  # the recipe schema's third-party validator; the PDF's readers; a real browser for pages
+  python3-jsonschema poppler-utils chromium chromium-driver python3-selenium
   # the installable program: man page, .deb, and the clean-root check of scripts/fresh-check.sh
   help2man dpkg-dev file mmdebstrap
 )
@@ -53,6 +54,11 @@ check python3-jsonschema "$py" -c "import jsonschema; jsonschema.Draft202012Vali
 check mbpoll sh -c "command -v mbpoll"
 check socat socat -V
 check sqlite3 sqlite3 -version
+check poppler-utils pdftotext -v
+check chromium /usr/bin/chromium --headless --no-sandbox --disable-gpu --dump-dom about:blank
+check chromium-driver /usr/bin/chromedriver --version
+check python3-selenium "$py" -c "import selenium.webdriver"
+check fonts-dejavu-core test -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf
 check help2man help2man --version
 check dpkg-dev dpkg-shlibdeps --version
 check cmake cmake --version

@@ -95,10 +95,11 @@ std::vector<double> nice_ticks(double lo, double hi, int target, bool integer) {
                                   : 10.0) *
                 magnitude;
   if (integer) step = std::max(1.0, std::round(step));
+  // Whole multiples of the step, each computed from its index: no error piles up along the axis.
   std::vector<double> ticks;
-  const double first = std::ceil(lo / step - 1e-9) * step;
-  for (double t = first; t <= hi + 1e-9 * step; t += step)
-    ticks.push_back(std::fabs(t) < 1e-12 * step ? 0.0 : t);
+  const auto first = static_cast<long long>(std::ceil(lo / step - 1e-9));
+  const auto last = static_cast<long long>(std::floor(hi / step + 1e-9));
+  for (long long n = first; n <= last; ++n) ticks.push_back(static_cast<double>(n) * step);
   return ticks;
 }
 
@@ -148,8 +149,25 @@ void draw(cairo_t* cr, const Plot& plot, double x, double y, double w, double h)
     const double pad_x = std::max((xr.hi - xr.lo) * 0.04, 1e-9);
     xr = {xr.lo - pad_x, xr.hi + pad_x};
   }
-  const double pad_y = std::max((yr.hi - yr.lo) * 0.06, 1e-9);
-  const auto xticks = nice_ticks(xr.lo, xr.hi, 6, plot.x.integer);
+  // A flat series (one session, equal means) still gets an axis of a sensible height.
+  const double mid = (yr.lo + yr.hi) / 2;
+  if (yr.hi - yr.lo <= 1e-12 * std::max(1.0, std::fabs(mid))) {
+    const double half = std::fabs(mid) > 0.0 ? 1e-3 * std::fabs(mid) : 1.0;
+    yr = {mid - half, mid + half};
+  }
+  const double pad_y = (yr.hi - yr.lo) * 0.06;
+  // As many x ticks as their labels leave room for, with a gap between labels.
+  auto xticks = nice_ticks(xr.lo, xr.hi, 6, plot.x.integer);
+  for (int target = 5; target >= 2; --target) {
+    double widest = 0.0;
+    for (double t : xticks)
+      widest = std::max(
+          widest,
+          size_of(make_layout(cr, tick_label(t, tick_step(xticks)), kTickFont).get()).first);
+    const double room = (w - 40.0) / static_cast<double>(std::max<std::size_t>(1, xticks.size()));
+    if (widest + 6.0 <= room) break;
+    xticks = nice_ticks(xr.lo, xr.hi, target, plot.x.integer);
+  }
   const auto yticks = nice_ticks(yr.lo - pad_y, yr.hi + pad_y, 5);
   // Axes end on ticks (or just beyond the data for counts), so every label is a round number.
   const double xs = tick_step(xticks), ys = tick_step(yticks);

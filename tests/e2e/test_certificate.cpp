@@ -1,0 +1,226 @@
+// What a customer receives for a serial: reports that tell the truth and never overwrite one
+// another, the certificate of the serial's calibration (not of a later check), exports a
+// spreadsheet or Python reads, and corrections of what a spreadsheet writes.
+#include <algorithm>
+#include <regex>
+
+#include "e2e_support.hpp"
+#include "test_resume_support.hpp"
+
+namespace hb::e2e {
+namespace {
+
+using nlohmann::json;
+
+class Certificate : public BenchTest {
+ protected:
+  // quick.json as a calibration of its own: 38 s of lab time, a certificate at the end.
+  std::string quick_calibration() {
+    std::string text = slurp(repo("recipes/quick.json"));
+    text.replace(text.find("\"purpose\": \"check\""), 18, "\"purpose\": \"calibration\"");
+    text.replace(text.find("\"recipe\": \"quick\""), 17, "\"recipe\": \"quick-cal\"");
+    spit(dir_ / "quick-cal.json", text);
+    return "quick-cal.json";
+  }
+};
+
+TEST_F(Certificate, ReportFilesSayWhatTheStoreSaysOnceTheRunHasEnded) {
+  const auto r =
+      bench("run " + quick_calibration() + " --db bench.db --quiet --operator 'A. Tech'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto doc = json::parse(slurp(report_of("reports", 1)));
+  EXPECT_EQ(doc.at("run").at("status"), "completed");
+  EXPECT_TRUE(doc.at("run").at("ended").is_string());
+  Query q(dir_ / "bench.db");
+  EXPECT_EQ(doc.at("run").at("ended"), q.text("SELECT ended_at FROM runs WHERE id = 1"));
+  EXPECT_NE(slurp(report_of("reports", 1, ".md")).find("status completed"), std::string::npos);
+  EXPECT_NE(slurp(report_of("reports", 1, ".html")).find("status completed"), std::string::npos);
+  // Named by serial, UTC date and the run's short UUID.
+  const std::string uuid = q.text("SELECT uuid FROM runs WHERE id = 1");
+  const std::string name = report_of("reports", 1).filename().string();
+  EXPECT_TRUE(
+      std::regex_match(name, std::regex("SIM-0001_20[0-9]{6}_" + uuid.substr(0, 8) + "\\.json")))
+      << name;
+  for (const char* ext : {".md", ".html", ".pdf"})
+    EXPECT_TRUE(std::filesystem::exists(report_of("reports", 1, ext))) << ext;
+}
+
+TEST_F(Certificate, RunsOfTwoDatabasesNeverOverwriteEachOthersReports) {
+  const std::string recipe = quick_calibration();
+  ASSERT_EQ(bench("run " + recipe + " --db a.db --quiet --seed 1").exit_code, 0);
+  ASSERT_EQ(bench("run " + recipe + " --db b.db --quiet --seed 2").exit_code, 0);
+  std::size_t json_files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir_ / "reports/SIM-0001"))
+    json_files += e.path().extension() == ".json";
+  EXPECT_EQ(json_files, 2u) << "run 1 of each database has its own report";
+}
+
+TEST_F(Certificate, AnUnwritableReportFolderIsRefusedBeforeAnythingMoves) {
+  spit(dir_ / "not-a-folder", "a file");
+  const auto r = bench("run " + quick_calibration() +
+                       " --db bench.db --quiet --report-dir not-a-folder/reports");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--report-dir not-a-folder/reports"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "bench.db")) << "nothing stored, nothing moved";
+}
+
+TEST_F(Certificate, AReportThatFailsLeavesTheRunCompletedAndCanBeWrittenAgain) {
+  // The serial's folder is taken by a file: the check of the report folder passes, the
+  // report itself cannot be written.
+  spit(dir_ / "reports/SIM-0001", "in the way");
+  const auto r = bench("run " + quick_calibration() + " --db bench.db --quiet");
+  EXPECT_EQ(r.exit_code, 0) << "the calibration passed: " << r.err;
+  EXPECT_NE(r.err.find("the report could not be written"), std::string::npos) << r.err;
+  Query q(dir_ / "bench.db");
+  EXPECT_EQ(q.text("SELECT status FROM runs WHERE id = 1"), "completed");
+  EXPECT_EQ(q.text("SELECT count(*) FROM events WHERE kind = 'report_failed'"), "1");
+  // A later command does not take the run for interrupted.
+  EXPECT_EQ(bench("runs --db bench.db").err.find("interrupted"), std::string::npos);
+  const auto again = bench("report --run 1 --db bench.db --format pdf --out again.pdf");
+  EXPECT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(slurp(dir_ / "again.pdf").rfind("%PDF-", 0), 0u);
+}
+
+TEST_F(Certificate, TheSerialsReportIsItsLatestCalibrationNotALaterCheck) {
+  ASSERT_EQ(bench("run " + quick_calibration() + " --db bench.db --quiet").exit_code, 0);
+  ASSERT_EQ(bench("run " + quote(repo("recipes/quick.json")) + " --db bench.db --quiet").exit_code,
+            0);
+  const auto serial =
+      json::parse(bench("report --serial SIM-0001 --db bench.db --format json").out);
+  EXPECT_EQ(serial.at("run").at("id"), 1) << "run 2 is a check";
+  EXPECT_EQ(serial.at("history").size(), 1u) << "a check is no calibration of the history";
+  EXPECT_TRUE(serial.contains("certificate"));
+  const auto check =
+      json::parse(bench("report --serial SIM-0001 --recipe quick --db bench.db --format json").out);
+  EXPECT_EQ(check.at("run").at("id"), 2);
+  EXPECT_FALSE(check.contains("certificate")) << "a check earns no certificate";
+  EXPECT_EQ(json::parse(bench("report --run 2 --db bench.db --format json").out).at("run").at("id"),
+            2);
+  const auto none = bench("report --serial NOPE --db bench.db");
+  EXPECT_EQ(none.exit_code, 2);
+  EXPECT_NE(none.err.find("serial NOPE: no run"), std::string::npos) << none.err;
+}
+
+TEST_F(Certificate, CertificateNumbersAreNeverGivenTwice) {
+  const std::string recipe = quick_calibration();
+  for (int seed = 1; seed <= 3; ++seed)
+    ASSERT_EQ(
+        bench("run " + recipe + " --db bench.db --quiet --seed " + std::to_string(seed)).exit_code,
+        0);
+  Query q(dir_ / "bench.db");
+  const auto rows = q.rows("SELECT number FROM certificates ORDER BY sequence");
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_LT(rows[0][0], rows[1][0]);
+  EXPECT_LT(rows[1][0], rows[2][0]);
+  // A deleted run's number is not reused (AUTOINCREMENT).
+  q.rows("PRAGMA foreign_keys = ON");
+  q.rows("DELETE FROM runs WHERE id = 3");
+  ASSERT_EQ(bench("run " + recipe + " --db bench.db --quiet --seed 4").exit_code, 0);
+  EXPECT_EQ(q.text("SELECT max(sequence) FROM certificates"), "4");
+}
+
+TEST_F(Certificate, RunsListsPurposeModelVerdictAndCertificate) {
+  ASSERT_EQ(bench("run " + quick_calibration() + " --db bench.db --quiet").exit_code, 0);
+  const auto list = bench("runs --db bench.db");
+  ASSERT_EQ(list.exit_code, 0) << list.err;
+  for (const char* word :
+       {"purpose", "verdict", "certificate", "calibration", "paper", "PASS", "HB-20"})
+    EXPECT_NE(list.out.find(word), std::string::npos) << word << "\n" << list.out;
+  const auto none = bench("runs --db bench.db --serial NOPE");
+  EXPECT_EQ(none.exit_code, 0);
+  EXPECT_EQ(none.out, "serial NOPE: no run in bench.db\n");
+}
+
+TEST_F(Certificate, TheMarkdownReportHasTheCertificateAndTheHistory) {
+  const std::string recipe = quick_calibration();
+  ASSERT_EQ(bench("run " + recipe + " --db bench.db --quiet --seed 1").exit_code, 0);
+  ASSERT_EQ(bench("run " + recipe + " --db bench.db --quiet --seed 2").exit_code, 0);
+  const std::string md = bench("report --serial SIM-0001 --db bench.db").out;
+  EXPECT_NE(md.find("Calibration certificate No. HB-"), std::string::npos) << md;
+  EXPECT_NE(md.find("## History of this serial"), std::string::npos) << md;
+  EXPECT_NE(md.find("The corrected field conforms to the limit"), std::string::npos) << md;
+}
+
+TEST_F(Certificate, ThePdfIsReadableAndSaysWhoWhatAndTheVerdict) {
+  spit(dir_ / "station.json", R"({"station": {"id": "CAGE2", "name": "Cage 2",
+      "lab": {"name": "Magnetics Lab", "address": "1 Field Road", "accreditation_id": "D-K-1234"},
+      "reference": {"description": "VMS-12 coil system", "certificate": "RC-2026-017",
+                    "calibrated": "2026-03-01", "due": "2027-03-01"}}})");
+  const auto r = bench("run " + quick_calibration() +
+                       " --db bench.db --quiet --config station.json --operator 'A. Tech'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto pdf = report_of("reports", 1, ".pdf");
+  const auto info = bench("report --run 1 --db bench.db --format pdf --out copy.pdf");
+  ASSERT_EQ(info.exit_code, 0);
+  const std::string out = dir_.string() + "/pdf.txt";
+  ASSERT_EQ(std::system(("pdftotext -layout " + quote(pdf.string()) + " " + quote(out)).c_str()), 0)
+      << "pdftotext (Debian package poppler-utils)";
+  const std::string text = slurp(out);
+  const std::string number = Query(dir_ / "bench.db").text("SELECT number FROM certificates");
+  EXPECT_EQ(number.rfind("CAGE2-20", 0), 0u) << number;
+  for (const std::string& s :
+       {std::string("CALIBRATION CERTIFICATE"), number, std::string("SIM-0001"),
+        std::string("PASS"), std::string("Magnetics Lab"), std::string("D-K-1234"),
+        std::string("RC-2026-017"), std::string("A. Tech"), std::string("Approved by"),
+        std::string("page 1 of"), std::string("Hao Dong")})
+    EXPECT_NE(text.find(s), std::string::npos) << s;
+  ASSERT_EQ(std::system(("pdfinfo " + quote(pdf.string()) + " > " + quote(out)).c_str()), 0);
+  const std::string meta = slurp(out);
+  EXPECT_NE(meta.find("Calibration certificate " + number), std::string::npos) << meta;
+  EXPECT_TRUE(std::regex_search(meta, std::regex("Pages: +[2-9]"))) << meta;
+}
+
+TEST_F(Certificate, ExportedSamplesAreEveryStoredSampleAsCsvPythonReads) {
+  ASSERT_EQ(bench("run " + quote(repo("recipes/quick.json")) + " --db bench.db --quiet").exit_code,
+            0);
+  ASSERT_EQ(bench("export 1 --what samples --out samples.csv --db bench.db").exit_code, 0);
+  const std::string count = dir_.string() + "/count.txt";
+  const std::string py =
+      "import csv,sys; r=list(csv.DictReader(open(sys.argv[1], newline='', encoding='utf-8'))); "
+      "assert {'x_nT','y_nT','z_nT','valid'} <= set(r[0]); print(len(r))";
+  ASSERT_EQ(std::system(("/usr/bin/python3 -c " + quote(py) + " " +
+                         quote((dir_ / "samples.csv").string()) + " > " + quote(count))
+                            .c_str()),
+            0);
+  Query q(dir_ / "bench.db");
+  EXPECT_EQ(slurp(count), q.text("SELECT count(*) FROM samples") + "\n");
+  for (const char* what : {"steps", "validation", "fits"}) {
+    const auto csv = bench(std::string("export 1 --db bench.db --what ") + what);
+    EXPECT_EQ(csv.exit_code, 0) << what;
+    const auto js = bench(std::string("export 1 --db bench.db --format json --what ") + what);
+    EXPECT_TRUE(json::parse(js.out).is_array()) << what;
+  }
+  EXPECT_EQ(bench("export 9 --db bench.db --what steps").exit_code, 2);
+}
+
+TEST_F(Certificate, CorrectReadsWhatASpreadsheetWrites) {
+  ASSERT_EQ(bench("run " + quick_calibration() + " --db bench.db --quiet").exit_code, 0);
+  const auto plain = bench("correct --serial SIM-0001 --db bench.db",
+                           "x_nT,y_nT,z_nT,note\n278.7,2234.7,564.9,a\n");
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  const std::string corrected = plain.out.substr(plain.out.find('\n') + 1);
+  const std::string tail = corrected.substr(corrected.find(",a,") + 3);
+  // A byte-order mark, ';' with decimal commas, CRLF, a quoted field with a line break.
+  const auto excel = bench(
+      "correct --serial SIM-0001 --db bench.db",
+      "\xEF\xBB\xBFnote;x_nT;y_nT;z_nT\r\n\"two\r\nlines; one field\";278,7;2234,7;564,9\r\n");
+  ASSERT_EQ(excel.exit_code, 0) << excel.err;
+  EXPECT_EQ(excel.out.rfind("\xEF\xBB\xBFnote;x_nT;y_nT;z_nT;x_corr_nT;y_corr_nT;z_corr_nT\r\n", 0),
+            0u)
+      << excel.out;
+  std::string decimal_comma = tail.substr(0, tail.find('\n'));
+  std::replace(decimal_comma.begin(), decimal_comma.end(), ',', ';');
+  std::replace(decimal_comma.begin(), decimal_comma.end(), '.', ',');
+  EXPECT_NE(excel.out.find(decimal_comma + "\r\n"), std::string::npos)
+      << "the same correction, written as it was read: " << excel.out;
+  const auto tabs =
+      bench("correct --serial SIM-0001 --db bench.db", "x_nT\ty_nT\tz_nT\n278.7\t2234.7\t564.9\n");
+  ASSERT_EQ(tabs.exit_code, 0) << tabs.err;
+  EXPECT_NE(tabs.out.find("x_nT\ty_nT\tz_nT\tx_corr_nT"), std::string::npos);
+  const auto broken = bench("correct --serial SIM-0001 --db bench.db", "x_nT,y_nT,z_nT\n\"1,2,3\n");
+  EXPECT_EQ(broken.exit_code, 2);
+  EXPECT_NE(broken.err.find("not CSV"), std::string::npos) << broken.err;
+}
+
+}  // namespace
+}  // namespace hb::e2e
