@@ -58,6 +58,7 @@ struct RunArgs {
   std::string db;
   std::optional<std::string> serial;
   std::string operator_name;
+  std::string customer;
   std::optional<unsigned long long> seed;
   std::optional<std::string> coil, mag, power;
   std::string report_dir = "reports";
@@ -78,6 +79,7 @@ int run(const RunArgs& a) {
   run.instruments.sim_speed = a.sim_speed;
   run.serial = a.serial;
   run.operator_name = a.operator_name;
+  run.customer = a.customer;
   run.db_path = a.db;
   run.report_dir = a.report_dir;
   bench::check_new_run(recipe, run);
@@ -186,6 +188,8 @@ void add_run_commands(CLI::App& app, Commands& commands) {
   add_db_option(*c_run, run_args->db);
   c_run->add_option("--serial", run_args->serial, "DUT serial (default: read from the sensor)");
   c_run->add_option("--operator", run_args->operator_name, "Operator name stored with the run");
+  c_run->add_option("--customer", run_args->customer,
+                    "Whom the calibration is for (on its certificate)");
   c_run->add_option("--seed", run_args->seed, "Seed of the simulated bench");
   c_run->add_option("--coil", run_args->coil,
                     "Coil controller: sim | modbus-tcp://HOST:PORT?unit=1 | "

@@ -142,6 +142,8 @@ ALTER TABLE runs ADD COLUMN purpose TEXT NOT NULL DEFAULT 'calibration'
   CHECK (purpose IN ('calibration', 'check'));
 ALTER TABLE runs ADD COLUMN customer TEXT NOT NULL DEFAULT '';
 CREATE INDEX runs_serial_purpose ON runs (dut_serial, purpose, status, started_at);
+-- Every command looks for runs left running by a dead process: only those are indexed.
+CREATE INDEX runs_running ON runs (id) WHERE status = 'running';
 
 CREATE TABLE certificates (
   sequence INTEGER PRIMARY KEY AUTOINCREMENT,

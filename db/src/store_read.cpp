@@ -24,8 +24,10 @@ std::optional<RunRecord> Store::run_by_uuid(const std::string& uuid) {
 
 std::vector<RunRecord> Store::runs(const std::optional<std::string>& dut_serial) {
   constexpr const char* op = "runs";
-  Use q(impl_->stmt(op, "SELECT " HB_RUN_COLUMNS " FROM runs WHERE ?1 IS NULL OR dut_serial = ?1"
-                        " ORDER BY started_at DESC, id DESC"),
+  Use q(dut_serial ? impl_->stmt(op, "SELECT " HB_RUN_COLUMNS " FROM runs WHERE dut_serial = ?1"
+                                     " ORDER BY started_at DESC, id DESC")
+                   : impl_->stmt(op, "SELECT " HB_RUN_COLUMNS " FROM runs WHERE ?1 IS NULL"
+                                     " ORDER BY started_at DESC, id DESC"),
         op);
   q->bind(dut_serial);
   std::vector<RunRecord> out;
@@ -48,21 +50,24 @@ std::optional<int64_t> Store::latest_completed_run(const std::string& dut_serial
 }
 
 // The first model fitted is the recipe's own: the listing's verdict is its latest validation.
+// Two statements, with and without the serial, so the serial's index also gives the order:
+// "?1 IS NULL OR dut_serial = ?1" would scan and sort every run.
+#define HB_SUMMARY_SELECT                                                                 \
+  "SELECT r.id, r.uuid, r.dut_serial, r.recipe_name, r.purpose, r.status, r.started_at, " \
+  "r.ended_at, f.model, "                                                                 \
+  "(SELECT v.passed FROM validations v WHERE v.run_id = r.id AND v.model = f.model "      \
+  " ORDER BY v.id DESC LIMIT 1), "                                                        \
+  "(SELECT c.number FROM certificates c WHERE c.run_id = r.id) "                          \
+  "FROM runs r LEFT JOIN fits f ON f.id = (SELECT min(id) FROM fits WHERE run_id = r.id) "
+
 std::vector<RunSummary> Store::run_summaries(const std::optional<std::string>& dut_serial,
                                              std::size_t limit) {
   constexpr const char* op = "run_summaries";
-  Use q(impl_->stmt(
-            op,
-            "SELECT r.id, r.uuid, r.dut_serial, r.recipe_name, r.purpose, r.status, r.started_at, "
-            "r.ended_at, f.model, "
-            "(SELECT v.passed FROM validations v WHERE v.run_id = r.id AND v.model = f.model "
-            " ORDER BY v.id DESC LIMIT 1), "
-            "c.number "
-            "FROM runs r "
-            "LEFT JOIN fits f ON f.id = (SELECT min(id) FROM fits WHERE run_id = r.id) "
-            "LEFT JOIN certificates c ON c.run_id = r.id "
-            "WHERE ?1 IS NULL OR r.dut_serial = ?1 "
-            "ORDER BY r.started_at DESC, r.id DESC LIMIT ?2"),
+  Use q(dut_serial ? impl_->stmt(op, HB_SUMMARY_SELECT
+                                 "WHERE r.dut_serial = ?1 ORDER BY r.started_at DESC, r.id DESC "
+                                 "LIMIT ?2")
+                   : impl_->stmt(op, HB_SUMMARY_SELECT
+                                 "WHERE ?1 IS NULL ORDER BY r.started_at DESC, r.id DESC LIMIT ?2"),
         op);
   q->bind(dut_serial).bind(static_cast<int64_t>(limit));
   std::vector<RunSummary> out;
@@ -87,7 +92,9 @@ std::vector<RunSummary> Store::run_summaries(const std::optional<std::string>& d
 
 int64_t Store::count_runs(const std::optional<std::string>& dut_serial) {
   constexpr const char* op = "count_runs";
-  Use q(impl_->stmt(op, "SELECT count(*) FROM runs WHERE ?1 IS NULL OR dut_serial = ?1"), op);
+  Use q(dut_serial ? impl_->stmt(op, "SELECT count(*) FROM runs WHERE dut_serial = ?1")
+                   : impl_->stmt(op, "SELECT count(*) FROM runs WHERE ?1 IS NULL"),
+        op);
   q->bind(dut_serial);
   q->step();
   return Row(*q).integer();
