@@ -76,10 +76,16 @@ void write_new_file(const std::string& path, const std::string& text) {
 }
 
 void check_writable_folder(const std::string& path, const std::string& what) {
+  // The folder, or the nearest of its parents that exists: a check leaves nothing behind.
+  std::filesystem::path folder = std::filesystem::absolute(path);
   std::error_code ec;
-  std::filesystem::create_directories(path, ec);
-  if (ec) throw InputError(what + " " + path + ": cannot create the folder: " + ec.message());
-  std::string probe = (std::filesystem::path(path) / ".bench-write-test-XXXXXX").string();
+  while (!std::filesystem::exists(folder, ec) && folder.has_parent_path() &&
+         folder.parent_path() != folder)
+    folder = folder.parent_path();
+  if (!std::filesystem::is_directory(folder, ec))
+    throw InputError(what + " " + path + ": cannot create the folder: " + folder.string() +
+                     " is not a folder");
+  std::string probe = (folder / ".bench-write-test-XXXXXX").string();
   const int fd = mkstemp(probe.data());
   if (fd < 0) throw InputError(what + " " + path + ": cannot write there: " + std::strerror(errno));
   const bool written = ::write(fd, "x", 1) == 1;

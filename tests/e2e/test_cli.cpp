@@ -55,7 +55,7 @@ TEST_F(Cli, HelpOfEveryCommandNamesTheProgramTheEnvironmentAndTheDefaults) {
       EXPECT_NE(help.out.find("Env:BENCH_DB"), std::string::npos) << c;
     }
   }
-  EXPECT_NE(bench("help report").out.find("--format TEXT:{json,md,html}=md"), std::string::npos);
+  EXPECT_NE(bench("help report").out.find("--format TEXT:{json,md,html,pdf}=md"), std::string::npos);
   EXPECT_NE(bench("help run").out.find("--report-dir TEXT=reports"), std::string::npos);
   const auto top = bench("help");
   EXPECT_EQ(top.exit_code, 0);

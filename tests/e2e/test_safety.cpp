@@ -11,13 +11,17 @@ namespace {
 class Safety : public ProcessTest {
  protected:
   // The paper recipe paced at 1000 lab s per s (~1.8 s), announced on stderr once stored.
+  // Each run's output goes to files of its own: a second run must not find the first one's
+  // announcement and be signalled before it can take signals.
   pid_t start_paced_run(const std::string& speed = "1000") {
+    const std::string name = "run-" + std::to_string(++runs_);
     const pid_t pid = spawn({"run", repo("recipes/hmr2300-paper.json"), "--db", "bench.db",
                              "--quiet", "--sim-speed", speed},
-                            dir_ / "run.out", dir_ / "run.err");
-    EXPECT_TRUE(wait_for_text(pid, dir_ / "run.err", "run 1 ("));
+                            dir_ / (name + ".out"), dir_ / (name + ".err"));
+    EXPECT_TRUE(wait_for_text(pid, dir_ / (name + ".err"), "run 1 ("));
     return pid;
   }
+  int runs_ = 0;
 };
 
 TEST_F(Safety, CtrlCHammeredStopsSafelyKeepsTheSamplesAndExitsThree) {
