@@ -61,3 +61,6 @@ endif()
 if(HB_FUZZ)
   add_subdirectory(fuzz)
 endif()
+
+# Installation and the Debian package (docs/install.md).
+add_subdirectory(packaging)
