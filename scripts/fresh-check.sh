@@ -51,7 +51,8 @@ done
 
 start=$(date +%s)
 commit=$(git rev-parse HEAD)
-label="mode $mode$([ "$skip_sanitize" = 1 ] && echo ", sanitizer pass skipped")"
+label="mode $mode"
+[ "$skip_sanitize" = 0 ] || label="$label, sanitizer pass skipped"
 [ -z "$with" ] || label="$label, with $with"
 work=$(mktemp -d "$workdir/hb-fresh-check.XXXXXX")
 root=$work/root
