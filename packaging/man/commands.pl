@@ -58,7 +58,8 @@ print "Every command takes \\fB\\-\\-help\\fR; \\fBbench help\\fR \\fICOMMAND\\f
 for my $cmd (@commands) {
   my @lines = help_of('help', $cmd);
   my $summary = shift @lines;
-  my ($usage) = map { /^Usage: \S+ ?(.*)$/ ? $1 : () } @lines;
+  # "Usage: run [OPTIONS] recipe" (or "Usage: bench run ..."): what follows the command.
+  my ($usage) = map { /^Usage: (?:\S+ )?\Q$cmd\E(?: (.*))?$/ ? $1 // '' : () } @lines;
   defined $usage or die "commands.pl: no Usage line in '$bench help $cmd'\n";
   print ".SS \"bench $cmd\"\n";
   print "\\fBbench $cmd\\fR ", roff($usage), "\n.br\n", roff($summary), "\n";
