@@ -19,9 +19,12 @@ install(FILES bash-completion/bench DESTINATION ${HB_COMPLETION_DIR})
 
 # The man page, from the program's own help (packaging/man/make-man.sh). help2man is not
 # required to build, but without it nothing is installed in share/man, and the install
-# tests (tests/install) fail saying so.
+# tests (tests/install) fail saying so. The sanitizer build, which is never installed, does
+# not make it: it would run the instrumented program at build time for nothing.
 find_program(HB_HELP2MAN help2man)
-if(HB_HELP2MAN)
+if(HB_SANITIZE)
+  message(STATUS "Sanitizer build: the man page is not generated")
+elseif(HB_HELP2MAN)
   set(HB_MAN ${CMAKE_CURRENT_BINARY_DIR}/man/bench.1)
   add_custom_command(
     OUTPUT ${HB_MAN} ${HB_MAN}.gz
