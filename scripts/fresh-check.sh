@@ -5,7 +5,7 @@
 # as root in a chroot:
 #   (default)     ./scripts/setup.sh && ./scripts/test.sh
 #   --first       ./scripts/setup.sh && ./scripts/bench run recipes/hmr2300-paper.json
-#   --deb         builds the .deb on this machine (cpack, from ./build or $BUILD_DIR), then in
+#   --deb         builds the .deb on this machine (scripts/package.sh), then in
 #                 the clean root: apt-get install ./helmholtz-bench_*.deb, and
 #                 bench run /usr/share/helmholtz-bench/recipes/hmr2300-paper.json
 # Options:
@@ -112,12 +112,8 @@ fi
 
 if [ "$mode" = deb ] && [ -z "$deb_file" ]; then
   # The package of this working tree, built as a user would (docs/install.md).
-  build_dir=${BUILD_DIR:-build}
-  say "building the .deb on this machine ($build_dir)"
-  BUILD_TARGETS="bench hb_man" scripts/build.sh >&2
-  cpack -G DEB --config "$build_dir/CPackConfig.cmake" -B "$work/deb" >"$work/cpack.log" 2>&1 ||
-    { cat "$work/cpack.log" >&2; say "cpack failed"; exit 1; }
-  deb_file=$(ls "$work"/deb/helmholtz-bench_*.deb)
+  say "building the .deb on this machine (scripts/package.sh, in ${BUILD_DIR:-build})"
+  deb_file=$(scripts/package.sh "$work/deb")
 fi
 
 # A clean bookworm: Essential and Priority:required packages and apt. The mirror is
