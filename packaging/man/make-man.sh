@@ -13,7 +13,9 @@ if [ -z "${SOURCE_DATE_EPOCH:-}" ]; then
 fi
 export SOURCE_DATE_EPOCH
 perl "$here/commands.pl" "$bench" >"$out.commands.h2m"
-"$help2man" --no-info --section=1 --manual="User Commands" \
+# The version without the commit: the footer has room for "helmholtz-bench 0.1.0" only.
+version=$("$bench" --version | sed 's/, commit .*//')
+"$help2man" --no-info --section=1 --manual="User Commands" --version-string="$version" \
   --name="automated magnetometer calibration on a Helmholtz-coil test bench" \
   --include="$here/bench.h2m" --include="$out.commands.h2m" --output="$out.tmp" "$bench"
 mv "$out.tmp" "$out"
