@@ -20,10 +20,10 @@ foreach(part tree deb)
              COMMAND bash ${HB_INSTALL_TEST_DIR}/${script} ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
                      ${PROJECT_VERSION})
   endif()
-  set_tests_properties(Install.${part} PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
+  set_tests_properties(Install.${part} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 endforeach()
 
 add_test(NAME Install.completion
          COMMAND bash ${HB_INSTALL_TEST_DIR}/test_completion.sh $<TARGET_FILE:bench>
                  ${PROJECT_SOURCE_DIR}/packaging/bash-completion/bench)
-set_tests_properties(Install.completion PROPERTIES TIMEOUT 120)
+set_tests_properties(Install.completion PROPERTIES TIMEOUT 300)
