@@ -80,9 +80,11 @@ cleanup() {
   set +e
   pids=$(in_root_pids)
   if [ -n "$pids" ]; then
+    # shellcheck disable=SC2086 # one argument per process id
     kill -TERM $pids 2>/dev/null
     sleep 2
     pids=$(in_root_pids)
+    # shellcheck disable=SC2086
     [ -z "$pids" ] || kill -KILL $pids 2>/dev/null
   fi
   for ((i = ${#mounted[@]} - 1; i >= 0; i--)); do

@@ -1,9 +1,15 @@
+# shellcheck shell=bash
 # Shared by the install tests (sourced): failing with one line, required tools, a temp folder
 # removed on exit, and the list of files an installation must hold.
 
 fail() {
   echo "FAIL: $*" >&2
   exit 1
+}
+
+# oneline TEXT: TEXT's lines joined with spaces, for a message.
+oneline() {
+  tr '\n' ' ' <<<"$1" | sed 's/ *$//'
 }
 
 # need TOOL PACKAGE: fails naming the Debian package when TOOL is missing.
@@ -55,7 +61,7 @@ check_tree() {
     fi
   done < <(expected_files "$src")
   extra=$(comm -13 <(expected_files "$src") <(cd "$root" && find . \( -type f -o -type l \) | sed 's|^\./||' | LC_ALL=C sort))
-  [ -z "$extra" ] || fail "installed but not expected: $(echo $extra)"
+  [ -z "$extra" ] || fail "installed but not expected: $(oneline "$extra")"
   [ -x "$root/bin/bench" ] || fail "bin/bench is not executable"
 }
 

@@ -5,6 +5,7 @@
 #   test_completion.sh BENCH COMPLETION_SCRIPT
 set -euo pipefail
 bench=$(cd "$(dirname "$1")" && pwd)/$(basename "$1") script=$2
+# shellcheck source=tests/install/common.sh
 . "$(dirname "$0")/common.sh"
 make_tmp
 # shellcheck source=/dev/null
@@ -31,7 +32,7 @@ expect() {
   shift
   got=$(offered "$@")
   [ "$got" = "$want" ] ||
-    fail "bench $* <TAB>: offered '$(echo $got)', expected '$(echo $want)'"
+    fail "bench $* <TAB>: offered '$(oneline "$got")', expected '$(oneline "$want")'"
 }
 
 # The commands, read here from `bench --help` independently of the completion's own parsing.

@@ -6,6 +6,7 @@
 #   test_deb.sh BUILD_DIR SOURCE_DIR VERSION
 set -euo pipefail
 build=$1 src=$2 version=$3
+# shellcheck source=tests/install/common.sh
 . "$(dirname "$0")/common.sh"
 need cpack cmake
 need dpkg-deb dpkg
@@ -40,9 +41,9 @@ done
 dpkg-deb -c "$deb" >"$tmp/contents" || fail "dpkg-deb -c cannot list the package"
 listed=$(awk '$1 !~ /^d/ { print $6 }' "$tmp/contents" | sed 's|^\./usr/||' | LC_ALL=C sort)
 missing=$(comm -23 <(expected_files "$src") <(echo "$listed"))
-[ -z "$missing" ] || fail "dpkg-deb -c lacks: $(echo $missing)"
+[ -z "$missing" ] || fail "dpkg-deb -c lacks: $(oneline "$missing")"
 extra=$(comm -13 <(expected_files "$src") <(echo "$listed"))
-[ -z "$extra" ] || fail "the package holds unexpected files: $(echo $extra)"
+[ -z "$extra" ] || fail "the package holds unexpected files: $(oneline "$extra")"
 ! awk '$2 != "root/root"' "$tmp/contents" | grep -q . ||
   fail "files not owned by root/root: $(awk '$2 != "root/root" { print $6 }' "$tmp/contents" | head -3)"
 

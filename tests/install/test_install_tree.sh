@@ -6,6 +6,7 @@
 #   test_install_tree.sh BUILD_DIR SOURCE_DIR VERSION
 set -euo pipefail
 build=$1 src=$2 version=$3
+# shellcheck source=tests/install/common.sh
 . "$(dirname "$0")/common.sh"
 need cmake cmake
 need groff groff-base
@@ -27,8 +28,9 @@ warnings=$(gzip -dc "$prefix/share/man/man1/bench.1.gz" | groff -man -Tutf8 -ww 
   fail "groff failed on bench.1: $warnings"
 [ -z "$warnings" ] || fail "groff warns on bench.1: $warnings"
 gzip -dc "$prefix/share/man/man1/bench.1.gz" | groff -man -Tascii -P-cbou 2>/dev/null >"$tmp/bench.txt"
-grep -q '^NAME' "$tmp/bench.txt" && grep -q '^SYNOPSIS' "$tmp/bench.txt" && grep -q '^COMMANDS' "$tmp/bench.txt" ||
-  fail "bench.1 lacks NAME, SYNOPSIS or COMMANDS"
+for heading in NAME SYNOPSIS DESCRIPTION OPTIONS COMMANDS; do
+  grep -q "^$heading" "$tmp/bench.txt" || fail "bench.1 has no $heading section"
+done
 commands=$("$prefix/bin/bench" --help | sed -n '/^Subcommands:/,/^$/p' | awk 'NR > 1 && NF { print $1 }')
 [ -n "$commands" ] || fail "no Subcommands in 'bench --help'"
 for cmd in $commands; do
