@@ -58,6 +58,7 @@ work=$(mktemp -d "$workdir/hb-fresh-check.XXXXXX")
 root=$work/root
 mounted=()
 result=""
+child=""
 
 elapsed() {
   local s=$(($(date +%s) - start))
@@ -78,6 +79,10 @@ cleanup() {
   local rc=$? pids i left
   trap - EXIT INT TERM
   set +e
+  # The long steps run in the background (see in_background); one may still run.
+  if [ -n "$child" ] && kill -TERM "$child" 2>/dev/null; then
+    wait "$child"
+  fi
   pids=$(in_root_pids)
   if [ -n "$pids" ]; then
     # shellcheck disable=SC2086 # one argument per process id
@@ -108,6 +113,18 @@ cleanup() {
 trap cleanup EXIT
 trap 'say "interrupted"; exit 130' INT TERM
 
+# in_background COMMAND...: runs COMMAND and returns its status. In the background, so that a
+# SIGTERM to this script is acted on at once (bash runs traps only between commands, and
+# `wait` is one it interrupts).
+in_background() {
+  local rc=0
+  "$@" &
+  child=$!
+  wait "$child" || rc=$?
+  child=""
+  return "$rc"
+}
+
 if [ -n "$(git status --porcelain --untracked-files=no)" ]; then
   say "warning: uncommitted changes are not part of the check (it uses commit ${commit:0:12})"
 fi
@@ -122,7 +139,7 @@ fi
 # deb.debian.org (with bookworm-updates and bookworm-security). Release files are not
 # refused for being old, as on this machine's apt: the mirror may serve a snapshot.
 say "bootstrapping bookworm (minbase) in $root"
-mmdebstrap --variant=minbase --include=ca-certificates \
+in_background mmdebstrap --variant=minbase --include=ca-certificates \
   --aptopt='Acquire::Check-Valid-Until "false"' \
   bookworm "$root" </dev/null >&2
 say "root ready after $(elapsed)"
@@ -142,7 +159,7 @@ if mountpoint -q /dev/shm; then mount_in_root --bind /dev/shm "$root/dev/shm"; f
 in_root() {
   local env=(HOME=/root PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin)
   [ "$skip_sanitize" = 1 ] && env+=(HB_SKIP_SANITIZE=1)
-  chroot "$root" /usr/bin/env -i "${env[@]}" /bin/bash -c "$1"
+  in_background chroot "$root" /usr/bin/env -i "${env[@]}" /bin/bash -c "$1"
 }
 if [ -n "$with" ]; then
   say "installing the extra packages: $with"
