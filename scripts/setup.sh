@@ -18,7 +18,7 @@ packages=(
   # the recipe schema's third-party validator; the PDF's readers; a real browser for pages
   python3-jsonschema poppler-utils chromium chromium-driver python3-selenium
   # the installable program: man page, .deb, and the clean-root check of scripts/fresh-check.sh
-  help2man dpkg-dev file mmdebstrap
+  help2man groff-base dpkg-dev file mmdebstrap
 )
 
 missing=()
@@ -60,6 +60,7 @@ check chromium-driver /usr/bin/chromedriver --version
 check python3-selenium "$py" -c "import selenium.webdriver"
 check fonts-dejavu-core test -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf
 check help2man help2man --version
+check groff-base groff --version
 check dpkg-dev dpkg-shlibdeps --version
 check cmake cmake --version
 check ninja-build ninja --version
