@@ -29,4 +29,7 @@ target_include_directories(hb_bench PRIVATE ${HB_LIBCSV_INCLUDE})
 # The command line: parsing, the terminal's progress display, signals. Thin.
 file(GLOB HB_CLI_SOURCES CONFIGURE_DEPENDS cli/*.cpp)
 add_executable(bench ${HB_CLI_SOURCES})
+# Only the libraries bench uses: pkg-config's flags name some it never calls (libpangoft2),
+# which would become runtime dependencies of the package for nothing.
+target_link_options(bench PRIVATE -Wl,--as-needed)
 target_link_libraries(bench PRIVATE hb_bench fmt::fmt CLI11::CLI11)

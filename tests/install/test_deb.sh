@@ -13,6 +13,7 @@ need dpkg-deb dpkg
 need dpkg-shlibdeps dpkg-dev
 need file file
 need ldd libc-bin
+need readelf binutils
 make_tmp
 
 cpack -G DEB --config "$build/CPackConfig.cmake" -B "$tmp/out" >"$tmp/cpack.log" 2>&1 ||
@@ -53,16 +54,19 @@ bench=$tmp/root/usr/bin/bench
 file "$bench" | grep -q ', stripped' || fail "usr/bin/bench is not stripped: $(file -b "$bench")"
 check_version "$bench" "$version"
 
-# Every library bench links belongs to a package Depends names (ld.so itself aside).
+# Every library bench itself needs (its NEEDED entries; the libraries those need are their
+# packages' business) belongs to a package Depends names.
 ldd "$bench" >"$tmp/ldd" || fail "ldd $bench failed"
-while read -r lib; do
+while read -r soname; do
+  lib=$(awk -v so="$soname" '$1 == so && $2 == "=>" { print $3 }' "$tmp/ldd")
+  [ -n "$lib" ] || fail "bench needs $soname, which ldd does not find"
   owner=""
   for path in "$lib" "$(readlink -f "$lib")" "${lib#/usr}" "/usr$lib"; do
     owner=$(dpkg-query -S "$path" 2>/dev/null | head -n 1 | cut -d: -f1) && [ -n "$owner" ] && break
   done
-  [ -n "$owner" ] || fail "no Debian package owns $lib, which bench links"
-  grep -qx "$owner" <<<"$dep_names" || fail "bench links $lib of $owner, which Depends lacks: $depends"
-done < <(awk '$2 == "=>" && $3 ~ /^\// { print $3 }' "$tmp/ldd")
+  [ -n "$owner" ] || fail "no Debian package owns $lib, which bench needs"
+  grep -qx "$owner" <<<"$dep_names" || fail "bench needs $lib of $owner, which Depends lacks: $depends"
+done < <(readelf -d "$bench" | sed -n 's/.*(NEEDED).*\[\(.*\)\]/\1/p')
 grep -q 'not found' "$tmp/ldd" && fail "bench links libraries not found: $(grep 'not found' "$tmp/ldd")"
 
 check_paper_run "$bench" "$tmp/root/usr/share/helmholtz-bench/recipes/hmr2300-paper.json" "$tmp/run"
