@@ -2,7 +2,6 @@
 // another, the certificate of the serial's calibration (not of a later check), exports a
 // spreadsheet or Python reads, and corrections of what a spreadsheet writes.
 #include <algorithm>
-#include <regex>
 
 #include "e2e_support.hpp"
 #include "test_resume_support.hpp"
@@ -38,9 +37,12 @@ TEST_F(Certificate, ReportFilesSayWhatTheStoreSaysOnceTheRunHasEnded) {
   // Named by serial, UTC date and the run's short UUID.
   const std::string uuid = q.text("SELECT uuid FROM runs WHERE id = 1");
   const std::string name = report_of("reports", 1).filename().string();
-  EXPECT_TRUE(
-      std::regex_match(name, std::regex("SIM-0001_20[0-9]{6}_" + uuid.substr(0, 8) + "\\.json")))
+  const std::string prefix = "SIM-0001_20", suffix = "_" + uuid.substr(0, 8) + ".json";
+  ASSERT_EQ(name.size(), prefix.size() + 6 + suffix.size()) << name;
+  EXPECT_EQ(name.substr(0, prefix.size()), prefix) << name;
+  EXPECT_EQ(name.substr(prefix.size(), 6).find_first_not_of("0123456789"), std::string::npos)
       << name;
+  EXPECT_EQ(name.substr(prefix.size() + 6), suffix) << name;
   for (const char* ext : {".md", ".html", ".pdf"})
     EXPECT_TRUE(std::filesystem::exists(report_of("reports", 1, ext))) << ext;
 }
@@ -167,7 +169,9 @@ TEST_F(Certificate, ThePdfIsReadableAndSaysWhoWhatAndTheVerdict) {
   ASSERT_EQ(std::system(("pdfinfo " + quote(pdf.string()) + " > " + quote(out)).c_str()), 0);
   const std::string meta = slurp(out);
   EXPECT_NE(meta.find("Calibration certificate " + number), std::string::npos) << meta;
-  EXPECT_TRUE(std::regex_search(meta, std::regex("Pages: +[2-9]"))) << meta;
+  const auto pages_at = meta.find("Pages:");
+  ASSERT_NE(pages_at, std::string::npos) << meta;
+  EXPECT_GE(std::atoi(meta.c_str() + pages_at + 6), 2) << meta;
 }
 
 TEST_F(Certificate, ExportedSamplesAreEveryStoredSampleAsCsvPythonReads) {

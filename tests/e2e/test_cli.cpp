@@ -1,7 +1,8 @@
 // The command line speaks in one voice: parse errors start with "bench:", exit 2 and suggest
 // the nearest command or option; help names the program and every environment variable and
 // default; the version names the commit.
-#include <regex>
+
+#include <cctype>
 
 #include "e2e_support.hpp"
 #include "test_resume_support.hpp"
@@ -55,7 +56,8 @@ TEST_F(Cli, HelpOfEveryCommandNamesTheProgramTheEnvironmentAndTheDefaults) {
       EXPECT_NE(help.out.find("Env:BENCH_DB"), std::string::npos) << c;
     }
   }
-  EXPECT_NE(bench("help report").out.find("--format TEXT:{json,md,html,pdf}=md"), std::string::npos);
+  EXPECT_NE(bench("help report").out.find("--format TEXT:{json,md,html,pdf}=md"),
+            std::string::npos);
   EXPECT_NE(bench("help run").out.find("--report-dir TEXT=reports"), std::string::npos);
   const auto top = bench("help");
   EXPECT_EQ(top.exit_code, 0);
@@ -72,14 +74,42 @@ TEST_F(Cli, BenchDbFromTheEnvironmentIsUsedWhenNoFlagIsGiven) {
   EXPECT_NE(env.err.find("elsewhere.db: no such database"), std::string::npos) << env.err;
 }
 
+// "bench (helmholtz-bench) X.Y.Z, commit <12 hex digits>[-dirty]" or "..., commit unknown".
+// Checked by hand: GCC 12's <regex> trips -Wmaybe-uninitialized in the sanitizer build.
+bool is_version_line(const std::string& s) {
+  const std::string head = "bench (helmholtz-bench) ";
+  if (s.rfind(head, 0) != 0 || s.empty() || s.back() != '\n') return false;
+  const std::string rest = s.substr(head.size(), s.size() - head.size() - 1);
+  const auto comma = rest.find(", commit ");
+  if (comma == std::string::npos) return false;
+  const std::string version = rest.substr(0, comma), commit = rest.substr(comma + 9);
+  int dots = 0;
+  bool digit_before = false;
+  for (char c : version) {
+    if (c == '.') {
+      if (!digit_before) return false;
+      ++dots;
+      digit_before = false;
+    } else if (std::isdigit(static_cast<unsigned char>(c))) {
+      digit_before = true;
+    } else {
+      return false;
+    }
+  }
+  if (dots != 2 || !digit_before) return false;
+  if (commit == "unknown") return true;
+  const std::string hash = commit.substr(0, 12);
+  const std::string tail = commit.size() > 12 ? commit.substr(12) : "";
+  return hash.size() == 12 && hash.find_first_not_of("0123456789abcdef") == std::string::npos &&
+         (tail.empty() || tail == "-dirty");
+}
+
 TEST_F(Cli, VersionNamesTheCommit) {
   const auto r = bench("--version");
   ASSERT_EQ(r.exit_code, 0);
-  EXPECT_TRUE(std::regex_search(
-      r.out,
-      std::regex(
-          R"(^bench \(helmholtz-bench\) \d+\.\d+\.\d+, commit ([0-9a-f]{12}(-dirty)?|unknown)\n$)")))
-      << r.out;
+  EXPECT_TRUE(is_version_line(r.out)) << r.out;
+  EXPECT_FALSE(is_version_line("bench (helmholtz-bench) 0.1, commit unknown\n"));
+  EXPECT_FALSE(is_version_line("bench (helmholtz-bench) 0.1.0, commit 12345\n"));
 }
 
 TEST_F(Cli, AClosedOutputPipeNeverEndsARun) {

@@ -83,6 +83,7 @@ class KillResume : public ProcessTest {};
 
 struct Figures {
   int kills = 0, before_start = 0, mid_run = 0, during_analysis = 0, after_end = 0;
+  int paced = 0, paced_mid_run = 0;
   int integrity_ok = 0, samples_ok = 0, interrupted_ok = 0, resumes_ok = 0;
   double max_dev_sigmas = 0.0;
 };
@@ -115,6 +116,7 @@ TEST_F(KillResume, ARunKilledAtRandomMomentsIsFoundInterruptedAndResumesToTheSam
     int status = 0;
     waitpid(pid, &status, 0);
     ++f.kills;
+    f.paced += paced;
 
     // Where it died, read before any bench command touches the file.
     if (!fs::exists(db) ||
@@ -140,6 +142,7 @@ TEST_F(KillResume, ARunKilledAtRandomMomentsIsFoundInterruptedAndResumesToTheSam
       ++f.during_analysis;
     } else {
       ++f.mid_run;
+      f.paced_mid_run += paced;
     }
 
     const std::string integrity = db::Store::open(db.string()).integrity_check();
@@ -200,12 +203,16 @@ TEST_F(KillResume, ARunKilledAtRandomMomentsIsFoundInterruptedAndResumesToTheSam
             << f.kills << ", completed steps whole " << f.samples_ok << "/"
             << f.kills - f.before_start << ", found interrupted " << f.interrupted_ok << "/"
             << resumable << ", resumes ok " << f.resumes_ok << "/" << resumable
+            << ", paced mid-run " << f.paced_mid_run << "/" << f.paced
             << ", max parameter deviation " << f.max_dev_sigmas << " sigma (of sqrt(2) sigma)\n";
   EXPECT_EQ(f.integrity_ok, f.kills);
   EXPECT_EQ(f.interrupted_ok, resumable);
   EXPECT_EQ(f.resumes_ok, resumable);
-  // Most kills must land mid-run, or the test would prove little.
-  EXPECT_GE(f.mid_run * 10, f.kills * 6) << "only " << f.mid_run << " of " << f.kills;
+  // The paced kills wait for the run to start and must mostly land mid-run, or the test would
+  // prove little; the unpaced ones are free to land anywhere, from start-up to the report, and
+  // how many land where depends on how loaded the machine is.
+  EXPECT_GE(f.paced_mid_run * 10, f.paced * 6)
+      << "only " << f.paced_mid_run << " of " << f.paced << " paced kills mid-run";
 }
 
 TEST_F(KillResume, ResumeUsesTheStoredRecipeAndCanBeInterruptedAndResumedAgain) {
