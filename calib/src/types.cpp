@@ -29,6 +29,18 @@ std::string known_models() {
   return out;
 }
 
+const char* to_string(Estimator estimator) {
+  return estimator == Estimator::paper ? "paper" : "session-referenced";
+}
+
+std::optional<Estimator> estimator_from_string(std::string_view name) {
+  for (Estimator e : {Estimator::session_referenced, Estimator::paper})
+    if (name == to_string(e)) return e;
+  return std::nullopt;
+}
+
+std::string known_estimators() { return "session-referenced, paper"; }
+
 const char* axis_name(int axis) {
   static constexpr const char* kNames[] = {"x", "y", "z"};
   return axis >= 0 && axis < 3 ? kNames[axis] : "?";

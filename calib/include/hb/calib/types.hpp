@@ -28,6 +28,19 @@ std::vector<Model> all_models();
 // "paper, paper-no-b, affine", for messages.
 std::string known_models();
 
+// How the field-on offsets are referenced (docs/calibration.md "Estimators"). The sensor's
+// offset is redrawn at every power-up, so an intercept measured against the mean of all
+// zero-field sessions carries the offset of the sweep's own session; referencing it to the
+// zero-field mean of that same power session removes it.
+enum class Estimator {
+  session_referenced,  // b_ij against the zero-field mean of the sweep's own power session
+  paper,               // b_ij against B0, the mean of every session (the paper's eq. 8–10)
+};
+// "session-referenced", "paper".
+const char* to_string(Estimator estimator);
+std::optional<Estimator> estimator_from_string(std::string_view name);
+std::string known_estimators();
+
 // Every failure of this library: data that cannot support the requested fit or correction.
 // The message names what is missing, e.g. "axis y: needs at least 2 distinct non-zero
 // levels, got 1".
