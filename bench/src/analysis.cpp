@@ -3,13 +3,19 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <set>
 
+#include <fmt/format.h>
+
+#include "hb/bench/config.hpp"
 #include "hb/bench/errors.hpp"
 #include "hb/bench/report.hpp"
 #include "hb/bench/version.hpp"
 #include "hb/calib/fit.hpp"
 #include "hb/calib/step_stats.hpp"
 #include "hb/calib/validation.hpp"
+#include "hb/instruments/sensor_catalog.hpp"
+#include "hb/sequencer/recipe.hpp"
 #include "stored_json.hpp"
 
 namespace hb::bench {
@@ -18,7 +24,10 @@ using detail::to_eigen;
 
 std::vector<RecordedDwell> recorded_dwells(db::Store& store, int64_t run_id) {
   std::vector<RecordedDwell> out;
+  // A version-1 store has no power session per step: the stored power cycles give it.
+  int counted_power_session = 0;
   for (const auto& step : store.steps(run_id)) {
+    if (step.kind == "power_cycle") ++counted_power_session;
     if (step.kind != "dwell" || step.status != "completed") continue;
     const auto role = calib::role_from_string(step.role);
     if (!role) continue;
@@ -35,12 +44,66 @@ std::vector<RecordedDwell> recorded_dwells(db::Store& store, int64_t run_id) {
     d.observation.applied_nT = to_eigen(step.field_nT);
     d.observation.stats = calib::step_stats(valid, invalid);
     d.observation.session = step.session ? static_cast<int>(*step.session) : -1;
+    d.observation.power_session =
+        step.power_session ? static_cast<int>(*step.power_session) : counted_power_session;
+    d.observation.step = step.idx;
     out.push_back(std::move(d));
   }
   return out;
 }
 
 namespace {
+
+ParameterFigures figures(const calib::ParameterFigureSet& f,
+                         const std::optional<calib::Decomposition>& d) {
+  ParameterFigures out;
+  out.B0_nT = f.B0_nT;
+  out.b_nT = f.b_nT;
+  out.b_ij_nT = f.b_ij_nT;
+  out.A = f.A;
+  if (d) out.decomposition = Decomposition{d->scale, d->non_orthogonality_deg, d->misalignment_deg};
+  return out;
+}
+
+Decomposition decomposition(const calib::Decomposition& d) {
+  return {d.scale, d.non_orthogonality_deg, d.misalignment_deg};
+}
+
+// The budget as stored: the sources grouped by family (the nine lines are one "line fits"),
+// each with the smallest dof of its members, so a document stays small and a later U from it
+// (bench correct) is never narrower than the analysis's.
+std::vector<BudgetSource> budget_families(const std::vector<calib::CovarianceComponent>& parts) {
+  auto family = [](const std::string& source) -> std::string {
+    for (const char* prefix :
+         {"line ", "affine fit", "zero-field mean of power session",
+          "power-up offset of the session", "coil constant", "orthogonality", "residual field"}) {
+      if (source.rfind(prefix, 0) != 0) continue;
+      const std::string p = prefix;
+      if (p == "line ") return "line fits";
+      if (p == "affine fit") return "affine fits";
+      if (p == "zero-field mean of power session") return "zero-field means of the sweep sessions";
+      if (p == "power-up offset of the session") return "power-up offset of the sweep sessions";
+      return p;
+    }
+    return source;
+  };
+  std::vector<BudgetSource> out;
+  for (const auto& c : parts) {
+    const std::string name = family(c.source);
+    auto it = std::find_if(out.begin(), out.end(), [&](const auto& b) { return b.source == name; });
+    if (it == out.end()) {
+      out.push_back(
+          {name, std::string(1, c.type), std::nullopt, Eigen::Matrix<double, 21, 21>::Zero(), {}});
+      it = out.end() - 1;
+    }
+    it->covariance += c.covariance;
+    if (std::isfinite(c.dof)) it->dof = it->dof ? std::min(*it->dof, c.dof) : c.dof;
+    for (int p : c.undetermined)
+      if (std::find(it->undetermined.begin(), it->undetermined.end(), p) == it->undetermined.end())
+        it->undetermined.push_back(p);
+  }
+  return out;
+}
 
 FitSummary summary(const calib::FitResult& r) {
   const auto& c = r.calibration;
@@ -60,6 +123,26 @@ FitSummary summary(const calib::FitResult& r) {
   f.residual_rms_axis_nT = r.residual_rms_axis_nT;
   if (std::isfinite(r.loo_cv_rms_nT)) f.loo_cv_rms_nT = r.loo_cv_rms_nT;
   f.n_steps = r.n_steps_used;
+
+  f.estimator = calib::to_string(r.estimator);
+  const auto budget = calib::parameter_budget(c.A(), r.components);
+  f.decomposition = decomposition(calib::decompose(c.A()));
+  f.decomposition_sigma = decomposition(budget.decomposition.u);
+  f.expanded = figures(budget.U, budget.decomposition.U);
+  f.coverage_factors = figures(budget.k, budget.decomposition.k);
+  f.degrees_of_freedom = figures(budget.dof, budget.decomposition.dof);
+  f.budget = budget_families(r.components);
+  Repeatability rep;
+  rep.sd_nT = r.repeatability_sd_nT;
+  if (std::isfinite(r.repeatability_dof)) rep.dof = r.repeatability_dof;
+  rep.source = !r.repeatability_sd_nT ? "not determined"
+               : rep.dof              ? "zero-field sessions"
+                                      : "station";
+  f.repeatability = rep;
+  f.noise = NoiseFigures{r.sample_sd_nT, r.sample_sd_dof};
+  for (const auto& d : r.diagnostics)
+    f.diagnostics.push_back(
+        {d.code, d.message, d.step >= 0 ? std::optional<int>(d.step) : std::nullopt});
   return f;
 }
 
@@ -67,6 +150,8 @@ struct ValidationItem {
   calib::Vec3 true_nT;
   calib::Vec3 measured_nT;
   double limit_per_axis_nT;
+  calib::StepStats stats;
+  bool in_session = false;
 };
 
 // Each vector against the limit of its own validate step (a recipe may hold several); the
@@ -90,8 +175,24 @@ calib::ValidationResult validate_each(const calib::Calibration& c,
   return all;
 }
 
+// The corrected vector's expanded uncertainty: the calibration's parameters, the vector's own
+// noise (its dwell's sem, N − 1 dof) and the power-up repeatability a user meets.
+std::optional<Vec3> vector_U(const calib::FitResult& fit, const ValidationItem& item) {
+  const auto terms = calib::reading_terms(fit, item.stats.sem_nT.cwiseAbs2(),
+                                          std::max(1.0, static_cast<double>(item.stats.n) - 1.0));
+  const auto u =
+      calib::correction_uncertainty(fit.calibration, fit.components, item.measured_nT, terms);
+  Vec3 U;
+  for (int c = 0; c < 3; ++c) {
+    if (!u[static_cast<std::size_t>(c)].determined()) return std::nullopt;
+    U(c) = u[static_cast<std::size_t>(c)].U;
+  }
+  return U;
+}
+
 std::vector<ValidationRow> validation_rows(const calib::ValidationResult& v,
-                                           const std::vector<ValidationItem>& items) {
+                                           const std::vector<ValidationItem>& items,
+                                           const calib::FitResult& fit) {
   std::vector<ValidationRow> rows;
   for (std::size_t k = 0; k < v.vectors.size(); ++k) {
     const auto& x = v.vectors[k];
@@ -103,9 +204,53 @@ std::vector<ValidationRow> validation_rows(const calib::ValidationResult& v,
     row.error_modulus_nT = x.error_modulus_nT;
     row.limit_per_axis_nT = items[k].limit_per_axis_nT;
     row.passed = x.passed;
+    row.U_nT = vector_U(fit, items[k]);
+    row.decision = decide(row.error_nT, row.U_nT, row.limit_per_axis_nT);
+    row.kind = items[k].in_session ? "in-session" : "after a fresh power-up";
     rows.push_back(row);
   }
   return rows;
+}
+
+// What a run was recorded with: the estimator its recipe names and the station's Type-B
+// terms of the configuration it ran with.
+calib::FitOptions fit_options(const db::RunRecord& run) {
+  calib::FitOptions o;
+  const std::string recipe_where = "run " + std::to_string(run.id) + "'s stored recipe";
+  const std::string config_where = "run " + std::to_string(run.id) + "'s stored configuration";
+  try {
+    const auto plan = sequencer::load_recipe_text(run.recipe_text, recipe_where);
+    o.estimator = *calib::estimator_from_string(plan.analysis.estimator);
+    if (!run.config_json.empty()) {
+      const auto u =
+          bench_config_from_json(common::parse_json(run.config_json, config_where), config_where)
+              .station.uncertainty;
+      o.station = {u.coil_constant_rel, u.orthogonality_deg, u.residual_field_nT,
+                   u.reference_magnetometer_nT, u.sensor_repeatability_nT};
+    }
+  } catch (const common::JsonError& e) {
+    throw InputError(e.what());
+  }
+  return o;
+}
+
+// A sample at the sensor's full scale was clipped: the dwell's mean is wrong by an unknown
+// amount, whatever its noise says.
+void check_saturation(const std::vector<RecordedDwell>& dwells, const std::string& sensor_model,
+                      std::vector<Diagnostic>& out) {
+  const auto* facts = instruments::find_sensor_model(sensor_model);
+  if (facts == nullptr) return;
+  const double limit = facts->full_scale_nT() - facts->nT_per_count / 2.0;
+  for (const auto& d : dwells) {
+    const auto& s = d.observation.stats;
+    const double peak = std::max(s.max_nT.maxCoeff(), -s.min_nT.minCoeff());
+    if (peak < limit) continue;
+    out.push_back({"saturation",
+                   fmt::format("step {} ({}): a reading reached the {}'s full scale of ±{:.0f} nT; "
+                               "its mean is clipped",
+                               d.step.idx, d.step.label, sensor_model, facts->full_scale_nT()),
+                   d.step.idx});
+  }
 }
 
 }  // namespace
@@ -113,26 +258,38 @@ std::vector<ValidationRow> validation_rows(const calib::ValidationResult& v,
 std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
                                       const std::vector<std::string>& models,
                                       const std::string& now_iso) {
+  const auto run = store.run(run_id);
+  if (!run) throw NotFoundError(fmt::format("run {}: no such run", run_id));
+  const calib::FitOptions options = fit_options(*run);
   const auto data = recorded_dwells(store, run_id);
   std::vector<calib::Observation> observations;
-  std::vector<ValidationItem> validation;
+  std::set<int> calibration_sessions;
   for (const auto& d : data) {
     observations.push_back(d.observation);
+    if (d.observation.role == calib::Role::zero_field || d.observation.role == calib::Role::fit)
+      calibration_sessions.insert(d.observation.power_session);
+  }
+  std::vector<ValidationItem> validation;
+  for (const auto& d : data)
     if (d.observation.role == calib::Role::validation)
       validation.push_back({d.observation.applied_nT, d.observation.stats.mean_nT,
-                            d.step.limit_per_axis_nT.value_or(0.0)});
-  }
+                            d.step.limit_per_axis_nT.value_or(0.0), d.observation.stats,
+                            calibration_sessions.count(d.observation.power_session) > 0});
+  std::vector<Diagnostic> run_diagnostics;
+  check_saturation(data, run->mag_model, run_diagnostics);
   std::vector<ModelOutcome> out;
   for (const auto& name : models) {
     const auto model = calib::model_from_string(name);
     if (!model) throw InputError("unknown model '" + name + "' (" + calib::known_models() + ")");
-    const auto result = calib::fit(*model, observations);
+    const auto result = calib::fit(*model, observations, options);
+    FitSummary fs = summary(result);
+    fs.diagnostics.insert(fs.diagnostics.begin(), run_diagnostics.begin(), run_diagnostics.end());
     db::FitRecord f;
     f.run_id = run_id;
     f.model = name;
     f.created_at = now_iso;
     f.software_version = software_identity();
-    f.parameters_json = summary(result).to_json().dump();
+    f.parameters_json = fs.to_json().dump();
     for (int i = 0; i < 3; ++i)
       f.B0_nT[static_cast<std::size_t>(i)] = result.calibration.B0_nT()[i];
     if (*model == calib::Model::paper) {
@@ -156,7 +313,7 @@ std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
       r.max_axis_error_nT = v.max_axis_error_nT;
       r.mean_modulus_nT = v.mean_modulus_nT;
       r.max_modulus_nT = v.max_modulus_nT;
-      r.vectors_json = detail::validation_rows_json(validation_rows(v, validation)).dump();
+      r.vectors_json = detail::validation_rows_json(validation_rows(v, validation, result)).dump();
       store.add_validation(r);
       o.validated = true;
       o.passed = v.passed;

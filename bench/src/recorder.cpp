@@ -103,6 +103,7 @@ std::vector<db::StepRecord> to_step_records(const sequencer::Plan& plan) {
     r.samples_planned = static_cast<int64_t>(s.samples);
     r.tolerance_nT = s.field_tolerance_nT;
     if (s.session >= 0) r.session = s.session;
+    r.power_session = s.power_session;
     if (s.role == sequencer::StepRole::validation) r.limit_per_axis_nT = s.limit_per_axis_nT;
     out.push_back(r);
   }

@@ -1,4 +1,9 @@
 // The report as text: the terminal's Table-1 layout, and Markdown.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
 #include <fmt/format.h>
 
 #include "hb/bench/files.hpp"
@@ -50,6 +55,41 @@ std::string vec0(const Vec3& v) {
 }
 std::string pass_word(bool p) { return p ? "PASS" : "FAIL"; }
 
+// A figure that may not be determined (NaN or infinite): "n/d" rather than "nan".
+std::string num(double v, int decimals) {
+  return std::isfinite(v) ? fmt::format("{:.{}f}", v, decimals) : "n/d";
+}
+std::string vecn(const Vec3& v, int decimals) {
+  return "(" + num(v[0], decimals) + ", " + num(v[1], decimals) + ", " + num(v[2], decimals) + ")";
+}
+std::string dof_text(double v) {
+  return std::isinf(v) ? "inf" : (std::isfinite(v) ? fmt::format("{:.0f}", v) : "n/d");
+}
+std::string decision_word(const std::string& d) {
+  return d.empty() ? "" : (d == "conditional" ? "CONDITIONAL" : (d == "pass" ? "pass" : "FAIL"));
+}
+
+// The estimator, the repeatability and the noise: what every uncertainty rests on.
+std::vector<std::string> basis_lines(const FitSummary& p) {
+  std::vector<std::string> out;
+  if (!p.estimator.empty())
+    out.push_back(fmt::format("estimator {} (intercepts referenced to {})", p.estimator,
+                              p.estimator == "paper" ? "B0, as the paper does"
+                                                     : "the zero-field mean of their own power "
+                                                       "session"));
+  if (p.repeatability) {
+    const auto& r = *p.repeatability;
+    out.push_back(r.sd_nT
+                      ? fmt::format("power-up repeatability {} nT (1σ, {}, {} dof)",
+                                    vecn(*r.sd_nT, 2), r.source, r.dof ? dof_text(*r.dof) : "inf")
+                      : "power-up repeatability not determined (one zero-field session)");
+  }
+  if (p.noise)
+    out.push_back(fmt::format("sample noise {} nT (1σ, pooled over {:.0f} dof)",
+                              vecn(p.noise->sample_sd_nT, 2), p.noise->dof));
+  return out;
+}
+
 std::string text_parameters(const Report& r) {
   const FitSummary& p = r.parameters;
   std::string out = fmt::format("Calibration of {} (model {}):\n", r.serial, r.model);
@@ -59,21 +99,52 @@ std::string text_parameters(const Report& r) {
   for (int i = 0; i < 3; ++i)
     out += fmt::format("{}| {:8.4f} {:8.4f} {:8.4f} |\n", i == 0 ? " " : "       ", p.A(i, 0),
                        p.A(i, 1), p.A(i, 2));
+  if (p.expanded) {
+    const auto& U = *p.expanded;
+    out += fmt::format("  U (95 %): B0 {} nT, b {} nT, A up to {}\n", vecn(U.B0_nT, 2),
+                       vecn(U.b_nT, 2), num(U.A.maxCoeff(), 5));
+  }
+  if (p.decomposition) {
+    const auto& d = *p.decomposition;
+    out +=
+        fmt::format("  scale {}, non-orthogonality {} deg, misalignment {} deg\n", vecn(d.scale, 5),
+                    vecn(d.non_orthogonality_deg, 3), vecn(d.misalignment_deg, 3));
+  }
+  for (const auto& line : basis_lines(p)) out += "  " + line + "\n";
   return out;
+}
+
+std::string text_diagnostics(const std::vector<Diagnostic>& diagnostics) {
+  if (diagnostics.empty()) return "";
+  std::string out = "\nDiagnostics:\n";
+  for (const auto& d : diagnostics) out += fmt::format("  [{}] {}\n", d.code, d.message);
+  return out;
+}
+
+std::string kind_text(const Validation& v) {
+  const std::string kind = overall_kind(v);
+  return kind.empty() ? "" : ", " + kind;
 }
 
 std::string text_validation(const Validation& v) {
   const ValidationFigures& f = v.figures;
-  std::string out =
-      fmt::format("\nValidation (Table 1), limit {:.1f} nT per axis:\n", f.limit_per_axis_nT);
-  out += fmt::format("  {:<22} {:<28} {:>9}  {:<28} {}\n", "true input (nT)", "corrected (nT)",
-                     "|e| (nT)", "measured (nT)", "");
+  std::string out = fmt::format("\nValidation (Table 1), limit {:.1f} nT per axis{}:\n",
+                                f.limit_per_axis_nT, kind_text(v));
+  out += fmt::format("  {:<22} {:<28} {:>9}  {:<28} {:<22} {}\n", "true input (nT)",
+                     "corrected (nT)", "|e| (nT)", "measured (nT)", "U95 (nT)", "");
   for (const auto& x : v.vectors)
-    out +=
-        fmt::format("  {:<22} {:<28} {:>9.1f}  {:<28} {}\n", vec0(x.true_nT), vec1(x.corrected_nT),
-                    x.error_modulus_nT, vec1(x.measured_nT), pass_word(x.passed));
-  out += fmt::format("  max per-axis error {:.1f} nT, mean |e| {:.1f} nT, max |e| {:.1f} nT: {}\n",
-                     f.max_axis_error_nT, f.mean_modulus_nT, f.max_modulus_nT, pass_word(f.passed));
+    out += fmt::format("  {:<22} {:<28} {:>9.1f}  {:<28} {:<22} {} {}\n", vec0(x.true_nT),
+                       vec1(x.corrected_nT), x.error_modulus_nT, vec1(x.measured_nT),
+                       x.U_nT ? vec1(*x.U_nT) : std::string("n/d"), pass_word(x.passed),
+                       decision_word(x.decision));
+  const Vec3 rms = rms_error_nT(v);
+  out += fmt::format(
+      "  max per-axis error {:.1f} nT, mean |e| {:.1f} nT, max |e| {:.1f} nT, rms "
+      "error {} nT: {}\n",
+      f.max_axis_error_nT, f.mean_modulus_nT, f.max_modulus_nT, vec1(rms), pass_word(f.passed));
+  const std::string decision = overall_decision(v);
+  if (!decision.empty())
+    out += fmt::format("  decision {} under {}\n", decision_word(decision), kDecisionRule);
   return out;
 }
 
@@ -84,9 +155,11 @@ std::string text_comparison(const std::vector<ModelComparison>& models) {
       out += fmt::format("  {:<11} (not validated)\n", c.model);
       continue;
     }
-    out += fmt::format("  {:<11} max per-axis error {:6.1f} nT, mean |e| {:6.1f} nT: {}\n", c.model,
-                       c.validation->max_axis_error_nT, c.validation->mean_modulus_nT,
-                       pass_word(c.validation->passed));
+    out += fmt::format(
+        "  {:<11} max per-axis error {:6.1f} nT, mean |e| {:6.1f} nT, leave-one-out {} nT: {}{}\n",
+        c.model, c.validation->max_axis_error_nT, c.validation->mean_modulus_nT,
+        c.loo_cv_rms_nT ? num(*c.loo_cv_rms_nT, 1) : "n/d", pass_word(c.validation->passed),
+        c.recommended ? " (recommended)" : "");
   }
   return out;
 }
@@ -101,6 +174,18 @@ std::string md_parameters(const Report& r) {
         kAxis[i], p.B0_nT[i], p.B0_sigma_nT[i], p.b_nT[i], p.b_sigma_nT[i], p.A(i, 0),
         p.A_sigma(i, 0), p.A(i, 1), p.A_sigma(i, 1), p.A(i, 2), p.A_sigma(i, 2));
   out += fmt::format("\ncond(A) = {:.4f}. Uncertainties are 1σ.", p.cond_A);
+  if (p.expanded && p.coverage_factors) {
+    const auto& U = *p.expanded;
+    const auto& k = *p.coverage_factors;
+    out +=
+        "\n\nExpanded uncertainties U = k·u at 95 % coverage, k from Student's t with the "
+        "Welch–Satterthwaite degrees of freedom (n/d: not determined):\n\n| axis | U(B0) (nT) | "
+        "k | U(b) (nT) | k | U(A row) |\n|---|---|---|---|---|---|\n";
+    for (int i = 0; i < 3; ++i)
+      out += fmt::format("| {} | {} | {} | {} | {} | {}, {}, {} |\n", kAxis[i], num(U.B0_nT[i], 2),
+                         num(k.B0_nT[i], 2), num(U.b_nT[i], 2), num(k.b_nT[i], 2),
+                         num(U.A(i, 0), 5), num(U.A(i, 1), 5), num(U.A(i, 2), 5));
+  }
   if (p.b_ij_nT) {
     out +=
         " b_ij (nT, row i = output axis, column j = excited axis):\n\n| | x | y | z "
@@ -111,6 +196,80 @@ std::string md_parameters(const Report& r) {
   } else {
     out += "\n";
   }
+  return out;
+}
+
+std::string md_decomposition(const FitSummary& p) {
+  if (!p.decomposition) return "";
+  const auto& d = *p.decomposition;
+  const auto U = p.expanded ? p.expanded->decomposition : std::nullopt;
+  auto cell = [&](const Vec3& v, const Vec3* u, int i, int decimals) {
+    return u ? fmt::format("{} ± {}", num(v[i], decimals), num((*u)[i], decimals))
+             : num(v[i], decimals);
+  };
+  std::string out =
+      "\n## A as scale, non-orthogonality and misalignment\n\n"
+      "A = diag(scale) · N, N's rows the unit sensing directions in the coil frame. "
+      "Non-orthogonality is 90° minus the angle between the sensing directions of the pair; "
+      "misalignment is the rotation (about x, y, z) from the coil frame to the sensor frame. "
+      "± is U at 95 %.\n\n| | scale | non-orthogonality (deg) | misalignment (deg) "
+      "|\n|---|---|---|---|\n";
+  static constexpr const char* kPair[] = {"x (pair yz)", "y (pair zx)", "z (pair xy)"};
+  for (int i = 0; i < 3; ++i)
+    out += fmt::format("| {} | {} | {} | {} |\n", kPair[i],
+                       cell(d.scale, U ? &U->scale : nullptr, i, 5),
+                       cell(d.non_orthogonality_deg, U ? &U->non_orthogonality_deg : nullptr, i, 4),
+                       cell(d.misalignment_deg, U ? &U->misalignment_deg : nullptr, i, 4));
+  return out;
+}
+
+// Each source's share of the 1σ: the square root of its variance on the parameter.
+std::string md_budget(const FitSummary& p) {
+  if (p.budget.empty()) return "";
+  std::string out = "\n## Uncertainty budget\n\n";
+  for (const auto& line : basis_lines(p)) out += "- " + md_escape(line) + "\n";
+  out +=
+      "\nStandard uncertainty (1σ) each source contributes, largest over the three axes "
+      "(n/d: the source bears on it but cannot be evaluated):\n\n| source | type | dof | B0 (nT) | "
+      "b (nT) | A diagonal | A off-diagonal |\n|---|---|---|---|---|---|---|\n";
+  constexpr double kNotDetermined = std::numeric_limits<double>::quiet_NaN();
+  auto undetermined = [](const BudgetSource& b, int p) {
+    return std::find(b.undetermined.begin(), b.undetermined.end(), p) != b.undetermined.end();
+  };
+  // The largest 1σ over parameters `indices` (calib/uncertainty.hpp's order).
+  auto largest = [&](const BudgetSource& b, std::initializer_list<int> indices) {
+    double m = 0.0;
+    for (int p : indices) {
+      if (undetermined(b, p)) return kNotDetermined;
+      m = std::max(m, std::sqrt(std::max(0.0, b.covariance(p, p))));
+    }
+    return m;
+  };
+  // The largest 1σ of a row sum b_i = Σ_j b_ij.
+  auto largest_b = [&](const BudgetSource& b) {
+    double m = 0.0;
+    for (int i = 0; i < 3; ++i) {
+      const int first = 3 + 3 * i;
+      if (undetermined(b, first) || undetermined(b, first + 1) || undetermined(b, first + 2))
+        return kNotDetermined;
+      m = std::max(m, std::sqrt(std::max(0.0, b.covariance.block<3, 3>(first, first).sum())));
+    }
+    return m;
+  };
+  for (const auto& b : p.budget)
+    out += fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", md_escape(b.source), b.type,
+                       b.dof ? dof_text(*b.dof) : "inf", num(largest(b, {0, 1, 2}), 3),
+                       num(largest_b(b), 3), num(largest(b, {12, 16, 20}), 6),
+                       num(largest(b, {13, 14, 15, 17, 18, 19}), 6));
+  return out;
+}
+
+std::string md_diagnostics(const std::vector<Diagnostic>& diagnostics) {
+  if (diagnostics.empty()) return "";
+  std::string out = "\n## Diagnostics\n\n";
+  for (const auto& d : diagnostics)
+    out += fmt::format("- `{}`{}: {}\n", md_escape(d.code),
+                       d.step ? fmt::format(" (step {})", *d.step) : "", md_escape(d.message));
   return out;
 }
 
@@ -129,29 +288,47 @@ std::string md_zero_field(const FitSummary& p) {
 
 std::string md_validation(const Validation& v) {
   const ValidationFigures& f = v.figures;
-  std::string out = fmt::format("\n## Validation (paper Table 1), limit {:.1f} nT per axis\n\n",
-                                f.limit_per_axis_nT);
+  std::string out = fmt::format("\n## Validation (paper Table 1), limit {:.1f} nT per axis{}\n\n",
+                                f.limit_per_axis_nT, kind_text(v));
+  const std::string kind = overall_kind(v);
+  if (kind == "after a fresh power-up")
+    out +=
+        "The vectors were measured after a power cycle the calibration did not see: their "
+        "errors are what a user meets at a new power-up.\n\n";
+  else if (kind == "in-session")
+    out +=
+        "The vectors were measured in a power session the calibration used: their errors leave "
+        "out most of the power-up repeatability a user meets (their U does not).\n\n";
   out +=
       "| true input (nT) | corrected (nT) | error (nT) | error modulus (nT) | measured (nT) | "
-      "result |\n|---|---|---|---|---|---|\n";
+      "U95 (nT) | result | decision |\n|---|---|---|---|---|---|---|---|\n";
   for (const auto& x : v.vectors)
-    out +=
-        fmt::format("| {} | {} | {} | {:.1f} | {} | {} |\n", vec0(x.true_nT), vec1(x.corrected_nT),
-                    vec1(x.error_nT), x.error_modulus_nT, vec1(x.measured_nT), pass_word(x.passed));
+    out += fmt::format("| {} | {} | {} | {:.1f} | {} | {} | {} | {} |\n", vec0(x.true_nT),
+                       vec1(x.corrected_nT), vec1(x.error_nT), x.error_modulus_nT,
+                       vec1(x.measured_nT), x.U_nT ? vec1(*x.U_nT) : std::string("n/d"),
+                       pass_word(x.passed), decision_word(x.decision));
   out += fmt::format(
-      "\nLargest per-axis error {:.1f} nT; mean error modulus {:.1f} nT; largest {:.1f} nT.\n",
-      f.max_axis_error_nT, f.mean_modulus_nT, f.max_modulus_nT);
+      "\nLargest per-axis error {:.1f} nT; mean error modulus {:.1f} nT; largest {:.1f} nT; rms "
+      "error {} nT.\n",
+      f.max_axis_error_nT, f.mean_modulus_nT, f.max_modulus_nT, vec1(rms_error_nT(v)));
+  if (!overall_decision(v).empty())
+    out += fmt::format(
+        "\nDecision: **{}**. Rule: {}. The result column is simple acceptance "
+        "(|e_i| <= limit), which sets the exit status.\n",
+        decision_word(overall_decision(v)), kDecisionRule);
   return out;
 }
 
 std::string md_comparison(const std::vector<ModelComparison>& models) {
   std::string out =
       "\n## Models compared\n\n| model | largest per-axis error (nT) | mean modulus (nT) | "
-      "result |\n|---|---|---|---|\n";
+      "leave-one-out (nT) | result |\n|---|---|---|---|---|\n";
   for (const auto& c : models)
     if (c.validation)
-      out += fmt::format("| {} | {:.1f} | {:.1f} | {} |\n", md_escape(c.model),
-                         c.validation->max_axis_error_nT, c.validation->mean_modulus_nT,
+      out += fmt::format("| {}{} | {:.1f} | {:.1f} | {} | {} |\n", md_escape(c.model),
+                         c.recommended ? " (recommended)" : "", c.validation->max_axis_error_nT,
+                         c.validation->mean_modulus_nT,
+                         c.loo_cv_rms_nT ? num(*c.loo_cv_rms_nT, 1) : "n/d",
                          pass_word(c.validation->passed));
   return out;
 }
@@ -179,10 +356,12 @@ std::string md_provenance(const Report& r) {
 
 std::string render_text(const Report& r) {
   std::string out = text_parameters(r);
-  if (!r.validation) return out + "  (no validation steps in this run)\n";
+  if (!r.validation)
+    return out + "  (no validation steps in this run)\n" +
+           text_diagnostics(r.parameters.diagnostics);
   out += text_validation(*r.validation);
   if (r.comparison.size() > 1) out += text_comparison(r.comparison);
-  return out;
+  return out + text_diagnostics(r.parameters.diagnostics);
 }
 
 std::string render_markdown(const Report& r) {
@@ -191,9 +370,12 @@ std::string render_markdown(const Report& r) {
                      r.validation ? pass_word(r.validation->figures.passed) : "NOT VALIDATED",
                      md_escape(r.model), r.run.id, md_escape(r.run.started));
   out += md_parameters(r);
+  out += md_decomposition(r.parameters);
+  out += md_budget(r.parameters);
   out += md_zero_field(r.parameters);
   if (r.validation) out += md_validation(*r.validation);
   if (r.comparison.size() > 1) out += md_comparison(r.comparison);
+  out += md_diagnostics(r.parameters.diagnostics);
   return out + md_provenance(r);
 }
 

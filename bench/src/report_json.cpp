@@ -52,6 +52,12 @@ json render_json(const Report& r) {
   if (r.validation) {
     doc["validation"] = figures_json(r.validation->figures);
     doc["validation"]["vectors"] = detail::validation_rows_json(r.validation->vectors);
+    doc["validation"]["rms_error_nT"] = vec_json(rms_error_nT(*r.validation));
+    doc["validation"]["decision_rule"] = kDecisionRule;
+    const std::string decision = overall_decision(*r.validation);
+    const std::string kind = overall_kind(*r.validation);
+    doc["validation"]["decision"] = decision.empty() ? json() : json(decision);
+    doc["validation"]["kind"] = kind.empty() ? json() : json(kind);
   }
   json comparison = json::array();
   for (const auto& c : r.comparison) {
@@ -62,6 +68,9 @@ json render_json(const Report& r) {
       row["mean_modulus_nT"] = c.validation->mean_modulus_nT;
       row["max_modulus_nT"] = c.validation->max_modulus_nT;
     }
+    row["loo_cv_rms_nT"] = c.loo_cv_rms_nT ? json(*c.loo_cv_rms_nT) : json();
+    row["validation_rms_nT"] = c.validation_rms_nT ? json(*c.validation_rms_nT) : json();
+    row["recommended"] = c.recommended;
     comparison.push_back(row);
   }
   doc["comparison"] = comparison;

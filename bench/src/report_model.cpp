@@ -1,5 +1,7 @@
 // The report model, built from the store: the run, its latest fit of the model, the
 // validation, the other models, the step statistics and the serial's history.
+#include <algorithm>
+#include <cmath>
 #include <map>
 
 #include <fmt/format.h>
@@ -36,6 +38,44 @@ RunInfo run_info(const db::RunRecord& r) {
 }
 
 }  // namespace
+
+const char* const kDecisionRule =
+    "ILAC-G8 guarded acceptance, guard band U (95 %): pass when every |e_i| + U_i <= limit, fail "
+    "when some |e_i| - U_i > limit, conditional otherwise";
+
+std::string decide(const Vec3& error_nT, const std::optional<Vec3>& U_nT,
+                   double limit_per_axis_nT) {
+  const Vec3 e = error_nT.cwiseAbs();
+  const Vec3 U = U_nT ? *U_nT : Vec3::Zero();
+  if (((e - U).array() > limit_per_axis_nT).any()) return "fail";
+  if (U_nT && ((e + U).array() <= limit_per_axis_nT).all()) return "pass";
+  return "conditional";
+}
+
+std::string overall_decision(const Validation& v) {
+  std::string out = v.vectors.empty() ? "" : "pass";
+  for (const auto& row : v.vectors) {
+    if (row.decision == "fail") return "fail";
+    if (row.decision != "pass") out = "conditional";
+  }
+  return out;
+}
+
+std::string overall_kind(const Validation& v) {
+  std::string kind;
+  for (const auto& row : v.vectors) {
+    if (row.kind.empty()) return "";
+    if (kind.empty()) kind = row.kind;
+    if (kind != row.kind) return "mixed";
+  }
+  return kind;
+}
+
+Vec3 rms_error_nT(const Validation& v) {
+  Vec3 ss = Vec3::Zero();
+  for (const auto& row : v.vectors) ss += row.error_nT.cwiseAbs2();
+  return v.vectors.empty() ? ss : Vec3((ss / static_cast<double>(v.vectors.size())).cwiseSqrt());
+}
 
 std::vector<StepPoint> completed_dwells(db::Store& store, int64_t run_id) {
   std::vector<StepPoint> out;
@@ -81,10 +121,28 @@ Report build_report(db::Store& store, int64_t run_id, const std::string& model_i
   for (const auto& f : fits) {
     if (seen[f.model]) continue;
     seen[f.model] = true;
-    ModelComparison c{f.model, std::nullopt};
-    if (const auto v = store.latest_validation(run_id, f.model)) c.validation = figures(*v);
+    ModelComparison c{f.model, std::nullopt, std::nullopt, std::nullopt, false};
+    const auto latest = store.latest_fit(run_id, f.model);
+    const auto stored = FitSummary::from_json(nlohmann::json::parse(latest->parameters_json),
+                                              fmt::format("run {}'s fit {}", run_id, latest->id));
+    c.loo_cv_rms_nT = stored.loo_cv_rms_nT;
+    if (const auto v = store.latest_validation(run_id, f.model)) {
+      c.validation = figures(*v);
+      const Validation rows{figures(*v), detail::validation_rows_from_json(
+                                             nlohmann::json::parse(v->vectors_json), where)};
+      c.validation_rms_nT = std::sqrt(rms_error_nT(rows).squaredNorm() / 3.0);
+    }
     r.comparison.push_back(c);
   }
+  // The recommendation: the smallest validation error where the run validated, else the
+  // smallest leave-one-out error (what the fit predicts for steps it did not see).
+  auto score = [](const ModelComparison& c) {
+    return c.validation_rms_nT ? *c.validation_rms_nT : c.loo_cv_rms_nT.value_or(HUGE_VAL);
+  };
+  if (!r.comparison.empty())
+    std::min_element(r.comparison.begin(), r.comparison.end(), [&](const auto& a, const auto& b) {
+      return score(a) < score(b);
+    })->recommended = true;
   r.steps = completed_dwells(store, run_id);
   // The serial's history: this model's latest fit of every completed run, oldest first.
   const auto runs = store.runs(run->dut_serial);

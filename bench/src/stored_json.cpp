@@ -1,6 +1,9 @@
 #include "stored_json.hpp"
 
+#include <limits>
+
 #include "hb/bench/errors.hpp"
+#include "hb/calib/uncertainty.hpp"
 
 namespace hb::bench {
 
@@ -32,6 +35,29 @@ Mat3 read_mat(const common::JsonReader& j) {
 
 Vec3 to_eigen(const db::Vec3& v) { return {v[0], v[1], v[2]}; }
 
+// A figure that was not determined is NaN in memory and null in JSON (which is what
+// nlohmann writes for NaN and ±inf); read back as NaN.
+double read_number_or_nan(const common::JsonReader& j) {
+  return j.json().is_null() ? std::numeric_limits<double>::quiet_NaN() : j.number();
+}
+
+Vec3 read_vec_or_nan(const common::JsonReader& j) {
+  j.array(false);
+  Vec3 v;
+  for (std::size_t i = 0; i < 3; ++i) v[static_cast<Eigen::Index>(i)] = read_number_or_nan(j[i]);
+  return v;
+}
+
+Mat3 read_mat_or_nan(const common::JsonReader& j) {
+  j.array(false);
+  Mat3 m;
+  for (std::size_t i = 0; i < 3; ++i) {
+    const Vec3 row = read_vec_or_nan(j[i]);
+    m.row(static_cast<Eigen::Index>(i)) = row.transpose();
+  }
+  return m;
+}
+
 json validation_rows_json(const std::vector<ValidationRow>& rows) {
   json out = json::array();
   for (const auto& x : rows)
@@ -43,8 +69,10 @@ json validation_rows_json(const std::vector<ValidationRow>& rows) {
                    {"limit_per_axis_nT", x.limit_per_axis_nT},
                    {"passed", x.passed}});
   for (std::size_t k = 0; k < rows.size(); ++k) {
-    if (rows[k].U_nT) out[k]["U_nT"] = vec_json(*rows[k].U_nT);
+    // null: not determined (a single zero-field session and no station repeatability).
+    out[k]["U_nT"] = rows[k].U_nT ? vec_json(*rows[k].U_nT) : json();
     if (!rows[k].decision.empty()) out[k]["decision"] = rows[k].decision;
+    if (!rows[k].kind.empty()) out[k]["kind"] = rows[k].kind;
   }
   return out;
 }
@@ -65,8 +93,9 @@ std::vector<ValidationRow> validation_rows_from_json(const json& j, const std::s
       v.error_modulus_nT = x.at("error_modulus_nT").number();
       v.limit_per_axis_nT = x.at("limit_per_axis_nT").number();
       v.passed = x.at("passed").boolean();
-      if (const auto u = x.get("U_nT")) v.U_nT = read_vec(*u);
+      if (const auto u = x.get("U_nT"); u && !u->json().is_null()) v.U_nT = read_vec(*u);
       if (const auto d = x.get("decision")) v.decision = d->string();
+      if (const auto kind = x.get("kind")) v.kind = kind->string();
       rows.push_back(v);
     }
   } catch (const common::JsonError& e) {
@@ -79,7 +108,10 @@ namespace {
 
 // How the scale, non-orthogonality and misalignment compose A; docs/calibration.md.
 constexpr const char* kDecompositionConvention =
-    "A = R(misalignment) · T(non_orthogonality) · diag(scale)";
+    "A = diag(scale) · N, N's rows the unit sensing directions in the coil frame; "
+    "non_orthogonality_deg = 90° − angle between the sensing directions of (y,z), (z,x), (x,y); "
+    "misalignment_deg = rotation vector from the coil frame to the sensor frame "
+    "(x along n_x, y in the n_x–n_y plane)";
 
 json decomposition_json(const Decomposition& d) {
   return {{"scale", vec_json(d.scale)},
@@ -90,10 +122,64 @@ json decomposition_json(const Decomposition& d) {
 
 Decomposition read_decomposition(const common::JsonReader& j) {
   Decomposition d;
-  d.scale = read_vec(j.at("scale"));
-  d.non_orthogonality_deg = read_vec(j.at("non_orthogonality_deg"));
-  d.misalignment_deg = read_vec(j.at("misalignment_deg"));
+  d.scale = read_vec_or_nan(j.at("scale"));
+  d.non_orthogonality_deg = read_vec_or_nan(j.at("non_orthogonality_deg"));
+  d.misalignment_deg = read_vec_or_nan(j.at("misalignment_deg"));
   return d;
+}
+
+json matrix_json(const Eigen::Matrix<double, 21, 21>& m) {
+  json rows = json::array();
+  for (int i = 0; i < 21; ++i) {
+    json row = json::array();
+    for (int k = 0; k < 21; ++k) row.push_back(m(i, k));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+Eigen::Matrix<double, 21, 21> read_matrix21(const common::JsonReader& j) {
+  Eigen::Matrix<double, 21, 21> m;
+  if (j.array(false) != 21) j.fail("must have 21 rows");
+  for (std::size_t i = 0; i < 21; ++i) {
+    const auto row = j[i];
+    if (row.array(false) != 21) row.fail("must have 21 values");
+    for (std::size_t k = 0; k < 21; ++k) {
+      // null is an infinite variance (a line without known noise).
+      const auto x = row[k];
+      m(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k)) =
+          x.json().is_null() ? std::numeric_limits<double>::infinity() : x.number();
+    }
+  }
+  return m;
+}
+
+json budget_json(const std::vector<BudgetSource>& budget) {
+  json out = json::array();
+  for (const auto& b : budget)
+    out.push_back({{"source", b.source},
+                   {"type", b.type},
+                   {"dof", b.dof ? json(*b.dof) : json()},
+                   {"undetermined", b.undetermined},
+                   {"covariance", matrix_json(b.covariance)}});
+  return out;
+}
+
+std::vector<BudgetSource> read_budget(const common::JsonReader& j) {
+  std::vector<BudgetSource> out;
+  for (std::size_t k = 0, n = j.array(false); k < n; ++k) {
+    const auto b = j[k];
+    BudgetSource s;
+    s.source = b.at("source").string();
+    s.type = b.at("type").choice({"A", "B"});
+    if (const auto d = b.get("dof"); d && !d->json().is_null()) s.dof = d->number();
+    const auto u = b.at("undetermined");
+    for (std::size_t i = 0, m = u.array(false); i < m; ++i)
+      s.undetermined.push_back(static_cast<int>(u[i].integer(0, 20)));
+    s.covariance = read_matrix21(b.at("covariance"));
+    out.push_back(std::move(s));
+  }
+  return out;
 }
 
 }  // namespace
@@ -109,15 +195,17 @@ json figures_json(const ParameterFigures& f) {
 
 ParameterFigures read_figures(const common::JsonReader& j) {
   ParameterFigures f;
-  f.B0_nT = read_vec(j.at("B0_nT"));
-  f.b_nT = read_vec(j.at("b_nT"));
-  f.b_ij_nT = read_mat(j.at("b_ij_nT"));
-  f.A = read_mat(j.at("A"));
+  f.B0_nT = read_vec_or_nan(j.at("B0_nT"));
+  f.b_nT = read_vec_or_nan(j.at("b_nT"));
+  f.b_ij_nT = read_mat_or_nan(j.at("b_ij_nT"));
+  f.A = read_mat_or_nan(j.at("A"));
   if (const auto d = j.get("decomposition")) f.decomposition = read_decomposition(*d);
   return f;
 }
 
 json decomposition_value_json(const Decomposition& d) { return decomposition_json(d); }
+json stored_budget_json(const std::vector<BudgetSource>& b) { return budget_json(b); }
+std::vector<BudgetSource> read_stored_budget(const common::JsonReader& j) { return read_budget(j); }
 Decomposition read_decomposition_value(const common::JsonReader& j) {
   return read_decomposition(j);
 }
@@ -138,6 +226,8 @@ nlohmann::json FitSummary::to_json() const {
               {"b_nT", vec_json(b_sigma_nT)},
               {"b_ij_nT", mat_json(b_ij_sigma_nT)},
               {"A", mat_json(A_sigma)}};
+  if (decomposition_sigma)
+    sig["decomposition"] = detail::decomposition_value_json(*decomposition_sigma);
   json sessions = json::array();
   for (const auto& m : session_means_nT) sessions.push_back(vec_json(m));
   json diags = json::array();
@@ -159,6 +249,21 @@ nlohmann::json FitSummary::to_json() const {
                 {"n_steps", n_steps}}}};
   if (expanded) out["expanded_uncertainties"] = detail::figures_json(*expanded);
   if (coverage_factors) out["coverage_factors"] = detail::figures_json(*coverage_factors);
+  if (degrees_of_freedom) out["degrees_of_freedom"] = detail::figures_json(*degrees_of_freedom);
+  if (!estimator.empty()) out["fit"]["estimator"] = estimator;
+  if (!budget.empty()) {
+    Eigen::Matrix<double, 21, 21> total = Eigen::Matrix<double, 21, 21>::Zero();
+    for (const auto& b : budget) total += b.covariance;
+    out["covariance"] = {{"parameters", calib::parameter_names()},
+                         {"matrix", detail::matrix_json(total)}};
+    out["uncertainty_budget"] = detail::stored_budget_json(budget);
+  }
+  if (repeatability)
+    out["repeatability"] = {
+        {"sd_nT", repeatability->sd_nT ? vec_json(*repeatability->sd_nT) : json()},
+        {"dof", repeatability->dof ? json(*repeatability->dof) : json()},
+        {"source", repeatability->source}};
+  if (noise) out["noise"] = {{"sample_sd_nT", vec_json(noise->sample_sd_nT)}, {"dof", noise->dof}};
   return out;
 }
 
@@ -176,6 +281,17 @@ FitSummary FitSummary::from_json(const nlohmann::json& stored, const std::string
       f.decomposition = detail::read_decomposition_value(*d);
     if (const auto e = r.get("expanded_uncertainties")) f.expanded = detail::read_figures(*e);
     if (const auto k = r.get("coverage_factors")) f.coverage_factors = detail::read_figures(*k);
+    if (const auto d = r.get("degrees_of_freedom")) f.degrees_of_freedom = detail::read_figures(*d);
+    if (const auto b = r.get("uncertainty_budget")) f.budget = detail::read_stored_budget(*b);
+    if (const auto rep = r.get("repeatability")) {
+      Repeatability x;
+      if (const auto sd = rep->at("sd_nT"); !sd.json().is_null()) x.sd_nT = read_vec(sd);
+      if (const auto d = rep->at("dof"); !d.json().is_null()) x.dof = d.number();
+      x.source = rep->at("source").string();
+      f.repeatability = x;
+    }
+    if (const auto n = r.get("noise"))
+      f.noise = NoiseFigures{read_vec(n->at("sample_sd_nT")), n->at("dof").number()};
     if (const auto diags = r.get("diagnostics")) {
       for (std::size_t k = 0, n = diags->array(false); k < n; ++k) {
         const auto d = (*diags)[k];
@@ -185,16 +301,24 @@ FitSummary FitSummary::from_json(const nlohmann::json& stored, const std::string
       }
     }
     const auto u = r.at("uncertainties");
-    f.B0_sigma_nT = read_vec(u.at("B0_nT"));
-    f.b_sigma_nT = read_vec(u.at("b_nT"));
-    f.b_ij_sigma_nT = read_mat(u.at("b_ij_nT"));
-    f.A_sigma = read_mat(u.at("A"));
+    // An unknown 1σ is +inf, which JSON holds as null.
+    auto inf_for_nan = [](auto m) {
+      return m.unaryExpr(
+          [](double x) { return x == x ? x : std::numeric_limits<double>::infinity(); });
+    };
+    f.B0_sigma_nT = inf_for_nan(detail::read_vec_or_nan(u.at("B0_nT")));
+    f.b_sigma_nT = inf_for_nan(detail::read_vec_or_nan(u.at("b_nT")));
+    f.b_ij_sigma_nT = inf_for_nan(detail::read_mat_or_nan(u.at("b_ij_nT")));
+    f.A_sigma = inf_for_nan(detail::read_mat_or_nan(u.at("A")));
+    if (const auto d = u.get("decomposition"))
+      f.decomposition_sigma = detail::read_decomposition_value(*d);
     const auto z = r.at("zero_field");
     const auto means = z.at("session_means_nT");
     for (std::size_t k = 0, n = means.array(false); k < n; ++k)
       f.session_means_nT.push_back(read_vec(means[k]));
     f.session_spread_sd_nT = read_vec(z.at("spread_sd_nT"));
     const auto fit = r.at("fit");
+    if (const auto e = fit.get("estimator")) f.estimator = e->string();
     f.cond_A = fit.at("cond_A").number();
     f.residual_rms_nT = read_mat(fit.at("residual_rms_nT"));
     f.residual_rms_axis_nT = read_vec(fit.at("residual_rms_axis_nT"));

@@ -16,6 +16,10 @@ nlohmann::json mat_json(const Mat3& m);
 Vec3 read_vec(const common::JsonReader& j);
 Mat3 read_mat(const common::JsonReader& j);
 Vec3 to_eigen(const db::Vec3& v);
+// null (a figure not determined) reads as NaN.
+double read_number_or_nan(const common::JsonReader& j);
+Vec3 read_vec_or_nan(const common::JsonReader& j);
+Mat3 read_mat_or_nan(const common::JsonReader& j);
 
 nlohmann::json figures_json(const ParameterFigures& f);
 ParameterFigures read_figures(const common::JsonReader& j);

@@ -81,6 +81,7 @@ StepRecord read_step(const Statement& s) {
   step.ended_at = r.opt_text();
   step.n_valid = r.integer();
   step.n_invalid = r.integer();
+  step.power_session = r.opt_integer();
   return step;
 }
 

@@ -133,7 +133,12 @@ CREATE TABLE events (
 CREATE INDEX events_run ON events (run_id);
 )sql";
 
-constexpr std::array<Migration, 1> kMigrations{{{1, kV1}}};
+// Version 2: the power session of every step, which the session-referenced estimator pairs
+// sweeps by. Rows of a version-1 file keep NULL; the analysis then counts the stored power
+// cycles, which gives the same numbers for every plan.
+constexpr const char* kV2 = "ALTER TABLE steps ADD COLUMN power_session INTEGER;";
+
+constexpr std::array<Migration, 2> kMigrations{{{1, kV1}, {2, kV2}}};
 
 int latest(std::span<const Migration> list) { return list.empty() ? 0 : list.back().version; }
 

@@ -43,11 +43,12 @@ std::optional<Vec3> opt_vec3_or_nan(Row& r);
   "id, uuid, recipe_name, recipe_text, recipe_sha256, config_json, coil_model, coil_serial, " \
   "coil_firmware, mag_model, mag_serial, mag_firmware, dut_serial, operator, "                \
   "software_version, seed, started_at, ended_at, status, reason, owner_pid, lease_until"
-#define HB_STEP_COLUMNS                                                                \
-  "id, run_id, idx, kind, role, label, source, field_x_nT, field_y_nT, field_z_nT, "   \
-  "settle_s, samples_planned, tolerance_nT, session, limit_per_axis_nT, "              \
-  "readback_start_x_nT, readback_start_y_nT, readback_start_z_nT, readback_end_x_nT, " \
-  "readback_end_y_nT, readback_end_z_nT, status, started_at, ended_at, n_valid, n_invalid"
+#define HB_STEP_COLUMNS                                                                      \
+  "id, run_id, idx, kind, role, label, source, field_x_nT, field_y_nT, field_z_nT, "         \
+  "settle_s, samples_planned, tolerance_nT, session, limit_per_axis_nT, "                    \
+  "readback_start_x_nT, readback_start_y_nT, readback_start_z_nT, readback_end_x_nT, "       \
+  "readback_end_y_nT, readback_end_z_nT, status, started_at, ended_at, n_valid, n_invalid, " \
+  "power_session"
 #define HB_FIT_COLUMNS                                                                   \
   "id, run_id, model, created_at, software_version, parameters_json, B0_x_nT, B0_y_nT, " \
   "B0_z_nT, b_x_nT, b_y_nT, b_z_nT, cond_A"
@@ -176,13 +177,13 @@ struct Store::Impl {
     Use q(stmt(op,
                "INSERT INTO steps (run_id, idx, kind, role, label, source, field_x_nT, "
                "field_y_nT, field_z_nT, settle_s, samples_planned, tolerance_nT, session, "
-               "limit_per_axis_nT, status) "
-               "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 'pending')"),
+               "limit_per_axis_nT, power_session, status) "
+               "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 'pending')"),
           op);
     for (const StepRecord& s : steps) {
       q->bind(run_id).bind(s.idx).bind(s.kind).bind(s.role).bind(s.label).bind(s.source);
       q->bind(s.field_nT).bind(s.settle_s).bind(s.samples_planned).bind(s.tolerance_nT);
-      q->bind(s.session).bind(s.limit_per_axis_nT).run();
+      q->bind(s.session).bind(s.limit_per_axis_nT).bind(s.power_session).run();
       q->reset();
     }
   }

@@ -48,8 +48,8 @@ Plan RecipeParser::parse(const JsonReader& doc) {
   if (!version.json().is_number() || version.json().get<double>() != 1.0)
     version.fail("must be 1 (the only format this program reads)");
   // "$schema" lets an editor find the recipe schema for completion; it means nothing here.
-  doc.object({"$schema", "recipe", "format_version", "description", "sensor", "defaults",
-              "limits", "steps", "analysis"});
+  doc.object({"$schema", "recipe", "format_version", "description", "sensor", "defaults", "limits",
+              "steps", "analysis"});
   if (const auto s = doc.get("$schema")) s->string();
   plan_.recipe_name = doc.at("recipe").string(true);
   if (const auto d = doc.get("description")) plan_.description = d->string();
@@ -66,7 +66,12 @@ Plan RecipeParser::parse(const JsonReader& doc) {
   const JsonReader steps = doc.at("steps");
   const std::size_t n = steps.array();
   for (std::size_t i = 0; i < n; ++i) parse_step(steps[i]);
-  for (std::size_t i = 0; i < plan_.steps.size(); ++i) plan_.steps[i].index = i;
+  int power_session = 0;
+  for (std::size_t i = 0; i < plan_.steps.size(); ++i) {
+    plan_.steps[i].index = i;
+    if (plan_.steps[i].kind == StepKind::power_cycle) ++power_session;
+    plan_.steps[i].power_session = power_session;
+  }
   parse_analysis(doc.get("analysis"));
   return std::move(plan_);
 }
@@ -99,8 +104,10 @@ void RecipeParser::parse_sensor(const JsonReader& s) {
 
 void RecipeParser::parse_analysis(const std::optional<JsonReader>& a) {
   if (a) {
-    a->object({"model", "compare"});
+    a->object({"model", "compare", "estimator"});
     if (const auto m = a->get("model")) plan_.analysis.model = m->string();
+    if (const auto e = a->get("estimator"))
+      plan_.analysis.estimator = e->choice({"session-referenced", "paper"});
   }
   // The default model too must be one the steps support.
   if (const auto why = model_shortfall(plan_.analysis.model))

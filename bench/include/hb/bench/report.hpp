@@ -43,6 +43,30 @@ struct Diagnostic {
   std::optional<int> step;  // the plan index it concerns, if one
 };
 
+// One family of sources of the uncertainty budget ("line fits", "zero-field sessions",
+// "coil constant", ...): its covariance over the 21 parameters (calib/uncertainty.hpp's order)
+// and its degrees of freedom (the smallest of the family's; none: infinite, Type B).
+struct BudgetSource {
+  std::string source;
+  std::string type;  // "A" | "B"
+  std::optional<double> dof;
+  Eigen::Matrix<double, 21, 21> covariance = Eigen::Matrix<double, 21, 21>::Zero();
+  std::vector<int> undetermined;  // parameters it bears on but cannot evaluate
+};
+
+// The sensor's power-up repeatability (σ of the offset each power-up draws): what every
+// corrected reading carries after a fresh power-up, whatever the calibration.
+struct Repeatability {
+  std::optional<Vec3> sd_nT;  // none: not determined
+  std::optional<double> dof;  // none: infinite (the station's figure)
+  std::string source;         // "zero-field sessions" | "station" | "not determined"
+};
+
+struct NoiseFigures {
+  Vec3 sample_sd_nT = Vec3::Zero();  // within-dwell sd pooled over the dwells used
+  double dof = 0.0;
+};
+
 // What the analysis stores for each fit (the fits table's parameters_json), and reads back.
 struct FitSummary {
   Vec3 B0_nT = Vec3::Zero();  // the offset o for an affine fit
@@ -68,6 +92,14 @@ struct FitSummary {
   std::optional<ParameterFigures> expanded;
   std::optional<ParameterFigures> coverage_factors;
   std::vector<Diagnostic> diagnostics;
+  // How the intercepts were referenced: "session-referenced" | "paper" (empty in a fit stored
+  // before estimators existed).
+  std::string estimator;
+  std::optional<Decomposition> decomposition_sigma;  // 1σ of the decomposition
+  std::optional<ParameterFigures> degrees_of_freedom;
+  std::vector<BudgetSource> budget;
+  std::optional<Repeatability> repeatability;
+  std::optional<NoiseFigures> noise;
 
   nlohmann::json to_json() const;
   static FitSummary from_json(const nlohmann::json& stored, const std::string& where);
@@ -84,6 +116,9 @@ struct ValidationRow {
   std::optional<Vec3> U_nT;  // expanded uncertainty of the corrected vector, where known
   // Under the stated decision rule: "pass", "fail" or "conditional" (the limit within U).
   std::string decision;
+  // "in-session" (the vector was measured in a power session the calibration used) or
+  // "after a fresh power-up"; empty in a validation stored before kinds existed.
+  std::string kind;
 };
 
 struct ValidationFigures {
@@ -103,6 +138,9 @@ struct Validation {
 struct ModelComparison {
   std::string model;
   std::optional<ValidationFigures> validation;
+  std::optional<double> loo_cv_rms_nT;
+  std::optional<double> validation_rms_nT;  // per-axis RMS error over the vectors
+  bool recommended = false;
 };
 
 // A completed dwell's statistics: the points of the plots.
@@ -159,6 +197,19 @@ struct Report {
   std::vector<StepPoint> steps;
   std::vector<HistoryPoint> history;  // oldest first
 };
+
+// The decision rule of every validation vector's `decision` (docs/calibration.md): ILAC-G8
+// guarded acceptance with a guard band of U. "pass": every |e_i| + U_i <= limit; "fail": some
+// |e_i| - U_i > limit; "conditional": the limit lies within e ± U (or U is not determined and
+// no axis fails). `passed` stays simple acceptance (|e_i| <= limit), which sets the exit status.
+extern const char* const kDecisionRule;
+std::string decide(const Vec3& error_nT, const std::optional<Vec3>& U_nT, double limit_per_axis_nT);
+// Over a validation's vectors: "fail" if any fails, else "conditional" if any is, else "pass".
+std::string overall_decision(const Validation& v);
+// "in-session", "after a fresh power-up", "mixed", or "" when the rows do not say.
+std::string overall_kind(const Validation& v);
+// RMS of the per-axis errors over the vectors, per axis.
+Vec3 rms_error_nT(const Validation& v);
 
 // The report of the latest fit of `model` of a run (its primary model when empty).
 // NotFoundError for an unknown run or an absent fit.

@@ -76,6 +76,8 @@ struct StepRecord {
   int64_t samples_planned = 0;
   double tolerance_nT = 0.0;
   std::optional<int64_t> session;
+  // The power session the step ran in (schema version 2; none in a version-1 file).
+  std::optional<int64_t> power_session;
   std::optional<double> limit_per_axis_nT;
   std::optional<Vec3> readback_start_nT;
   std::optional<Vec3> readback_end_nT;

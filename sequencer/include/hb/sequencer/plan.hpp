@@ -37,7 +37,12 @@ struct PlannedStep {
   double settle_s = 0.0;
   std::size_t samples = 0;  // valid samples to record
   double field_tolerance_nT = 0.0;
-  int session = -1;                // zero-field session number from 0, else -1
+  int session = -1;  // zero-field session number from 0, else -1
+  // The power session the step runs in, from 0: the steps before the plan's first power
+  // cycle are in the run's first power-up (0), and each power cycle starts the next one (the
+  // cycle itself counts in the session it starts). The sensor's offset is redrawn at every
+  // power-up, so the session-referenced estimator pairs each sweep with its session's zero.
+  int power_session = 0;
   double limit_per_axis_nT = 0.0;  // validation dwells
   // power_cycle
   double off_s = 0.0;
@@ -57,6 +62,9 @@ struct SensorSpec {
 struct Analysis {
   std::string model = "paper";       // paper | paper-no-b | affine
   std::vector<std::string> compare;  // further models to fit and store
+  // How intercepts are referenced: "session-referenced" (to the zero-field mean of the sweep's
+  // own power session) or "paper" (to B0, the paper's eq. 8–10, to reproduce it).
+  std::string estimator = "session-referenced";
 };
 
 struct Plan {
