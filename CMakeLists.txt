@@ -47,6 +47,7 @@ add_subdirectory(db)
 add_subdirectory(instruments)
 add_subdirectory(sequencer)
 add_subdirectory(bench)
+add_subdirectory(tools)
 
 if(HB_BUILD_TESTS)
   enable_testing()

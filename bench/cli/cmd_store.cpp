@@ -102,6 +102,7 @@ struct CorrectArgs {
   std::string db;
   std::string model;
   std::optional<std::string> in, out;
+  bool with_uncertainty = false;
 };
 
 int correct(const CorrectArgs& a) {
@@ -123,13 +124,16 @@ int correct(const CorrectArgs& a) {
         bench::build_report(store, resolve_run(store, a.serial, std::nullopt), a.model));
   }
   const auto cal = bench::calibration_from_document(doc, source, a.model);
+  std::optional<bench::CorrectionBudget> budget;
+  if (a.with_uncertainty) budget = bench::correction_budget_from_document(doc, source);
   std::ifstream fin;
   if (a.in) {
     fin.open(*a.in);
     if (!fin) throw bench::InputError(*a.in + ": cannot read the input CSV");
   }
   std::istream& in = a.in ? static_cast<std::istream&>(fin) : std::cin;
-  const std::string out = bench::correct_csv(in, a.in ? *a.in : "stdin", cal);
+  const std::string out =
+      bench::correct_csv(in, a.in ? *a.in : "stdin", cal, budget ? &*budget : nullptr);
   // Written only once every line converted: a bad line leaves no half-written output.
   if (a.out)
     bench::write_file_text(*a.out, out);
@@ -194,6 +198,10 @@ void add_store_commands(CLI::App& app, Commands& commands) {
       ->check(CLI::IsMember(model_names()));
   c_correct->add_option("--in", cor->in, "Input CSV (default: stdin)");
   c_correct->add_option("--out", cor->out, "Output CSV (default: stdout)");
+  c_correct->add_flag(
+      "--with-uncertainty", cor->with_uncertainty,
+      "Add x_U_nT,y_U_nT,z_U_nT: the expanded uncertainty (95 %) of each corrected "
+      "reading after a fresh power-up (needs a document with an uncertainty budget)");
   add_db_option(*c_correct, cor->db)->description("SQLite database, with --serial");
   commands.push_back({c_correct, [cor] { return correct(*cor); }});
 }

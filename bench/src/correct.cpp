@@ -1,5 +1,6 @@
 #include "hb/bench/correct.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <istream>
@@ -9,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "hb/bench/errors.hpp"
+#include "hb/bench/report.hpp"
 #include "hb/calib/types.hpp"
 #include "stored_json.hpp"
 
@@ -86,8 +88,42 @@ calib::Calibration calibration_from_document(const nlohmann::json& doc_in, const
   }
 }
 
-std::string correct_csv(std::istream& in, const std::string& in_name,
-                        const calib::Calibration& cal) {
+CorrectionBudget correction_budget_from_document(const nlohmann::json& doc_in,
+                                                 const std::string& file) {
+  const common::Json doc = doc_in;
+  const common::JsonReader r(doc, file);
+  CorrectionBudget b;
+  try {
+    if (!r.is_object() || !r.has("uncertainty_budget") || !r.has("repeatability") ||
+        !r.has("noise"))
+      throw common::JsonError(file, "uncertainty_budget",
+                              "missing: this calibration document has no uncertainty budget (a "
+                              "hand-written one, or from an older bench), which "
+                              "--with-uncertainty needs");
+    FitSummary f = FitSummary::from_json(doc_in, file);
+    for (const auto& s : f.budget) {
+      calib::CovarianceComponent c;
+      c.source = s.source;
+      c.type = s.type.front();
+      c.dof = s.dof.value_or(calib::kInfiniteDof);
+      c.covariance = s.covariance;
+      c.undetermined = s.undetermined;
+      b.components.push_back(c);
+    }
+    // One reading: the sample noise, not a dwell's sem.
+    b.reading.noise_var_nT2 = f.noise->sample_sd_nT.cwiseAbs2();
+    b.reading.noise_dof = std::max(1.0, f.noise->dof);
+    if (f.repeatability->sd_nT)
+      b.reading.repeatability_var_nT2 = f.repeatability->sd_nT->cwiseAbs2();
+    b.reading.repeatability_dof = f.repeatability->dof.value_or(calib::kInfiniteDof);
+  } catch (const common::JsonError& e) {
+    throw InputError(e.what());
+  }
+  return b;
+}
+
+std::string correct_csv(std::istream& in, const std::string& in_name, const calib::Calibration& cal,
+                        const CorrectionBudget* budget) {
   std::ostringstream out;
   std::string line;
   if (!std::getline(in, line)) throw InputError(in_name + ": empty input, expected a CSV header");
@@ -100,7 +136,8 @@ std::string correct_csv(std::istream& in, const std::string& in_name,
       if (unquote(header[i]) == kNames[k]) col[k] = static_cast<int>(i);
   for (int k = 0; k < 3; ++k)
     if (col[k] < 0) throw InputError(in_name + ": line 1: no column '" + kNames[k] + "'");
-  out << line << ",x_corr_nT,y_corr_nT,z_corr_nT\n";
+  out << line << ",x_corr_nT,y_corr_nT,z_corr_nT" << (budget ? ",x_U_nT,y_U_nT,z_U_nT" : "")
+      << "\n";
   int line_no = 1;
   while (std::getline(in, line)) {
     ++line_no;
@@ -121,7 +158,12 @@ std::string correct_csv(std::istream& in, const std::string& in_name,
             fmt::format("{}: line {}: {}: '{}' is not a number", in_name, line_no, kNames[k], v));
     }
     const auto B = cal.correct(W);
-    out << line << fmt::format(",{:.3f},{:.3f},{:.3f}\n", B[0], B[1], B[2]);
+    out << line << fmt::format(",{:.3f},{:.3f},{:.3f}", B[0], B[1], B[2]);
+    if (budget)
+      for (const auto& u :
+           calib::correction_uncertainty(cal, budget->components, W, budget->reading))
+        out << (u.determined() ? fmt::format(",{:.3f}", u.U) : std::string(","));
+    out << "\n";
   }
   return out.str();
 }

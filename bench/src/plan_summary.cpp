@@ -1,9 +1,87 @@
 #include "hb/bench/plan_summary.hpp"
 
+#include "hb/bench/errors.hpp"
+#include "hb/calib/design.hpp"
+#include "hb/instruments/sensor_catalog.hpp"
+#include "hb/sim/config.hpp"
+#include "stored_json.hpp"
+
 namespace hb::bench {
 
-nlohmann::json plan_summary(const RecipeFile& recipe, const BenchConfig& /*config*/) {
-  using nlohmann::json;
+namespace {
+
+using nlohmann::json;
+
+// What the prediction assumes of the sensor: the simulated sensor's own truth on a simulated
+// bench; on a real one, the defaults of the simulated HMR2300 (5 nT noise, 3 nT power-up
+// repeatability, A = I), the repeatability replaced by the station's figure where it gives one.
+std::pair<calib::NoiseModel, std::string> noise_model(const sequencer::Plan& plan,
+                                                      const BenchConfig& config) {
+  calib::NoiseModel m;
+  const auto* facts = instruments::find_sensor_model(plan.sensor.model);
+  const double q = facts ? facts->nT_per_count : 0.0;
+  std::string source = "assumed: a typical HMR2300 (5 nT noise, 3 nT power-up repeatability)";
+  if (config.magnetometer == "sim") {
+    sim::SimConfig sim;
+    try {
+      sim = sim::sim_config_from_json(config.sim, config.source);
+    } catch (const common::JsonError& e) {
+      throw InputError(e.what());
+    }
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        m.A(i, j) = sim.sensor.A[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)];
+    m.sample_sigma_nT = calib::effective_sample_sigma_nT(
+        sim.sensor.noise_nT, sim.sensor.quantize ? q : 0.0, sim.coil.noise_nT, m.A);
+    m.session_sigma_nT = sim.sensor.session_sigma_nT;
+    source = "the simulated sensor's truth";
+  } else {
+    m.sample_sigma_nT = calib::effective_sample_sigma_nT(5.0, q, 0.5, m.A);
+    if (const auto rep = config.station.uncertainty.sensor_repeatability_nT) {
+      m.session_sigma_nT = *rep;
+      source += "; repeatability from the station";
+    }
+  }
+  return {m, source};
+}
+
+json predicted(const sequencer::Plan& plan, const BenchConfig& config) {
+  const auto model = calib::model_from_string(plan.analysis.model);
+  std::vector<calib::PlannedDwell> dwells;
+  for (const auto& s : plan.steps) {
+    const auto role = sequencer::calib_role(s.role);
+    if (s.kind != sequencer::StepKind::dwell || !role) continue;
+    dwells.push_back({*role, calib::Vec3(s.field_nT[0], s.field_nT[1], s.field_nT[2]), s.samples,
+                      s.session, s.power_session});
+  }
+  const auto [noise, source] = noise_model(plan, config);
+  calib::FitOptions options;
+  options.estimator = *calib::estimator_from_string(plan.analysis.estimator);
+  const auto& u = config.station.uncertainty;
+  options.station = {u.coil_constant_rel, u.orthogonality_deg, u.residual_field_nT,
+                     u.reference_magnetometer_nT, u.sensor_repeatability_nT};
+  const calib::Prediction p = calib::predict(*model, dwells, noise, options);
+  auto figures = [](const calib::ParameterFigureSet& f, const calib::Decomposition& d) {
+    ParameterFigures out{f.B0_nT, f.b_nT, f.b_ij_nT, f.A,
+                         Decomposition{d.scale, d.non_orthogonality_deg, d.misalignment_deg}};
+    return detail::figures_json(out);
+  };
+  json out = {{"model", plan.analysis.model},
+              {"estimator", plan.analysis.estimator},
+              {"uncertainties", figures(p.budget.u, p.budget.decomposition.u)},
+              {"expanded_uncertainties", figures(p.budget.U, p.budget.decomposition.U)},
+              {"assumptions",
+               {{"sample_sigma_nT", detail::vec_json(noise.sample_sigma_nT)},
+                {"session_sigma_nT", noise.session_sigma_nT},
+                {"source", source}}}};
+  out["validation_rms_nT"] = p.validated ? detail::vec_json(p.validation_rms_nT) : json();
+  out["floor_rms_nT"] = p.validated ? detail::vec_json(p.floor_rms_nT) : json();
+  return out;
+}
+
+}  // namespace
+
+nlohmann::json plan_summary(const RecipeFile& recipe, const BenchConfig& config) {
   const sequencer::Plan& plan = recipe.plan;
   json steps = json::array();
   for (const auto& s : plan.steps) {
@@ -19,6 +97,7 @@ nlohmann::json plan_summary(const RecipeFile& recipe, const BenchConfig& /*confi
         step["samples"] = s.samples;
         step["field_tolerance_nT"] = s.field_tolerance_nT;
         if (s.session >= 0) step["session"] = s.session;
+        step["power_session"] = s.power_session;
         if (s.role == sequencer::StepRole::validation)
           step["limit_per_axis_nT"] = s.limit_per_axis_nT;
         break;
@@ -46,7 +125,11 @@ nlohmann::json plan_summary(const RecipeFile& recipe, const BenchConfig& /*confi
           {"steps", steps},
           {"total_samples", plan.total_samples()},
           {"lab_time_s", plan.estimated_lab_time_s()},
-          {"analysis", {{"model", plan.analysis.model}, {"compare", plan.analysis.compare}}}};
+          {"analysis",
+           {{"model", plan.analysis.model},
+            {"compare", plan.analysis.compare},
+            {"estimator", plan.analysis.estimator}}},
+          {"predicted", predicted(plan, config)}};
 }
 
 }  // namespace hb::bench

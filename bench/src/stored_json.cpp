@@ -1,5 +1,6 @@
 #include "stored_json.hpp"
 
+#include <cmath>
 #include <limits>
 
 #include "hb/bench/errors.hpp"
@@ -11,11 +12,16 @@ namespace detail {
 
 using nlohmann::json;
 
-json vec_json(const Vec3& v) { return json::array({v[0], v[1], v[2]}); }
+// A value that is not determined (NaN, or an infinite 1σ) is null, in memory as in the text.
+json number_json(double x) { return std::isfinite(x) ? json(x) : json(); }
+
+json vec_json(const Vec3& v) {
+  return json::array({number_json(v[0]), number_json(v[1]), number_json(v[2])});
+}
 
 json mat_json(const Mat3& m) {
   json rows = json::array();
-  for (int i = 0; i < 3; ++i) rows.push_back(json::array({m(i, 0), m(i, 1), m(i, 2)}));
+  for (int i = 0; i < 3; ++i) rows.push_back(vec_json(m.row(i).transpose()));
   return rows;
 }
 
@@ -132,7 +138,7 @@ json matrix_json(const Eigen::Matrix<double, 21, 21>& m) {
   json rows = json::array();
   for (int i = 0; i < 21; ++i) {
     json row = json::array();
-    for (int k = 0; k < 21; ++k) row.push_back(m(i, k));
+    for (int k = 0; k < 21; ++k) row.push_back(number_json(m(i, k)));
     rows.push_back(row);
   }
   return rows;

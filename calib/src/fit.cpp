@@ -106,8 +106,13 @@ ZeroField zero_field(const std::vector<Observation>& observations, bool by_power
     Vec3 ss = Vec3::Zero();
     for (const Vec3& m : z.session_means_nT) ss += (m - z.B0_nT).cwiseAbs2();
     z.spread_sd_nT = (ss / (ns - 1.0)).cwiseSqrt();
-    // The spread contains the power-up offsets as well as the noise of each mean.
-    z.B0_sigma_nT = z.spread_sd_nT / std::sqrt(ns);
+    // The spread contains the power-up offsets as well as the noise of each mean. Of a few
+    // sessions it can come out below that noise (two equal means of quantised readings give
+    // 0), and B0 is never known better than its means' noise: σ(B0) is at least √Σ sem²/K.
+    Vec3 noise_var = Vec3::Zero();
+    for (const SessionMean& s : sessions) noise_var += s.sem().cwiseAbs2();
+    z.B0_sigma_nT =
+        (z.spread_sd_nT.cwiseAbs2() / ns).cwiseMax(noise_var / (ns * ns)).cwiseSqrt();
   } else {
     z.B0_sigma_nT = sessions[0].sem();
     z.single_n = sessions[0].n;
@@ -131,11 +136,13 @@ CovarianceComponent component(std::string source, char type, double dof = kInfin
   return c;
 }
 
-// Points are weighted by 1/sem² only when every point has a standard error on every axis; a
-// zero sem (a one-sample step, or noise-free data) means the noise is unknown.
-bool all_sems_positive(const std::vector<Point>& points) {
+// Points are weighted by 1/sem² only when every point has a standard error on every axis
+// from at least kMinSamplesForWeights samples; otherwise the noise is taken as unknown
+// (design.hpp says why the limit).
+bool all_sems_usable(const std::vector<Point>& points) {
   for (const Point& p : points)
-    if ((p.o->stats.sem_nT.array() <= 0.0).any()) return false;
+    if (p.o->stats.n < kMinSamplesForWeights || (p.o->stats.sem_nT.array() <= 0.0).any())
+      return false;
   return true;
 }
 
@@ -211,7 +218,12 @@ double rms(double sum_of_squares, double count) {
 // The recipe check and the fit refuse the same designs (design.hpp).
 void require_design(Model model, const std::vector<Observation>& observations) {
   std::vector<DesignPoint> points;
-  for (const Observation& o : observations) points.push_back({o.role, o.applied_nT});
+  for (const Observation& o : observations) {
+    DesignPoint p;
+    p.role = o.role;
+    p.applied_nT = o.applied_nT;
+    points.push_back(p);
+  }
   if (const auto why = design_shortfall(model, points))
     throw CalibError(std::string(to_string(model)) + ": " + *why);
 }
@@ -369,7 +381,10 @@ void add_common_components(const Sources& s, FitResult& r) {
     r.components.push_back(c);
   }
 
-  // Each session reference m_s: its noise moves the points of that session, and B0 by 1/K.
+  // Each session reference m_s: its noise moves the points of that session. It also moves B0
+  // by 1/K, but B0's own term already holds the noise of every session mean (its spread, or
+  // the one session's sem), so that part is not counted twice; leaving out the covariance it
+  // makes with B0 (negative, −sem²/K) errs on the safe side.
   std::map<int, std::vector<std::size_t>> referenced;
   for (std::size_t k = 0; k < n; ++k)
     if (s.points[k].session_referenced) referenced[s.points[k].o->power_session].push_back(k);
@@ -380,11 +395,8 @@ void add_common_components(const Sources& s, FitResult& r) {
     const Vec3 sem = m.sem();
     for (int i = 0; i < 3; ++i) {
       std::vector<Vec3> dy(n, Vec3::Zero());
-      for (std::size_t k = 0; k < n; ++k) dy[k](i) = s.b0_weight_in_y(s.points[k]) / K;
-      for (std::size_t k : members) dy[k](i) -= 1.0;
-      Vec3 slot = Vec3::Zero();
-      slot(i) = s.b0_slot / K;
-      add_rank_one(c, s.prop.propagate(dy, slot), sem(i) * sem(i));
+      for (std::size_t k : members) dy[k](i) = -1.0;
+      add_rank_one(c, s.prop.propagate(dy, Vec3::Zero()), sem(i) * sem(i));
     }
     r.components.push_back(c);
   }
@@ -573,7 +585,7 @@ FitResult fit_paper(Model model, const std::vector<Observation>& observations,
     }
   }
   const std::vector<Point> points = reference_points(sweep_obs, z, options, z.B0_nT);
-  const bool weighted = all_sems_positive(points);
+  const bool weighted = all_sems_usable(points);
   const std::vector<double> point_dof = sample_dofs(points);
 
   FitResult r{Calibration::affine(Vec3::Zero(), Mat3::Identity())};
@@ -692,7 +704,7 @@ FitResult fit_affine(const std::vector<Observation>& observations, const FitOpti
   // y = W − m_s + B0 for a session-referenced point, W for the others.
   for (Point& pt : points)
     if (pt.session_referenced) pt.reference_nT -= z.B0_nT;
-  const bool weighted = all_sems_positive(points);
+  const bool weighted = all_sems_usable(points);
   const std::vector<double> point_dof = sample_dofs(points);
 
   FitResult r{Calibration::affine(Vec3::Zero(), Mat3::Identity())};

@@ -136,9 +136,12 @@ std::optional<std::string> RecipeParser::model_shortfall(const std::string& mode
   for (const PlannedStep& s : plan_.steps) {
     if (s.kind != StepKind::dwell) continue;
     if (const auto role = calib_role(s.role))
-      points.push_back({*role, calib::Vec3(s.field_nT[0], s.field_nT[1], s.field_nT[2])});
+      points.push_back(
+          {*role, calib::Vec3(s.field_nT[0], s.field_nT[1], s.field_nT[2]), s.samples, s.source});
   }
   if (const auto why = calib::design_shortfall(*m, points)) return "model '" + model + "' " + *why;
+  if (const auto why = calib::uncertainty_shortfall(*m, points))
+    return "model '" + model + "': " + *why;
   return std::nullopt;
 }
 

@@ -8,6 +8,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include "hb/instruments/sensor_catalog.hpp"
+
 namespace hb::sequencer {
 
 namespace {
@@ -46,6 +48,8 @@ class Runner {
  public:
   Runner(const Plan& plan, const Bench& bench, RunObserver& obs, const RunOptions& opt)
       : plan_(plan), bench_(bench), obs_(obs), opt_(opt) {
+    if (const auto* facts = instruments::find_sensor_model(plan_.sensor.model))
+      nT_per_count_ = facts->nT_per_count;
     for (const auto& s : plan_.steps) total_s_ += step_duration_s(s, plan_.sensor.rate_hz);
     for (std::size_t i = 0; i < opt_.first_step && i < plan_.steps.size(); ++i)
       done_s_ += step_duration_s(plan_.steps[i], plan_.sensor.rate_hz);
@@ -218,22 +222,35 @@ class Runner {
     }
   }
 
-  // Counts a valid reading into the identical-readings streak (RunOptions says why the
-  // threshold); invalid readings neither extend nor break it.
-  void watch_stuck(const MagSample& m) {
+  // Counts a valid reading of a dwell at `setpoint_nT` into the identical-readings streak
+  // (RunOptions says why the rule and its threshold); invalid readings neither extend nor
+  // break it. Only readings after a setpoint change of several counts since the streak began
+  // count towards it.
+  void watch_stuck(const MagSample& m, const Vec3& setpoint_nT) {
     if (!m.valid) return;
-    if (last_raw_ && *last_raw_ == m.raw) {
-      ++identical_;
-    } else {
+    if (!last_raw_ || *last_raw_ != m.raw) {
       last_raw_ = m.raw;
-      identical_ = 1;
+      streak_setpoint_nT_ = setpoint_nT;
+      identical_ = 0;
+      return;
+    }
+    double change = 0.0;
+    for (int i = 0; i < 3; ++i)
+      change = std::max(change, std::abs(setpoint_nT[i] - streak_setpoint_nT_[i]));
+    if (change >= opt_.min_field_change_counts * nT_per_count_) {
+      ++identical_;
+      change_nT_ = change;
     }
   }
   bool stuck() const { return identical_ >= opt_.max_identical_readings; }
   std::string stuck_text() const {
-    return "sensor stuck: " + std::to_string(identical_) +
-           " identical readings in a row (raw counts " + std::to_string((*last_raw_)[0]) + ", " +
-           std::to_string((*last_raw_)[1]) + ", " + std::to_string((*last_raw_)[2]) + ")";
+    std::ostringstream os;
+    os.precision(0);
+    os << std::fixed << "sensor stuck: raw counts (" << (*last_raw_)[0] << ", " << (*last_raw_)[1]
+       << ", " << (*last_raw_)[2] << ") repeated by " << identical_
+       << " readings in a row after the field changed by " << change_nT_ << " nT (from "
+       << fmt_vec(streak_setpoint_nT_) << ")";
+    return os.str();
   }
 
   std::string sensor_link_text() const {
@@ -314,7 +331,7 @@ class Runner {
                      std::to_string(invalid_streak) + " invalid readings in a row from the sensor"};
         }
         kept.push_back(m);
-        watch_stuck(m);
+        watch_stuck(m, s.field_nT);
         if (stuck()) {
           obs_.samples(s, kept);  // the streak is kept as evidence
           throw Stop{RunOutcome::failed, stuck_text()};
@@ -499,8 +516,14 @@ class Runner {
   };
   std::optional<HeartbeatSeen> heartbeat_;
   double last_status_s_ = 0.0;
-  std::optional<std::array<std::int32_t, 3>> last_raw_;  // the current identical streak
+  // The current identical streak: its counts, the setpoint of its first reading, how many of
+  // its readings came after a large enough change, and the largest such change.
+  std::optional<std::array<std::int32_t, 3>> last_raw_;
+  Vec3 streak_setpoint_nT_{};
   std::size_t identical_ = 0;
+  double change_nT_ = 0.0;
+  // The sensor's count, from its catalog entry (the recipe's sensor model is a known one).
+  double nT_per_count_ = 1.0;
 };
 
 }  // namespace

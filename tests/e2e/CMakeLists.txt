@@ -5,3 +5,16 @@ if(HB_TEST_SOURCES)
                                        nlohmann_json::nlohmann_json SQLite::SQLite3)
   add_dependencies(test_e2e bench)
 endif()
+
+# The Monte-Carlo checks of the uncertainty budget: hundreds of simulated paper runs, so
+# their own executable with the label `slow` (ctest -LE slow leaves them out).
+file(GLOB HB_MC_SOURCES CONFIGURE_DEPENDS monte_carlo/*.cpp)
+if(HB_MC_SOURCES)
+  add_executable(test_e2e_monte_carlo ${HB_MC_SOURCES})
+  target_link_libraries(test_e2e_monte_carlo PRIVATE GTest::gtest GTest::gtest_main hb_calib
+                                                     hb_sequencer hb_sim)
+  target_include_directories(test_e2e_monte_carlo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(test_e2e_monte_carlo PRIVATE HB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(test_e2e_monte_carlo DISCOVERY_TIMEOUT 60
+                       PROPERTIES TIMEOUT 600 LABELS slow)
+endif()

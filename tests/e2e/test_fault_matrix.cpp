@@ -151,7 +151,7 @@ const FaultCase kCases[] = {
     {"sensor_stuck",
      {{"fault", "sensor_stuck"}, {"at_s", 6.0}},
      true,
-     "sensor stuck: 26 identical readings"},
+     "sensor stuck: raw counts"},
     {"sensor_unplug",
      {{"fault", "sensor_unplug"}, {"at_s", 6.0}},
      true,

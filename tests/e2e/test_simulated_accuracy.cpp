@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <map>
 
 #include "hb/calib/design.hpp"
 #include "hb/calib/fit.hpp"
@@ -14,56 +13,21 @@
 #include "hb/sequencer/recipe.hpp"
 #include "hb/sequencer/run.hpp"
 #include "hb/sim/sim_instruments.hpp"
+#include "sim_runs.hpp"
 
 namespace hb::e2e {
 namespace {
 
-// Keeps each dwell's valid samples in memory, as the store would.
-class Collector final : public sequencer::RunObserver {
- public:
-  std::map<std::size_t, std::vector<calib::Vec3>> valid;
-  void step_started(const sequencer::PlannedStep&, const std::optional<sequencer::Vec3>&) override {
-  }
-  void samples(const sequencer::PlannedStep& s,
-               const std::vector<instruments::MagSample>& batch) override {
-    for (const auto& m : batch)
-      if (m.valid) valid[s.index].emplace_back(m.field_nT[0], m.field_nT[1], m.field_nT[2]);
-  }
-  void step_completed(const sequencer::PlannedStep&,
-                      const std::optional<sequencer::Vec3>&) override {}
-  void step_failed(const sequencer::PlannedStep&, const std::string& reason) override {
-    ADD_FAILURE() << reason;
-  }
-  void event(const std::string&, const std::string&) override {}
-  void progress(const sequencer::Progress&) override {}
-};
-
-calib::FitResult run_and_fit(const sequencer::Plan& plan, std::uint64_t seed) {
+calib::FitResult run_and_fit(const sequencer::Plan& plan, std::uint64_t seed,
+                             calib::Estimator estimator) {
   sim::SimConfig config;
   config.seed = seed;
-  auto clock = instruments::make_virtual_clock();
-  sim::SimWorld world(config, *clock);
-  sim::SimCoilController coil(world);
-  sim::SimMagnetometer mag(world);
-  sim::SimPowerSwitch power(world);
-  Collector collector;
-  const auto result = sequencer::run_plan(plan, {coil, mag, &power, *clock}, collector, {});
-  EXPECT_EQ(result.outcome, sequencer::RunOutcome::completed) << result.reason;
-  std::vector<calib::Observation> obs;
-  for (const auto& s : plan.steps) {
-    if (s.kind != sequencer::StepKind::dwell) continue;
-    calib::Observation o;
-    o.role = s.role == sequencer::StepRole::zero_field ? calib::Role::zero_field
-             : s.role == sequencer::StepRole::fit      ? calib::Role::fit
-                                                       : calib::Role::validation;
-    o.applied_nT = {s.field_nT[0], s.field_nT[1], s.field_nT[2]};
-    o.stats = calib::step_stats(collector.valid[s.index]);
-    o.session = s.session;
-    obs.push_back(o);
-  }
-  return calib::fit(calib::Model::paper, obs);
+  calib::FitOptions options;
+  options.estimator = estimator;
+  return calib::fit(calib::Model::paper, run_on_sim(plan, config), options);
 }
 
+// The paper's own estimator (intercepts against B0), whose errors the paper design predicts.
 TEST(SimulatedAccuracy, PaperRecipeErrorsHaveTheDesignSpreadOverSeeds) {
   const auto plan =
       sequencer::load_recipe_file(std::string(HB_SOURCE_DIR) + "/recipes/hmr2300-paper.json");
@@ -83,7 +47,7 @@ TEST(SimulatedAccuracy, PaperRecipeErrorsHaveTheDesignSpreadOverSeeds) {
   // z-scores (error / predicted σ) pooled per parameter family.
   std::vector<double> zA, zB0, zbij;
   for (int seed = 1; seed <= kSeeds; ++seed) {
-    const auto r = run_and_fit(plan, static_cast<std::uint64_t>(seed));
+    const auto r = run_and_fit(plan, static_cast<std::uint64_t>(seed), calib::Estimator::paper);
     const auto& c = r.calibration;
     for (int i = 0; i < 3; ++i) {
       zB0.push_back((c.B0_nT()[i] - calib::paper_B0_nT()[i]) / sigma.B0_nT[i]);

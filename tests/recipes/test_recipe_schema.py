@@ -47,7 +47,7 @@ def base_recipe():
             {"axis_sweep": {"axes": ["x", "y", "z"], "levels_nT": [2000, 5000]}},
             {"validate": {"vectors_nT": [[1000, 2000, 3000]], "limit_per_axis_nT": 50}},
         ],
-        "analysis": {"model": "paper", "compare": ["paper-no-b"]},
+        "analysis": {"model": "paper", "compare": ["paper-no-b"], "estimator": "paper"},
     }
 
 
@@ -197,6 +197,7 @@ BROKEN = {
                                                    [[1000, "2000", 3000]]),
     "a prompt message a number": append_step({"prompt": {"message": 3}}),
     "compare a string": set_in(["analysis", "compare"], "affine"),
+    "an unknown estimator": set_in(["analysis", "estimator"], "session"),
     "sensor an array": set_in(["sensor"], ["HMR2300R", 10, "ascii"]),
     "limits a number": set_in(["limits"], 10000),
     "a null value": set_in(["defaults", "field_tolerance_nT"], None),

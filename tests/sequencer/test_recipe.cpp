@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "hb/calib/fit.hpp"
 #include "hb/instruments/sensor_catalog.hpp"
 #include "hb/sequencer/recipe.hpp"
 
@@ -180,11 +181,11 @@ TEST(Recipe, DwellSettingsComeFromStepThenDefaultsThenBuiltIn) {
   EXPECT_EQ(with_role(builtin, StepRole::fit)[0]->field_tolerance_nT, 5.0);
 
   r["defaults"] = {{"settle_s", 0.5}, {"samples", 40}, {"field_tolerance_nT", 2.0}};
-  r["steps"][1]["axis_sweep"]["samples"] = 7;
+  r["steps"][1]["axis_sweep"]["samples"] = 12;
   const Plan p = load(r);
   const auto* fit = with_role(p, StepRole::fit)[0];
   EXPECT_EQ(fit->settle_s, 0.5);
-  EXPECT_EQ(fit->samples, 7u);
+  EXPECT_EQ(fit->samples, 12u);
   EXPECT_EQ(fit->field_tolerance_nT, 2.0);
   EXPECT_EQ(with_role(p, StepRole::validation)[0]->samples, 40u);
 }
@@ -481,6 +482,46 @@ TEST(RecipeSessions, TwoZeroFieldBlocksAreDifferentPowerSessions) {
   for (const auto& s : plan.steps)
     if (s.role == StepRole::zero_field) sessions.push_back(s.session);
   EXPECT_EQ(sessions, (std::vector<int>{0, 1, 2, 3}));
+}
+
+// A line of two levels keeps no residual degree of freedom, so its σ can only come from the
+// dwells' sems, which the fits trust from kMinSamplesForWeights samples up: a design with
+// fewer is refused before anything runs, naming the step, whatever the model's name.
+TEST(Recipe, ADesignWhoseUncertaintiesCannotBeFiniteIsRefusedNamingTheStep) {
+  Json r = base_recipe();
+  r["steps"][1]["axis_sweep"]["samples"] = 3;
+  const RecipeError e = refusal(r.dump());
+  EXPECT_EQ(e.json_path(), "analysis.model");
+  EXPECT_EQ(e.reason(),
+            "model 'paper': the line of axis x (steps[1]) has 2 levels and dwells of 3 samples: "
+            "no degree of freedom is left for its uncertainty (give it more levels, or 10 or more "
+            "samples per dwell)");
+  // Three levels leave one degree of freedom: the residuals give σ.
+  r["steps"][1]["axis_sweep"]["levels_nT"] = {1000, 2000, 3000};
+  EXPECT_NO_THROW(load(r));
+  r["steps"][1]["axis_sweep"]["levels_nT"] = {1000, 2000};
+  r["steps"][1]["axis_sweep"]["samples"] = static_cast<int>(calib::kMinSamplesForWeights);
+  EXPECT_NO_THROW(load(r));
+}
+
+TEST(Recipe, EveryStepKnowsItsPowerSession) {
+  const Plan p = load_recipe_file(std::string(HB_SOURCE_DIR) + "/recipes/quick.json");
+  // quick.json: power cycle, zero field, power cycle, zero field, sweep, validation.
+  std::vector<int> sessions;
+  for (const auto& s : p.steps) sessions.push_back(s.power_session);
+  EXPECT_EQ(sessions, (std::vector<int>{1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2}));
+  Json r = base_recipe();  // no power cycle: all in the run's first power-up
+  for (const auto& s : load(r).steps) EXPECT_EQ(s.power_session, 0);
+}
+
+TEST(Recipe, TheEstimatorIsSessionReferencedUnlessTheRecipeAsksForThePapers) {
+  Json r = base_recipe();
+  EXPECT_EQ(load(r).analysis.estimator, "session-referenced");
+  r["analysis"]["estimator"] = "paper";
+  EXPECT_EQ(load(r).analysis.estimator, "paper");
+  r["analysis"]["estimator"] = "referenced";
+  EXPECT_REFUSED(r.dump(), "analysis.estimator",
+                 "must be 'session-referenced' or 'paper', not 'referenced'");
 }
 
 }  // namespace

@@ -430,14 +430,15 @@ TEST_F(RunPlan, AStuckSensorFailsAfterTheThresholdOfIdenticalReadings) {
   const auto o = options();
   const auto r = run_plan(plan_, b.bench(), obs_, o);
   EXPECT_EQ(r.outcome, RunOutcome::failed);
-  EXPECT_TRUE(contains(r.reason, "sensor stuck: " + std::to_string(o.max_identical_readings) +
-                                     " identical readings in a row"))
+  EXPECT_TRUE(contains(r.reason, "sensor stuck: raw counts (")) << r.reason;
+  EXPECT_TRUE(contains(r.reason, "repeated by " + std::to_string(o.max_identical_readings) +
+                                     " readings in a row after the field changed by"))
       << r.reason;
   ASSERT_EQ(obs_.failed.size(), 1u);
   EXPECT_EQ(plan_.steps[obs_.failed[0]].role, StepRole::fit);
-  // Only the fault's readings (and the one before, which they repeat) make the streak: at
-  // 10 Hz it ends no sooner than 2.4 s after the fault, and within two dwells of it.
-  const double streak_s = static_cast<double>(o.max_identical_readings - 2) / 10.0;
+  // The streak counts only after the next setpoint change (the next dwell, within 3.5 s, after
+  // its 1.5 s settle): max_identical_readings readings at 10 Hz after it, within two dwells.
+  const double streak_s = static_cast<double>(o.max_identical_readings - 1) / 10.0;
   EXPECT_GE(obs_.last_sample_t_s, kMidSweep_s + streak_s - 1e-9);
   EXPECT_LT(obs_.last_sample_t_s, kMidSweep_s + 10.0);
   EXPECT_EQ(obs_.count("failed"), 1u);
@@ -471,11 +472,24 @@ TEST_F(RunPlan, HonestPaperRunsNeverLookStuck) {
     std::size_t readings = 0;
     for (const auto& [step, n] : obs.samples_of) readings += n;
     EXPECT_GE(readings, 16000u);
-    // An honest 5 nT sensor repeats a reading on all three axes with probability ≤ 0.043:
-    // streaks stay far below the threshold.
-    EXPECT_GE(obs.longest_identical, 1u);
-    EXPECT_LT(obs.longest_identical, o.max_identical_readings / 2) << obs.longest_identical;
   }
+}
+
+// A sensor quieter than a count repeats its output for as long as the field stands still: a
+// whole zero-field session of identical readings is no fault, as long as the readings follow
+// every change of the field.
+TEST_F(RunPlan, AQuietSensorInASteadyFieldIsNeverCalledStuck) {
+  sim::SimConfig c;
+  c.sensor.noise_nT = 0.0;
+  c.sensor.session_sigma_nT = 0.0;
+  c.coil.noise_nT = 0.0;
+  SimBench b(c);
+  TestObserver obs;
+  const auto o = options();
+  const auto r = run_plan(plan_, b.bench(), obs, o);
+  EXPECT_EQ(r.outcome, RunOutcome::completed) << r.reason;
+  // Every dwell is one count repeated: far longer streaks than the threshold, all steady.
+  EXPECT_GT(obs.longest_identical, 2 * o.max_identical_readings) << obs.longest_identical;
 }
 
 TEST_F(RunPlan, ProgressIsReportedForEveryBatchOfReadings) {

@@ -9,7 +9,8 @@
 namespace hb::bench {
 
 // {"recipe", "file", "description", "sensor", "steps": [...], "total_samples", "lab_time_s",
-//  "analysis"}. `config` is the bench the plan would run on.
+//  "analysis", "predicted"}. `config` is the bench the plan would run on; "predicted" holds
+// the uncertainties and validation RMS error its design should give on it (calib::predict).
 nlohmann::json plan_summary(const RecipeFile& recipe, const BenchConfig& config);
 
 }  // namespace hb::bench

@@ -17,7 +17,17 @@ namespace hb::calib {
 struct DesignPoint {
   Role role = Role::fit;
   Vec3 applied_nT = Vec3::Zero();
+  std::size_t samples = kMinSamplesForWeights;  // per dwell
+  std::string source;                           // for messages: "steps[1]"
 };
+
+// What a run of these steps lacks for `model`'s uncertainties to be finite, or nothing. A
+// line of two levels (affine: four points) keeps no residual degree of freedom, so its σ can
+// come only from the dwells' own sems, which the fits use only from kMinSamplesForWeights
+// samples up. The recipe check refuses such a design; a recorded run that meets it anyway
+// (sems of zero from a sensor quieter than a count) reports "not determined".
+std::optional<std::string> uncertainty_shortfall(Model model,
+                                                 const std::vector<DesignPoint>& points);
 
 // What a run of these steps lacks for `model` to be fitted, in words ("needs a zero-field
 // step", "needs at least 2 distinct non-zero single-axis levels on axis y (found 1)"), or
@@ -53,5 +63,39 @@ Vec3 effective_sample_sigma_nT(double noise_sigma_nT, double quantum_nT, double 
 // regressor and all noise, the coil's included, is in sample_sigma_nT. Throws CalibError for
 // a design the fit would refuse (fewer than 2 distinct non-zero levels, no session, N = 0).
 PredictedSigmas predict_paper_sigmas(const PaperDesign& design);
+
+// A planned dwell as the prediction needs it.
+struct PlannedDwell {
+  Role role = Role::fit;
+  Vec3 applied_nT = Vec3::Zero();
+  std::size_t samples = 0;
+  int session = -1;        // zero-field session number
+  int power_session = -1;  // the power session it runs in
+};
+
+// What the prediction assumes of the sensor: its per-sample σ per axis (noise, counts and coil
+// noise together, effective_sample_sigma_nT), the σ of the offset each power-up draws, and a
+// typical A (the gains through which a corrected reading sees them).
+struct NoiseModel {
+  Vec3 sample_sigma_nT = Vec3::Constant(5.0);
+  double session_sigma_nT = 3.0;
+  Mat3 A = Mat3::Identity();
+};
+
+struct Prediction {
+  ParameterBudget budget;                 // the uncertainties a run of this plan reports
+  bool validated = false;                 // the plan has validation dwells
+  Vec3 validation_rms_nT = Vec3::Zero();  // expected RMS error of the validation vectors
+  Vec3 floor_rms_nT = Vec3::Zero();       // the same corrected with the true parameters
+};
+
+// The uncertainties and validation errors a plan should give, from its design alone: the fit
+// is run on data at their expectation (each power session's offset set so the zero-field
+// sessions' spread is exactly the model's), so its budget is the one a run reports on average;
+// the validation error's variance adds up the parameters' noise and, by running the same fit on
+// one unit offset per power session and axis, how each session's offset reaches each vector.
+// Throws CalibError for a plan the model cannot fit.
+Prediction predict(Model model, const std::vector<PlannedDwell>& plan, const NoiseModel& noise,
+                   const FitOptions& options);
 
 }  // namespace hb::calib

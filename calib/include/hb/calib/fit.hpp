@@ -58,6 +58,11 @@ struct Diagnostic {
   int step = -1;  // the plan index it concerns; < 0: none
 };
 
+// A sem from N samples has a relative sd of about 1/√(2(N − 1)): 24 % at N = 10, 50 % at 3.
+// Weights from so noisy a sem bias the line towards the points whose sd came out low, so below
+// 10 samples per dwell the fits take the noise as unknown and evaluate it from the residuals.
+inline constexpr std::size_t kMinSamplesForWeights = 10;
+
 // Parameter order of FitResult::covariance (affine): o_x, o_y, o_z, then M row by row.
 constexpr int kAffineParameters = 12;
 

@@ -62,20 +62,20 @@ struct RunOptions {
   std::size_t max_read_retries = 3;
   // Extra time granted beyond settle_s for the readback to come within tolerance.
   double max_extra_settle_s = 10.0;
-  // A stuck sensor repeats its output exactly. This many consecutive valid readings with the
-  // same counts on all three axes end the run. The streak runs over every kept reading since
-  // the last power-up, across dwells (a field change the readings do not follow is only more
-  // evidence). Why 26, for a false alarm below 1e-6 over a paper run (16 400 readings):
-  // for one axis with a Gaussian noise σ and counts of q = 6.667 nT, N readings fall in
-  // the same count with probability Σ_k p_k^N (p_k: that axis's probability of count k), at
-  // most P_N(σ) = max over the mean's offset within a count; by Hölder's inequality the
-  // same bound holds when the mean changes between readings. With independent axes, a
-  // streak of N starting at a given reading has probability ≤ P_N(σ)³, and a union over the
-  // ≤ 16 400 starting readings gives 16 400 · P_N(σ)³. At the paper's σ = 5 nT a pair
-  // repeats with probability ≤ P_2³ = 0.043 and N = 12 suffices (1.7e-7; N = 11: 1.4e-6).
-  // Quieter sensors repeat more (σ = 3 nT, as a test configuration uses: P_2³ = 0.19), so the
-  // default covers σ ≥ 3 nT: N = 26 gives 5.2e-7 (N = 25: 1.3e-6). At 10 Hz that is 2.6 s.
-  std::size_t max_identical_readings = 26;
+  // A stuck sensor repeats its output exactly, whatever the field does; a quiet sensor in a
+  // steady field may repeat it for ever (a zero-field session of a sensor quieter than a count),
+  // so only a field change can tell them apart. The run ends when every valid reading since a
+  // change of the setpoint by at least min_field_change_counts counts (on some axis, from the
+  // setpoint of the streak's first reading) has repeated the counts of the reading before it,
+  // max_identical_readings times. A working HMR2300's gain is near 1, so such a change moves
+  // the output of that axis by at least 5 counts even at a gain of 0.5. Why 10, for a false
+  // alarm below 1e-6 over a paper run (about 45 setpoint changes): that axis repeats one count
+  // k across the change with probability p_k(μ)·p_k(μ + Δ)^N for Gaussian noise of any σ,
+  // p_k(m) the probability of count k about a mean m; over σ and the offset of μ within a count,
+  // its largest value for Δ = 5 counts is 9.7e-7 at N = 6, 4.9e-8 at N = 8 and below 3e-9 at
+  // N = 10, so 45 changes give < 1.4e-7 whatever the other two axes do. At 10 Hz that is 1 s.
+  std::size_t max_identical_readings = 10;
+  double min_field_change_counts = 10.0;
   // The controller's server heartbeat (IR 20, +1 per 10 ms control cycle) must change
   // between two status reads at least this far apart on the run's clock, or the controller
   // is taken for stopped. The status is read once per sample batch (about 1 s of readings)

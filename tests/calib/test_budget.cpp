@@ -1,0 +1,240 @@
+// The uncertainty budget (docs/calibration.md "Uncertainty budget"): coverage factors from
+// Student's t, Welch–Satterthwaite, the decomposition of A, the session-referenced estimator,
+// the station's Type-B terms and the corrected reading's Jacobian, each against a value that
+// follows from its definition.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include <Eigen/Geometry>
+
+#include "hb/calib/fit.hpp"
+#include "hb/calib/paper_data.hpp"
+#include "hb/calib/uncertainty.hpp"
+#include "synthetic.hpp"
+
+namespace hb::calib {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+TEST(Budget, CoverageFactorsAreStudentsTQuantiles) {
+  // Tables of t_0.975: ν = 1: 12.706, 9: 2.262, 30: 2.042; normal: 1.960.
+  EXPECT_NEAR(coverage_factor(1.0), 12.7062, 1e-4);
+  EXPECT_NEAR(coverage_factor(9.0), 2.2622, 1e-4);
+  EXPECT_NEAR(coverage_factor(30.0), 2.0423, 1e-4);
+  EXPECT_NEAR(coverage_factor(kInfiniteDof), 1.95996, 1e-5);
+  EXPECT_THROW(coverage_factor(0.5), CalibError);
+}
+
+TEST(Budget, WelchSatterthwaiteCombinesDegreesOfFreedom) {
+  // Two equal variances of 9 dof each: ν = (2v)² / (2v²/9) = 18. A Type-B term adds
+  // variance but no 1/ν: ν = (3v)²/(2v²/9) = 40.5.
+  const Figure two = combine({{4.0, 9.0, true}, {4.0, 9.0, true}});
+  EXPECT_DOUBLE_EQ(two.u, std::sqrt(8.0));
+  EXPECT_NEAR(two.dof, 18.0, 1e-12);
+  EXPECT_NEAR(two.U, coverage_factor(18.0) * std::sqrt(8.0), 1e-12);
+  const Figure three = combine({{4.0, 9.0, true}, {4.0, 9.0, true}, {4.0, kInfiniteDof, true}});
+  EXPECT_NEAR(three.dof, 40.5, 1e-12);
+  EXPECT_FALSE(combine({{4.0, 9.0, true}, {0.0, kInfiniteDof, false}}).determined());
+}
+
+Mat3 rotation(const Vec3& axis_angle_rad) {
+  return Eigen::AngleAxisd(axis_angle_rad.norm(), axis_angle_rad.normalized()).toRotationMatrix();
+}
+
+TEST(Budget, TheDecompositionRecoversScaleAnglesAndRotation) {
+  // Sensing directions: x along the coil's x, y tilted 0.3° towards x in the xy plane, z
+  // orthogonal to both; then the whole frame rotated; scales 0.96, 0.95, 0.97.
+  const double t = 0.3 * kPi / 180.0;
+  Mat3 N;
+  N << 1, 0, 0,  //
+      std::sin(t), std::cos(t), 0, 0, 0, 1;
+  const Vec3 w(0.004, -0.002, 0.01);  // rad
+  const Mat3 R = rotation(w);
+  const Vec3 scale(0.96, 0.95, 0.97);
+  const Mat3 A = scale.asDiagonal() * N * R.transpose();
+  const Decomposition d = decompose(A);
+  EXPECT_LT((d.scale - scale).cwiseAbs().maxCoeff(), 1e-12);
+  // 90° minus the angle between n_x and n_y is the tilt; the other pairs are orthogonal.
+  EXPECT_NEAR(d.non_orthogonality_deg(2), 0.3, 1e-9);
+  EXPECT_NEAR(d.non_orthogonality_deg(0), 0.0, 1e-9);
+  EXPECT_NEAR(d.non_orthogonality_deg(1), 0.0, 1e-9);
+  // A pure rotation of the sensor: its frame's axes are the rows of A, and the misalignment is
+  // that rotation's vector (up to the sign convention of which frame is carried to which).
+  const Decomposition identity = decompose(Mat3::Identity());
+  EXPECT_LT(identity.misalignment_deg.norm(), 1e-12);
+  const Decomposition rotated = decompose(R.transpose());
+  EXPECT_LT((rotated.misalignment_deg.cwiseAbs() - w.cwiseAbs() * 180.0 / kPi).norm(), 1e-9);
+}
+
+TEST(Budget, ThePapersAReadsAsScaleAndNonOrthogonality) {
+  // Row norms, and 90° minus the angles between the normalised rows, worked out by hand from
+  // the printed eq. 11.
+  const Decomposition d = decompose(paper_A());
+  EXPECT_NEAR(d.scale(0), 0.9601495, 1e-7);
+  EXPECT_NEAR(d.scale(1), 0.9476106, 1e-7);
+  EXPECT_NEAR(d.scale(2), 0.9673287, 1e-7);
+  EXPECT_NEAR(d.non_orthogonality_deg(0), 3.0829966, 1e-6);
+  EXPECT_NEAR(d.non_orthogonality_deg(1), -0.3944228, 1e-6);
+  EXPECT_NEAR(d.non_orthogonality_deg(2), -1.1247083, 1e-6);
+}
+
+TEST(Budget, TheCorrectionJacobianMatchesFiniteDifferences) {
+  const Mat3 b_ij = (Mat3() << -4, 2.5, -7, 9, -3, 1.5, 0.5, 6, -12).finished();
+  const Vec3 B0(150, -820, 410);
+  const Mat3 A = paper_A();
+  const Vec3 W(2000, -1500, 3500);
+  const auto J = correction_jacobian(Calibration::from_b_ij(Model::paper, B0, b_ij, A), W);
+  const double h = 1e-4;
+  for (int p = 0; p < kParameters; ++p) {
+    auto shifted = [&](double by) {
+      Vec3 b0 = B0;
+      Mat3 b = b_ij, a = A;
+      if (p < 3)
+        b0(p) += by;
+      else if (p < 12)
+        b((p - 3) / 3, (p - 3) % 3) += by;
+      else
+        a((p - 12) / 3, (p - 12) % 3) += by * 1e-2;  // A's elements are of order 1
+      return Calibration::from_b_ij(Model::paper, b0, b, a).correct(W);
+    };
+    // Steps of 1e-4 nT and 1e-6 in A: round-off of B̂ (~1e-13 nT) stays below 1e-7 of the
+    // derivative, and the curvature's error (~δA²·|B̂|) below 1e-8.
+    const double scale = p < 12 ? 1.0 : 1e-2;
+    const Vec3 numeric = (shifted(h) - shifted(-h)) / (2 * h * scale);
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(J[static_cast<std::size_t>(c)](p), numeric(c),
+                  1e-6 * std::max(1.0, std::abs(numeric(c))))
+          << p << " " << c;
+  }
+}
+
+// Zero-field sessions in power sessions 0..K−1, then the sweeps in the power session of the
+// last one, whose offset is large: the session-referenced intercepts do not see it, the
+// paper's carry it whole.
+std::vector<Observation> referenced_run(double sweep_offset_nT) {
+  testing::Truth truth;
+  std::vector<Observation> obs;
+  for (int k = 0; k < 4; ++k) {
+    Observation o;
+    o.role = Role::zero_field;
+    o.session = k;
+    o.power_session = k;
+    // A spread of ±1 nT about B0, and the last session's offset on top.
+    const double d = (k % 2 == 0 ? 1.0 : -1.0) + (k == 3 ? sweep_offset_nT : 0.0);
+    o.stats = testing::stats_of(truth.B0_nT + Vec3::Constant(d), 5.0, 1200);
+    obs.push_back(o);
+  }
+  for (int j = 0; j < 3; ++j)
+    for (double level : testing::paper_levels()) {
+      Observation o;
+      o.role = Role::fit;
+      o.applied_nT(j) = level;
+      o.power_session = 3;
+      o.stats = testing::stats_of(truth.W(o.applied_nT) + Vec3::Constant(-1.0 + sweep_offset_nT),
+                                  5.0, 100);
+      obs.push_back(o);
+    }
+  return obs;
+}
+
+TEST(Budget, SessionReferencedInterceptsDoNotCarryTheSweepSessionsOffset) {
+  const testing::Truth truth;
+  const double offset = 30.0;
+  const auto obs = referenced_run(offset);
+  const FitResult referenced = fit(Model::paper, obs);
+  FitOptions paper_way;
+  paper_way.estimator = Estimator::paper;
+  const FitResult paper = fit(Model::paper, obs, paper_way);
+  // Exact data: the referenced intercepts are the truth; the paper's carry the sweep
+  // session's offset relative to B0, (30 − 1) − 30/4 = 21.5 nT, on every b_ij.
+  const Mat3 err_ref = *referenced.calibration.b_ij_nT() - truth.b_ij_nT;
+  const Mat3 err_paper = *paper.calibration.b_ij_nT() - truth.b_ij_nT;
+  EXPECT_LT(err_ref.cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_NEAR(err_paper.minCoeff(), 29.0 - offset / 4.0, 1e-9);
+  EXPECT_NEAR(err_paper.maxCoeff(), 29.0 - offset / 4.0, 1e-9);
+  EXPECT_EQ(referenced.estimator, Estimator::session_referenced);
+  // The referenced b_ij's 1σ: its line and the noise of the session's zero mean, no spread.
+  EXPECT_LT(referenced.b_ij_sigma_nT.maxCoeff(), 1.0);
+  EXPECT_GT(paper.b_ij_sigma_nT.minCoeff(), referenced.b_ij_sigma_nT.maxCoeff());
+  EXPECT_TRUE(referenced.diagnostics.empty()) << referenced.diagnostics.front().message;
+}
+
+TEST(Budget, ASweepInASessionWithoutZeroFallsBackToB0AndSaysSo) {
+  auto obs = referenced_run(0.0);
+  for (auto& o : obs)
+    if (o.role == Role::fit) o.power_session = 7;
+  const FitResult r = fit(Model::paper, obs);
+  ASSERT_FALSE(r.diagnostics.empty());
+  EXPECT_EQ(r.diagnostics.front().code, "sweep_without_session_zero");
+  // Then b_ij carries the session spread as the paper's estimator does.
+  FitOptions paper_way;
+  paper_way.estimator = Estimator::paper;
+  EXPECT_LT((r.b_ij_sigma_nT - fit(Model::paper, obs, paper_way).b_ij_sigma_nT).norm(), 1e-9);
+}
+
+TEST(Budget, TypeBTermsEnterTheParametersTheyShould) {
+  const auto obs = referenced_run(0.0);
+  FitOptions o;
+  o.station.coil_constant_rel = 1e-3;
+  o.station.residual_field_nT = 2.0;
+  o.station.orthogonality_deg = 0.01;
+  const FitResult r = fit(Model::paper, obs, o);
+  const Mat3& A = r.calibration.A();
+  for (const auto& c : r.components) {
+    if (c.source == "coil constant y") {
+      // Column y of A scaled, nothing else.
+      for (int i = 0; i < 3; ++i)
+        EXPECT_NEAR(c.covariance(index_A(i, 1), index_A(i, 1)), std::pow(1e-3 * A(i, 1), 2), 1e-18);
+      EXPECT_NEAR(c.covariance.trace(), 1e-6 * A.col(1).squaredNorm(), 1e-18);
+    }
+    if (c.source == "residual field z") {
+      // B0 moves by A·r; b does not.
+      for (int i = 0; i < 3; ++i)
+        EXPECT_NEAR(c.covariance(index_B0(i), index_B0(i)), std::pow(2.0 * A(i, 2), 2), 1e-12);
+      const double b_part = c.covariance.block<9, 9>(3, 3).norm();
+      EXPECT_EQ(b_part, 0.0);
+    }
+    if (c.source == "orthogonality of coil axes xy") {
+      // Off-diagonals A_ix, A_iy move by A_iy·α/2 and A_ix·α/2: for the near-diagonal A the
+      // off-diagonal elements A_yx and A_xy take ~A_yy·α/2 and A_xx·α/2.
+      const double u = 0.01 * kPi / 180.0;
+      EXPECT_NEAR(std::sqrt(c.covariance(index_A(0, 1), index_A(0, 1))), A(0, 0) * u / 2, 1e-12);
+      EXPECT_NEAR(std::sqrt(c.covariance(index_A(1, 0), index_A(1, 0))), A(1, 1) * u / 2, 1e-12);
+    }
+    EXPECT_EQ(c.type == 'B', std::isinf(c.dof)) << c.source;
+  }
+  // A corrected reading sees the residual field exactly: δB̂ = −r.
+  std::vector<CovarianceComponent> only_r;
+  for (const auto& c : r.components)
+    if (c.source.rfind("residual field", 0) == 0) only_r.push_back(c);
+  ReadingTerms none;
+  none.repeatability_var_nT2 = Vec3::Zero();
+  const auto u = correction_uncertainty(r.calibration, only_r, Vec3(3000, 2000, 1000), none);
+  for (const auto& f : u) EXPECT_NEAR(f.u, 2.0, 1e-9);
+}
+
+TEST(Budget, OneZeroFieldSessionLeavesTheRepeatabilityUndeterminedUnlessTheStationGivesIt) {
+  auto obs = referenced_run(0.0);
+  obs.erase(obs.begin(), obs.begin() + 3);  // the sweeps' own session only
+  const FitResult r = fit(Model::paper, obs);
+  EXPECT_FALSE(r.repeatability_sd_nT);
+  ASSERT_FALSE(r.diagnostics.empty());
+  EXPECT_EQ(r.diagnostics.front().code, "single_session");
+  const auto budget = parameter_budget(r.calibration.A(), r.components);
+  EXPECT_TRUE(std::isnan(budget.U.B0_nT(0)));
+  EXPECT_TRUE(std::isfinite(budget.U.b_ij_nT(0, 0)));  // referenced: no spread needed
+  EXPECT_TRUE(std::isfinite(budget.U.A(0, 0)));
+  FitOptions o;
+  o.station.sensor_repeatability_nT = 3.0;
+  const FitResult s = fit(Model::paper, obs, o);
+  ASSERT_TRUE(s.repeatability_sd_nT);
+  EXPECT_EQ(*s.repeatability_sd_nT, Vec3::Constant(3.0));
+  const auto b = parameter_budget(s.calibration.A(), s.components);
+  EXPECT_NEAR(b.u.B0_nT(0), std::hypot(r.B0_sigma_nT(0), 3.0), 1e-9);
+}
+
+}  // namespace
+}  // namespace hb::calib
