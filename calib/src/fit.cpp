@@ -111,8 +111,7 @@ ZeroField zero_field(const std::vector<Observation>& observations, bool by_power
     // 0), and B0 is never known better than its means' noise: σ(B0) is at least √Σ sem²/K.
     Vec3 noise_var = Vec3::Zero();
     for (const SessionMean& s : sessions) noise_var += s.sem().cwiseAbs2();
-    z.B0_sigma_nT =
-        (z.spread_sd_nT.cwiseAbs2() / ns).cwiseMax(noise_var / (ns * ns)).cwiseSqrt();
+    z.B0_sigma_nT = (z.spread_sd_nT.cwiseAbs2() / ns).cwiseMax(noise_var / (ns * ns)).cwiseSqrt();
   } else {
     z.B0_sigma_nT = sessions[0].sem();
     z.single_n = sessions[0].n;
