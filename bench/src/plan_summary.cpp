@@ -60,7 +60,14 @@ json predicted(const sequencer::Plan& plan, const BenchConfig& config) {
   const auto& u = config.station.uncertainty;
   options.station = {u.coil_constant_rel, u.orthogonality_deg, u.residual_field_nT,
                      u.reference_magnetometer_nT, u.sensor_repeatability_nT};
-  const calib::Prediction p = calib::predict(*model, dwells, noise, options);
+  calib::Prediction p;
+  try {
+    p = calib::predict(*model, dwells, noise, options);
+  } catch (const calib::CalibError& e) {
+    // The recipe check lets through only plans the model can fit, so this is a plan the
+    // prediction's own fits refuse: say so in the summary rather than fail the check.
+    return {{"model", plan.analysis.model}, {"error", e.what()}};
+  }
   auto figures = [](const calib::ParameterFigureSet& f, const calib::Decomposition& d) {
     ParameterFigures out{f.B0_nT, f.b_nT, f.b_ij_nT, f.A,
                          Decomposition{d.scale, d.non_orthogonality_deg, d.misalignment_deg}};

@@ -338,7 +338,7 @@ void add_common_components(const Sources& s, FitResult& r) {
     // B0's own error. Over K > 1 sessions: s²/K with K − 1 dof. One session: its mean's sem
     // (N − 1 dof), and the power-up offset it drew, which only a repeatability can give.
     CovarianceComponent b0 =
-        component("zero-field sessions", 'A', K > 1 ? K - 1.0 : s.z.single_n - 1.0);
+        component("zero-field sessions", 'A', K > 1 ? K - 1.0 : std::max(1.0, s.z.single_n - 1.0));
     CovarianceComponent drawn =
         component("power-up offset of the one zero-field session", rep_type, rep_dof);
     for (int i = 0; i < 3; ++i) {
@@ -587,6 +587,7 @@ FitResult fit_paper(Model model, const std::vector<Observation>& observations,
   const bool weighted = all_sems_usable(points);
   const std::vector<double> point_dof = sample_dofs(points);
 
+  // The calibration is set once the lines are fitted; the budget's components come first.
   FitResult r{Calibration::affine(Vec3::Zero(), Mat3::Identity())};
   std::array<std::array<LsProblem, 3>, 3> lines;
   Mat3 A, b_ij, residual_rms;
@@ -706,6 +707,7 @@ FitResult fit_affine(const std::vector<Observation>& observations, const FitOpti
   const bool weighted = all_sems_usable(points);
   const std::vector<double> point_dof = sample_dofs(points);
 
+  // The calibration is set once the three axes are fitted.
   FitResult r{Calibration::affine(Vec3::Zero(), Mat3::Identity())};
   std::array<LsProblem, 3> axes;
   Vec3 offset, rss_axis = Vec3::Zero();

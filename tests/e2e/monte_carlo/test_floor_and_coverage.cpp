@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <ostream>
 #include <string>
 
 #include "hb/calib/design.hpp"
@@ -41,6 +42,9 @@ struct Case {
   sim::SensorTruth truth;
   bool fresh_power_up;
 };
+
+// For the test list: the recipe and the sensor, not the bytes of the truth.
+void PrintTo(const Case& c, std::ostream* os) { *os << c.recipe << " on " << c.truth.serial; }
 
 std::string case_name(const testing::TestParamInfo<Case>& info) {
   return (info.param.truth.serial == "SIM-0001" ? std::string("DefaultSensor") : "OwnSensor") +
