@@ -54,17 +54,6 @@ std::vector<RecordedDwell> recorded_dwells(db::Store& store, int64_t run_id) {
 
 namespace {
 
-ParameterFigures figures(const calib::ParameterFigureSet& f,
-                         const std::optional<calib::Decomposition>& d) {
-  ParameterFigures out;
-  out.B0_nT = f.B0_nT;
-  out.b_nT = f.b_nT;
-  out.b_ij_nT = f.b_ij_nT;
-  out.A = f.A;
-  if (d) out.decomposition = Decomposition{d->scale, d->non_orthogonality_deg, d->misalignment_deg};
-  return out;
-}
-
 Decomposition decomposition(const calib::Decomposition& d) {
   return {d.scale, d.non_orthogonality_deg, d.misalignment_deg};
 }
@@ -128,9 +117,9 @@ FitSummary summary(const calib::FitResult& r) {
   const auto budget = calib::parameter_budget(c.A(), r.components);
   f.decomposition = decomposition(calib::decompose(c.A()));
   f.decomposition_sigma = decomposition(budget.decomposition.u);
-  f.expanded = figures(budget.U, budget.decomposition.U);
-  f.coverage_factors = figures(budget.k, budget.decomposition.k);
-  f.degrees_of_freedom = figures(budget.dof, budget.decomposition.dof);
+  f.expanded = parameter_figures(budget.U, budget.decomposition.U);
+  f.coverage_factors = parameter_figures(budget.k, budget.decomposition.k);
+  f.degrees_of_freedom = parameter_figures(budget.dof, budget.decomposition.dof);
   f.budget = budget_families(r.components);
   Repeatability rep;
   rep.sd_nT = r.repeatability_sd_nT;
@@ -212,26 +201,22 @@ std::vector<ValidationRow> validation_rows(const calib::ValidationResult& v,
   return rows;
 }
 
-// What a run was recorded with: the estimator its recipe names and the station's Type-B
-// terms of the configuration it ran with.
-calib::FitOptions fit_options(const db::RunRecord& run) {
-  calib::FitOptions o;
+// What a run was recorded with: the estimator its stored recipe names and the station of the
+// configuration it ran with.
+calib::FitOptions stored_fit_options(const db::RunRecord& run) {
   const std::string recipe_where = "run " + std::to_string(run.id) + "'s stored recipe";
   const std::string config_where = "run " + std::to_string(run.id) + "'s stored configuration";
   try {
     const auto plan = sequencer::load_recipe_text(run.recipe_text, recipe_where);
-    o.estimator = *calib::estimator_from_string(plan.analysis.estimator);
-    if (!run.config_json.empty()) {
-      const auto u =
+    Station station;
+    if (!run.config_json.empty())
+      station =
           bench_config_from_json(common::parse_json(run.config_json, config_where), config_where)
-              .station.uncertainty;
-      o.station = {u.coil_constant_rel, u.orthogonality_deg, u.residual_field_nT,
-                   u.reference_magnetometer_nT, u.sensor_repeatability_nT};
-    }
+              .station;
+    return fit_options(plan.analysis, station);
   } catch (const common::JsonError& e) {
     throw InputError(e.what());
   }
-  return o;
 }
 
 // A sample at the sensor's full scale was clipped: the dwell's mean is wrong by an unknown
@@ -255,12 +240,26 @@ void check_saturation(const std::vector<RecordedDwell>& dwells, const std::strin
 
 }  // namespace
 
+calib::FitOptions fit_options(const sequencer::Analysis& analysis, const Station& station) {
+  calib::FitOptions o;
+  o.estimator = *calib::estimator_from_string(analysis.estimator);
+  const auto& u = station.uncertainty;
+  o.station = {u.coil_constant_rel, u.orthogonality_deg, u.residual_field_nT,
+               u.reference_magnetometer_nT, u.sensor_repeatability_nT};
+  return o;
+}
+
+ParameterFigures parameter_figures(const calib::ParameterFigureSet& f,
+                                   const calib::Decomposition& d) {
+  return {f.B0_nT, f.b_nT, f.b_ij_nT, f.A, decomposition(d)};
+}
+
 std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
                                       const std::vector<std::string>& models,
                                       const std::string& now_iso) {
   const auto run = store.run(run_id);
   if (!run) throw NotFoundError(fmt::format("run {}: no such run", run_id));
-  const calib::FitOptions options = fit_options(*run);
+  const calib::FitOptions options = stored_fit_options(*run);
   const auto data = recorded_dwells(store, run_id);
   std::vector<calib::Observation> observations;
   std::set<int> calibration_sessions;

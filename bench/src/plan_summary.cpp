@@ -1,5 +1,6 @@
 #include "hb/bench/plan_summary.hpp"
 
+#include "hb/bench/analysis.hpp"
 #include "hb/bench/errors.hpp"
 #include "hb/calib/design.hpp"
 #include "hb/instruments/sensor_catalog.hpp"
@@ -55,11 +56,7 @@ json predicted(const sequencer::Plan& plan, const BenchConfig& config) {
                       s.session, s.power_session});
   }
   const auto [noise, source] = noise_model(plan, config);
-  calib::FitOptions options;
-  options.estimator = *calib::estimator_from_string(plan.analysis.estimator);
-  const auto& u = config.station.uncertainty;
-  options.station = {u.coil_constant_rel, u.orthogonality_deg, u.residual_field_nT,
-                     u.reference_magnetometer_nT, u.sensor_repeatability_nT};
+  const calib::FitOptions options = fit_options(plan.analysis, config.station);
   calib::Prediction p;
   try {
     p = calib::predict(*model, dwells, noise, options);
@@ -69,9 +66,7 @@ json predicted(const sequencer::Plan& plan, const BenchConfig& config) {
     return {{"model", plan.analysis.model}, {"error", e.what()}};
   }
   auto figures = [](const calib::ParameterFigureSet& f, const calib::Decomposition& d) {
-    ParameterFigures out{f.B0_nT, f.b_nT, f.b_ij_nT, f.A,
-                         Decomposition{d.scale, d.non_orthogonality_deg, d.misalignment_deg}};
-    return detail::figures_json(out);
+    return detail::figures_json(parameter_figures(f, d));
   };
   json out = {{"model", plan.analysis.model},
               {"estimator", plan.analysis.estimator},

@@ -5,8 +5,12 @@
 #include <string>
 #include <vector>
 
+#include "hb/bench/report.hpp"
+#include "hb/bench/station.hpp"
 #include "hb/calib/fit.hpp"
+#include "hb/calib/uncertainty.hpp"
 #include "hb/db/store.hpp"
+#include "hb/sequencer/plan.hpp"
 
 namespace hb::bench {
 
@@ -22,6 +26,14 @@ struct ModelOutcome {
 std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
                                       const std::vector<std::string>& models,
                                       const std::string& now_iso);
+
+// How a plan's analysis fits on a station: the recipe's estimator and the station's Type-B
+// terms. A run's analysis and bench check's prediction both ask here.
+calib::FitOptions fit_options(const sequencer::Analysis& analysis, const Station& station);
+
+// The calibration library's figures in the report's shape.
+ParameterFigures parameter_figures(const calib::ParameterFigureSet& f,
+                                   const calib::Decomposition& d);
 
 // A completed dwell as the fits see it: its row and the statistics of its valid samples.
 struct RecordedDwell {
