@@ -7,7 +7,7 @@
 // and for the validation errors; the predicted σ (bench check --json) against the spread of
 // the errors. Everything comes from the calibration documents a user gets.
 //
-//   BUILD_TARGETS=calibration_floor scripts/build.sh && build/tools/calibration_floor 200
+//   BUILD_TARGETS=calibration_floor scripts/build.sh && build/bin/calibration_floor 200
 #include <unistd.h>
 
 #include <cmath>

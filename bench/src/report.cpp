@@ -168,24 +168,12 @@ std::string md_parameters(const Report& r) {
   const FitSummary& p = r.parameters;
   std::string out = "## Parameters\n\n| axis | B0 (nT) | b (nT) | A row |\n|---|---|---|---|\n";
   for (int i = 0; i < 3; ++i)
-    out += fmt::format(
-        "| {} | {:.2f} ± {:.2f} | {:.4f} ± {:.2f} | {:.5f} ± {:.5f}, {:.5f} ± {:.5f}, {:.5f} ± "
-        "{:.5f} |\n",
-        kAxis[i], p.B0_nT[i], p.B0_sigma_nT[i], p.b_nT[i], p.b_sigma_nT[i], p.A(i, 0),
-        p.A_sigma(i, 0), p.A(i, 1), p.A_sigma(i, 1), p.A(i, 2), p.A_sigma(i, 2));
-  out += fmt::format("\ncond(A) = {:.4f}. Uncertainties are 1σ.", p.cond_A);
-  if (p.expanded && p.coverage_factors) {
-    const auto& U = *p.expanded;
-    const auto& k = *p.coverage_factors;
     out +=
-        "\n\nExpanded uncertainties U = k·u at 95 % coverage, k from Student's t with the "
-        "Welch–Satterthwaite degrees of freedom (n/d: not determined):\n\n| axis | U(B0) (nT) | "
-        "k | U(b) (nT) | k | U(A row) |\n|---|---|---|---|---|---|\n";
-    for (int i = 0; i < 3; ++i)
-      out += fmt::format("| {} | {} | {} | {} | {} | {}, {}, {} |\n", kAxis[i], num(U.B0_nT[i], 2),
-                         num(k.B0_nT[i], 2), num(U.b_nT[i], 2), num(k.b_nT[i], 2),
-                         num(U.A(i, 0), 5), num(U.A(i, 1), 5), num(U.A(i, 2), 5));
-  }
+        fmt::format("| {} | {:.2f} ± {} | {:.4f} ± {} | {:.5f} ± {}, {:.5f} ± {}, {:.5f} ± {} |\n",
+                    kAxis[i], p.B0_nT[i], num(p.B0_sigma_nT[i], 2), p.b_nT[i],
+                    num(p.b_sigma_nT[i], 2), p.A(i, 0), num(p.A_sigma(i, 0), 5), p.A(i, 1),
+                    num(p.A_sigma(i, 1), 5), p.A(i, 2), num(p.A_sigma(i, 2), 5));
+  out += fmt::format("\ncond(A) = {:.4f}. Uncertainties are 1σ.", p.cond_A);
   if (p.b_ij_nT) {
     out +=
         " b_ij (nT, row i = output axis, column j = excited axis):\n\n| | x | y | z "
@@ -195,6 +183,18 @@ std::string md_parameters(const Report& r) {
                          (*p.b_ij_nT)(i, 1), (*p.b_ij_nT)(i, 2));
   } else {
     out += "\n";
+  }
+  if (p.expanded && p.coverage_factors) {
+    const auto& U = *p.expanded;
+    const auto& k = *p.coverage_factors;
+    out +=
+        "\nExpanded uncertainties U = k·u at 95 % coverage, k from Student's t with the "
+        "Welch–Satterthwaite degrees of freedom (n/d: not determined):\n\n| axis | U(B0) (nT) | "
+        "k | U(b) (nT) | k | U(A row) |\n|---|---|---|---|---|---|\n";
+    for (int i = 0; i < 3; ++i)
+      out += fmt::format("| {} | {} | {} | {} | {} | {}, {}, {} |\n", kAxis[i], num(U.B0_nT[i], 2),
+                         num(k.B0_nT[i], 2), num(U.b_nT[i], 2), num(k.b_nT[i], 2),
+                         num(U.A(i, 0), 5), num(U.A(i, 1), 5), num(U.A(i, 2), 5));
   }
   return out;
 }
