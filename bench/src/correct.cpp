@@ -11,6 +11,7 @@
 
 #include "hb/bench/csv.hpp"
 #include "hb/bench/errors.hpp"
+#include "hb/bench/report.hpp"
 #include "hb/calib/types.hpp"
 #include "stored_json.hpp"
 
@@ -73,8 +74,42 @@ calib::Calibration calibration_from_document(const nlohmann::json& doc_in, const
   }
 }
 
-std::string correct_csv(std::istream& in, const std::string& in_name,
-                        const calib::Calibration& cal) {
+CorrectionBudget correction_budget_from_document(const nlohmann::json& doc_in,
+                                                 const std::string& file) {
+  const common::Json doc = doc_in;
+  const common::JsonReader r(doc, file);
+  CorrectionBudget b;
+  try {
+    if (!r.is_object() || !r.has("uncertainty_budget") || !r.has("repeatability") ||
+        !r.has("noise"))
+      throw common::JsonError(file, "uncertainty_budget",
+                              "missing: this calibration document has no uncertainty budget (a "
+                              "hand-written one, or from an older bench), which "
+                              "--with-uncertainty needs");
+    FitSummary f = FitSummary::from_json(doc_in, file);
+    for (const auto& s : f.budget) {
+      calib::CovarianceComponent c;
+      c.source = s.source;
+      c.type = s.type.front();
+      c.dof = s.dof.value_or(calib::kInfiniteDof);
+      c.covariance = s.covariance;
+      c.undetermined = s.undetermined;
+      b.components.push_back(c);
+    }
+    // One reading: the sample noise, not a dwell's sem.
+    b.reading.noise_var_nT2 = f.noise->sample_sd_nT.cwiseAbs2();
+    b.reading.noise_dof = std::max(1.0, f.noise->dof);
+    if (f.repeatability->sd_nT)
+      b.reading.repeatability_var_nT2 = f.repeatability->sd_nT->cwiseAbs2();
+    b.reading.repeatability_dof = f.repeatability->dof.value_or(calib::kInfiniteDof);
+  } catch (const common::JsonError& e) {
+    throw InputError(e.what());
+  }
+  return b;
+}
+
+std::string correct_csv(std::istream& in, const std::string& in_name, const calib::Calibration& cal,
+                        const CorrectionBudget* budget) {
   const CsvTable table = read_csv(in, in_name);
   int col[3] = {-1, -1, -1};
   static const char* kNames[] = {"x_nT", "y_nT", "z_nT"};
@@ -89,6 +124,7 @@ std::string correct_csv(std::istream& in, const std::string& in_name,
         return names;
       }() + ")");
   std::vector<std::vector<std::string>> rows;
+  std::vector<std::size_t> appended_from;  // where each row's added numbers start
   bool decimal_comma = false;
   for (const auto& row : table.rows) {
     if (row.fields.size() == 1 && row.fields[0].empty()) continue;
@@ -105,16 +141,24 @@ std::string correct_csv(std::istream& in, const std::string& in_name,
     const auto B = cal.correct(W);
     std::vector<std::string> fields = row.fields;
     for (int k = 0; k < 3; ++k) fields.push_back(fmt::format("{:.3f}", B[k]));
+    if (budget)
+      for (const auto& u :
+           calib::correction_uncertainty(cal, budget->components, W, budget->reading))
+        fields.push_back(u.determined() ? fmt::format("{:.3f}", u.U) : std::string());
+    appended_from.push_back(row.fields.size());
     rows.push_back(std::move(fields));
   }
   // The output as the input was written: its separator, decimal mark, line ends and BOM.
   std::string out = table.byte_order_mark ? "\xEF\xBB\xBF" : "";
   std::vector<std::string> header = table.header;
   for (const char* c : {"x_corr_nT", "y_corr_nT", "z_corr_nT"}) header.emplace_back(c);
+  if (budget)
+    for (const char* c : {"x_U_nT", "y_U_nT", "z_U_nT"}) header.emplace_back(c);
   out += csv_record(header, table.delimiter, table.line_end);
-  for (auto& fields : rows) {
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    auto& fields = rows[r];
     if (decimal_comma)
-      for (std::size_t k = fields.size() - 3; k < fields.size(); ++k)
+      for (std::size_t k = appended_from[r]; k < fields.size(); ++k)
         std::replace(fields[k].begin(), fields[k].end(), '.', ',');
     out += csv_record(fields, table.delimiter, table.line_end);
   }

@@ -34,21 +34,28 @@ std::string conformity_statement(const Report& r) {
   std::size_t conditional = 0;
   for (const auto& x : v.vectors) conditional += x.decision == "conditional";
   const std::string limit = fmt::format("{:g} nT per axis", v.figures.limit_per_axis_nT);
-  if (!v.figures.passed)
+  const std::string decision = overall_decision(v);
+  if (decision == "fail" || (decision.empty() && !v.figures.passed))
     return "The corrected field does not conform to the limit of " + limit + ": FAIL.";
-  if (conditional > 0)
-    return fmt::format(
-        "The corrected field conforms to the limit of {}, {} of {} vectors within the "
-        "expanded uncertainty of the limit: PASS (conditional).",
-        limit, conditional, v.vectors.size());
+  if (decision == "conditional") {
+    const std::string within =
+        fmt::format("{} of {} vectors lie within their expanded uncertainty of the limit",
+                    conditional, v.vectors.size());
+    return v.figures.passed
+               ? "The corrected field is within the limit of " + limit + ", but " + within +
+                     ": PASS (conditional)."
+               : "The corrected field exceeds the limit of " + limit + " by less than its " +
+                     "expanded uncertainty (" + within + "): FAIL (conditional).";
+  }
   return "The corrected field conforms to the limit of " + limit +
-         " at every validation vector: PASS.";
+         " at every validation vector, its expanded uncertainty included: PASS.";
 }
 
 std::string decision_rule_text(const Report& r) {
-  if (r.validation && !r.validation->decision_rule.empty()) return r.validation->decision_rule;
-  return "Simple acceptance (ILAC-G8): a vector conforms when the error of every axis of the "
-         "corrected field is within the limit; the run conforms when every vector does.";
+  if (!r.validation) return "";
+  return std::string("Decision rule: ") + kDecisionRule +
+         ". The run's PASS or FAIL, and the program's exit status, is simple acceptance: every "
+         "|e_i| <= limit.";
 }
 
 namespace {
@@ -119,6 +126,12 @@ json render_json(const Report& r) {
   if (r.validation) {
     doc["validation"] = figures_json(r.validation->figures);
     doc["validation"]["vectors"] = detail::validation_rows_json(r.validation->vectors);
+    doc["validation"]["rms_error_nT"] = vec_json(rms_error_nT(*r.validation));
+    doc["validation"]["decision_rule"] = kDecisionRule;
+    const std::string decision = overall_decision(*r.validation);
+    const std::string kind = overall_kind(*r.validation);
+    doc["validation"]["decision"] = decision.empty() ? json() : json(decision);
+    doc["validation"]["kind"] = kind.empty() ? json() : json(kind);
   }
   json comparison = json::array();
   for (const auto& c : r.comparison) {
@@ -129,6 +142,9 @@ json render_json(const Report& r) {
       row["mean_modulus_nT"] = c.validation->mean_modulus_nT;
       row["max_modulus_nT"] = c.validation->max_modulus_nT;
     }
+    row["loo_cv_rms_nT"] = c.loo_cv_rms_nT ? json(*c.loo_cv_rms_nT) : json();
+    row["validation_rms_nT"] = c.validation_rms_nT ? json(*c.validation_rms_nT) : json();
+    row["recommended"] = c.recommended;
     comparison.push_back(row);
   }
   doc["comparison"] = comparison;

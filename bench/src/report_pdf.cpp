@@ -265,7 +265,7 @@ std::vector<Block> validation(const Report& r) {
                   v.figures.max_axis_error_nT, v.figures.mean_modulus_nT, v.figures.max_modulus_nT),
       kBody));
   out.push_back(text_block("Statement of conformity: " + conformity_statement(r), kBold));
-  out.push_back(text_block("Decision rule: " + decision_rule_text(r), kSmall, kDim, 8.0));
+  out.push_back(text_block(decision_rule_text(r), kSmall, kDim, 8.0));
   return out;
 }
 

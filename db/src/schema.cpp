@@ -152,8 +152,12 @@ CREATE TABLE certificates (
   issued_at TEXT NOT NULL
 );
 )sql";
+// Version 3: the power session of every step, which the session-referenced estimator pairs
+// sweeps by. Rows of a file of an earlier version keep NULL; the analysis then counts the stored
+// power cycles, which gives the same numbers for every plan.
+constexpr const char* kV3 = "ALTER TABLE steps ADD COLUMN power_session INTEGER;";
 
-constexpr std::array<Migration, 2> kMigrations{{{1, kV1}, {2, kV2}}};
+constexpr std::array<Migration, 3> kMigrations{{{1, kV1}, {2, kV2}, {3, kV3}}};
 
 int latest(std::span<const Migration> list) { return list.empty() ? 0 : list.back().version; }
 

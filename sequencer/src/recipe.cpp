@@ -67,7 +67,12 @@ Plan RecipeParser::parse(const JsonReader& doc) {
   const JsonReader steps = doc.at("steps");
   const std::size_t n = steps.array();
   for (std::size_t i = 0; i < n; ++i) parse_step(steps[i]);
-  for (std::size_t i = 0; i < plan_.steps.size(); ++i) plan_.steps[i].index = i;
+  int power_session = 0;
+  for (std::size_t i = 0; i < plan_.steps.size(); ++i) {
+    plan_.steps[i].index = i;
+    if (plan_.steps[i].kind == StepKind::power_cycle) ++power_session;
+    plan_.steps[i].power_session = power_session;
+  }
   parse_analysis(doc.get("analysis"));
   return std::move(plan_);
 }
@@ -100,8 +105,10 @@ void RecipeParser::parse_sensor(const JsonReader& s) {
 
 void RecipeParser::parse_analysis(const std::optional<JsonReader>& a) {
   if (a) {
-    a->object({"model", "compare"});
+    a->object({"model", "compare", "estimator"});
     if (const auto m = a->get("model")) plan_.analysis.model = m->string();
+    if (const auto e = a->get("estimator"))
+      plan_.analysis.estimator = e->choice({"session-referenced", "paper"});
   }
   // The default model too must be one the steps support.
   if (const auto why = model_shortfall(plan_.analysis.model))
@@ -130,9 +137,12 @@ std::optional<std::string> RecipeParser::model_shortfall(const std::string& mode
   for (const PlannedStep& s : plan_.steps) {
     if (s.kind != StepKind::dwell) continue;
     if (const auto role = calib_role(s.role))
-      points.push_back({*role, calib::Vec3(s.field_nT[0], s.field_nT[1], s.field_nT[2])});
+      points.push_back(
+          {*role, calib::Vec3(s.field_nT[0], s.field_nT[1], s.field_nT[2]), s.samples, s.source});
   }
   if (const auto why = calib::design_shortfall(*m, points)) return "model '" + model + "' " + *why;
+  if (const auto why = calib::uncertainty_shortfall(*m, points))
+    return "model '" + model + "': " + *why;
   return std::nullopt;
 }
 

@@ -72,6 +72,8 @@ struct StepRecord {
   int64_t samples_planned = 0;
   double tolerance_nT = 0.0;
   std::optional<int64_t> session;
+  // The power session the step ran in (schema version 3; none in the rows of an older file).
+  std::optional<int64_t> power_session;
   std::optional<double> limit_per_axis_nT;
   std::optional<Vec3> readback_start_nT;
   std::optional<Vec3> readback_end_nT;
