@@ -7,6 +7,7 @@
 
 #include "cli.hpp"
 #include "hb/bench/errors.hpp"
+#include "hb/bench/instrument_factory.hpp"
 #include "hb/bench/plan_summary.hpp"
 #include "hb/bench/session.hpp"
 #include "progress_display.hpp"
@@ -146,10 +147,11 @@ int check(const CheckArgs& a) {
     std::cout << fmt::format("{:>4}  {:<11} {:<10} {:<40} {:>8.1f} {:>8}\n", s.index,
                              sequencer::to_string(s.kind), sequencer::to_string(s.role), s.label,
                              s.kind == sequencer::StepKind::dwell ? s.settle_s : 0.0, s.samples);
+  const double lab_time_s = plan.estimated_lab_time_s(bench::bench_timing(config));
   std::cout << fmt::format(
       "{} steps, {} samples in total, estimated lab time {:.0f} s ({}); analysis {}",
-      plan.steps.size(), plan.total_samples(), plan.estimated_lab_time_s(),
-      format_duration(plan.estimated_lab_time_s()), plan.analysis.model);
+      plan.steps.size(), plan.total_samples(), lab_time_s, format_duration(lab_time_s),
+      plan.analysis.model);
   for (const auto& m : plan.analysis.compare) std::cout << ", " << m;
   std::cout << "\n";
   return kPassed;

@@ -109,6 +109,22 @@ BenchInstruments make_instruments(const BenchConfig& config, const InstrumentOpt
   return simulated(config) ? make_simulated(config, options) : make_real(config);
 }
 
+sequencer::BenchTiming bench_timing(const BenchConfig& config) {
+  sequencer::BenchTiming t;
+  // A real controller is taken to settle like the simulated one (the configuration's truth,
+  // or its default): the same `sim` object also describes the `bench sim` a bench talks to.
+  t.coil_tau_s = sim_config(config, std::nullopt).coil.tau_s;
+  if (simulated(config)) {
+    // The in-process sensor takes no time to configure or stop, and has no buffer: the
+    // invalid readings after a power-up come at the start of the next dwell
+    // (docs/simulation.md), not during its settle.
+    t.sensor_configure_s = 0.0;
+    t.sensor_stop_s = 0.0;
+    t.invalid_after_power_up = sim::SensorModel::kInvalidAfterPulse;
+  }
+  return t;
+}
+
 struct ProtocolSimulator::Impl {
   std::unique_ptr<instruments::Clock> clock = instruments::make_real_clock();
   sim::SimConfig config;

@@ -1,8 +1,10 @@
 #include "hb/bench/plan_summary.hpp"
 
+#include "hb/bench/instrument_factory.hpp"
+
 namespace hb::bench {
 
-nlohmann::json plan_summary(const RecipeFile& recipe, const BenchConfig& /*config*/) {
+nlohmann::json plan_summary(const RecipeFile& recipe, const BenchConfig& config) {
   using nlohmann::json;
   const sequencer::Plan& plan = recipe.plan;
   json steps = json::array();
@@ -45,7 +47,8 @@ nlohmann::json plan_summary(const RecipeFile& recipe, const BenchConfig& /*confi
           {"max_field_nT", plan.max_field_nT},
           {"steps", steps},
           {"total_samples", plan.total_samples()},
-          {"lab_time_s", plan.estimated_lab_time_s()},
+          // On the bench the plan would run on: its coils' lag and its sensor's handling.
+          {"lab_time_s", plan.estimated_lab_time_s(bench_timing(config))},
           {"analysis", {{"model", plan.analysis.model}, {"compare", plan.analysis.compare}}}};
 }
 

@@ -45,6 +45,7 @@ struct Execution {
   db::RunLease& lease;
   const sequencer::Plan& plan;
   BenchInstruments& bench;
+  sequencer::BenchTiming timing;
   std::string db_path;
   std::string report_dir;
   std::size_t first_step = 0;  // the resume point
@@ -60,6 +61,7 @@ RunEnd execute(Execution& e, const RunHooks& hooks) {
   options.assume_yes = hooks.assume_yes;
   options.stop_requested = hooks.stop;
   options.ask = hooks.ask;
+  options.timing = e.timing;
   sequencer::RunResult result;
   if (e.first_step < e.plan.steps.size()) {
     const sequencer::Bench instruments{*e.bench.coil, *e.bench.magnetometer, e.bench.power.get(),
@@ -246,6 +248,7 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
                   const RunHooks& hooks) {
   const sequencer::Plan& plan = recipe.plan;
   check_new_run(recipe, run);
+  const sequencer::BenchTiming timing = bench_timing(run.config);
   BenchInstruments bench = make_instruments(run.config, run.instruments);
   const instruments::Identity coil_id = bench.coil->identify();
   const instruments::Identity mag_id = bench.magnetometer->identify();
@@ -273,10 +276,11 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
   auto started = store.start_run(r, to_step_records(plan));
   if (hooks.started) hooks.started(started.id);
 
-  say(hooks.err, fmt::format("run {} ({}): recipe '{}', sensor {} {}, {} steps, ~{} of lab time",
-                             started.id, r.uuid, plan.recipe_name, mag_id.model, r.dut_serial,
-                             plan.steps.size(), format_duration(plan.estimated_lab_time_s())));
-  Execution e{store, started.id, started.lease, plan, bench, run.db_path, run.report_dir};
+  say(hooks.err,
+      fmt::format("run {} ({}): recipe '{}', sensor {} {}, {} steps, ~{} of lab time", started.id,
+                  r.uuid, plan.recipe_name, mag_id.model, r.dut_serial, plan.steps.size(),
+                  format_duration(plan.estimated_lab_time_s(timing))));
+  Execution e{store, started.id, started.lease, plan, bench, timing, run.db_path, run.report_dir};
   return execute(e, hooks);
 }
 
@@ -353,7 +357,7 @@ RunEnd resume_run(db::Store& store, const Resumption& a, const RunHooks& hooks) 
   if (hooks.started) hooks.started(a.run_id);
   say(hooks.err, fmt::format("run {} ({}): {}, {} of {} steps to go", a.run_id, r->uuid, message,
                              plan.steps.size() - from, plan.steps.size()));
-  Execution e{store, a.run_id, lease, plan, bench, a.db_path, a.report_dir};
+  Execution e{store, a.run_id, lease, plan, bench, bench_timing(config), a.db_path, a.report_dir};
   e.first_step = from;
   return execute(e, hooks);
 }

@@ -1,6 +1,8 @@
 #include "hb/sequencer/plan.hpp"
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <utility>
 
 namespace hb::sequencer {
@@ -72,25 +74,82 @@ std::size_t Plan::total_samples() const {
   return n;
 }
 
-double Plan::estimated_lab_time_s() const {
-  double t = 0.0;
-  for (const auto& s : steps) {
+namespace {
+
+double worst_axis_change(const Vec3& from, const Vec3& to) {
+  double worst = 0.0;
+  for (std::size_t i = 0; i < 3; ++i) worst = std::max(worst, std::abs(to[i] - from[i]));
+  return worst;
+}
+
+// When a first-order lag of time constant tau, started `change` away from its target, is
+// within `tolerance` of it: change·e^(−t/τ) = tolerance.
+double lag_time_s(double change, double tolerance, double tau_s) {
+  if (!(change > tolerance) || !(tolerance > 0.0)) return 0.0;
+  return tau_s * std::log(change / tolerance);
+}
+
+// The run waits `minimum` and then re-reads every kReadbackPoll_s until the lag is over
+// (bounded by `extra_max`): the time it leaves the loop is on that grid.
+double polled_wait_s(double needed, double minimum, double extra_max) {
+  // Less than a millisecond more is over by the time the readback has been read.
+  if (needed <= minimum + 1e-3) return minimum;
+  const double polls = std::ceil((needed - minimum) / kReadbackPoll_s - 1e-9);
+  return minimum + std::min(polls * kReadbackPoll_s, extra_max);
+}
+
+}  // namespace
+
+double LabTimeEstimate::total_s() const {
+  double t = start_s + end_s;
+  for (const double s : steps_s) t += s;
+  return t;
+}
+
+LabTimeEstimate estimate_lab_time(const Plan& plan, const BenchTiming& timing) {
+  LabTimeEstimate e;
+  e.start_s = timing.sensor_configure_s;
+  e.steps_s.reserve(plan.steps.size());
+  e.settle_s.reserve(plan.steps.size());
+  Vec3 field{0.0, 0.0, 0.0};  // a run starts at zero field, and every dwell leaves its own
+  bool powered_up = false;    // the next dwell is the first after a power-up
+  for (const auto& s : plan.steps) {
+    double settle = 0.0;
+    double t = 0.0;
     switch (s.kind) {
-      case StepKind::dwell:
-        t += s.settle_s + static_cast<double>(s.samples) / sensor.rate_hz;
+      case StepKind::dwell: {
+        const double lag = lag_time_s(worst_axis_change(field, s.field_nT), s.field_tolerance_nT,
+                                      timing.coil_tau_s);
+        settle = polled_wait_s(lag, s.settle_s, kMaxExtraSettle_s);
+        double readings = static_cast<double>(s.samples);
+        if (powered_up) readings += static_cast<double>(timing.invalid_after_power_up);
+        t = settle + readings / plan.sensor.rate_hz;
+        field = s.field_nT;
+        powered_up = false;
         break;
+      }
       case StepKind::power_cycle:
-        t += s.off_s + s.on_s;
+        t = timing.sensor_stop_s + s.off_s + s.on_s + timing.sensor_configure_s;
+        powered_up = true;
         break;
       case StepKind::wait:
-        t += s.wait_s;
+        t = s.wait_s;
         break;
       case StepKind::prompt:
         // An operator's answer time is unknown; the estimate counts the bench only.
         break;
     }
+    e.steps_s.push_back(t);
+    e.settle_s.push_back(settle);
   }
-  return t;
+  const double ramp = lag_time_s(worst_axis_change(field, {0.0, 0.0, 0.0}), kSafeFieldTolerance_nT,
+                                 timing.coil_tau_s);
+  e.end_s = polled_wait_s(ramp, 0.0, kSafeRampMax_s) + timing.sensor_stop_s;
+  return e;
+}
+
+double Plan::estimated_lab_time_s(const BenchTiming& timing) const {
+  return estimate_lab_time(*this, timing).total_s();
 }
 
 }  // namespace hb::sequencer

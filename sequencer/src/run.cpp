@@ -28,27 +28,20 @@ std::string fmt_vec(const Vec3& v) {
   return os.str();
 }
 
-double step_duration_s(const PlannedStep& s, double rate_hz) {
-  switch (s.kind) {
-    case StepKind::dwell:
-      return s.settle_s + static_cast<double>(s.samples) / rate_hz;
-    case StepKind::power_cycle:
-      return s.off_s + s.on_s;
-    case StepKind::wait:
-      return s.wait_s;
-    case StepKind::prompt:
-      return 0.0;
-  }
-  return 0.0;
-}
-
 class Runner {
  public:
   Runner(const Plan& plan, const Bench& bench, RunObserver& obs, const RunOptions& opt)
-      : plan_(plan), bench_(bench), obs_(obs), opt_(opt) {
-    for (const auto& s : plan_.steps) total_s_ += step_duration_s(s, plan_.sensor.rate_hz);
+      : plan_(plan),
+        bench_(bench),
+        obs_(obs),
+        opt_(opt),
+        estimate_(estimate_lab_time(plan, opt.timing)) {
+    // The ETA counts down the same estimate `bench check` prints: the start, every step and
+    // the safe end; a resumed run has done the steps before its resume point.
+    total_s_ = estimate_.total_s();
+    done_s_ = estimate_.start_s;
     for (std::size_t i = 0; i < opt_.first_step && i < plan_.steps.size(); ++i)
-      done_s_ += step_duration_s(plan_.steps[i], plan_.sensor.rate_hz);
+      done_s_ += estimate_.steps_s[i];
   }
 
   RunResult run() {
@@ -63,7 +56,7 @@ class Runner {
         report_progress(*current);
         execute(*current);
         current = nullptr;
-        done_s_ += step_duration_s(plan_.steps[i], plan_.sensor.rate_hz);
+        done_s_ += estimate_.steps_s[i];
         ++result.steps_completed;
       }
     } catch (const Stop& stop) {
@@ -285,7 +278,7 @@ class Runner {
                                            std::to_string(s.field_tolerance_nT) + " nT of " +
                                            fmt_vec(s.field_nT) + " after settling" +
                                            coil_trouble()};
-      wait_for(0.1, during);
+      wait_for(kReadbackPoll_s, during);
       readback = bench_.coil.read_field();
     }
     obs_.step_started(s, readback);
@@ -323,7 +316,8 @@ class Runner {
       if (!kept.empty()) obs_.samples(s, kept);
       // Once per batch (about a second of readings): a long dwell shows progress, and a
       // controller that stopped or dropped its output is noticed within the batch.
-      report_progress(s, s.settle_s + static_cast<double>(valid) / plan_.sensor.rate_hz);
+      report_progress(
+          s, estimate_.settle_s[s.index] + static_cast<double>(valid) / plan_.sensor.rate_hz);
       check_coil(during);
     }
     const auto readback_end = bench_.coil.read_field();
@@ -450,10 +444,11 @@ class Runner {
       zeroed = true;
       // Let the controller ramp down before the output drops (bounded): dropping the output
       // of a coil at full current is what the ramp avoids.
-      const double until = bench_.clock.now_s() + 5.0;
+      const double until = bench_.clock.now_s() + kSafeRampMax_s;
       ramped = bench_.coil.read_field();
-      while (bench_.clock.now_s() < until && !within(*ramped, {0.0, 0.0, 0.0}, 10.0)) {
-        bench_.clock.sleep_for(0.1);
+      while (bench_.clock.now_s() < until &&
+             !within(*ramped, {0.0, 0.0, 0.0}, kSafeFieldTolerance_nT)) {
+        bench_.clock.sleep_for(kReadbackPoll_s);
         ramped = bench_.coil.read_field();
       }
     });
@@ -489,6 +484,7 @@ class Runner {
   Bench bench_;
   RunObserver& obs_;
   RunOptions opt_;
+  LabTimeEstimate estimate_;
   double total_s_ = 0.0;
   double done_s_ = 0.0;
   bool armed_ = false;

@@ -63,7 +63,9 @@ TEST_F(RecipeErrors, CheckPrintsThePlanWithoutTouchingAnything) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("16400 samples"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("zero field, session 10/10"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("1778 s"), std::string::npos) << r.out;  // 1748 s dwells + 10 × 3 s cycles
+  // 1748 s dwells + 10 × 3 s cycles, + 5 s the bench adds: the coils' settling after the
+  // bigger jumps (x 5000 → y 500 nT and the like) and the safe end's ramp down.
+  EXPECT_NE(r.out.find("1783 s"), std::string::npos) << r.out;
   EXPECT_FALSE(std::filesystem::exists(dir_ / "bench.db"));
 }
 

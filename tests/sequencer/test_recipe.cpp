@@ -136,14 +136,61 @@ TEST(Recipe, PaperRecipeExpandsToThePapersProcedure) {
   EXPECT_EQ(p.total_samples(), 16400u);
 }
 
-TEST(Recipe, PaperRecipeLabTimeIsSettlePlusDwellPlusPowerCycles) {
+// A bench that adds nothing to the recipe's own times: coils that follow at once, a sensor
+// configured in no time.
+BenchTiming instant_bench() {
+  BenchTiming t;
+  t.coil_tau_s = 1e-9;
+  t.sensor_configure_s = 0.0;
+  t.sensor_stop_s = 0.0;
+  return t;
+}
+
+TEST(Recipe, PaperRecipeLabTimeIsItsOwnTimesPlusWhatTheBenchAdds) {
   const Plan p = load_recipe_file(kRecipes + "hmr2300-paper.json");
   const double zero_field = 10 * (2.0 + 1200 / 10.0);
   const double sweep = 30 * (2.0 + 100 / 10.0);
   const double validate = 14 * (2.0 + 100 / 10.0);
   const double power_cycles = 10 * (1.0 + 2.0);
   EXPECT_DOUBLE_EQ(zero_field + sweep + validate, 1748.0);
-  EXPECT_DOUBLE_EQ(p.estimated_lab_time_s(), zero_field + sweep + validate + power_cycles);
+  EXPECT_NEAR(p.estimated_lab_time_s(instant_bench()), zero_field + sweep + validate + power_cycles,
+              1e-6);
+  // The default bench stops and configures the sensor at every power cycle and configures it
+  // at the start; 2 s of settling covers the coils' lag of 0.3·ln(ΔB/5 nT) up to a change of
+  // 3700 nT, so only the bigger jumps (x 5000 → y 500 and the like) wait longer; the safe
+  // end ramps down from the last vector.
+  const BenchTiming bench;
+  const LabTimeEstimate e = estimate_lab_time(p, bench);
+  EXPECT_DOUBLE_EQ(e.start_s, bench.sensor_configure_s);
+  const double extra = e.total_s() - p.estimated_lab_time_s(instant_bench());
+  const double sensor = 10 * (bench.sensor_stop_s + bench.sensor_configure_s) +
+                        bench.sensor_configure_s + bench.sensor_stop_s;
+  EXPECT_GT(extra, sensor + 0.5);
+  EXPECT_LT(extra, sensor + 5.0);
+  EXPECT_DOUBLE_EQ(e.total_s(), p.estimated_lab_time_s());
+}
+
+TEST(Recipe, ADwellWaitsForTheCoilsWhenItsSettleTimeIsShorterThanTheirLag) {
+  Plan p;
+  p.sensor.rate_hz = 10.0;
+  for (std::size_t i = 0; i < 2; ++i) {
+    PlannedStep s;
+    s.index = i;
+    s.field_nT = {5000.0, 0.0, 0.0};
+    s.settle_s = 1.5;
+    s.samples = 10;
+    s.field_tolerance_nT = 5.0;
+    p.steps.push_back(s);
+  }
+  const LabTimeEstimate e = estimate_lab_time(p);
+  // 0 → 5000 nT within 5 nT takes 0.3·ln(1000) = 2.07 s, read again every 0.1 s after 1.5 s.
+  EXPECT_NEAR(e.settle_s[0], 2.1, 1e-9);
+  EXPECT_NEAR(e.steps_s[0], 2.1 + 10 / 10.0, 1e-9);
+  // No change: the settle time as the recipe says.
+  EXPECT_NEAR(e.settle_s[1], 1.5, 1e-9);
+  // From 5000 nT to within 10 nT of zero: 0.3·ln(500) = 1.86 s on the 0.1 s grid, then the
+  // stream stops.
+  EXPECT_NEAR(e.end_s, 1.9 + BenchTiming{}.sensor_stop_s, 1e-9);
 }
 
 TEST(Recipe, QuickRecipeRunsInUnderAMinute) {
@@ -166,7 +213,7 @@ TEST(Recipe, EstimatedTimeCountsWaitsButNotPrompts) {
   const Plan p = load(r);
   // Dwells: 2 zero-field × 10 samples, 6 sweep + 1 validation × 100 samples, 2 s settle each.
   const double dwells = 2 * (2.0 + 1.0) + 7 * (2.0 + 10.0);
-  EXPECT_DOUBLE_EQ(p.estimated_lab_time_s(), dwells + 7.5 + (1.0 + 2.0));
+  EXPECT_NEAR(p.estimated_lab_time_s(instant_bench()), dwells + 7.5 + (1.0 + 2.0), 1e-6);
   EXPECT_EQ(p.steps.back().kind, StepKind::power_cycle);
   EXPECT_EQ(p.steps[p.steps.size() - 2].message, "Rotate the DUT");
   EXPECT_EQ(p.steps[p.steps.size() - 3].wait_s, 7.5);

@@ -11,6 +11,7 @@
 #include "hb/instruments/coil_controller.hpp"
 #include "hb/instruments/magnetometer.hpp"
 #include "hb/instruments/power_switch.hpp"
+#include "hb/sequencer/plan.hpp"
 
 namespace hb::bench {
 
@@ -41,6 +42,11 @@ void check_instrument_settings(const BenchConfig& config, const InstrumentOption
 // InputError for a malformed URI or an unsupported combination, instruments::InstrumentError
 // when a real instrument cannot be reached.
 BenchInstruments make_instruments(const BenchConfig& config, const InstrumentOptions& options = {});
+
+// What this bench adds to a recipe's own times, for the estimate of lab time: the coils' lag
+// from the configuration's `sim.coil.tau_s` (whose default is the VMS-12's), and the sensor
+// as the in-process bench or the HMR2300 driver handles it. InputError for a bad `sim`.
+sequencer::BenchTiming bench_timing(const BenchConfig& config);
 
 // The simulated bench behind the real protocols, in real time (`bench sim`): the coil
 // controller as a Modbus TCP server and the HMR2300 on a pseudo-terminal, one physics model.

@@ -59,6 +59,40 @@ struct Analysis {
   std::vector<std::string> compare;  // further models to fit and store
 };
 
+// What the bench adds to the times a recipe states, for the estimate of lab time
+// (docs/recipes.md, "Estimated lab time"). The defaults describe a real bench: a coil
+// controller whose field loop settles like the VMS-12's first-order lag, and an HMR2300 on
+// its serial link, whose driver drops the invalid readings after a power-up while the field
+// settles.
+struct BenchTiming {
+  double coil_tau_s = 0.3;  // time constant of the controller's field loop
+  // Configuring the sensor (rate, format, offsets off: four write-enabled commands) and
+  // stopping its stream (the line must fall quiet), as the HMR2300 driver does them.
+  double sensor_configure_s = 0.06;
+  double sensor_stop_s = 0.1;
+  // Readings the first dwell after a power-up waits for beyond its samples: the sensor's
+  // invalid readings, when nothing dropped them during the settle (the in-process sensor).
+  std::size_t invalid_after_power_up = 0;
+};
+
+// The sequencer re-reads a readback that is not yet within tolerance this often, and its safe
+// state waits (at most kSafeRampMax_s) for the field to fall within kSafeFieldTolerance_nT
+// before the output drops. The estimate counts the same waits.
+inline constexpr double kReadbackPoll_s = 0.1;
+inline constexpr double kSafeFieldTolerance_nT = 10.0;
+inline constexpr double kSafeRampMax_s = 5.0;
+inline constexpr double kMaxExtraSettle_s = 10.0;
+
+// The estimate of a plan's lab time, part by part: what the run's progress and ETA count
+// down, what `bench check` prints and what the station shows before a run.
+struct LabTimeEstimate {
+  double start_s = 0.0;          // taking the bench over: the sensor configured
+  std::vector<double> steps_s;   // per plan step (a prompt: 0, the operator's time unknown)
+  std::vector<double> settle_s;  // of steps_s, the time before a dwell records (else 0)
+  double end_s = 0.0;            // the safe state: the field ramped down, the stream stopped
+  double total_s() const;
+};
+
 struct Plan {
   std::string recipe_name;
   std::string description;
@@ -67,8 +101,15 @@ struct Plan {
   Analysis analysis;
   std::vector<PlannedStep> steps;
 
-  std::size_t total_samples() const;    // valid samples over all dwells
-  double estimated_lab_time_s() const;  // settle + dwell + power cycles + waits
+  std::size_t total_samples() const;  // valid samples over all dwells
+  // estimate_lab_time(*this, timing).total_s()
+  double estimated_lab_time_s(const BenchTiming& timing = {}) const;
 };
+
+// Per dwell: the settle time, or longer when the coils need longer to come within the
+// dwell's tolerance of its field (the lag from the field before, as the run re-reads it),
+// then its samples at the sensor's rate; per power cycle its off and on times plus stopping
+// and configuring the sensor; every wait; and the start and the safe end around them.
+LabTimeEstimate estimate_lab_time(const Plan& plan, const BenchTiming& timing = {});
 
 }  // namespace hb::sequencer

@@ -31,7 +31,7 @@ struct Progress {
   std::size_t step_count = 0;
   std::string label;
   double fraction = 0.0;  // of the estimated lab time, 0..1
-  double eta_s = 0.0;     // estimated lab time left
+  double eta_s = 0.0;     // estimated lab time left, the safe end included
 };
 
 // Everything the runner tells the outside world. Calls come from the runner's thread, in order.
@@ -53,6 +53,8 @@ struct RunOptions {
   bool assume_yes = false;                              // answer prompts (unattended runs)
   std::function<bool(const std::string& message)> ask;  // a prompt; false = abort
   const std::atomic<bool>* stop_requested = nullptr;    // Ctrl-C / SIGTERM
+  // What the bench adds to the recipe's times: the progress and its ETA count it down.
+  BenchTiming timing;
   double read_timeout_s = 2.0;          // no reading for this long: the sensor is silent
   std::size_t max_invalid_streak = 20;  // consecutive invalid readings within a dwell
   // A failed read is retried after restarting the sensor stream (a late reply, one bad frame,
@@ -61,7 +63,7 @@ struct RunOptions {
   std::size_t max_read_retries_per_step = 1;
   std::size_t max_read_retries = 3;
   // Extra time granted beyond settle_s for the readback to come within tolerance.
-  double max_extra_settle_s = 10.0;
+  double max_extra_settle_s = kMaxExtraSettle_s;
   // A stuck sensor repeats its output exactly. This many consecutive valid readings with the
   // same counts on all three axes end the run. The streak runs over every kept reading since
   // the last power-up, across dwells (a field change the readings do not follow is only more

@@ -1,0 +1,129 @@
+// The estimate of lab time against what a run takes on the in-process simulated bench (whose
+// virtual clock is the lab's time, so the comparison is exact and costs nothing), and the
+// live ETA counting it down.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "hb/instruments/clock.hpp"
+#include "hb/sequencer/recipe.hpp"
+#include "hb/sequencer/run.hpp"
+#include "hb/sim/sim_instruments.hpp"
+
+namespace hb::sequencer {
+namespace {
+
+Plan recipe(const std::string& name) {
+  return load_recipe_file(std::string(HB_SOURCE_DIR) + "/recipes/" + name);
+}
+
+// The in-process bench as the instrument factory describes it (bench_timing of a "sim"
+// configuration): the sensor takes no time to configure, and its invalid readings after a
+// power-up land in the next dwell.
+BenchTiming in_process() {
+  BenchTiming t;
+  t.sensor_configure_s = 0.0;
+  t.sensor_stop_s = 0.0;
+  t.invalid_after_power_up = sim::SensorModel::kInvalidAfterPulse;
+  return t;
+}
+
+struct Bench {
+  std::unique_ptr<instruments::Clock> clock = instruments::make_virtual_clock();
+  sim::SimWorld world{sim::SimConfig{}, *clock};
+  sim::SimCoilController coil{world};
+  sim::SimMagnetometer mag{world};
+  sim::SimPowerSwitch power{world};
+  sequencer::Bench bench() { return {coil, mag, &power, *clock}; }
+};
+
+// Notes the progress with the lab time it was reported at, and the events.
+class Watch : public RunObserver {
+ public:
+  explicit Watch(instruments::Clock& clock) : clock_(clock) {}
+  struct Seen {
+    double at_s;
+    Progress p;
+  };
+  std::vector<Seen> seen;
+  std::vector<std::pair<std::string, std::string>> events;
+  void step_started(const PlannedStep&, const std::optional<Vec3>&) override {}
+  void samples(const PlannedStep&, const std::vector<instruments::MagSample>&) override {}
+  void step_completed(const PlannedStep&, const std::optional<Vec3>&) override {}
+  void step_failed(const PlannedStep&, const std::string&) override {}
+  void event(const std::string& kind, const std::string& message) override {
+    events.emplace_back(kind, message);
+  }
+  void progress(const Progress& p) override { seen.push_back({clock_.now_s(), p}); }
+
+ private:
+  instruments::Clock& clock_;
+};
+
+// Runs `plan` and returns the lab time it took, checking the ETA all along: at every progress
+// report, the lab time still to come is the ETA within 5 % of the whole run.
+double run_and_check_eta(const Plan& plan, const BenchTiming& timing) {
+  Bench b;
+  Watch watch(*b.clock);
+  RunOptions o;
+  o.assume_yes = true;
+  o.timing = timing;
+  const double t0 = b.clock->now_s();
+  const auto r = run_plan(plan, b.bench(), watch, o);
+  EXPECT_EQ(r.outcome, RunOutcome::completed) << r.reason;
+  const double took = b.clock->now_s() - t0;
+  EXPECT_FALSE(watch.seen.empty());
+  for (const auto& s : watch.seen) {
+    const double left = took - (s.at_s - t0);
+    EXPECT_NEAR(s.p.eta_s, left, 0.05 * took)
+        << "at step " << s.p.step_index << " (" << s.p.label << ")";
+  }
+  return took;
+}
+
+TEST(LabTime, TheQuickRecipeTakesWhatItsEstimateSays) {
+  const Plan plan = recipe("quick.json");
+  const double estimate = plan.estimated_lab_time_s(in_process());
+  const double took = run_and_check_eta(plan, in_process());
+  EXPECT_NEAR(took, estimate, 0.05 * took) << "took " << took << " s, estimated " << estimate;
+  // What the recipe states alone (38 s) leaves out the coils' settling and the safe end.
+  BenchTiming instant = in_process();
+  instant.coil_tau_s = 1e-9;
+  EXPECT_LT(plan.estimated_lab_time_s(instant), 0.9 * took);
+}
+
+TEST(LabTime, AFasterBinaryCopyOfTheQuickRecipeToo) {
+  Plan plan = recipe("quick.json");
+  plan.sensor.format = instruments::OutputFormat::binary;
+  plan.sensor.rate_hz = 20;
+  // At 20 Hz the zero-field sessions' 3 s are 60 readings.
+  for (auto& s : plan.steps)
+    if (s.role == StepRole::zero_field) s.samples = 60;
+  const double estimate = plan.estimated_lab_time_s(in_process());
+  const double took = run_and_check_eta(plan, in_process());
+  EXPECT_NEAR(took, estimate, 0.05 * took) << "took " << took << " s, estimated " << estimate;
+}
+
+TEST(LabTime, ThePaperRecipeTakesWhatItsEstimateSays) {
+  const Plan plan = recipe("hmr2300-paper.json");
+  const double estimate = plan.estimated_lab_time_s(in_process());
+  const double took = run_and_check_eta(plan, in_process());
+  EXPECT_NEAR(took, estimate, 0.01 * took) << "took " << took << " s, estimated " << estimate;
+}
+
+TEST(LabTime, TheFinalProgressIsCompleteWithNothingLeft) {
+  Bench b;
+  Watch watch(*b.clock);
+  RunOptions o;
+  o.assume_yes = true;
+  o.timing = in_process();
+  ASSERT_EQ(run_plan(recipe("quick.json"), b.bench(), watch, o).outcome, RunOutcome::completed);
+  EXPECT_EQ(watch.seen.back().p.fraction, 1.0);
+  EXPECT_EQ(watch.seen.back().p.eta_s, 0.0);
+}
+
+}  // namespace
+}  // namespace hb::sequencer
