@@ -1,5 +1,6 @@
 // bench run / resume / check / fit: a recipe from file to stored, fitted, validated and
 // reported run.
+#include <cstdlib>
 #include <iostream>
 #include <memory>
 
@@ -7,6 +8,7 @@
 
 #include "cli.hpp"
 #include "hb/bench/errors.hpp"
+#include "hb/bench/files.hpp"
 #include "hb/bench/instrument_factory.hpp"
 #include "hb/bench/plan_summary.hpp"
 #include "hb/bench/session.hpp"
@@ -16,23 +18,36 @@ namespace hb::cli {
 
 namespace {
 
+// Who answers a prompt at this terminal: the run's operator, else the login name.
+std::string terminal_operator(const std::string& operator_name) {
+  if (!operator_name.empty()) return operator_name;
+  const char* user = std::getenv("USER");
+  return user ? user : "";
+}
+
 // What the technician at a terminal sees and answers during a run.
 struct TerminalRun {
   ProgressDisplay display;
   bench::RunHooks hooks;
 
-  TerminalRun(bool quiet, bool yes) : display(stderr, quiet) {
+  TerminalRun(bool quiet, bool yes, const std::string& operator_name = "")
+      : display(stderr, quiet) {
     hooks.live = &display;
     hooks.assume_yes = yes;
     hooks.stop = &stop_requested();
     hooks.out = &std::cout;
     hooks.err = &std::cerr;
     hooks.measured = [this] { display.finish(); };
-    hooks.ask = [this](const std::string& message) {
+    hooks.ask = [this, who = terminal_operator(operator_name)](const std::string& message) {
       display.note("operator: " + message + " [Enter to continue, q to abort]");
+      sequencer::PromptAnswer a;
+      a.by = who;
       std::string line;
-      if (!std::getline(std::cin, line)) return false;
-      return line != "q" && line != "Q";
+      // The end of input is no answer: nobody is there to confirm.
+      a.proceed = static_cast<bool>(std::getline(std::cin, line)) && line != "q" && line != "Q";
+      a.answer = line;
+      a.at = bench::now_iso();
+      return a;
     };
   }
 };
@@ -86,7 +101,7 @@ int run(const RunArgs& a) {
   // Before anything can move: a Ctrl-C from here on ends in the safe state, not in death.
   install_stop_handlers();
   auto store = bench::open_store(a.db, notice);
-  TerminalRun terminal(a.quiet, a.yes);
+  TerminalRun terminal(a.quiet, a.yes, a.operator_name);
   try {
     return run_end(terminal, bench::run_recipe(store, recipe, run, terminal.hooks));
   } catch (const instruments::InstrumentError& e) {

@@ -60,6 +60,7 @@ RunEnd execute(Execution& e, const RunHooks& hooks) {
   options.first_step = e.first_step;
   options.assume_yes = hooks.assume_yes;
   options.stop_requested = hooks.stop;
+  options.stop_reason = hooks.stop_reason;
   options.ask = hooks.ask;
   options.timing = e.timing;
   sequencer::RunResult result;

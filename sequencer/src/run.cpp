@@ -28,6 +28,15 @@ std::string fmt_vec(const Vec3& v) {
   return os.str();
 }
 
+// "Mount the sensor (answered by Alice at 2024-05-01T10:00:00.000Z: done)": the run log
+// keeps who confirmed a prompt, when, and what they said.
+std::string answered_text(const std::string& message, const PromptAnswer& a) {
+  std::string text = message + " (answered by " + (a.by.empty() ? "an unnamed operator" : a.by);
+  if (!a.at.empty()) text += " at " + a.at;
+  if (!a.answer.empty()) text += ": " + a.answer;
+  return text + ")";
+}
+
 class Runner {
  public:
   Runner(const Plan& plan, const Bench& bench, RunObserver& obs, const RunOptions& opt)
@@ -152,7 +161,8 @@ class Runner {
 
   void check_stop() const {
     if (opt_.stop_requested && opt_.stop_requested->load())
-      throw Stop{RunOutcome::aborted, "stopped by the operator (signal)"};
+      throw Stop{RunOutcome::aborted,
+                 opt_.stop_reason ? opt_.stop_reason() : "stopped by the operator (signal)"};
   }
 
   // `step_done_s`: the estimated lab time of `s` already spent (its readings so far).
@@ -246,15 +256,24 @@ class Runner {
         wait_for(s.wait_s, "during the wait of step " + std::to_string(s.index));
         obs_.step_completed(s, std::nullopt);
         return;
-      case StepKind::prompt:
+      case StepKind::prompt: {
         obs_.step_started(s, std::nullopt);
         if (opt_.assume_yes) {
           obs_.event("prompt", s.message + " (answered by --yes)");
-        } else if (!opt_.ask || !opt_.ask(s.message)) {
-          throw Stop{RunOutcome::aborted, "the operator declined: " + s.message};
+        } else {
+          const PromptAnswer a = opt_.ask ? opt_.ask(s.message) : PromptAnswer{};
+          // A stop asked for while the prompt waited (Abort, a signal) is that stop, not a
+          // declined prompt.
+          check_stop();
+          if (!a.proceed)
+            throw Stop{RunOutcome::aborted,
+                       "the operator declined: " + s.message +
+                           (a.by.empty() ? std::string() : " (declined by " + a.by + ")")};
+          obs_.event("prompt", answered_text(s.message, a));
         }
         obs_.step_completed(s, std::nullopt);
         return;
+      }
     }
   }
 

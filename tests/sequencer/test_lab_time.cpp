@@ -1,8 +1,9 @@
 // The estimate of lab time against what a run takes on the in-process simulated bench (whose
 // virtual clock is the lab's time, so the comparison is exact and costs nothing), and the
-// live ETA counting it down.
+// live ETA counting it down; prompts answered with who and when.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <memory>
 #include <string>
@@ -123,6 +124,65 @@ TEST(LabTime, TheFinalProgressIsCompleteWithNothingLeft) {
   ASSERT_EQ(run_plan(recipe("quick.json"), b.bench(), watch, o).outcome, RunOutcome::completed);
   EXPECT_EQ(watch.seen.back().p.fraction, 1.0);
   EXPECT_EQ(watch.seen.back().p.eta_s, 0.0);
+}
+
+Plan with_prompt(const std::string& message) {
+  Plan plan = recipe("quick.json");
+  PlannedStep prompt;
+  prompt.kind = StepKind::prompt;
+  prompt.label = "prompt: " + message;
+  prompt.message = message;
+  plan.steps.insert(plan.steps.begin(), prompt);
+  for (std::size_t i = 0; i < plan.steps.size(); ++i) plan.steps[i].index = i;
+  return plan;
+}
+
+TEST(Prompt, AnAnswerIsRecordedWithWhoAnsweredWhenAndWhat) {
+  Bench b;
+  Watch watch(*b.clock);
+  RunOptions o;
+  o.timing = in_process();
+  std::string asked;
+  o.ask = [&](const std::string& m) {
+    asked = m;
+    return PromptAnswer{true, "fixture tightened", "Grace", "2024-05-01T10:00:00.000Z"};
+  };
+  const auto r = run_plan(with_prompt("Mount the sensor"), b.bench(), watch, o);
+  EXPECT_EQ(r.outcome, RunOutcome::completed) << r.reason;
+  EXPECT_EQ(asked, "Mount the sensor");
+  ASSERT_FALSE(watch.events.empty());
+  EXPECT_EQ(watch.events.front().first, "prompt");
+  EXPECT_EQ(watch.events.front().second,
+            "Mount the sensor (answered by Grace at 2024-05-01T10:00:00.000Z: fixture tightened)");
+}
+
+TEST(Prompt, ADeclineSaysWhoDeclined) {
+  Bench b;
+  Watch watch(*b.clock);
+  RunOptions o;
+  o.ask = [](const std::string&) { return PromptAnswer{false, "q", "Grace", ""}; };
+  const auto r = run_plan(with_prompt("Mount the sensor"), b.bench(), watch, o);
+  EXPECT_EQ(r.outcome, RunOutcome::aborted);
+  EXPECT_EQ(r.reason, "the operator declined: Mount the sensor (declined by Grace)");
+}
+
+TEST(Prompt, AStopWhileThePromptWaitsIsThatStopWithItsReason) {
+  Bench b;
+  Watch watch(*b.clock);
+  std::atomic<bool> stop{false};
+  RunOptions o;
+  o.stop_requested = &stop;
+  o.stop_reason = [] {
+    return std::string("stopped by the operator from the station (Abort by Ada)");
+  };
+  o.ask = [&](const std::string&) {
+    stop = true;  // Abort pressed while the dialog was open
+    return PromptAnswer{};
+  };
+  const auto r = run_plan(with_prompt("Mount the sensor"), b.bench(), watch, o);
+  EXPECT_EQ(r.outcome, RunOutcome::aborted);
+  EXPECT_EQ(r.reason, "stopped by the operator from the station (Abort by Ada)");
+  EXPECT_EQ(watch.events.back().first, "safe-state");
 }
 
 }  // namespace

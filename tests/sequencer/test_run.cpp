@@ -402,7 +402,7 @@ TEST_F(RunPlan, ADeclinedPromptAborts) {
   std::string asked;
   o.ask = [&](const std::string& m) {
     asked = m;
-    return false;
+    return PromptAnswer{};
   };
   const auto r = run_plan(plan, b_.bench(), obs_, o);
   EXPECT_EQ(r.outcome, RunOutcome::aborted);

@@ -39,13 +39,15 @@ RecipeFile load_recipe(const std::string& path);  // InputError
 std::vector<std::string> analysis_models(const sequencer::Plan& plan);
 
 struct RunHooks {
-  sequencer::RunObserver* live = nullptr;               // every step, sample and event, once stored
-  std::function<bool(const std::string& message)> ask;  // a prompt; false: declined (abort)
-  bool assume_yes = false;                              // answer prompts (unattended runs)
-  const std::atomic<bool>* stop = nullptr;              // a safe stop was asked for
-  std::ostream* out = nullptr;                          // results: the table, the reports
-  std::ostream* err = nullptr;                          // what happened: start, end, faults
-  std::function<void(int64_t run_id)> started;          // the run row exists
+  sequencer::RunObserver* live = nullptr;  // every step, sample and event, once stored
+  // A prompt: the answer, who gave it and when are recorded; not `proceed`: declined (abort).
+  std::function<sequencer::PromptAnswer(const std::string& message)> ask;
+  bool assume_yes = false;                      // answer prompts (unattended runs)
+  const std::atomic<bool>* stop = nullptr;      // a safe stop was asked for
+  std::function<std::string()> stop_reason;     // why, for the run's reason (default: a signal)
+  std::ostream* out = nullptr;                  // results: the table, the reports
+  std::ostream* err = nullptr;                  // what happened: start, end, faults
+  std::function<void(int64_t run_id)> started;  // the run row exists
   std::function<void()> measured;  // the instruments are done (and safe); analysis follows
 };
 

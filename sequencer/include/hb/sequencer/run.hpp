@@ -48,11 +48,23 @@ class RunObserver {
   virtual void progress(const Progress& p) = 0;
 };
 
+// An operator's answer to a prompt step: it is recorded as the step's `prompt` event with who
+// answered and when, so the run log shows that a person confirmed it.
+struct PromptAnswer {
+  bool proceed = false;  // false: declined, the run aborts
+  std::string answer;    // what they answered ("" for a plain go-ahead)
+  std::string by;        // who answered ("" when nobody said)
+  std::string at;        // when, ISO 8601 UTC wall time
+};
+
 struct RunOptions {
-  std::size_t first_step = 0;                           // resume point
-  bool assume_yes = false;                              // answer prompts (unattended runs)
-  std::function<bool(const std::string& message)> ask;  // a prompt; false = abort
-  const std::atomic<bool>* stop_requested = nullptr;    // Ctrl-C / SIGTERM
+  std::size_t first_step = 0;                                   // resume point
+  bool assume_yes = false;                                      // answer prompts (unattended runs)
+  std::function<PromptAnswer(const std::string& message)> ask;  // a prompt
+  const std::atomic<bool>* stop_requested = nullptr;            // Ctrl-C / SIGTERM / Abort
+  // Why the stop was asked for, for the run's reason; "stopped by the operator (signal)"
+  // when not given.
+  std::function<std::string()> stop_reason;
   // What the bench adds to the recipe's times: the progress and its ETA count it down.
   BenchTiming timing;
   double read_timeout_s = 2.0;          // no reading for this long: the sensor is silent
