@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "hb/bench/analysis.hpp"
+#include "hb/bench/bench_lease.hpp"
 #include "hb/bench/errors.hpp"
 #include "hb/bench/files.hpp"
 #include "hb/bench/recorder.hpp"
@@ -249,6 +250,10 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
                   const RunHooks& hooks) {
   const sequencer::Plan& plan = recipe.plan;
   check_new_run(recipe, run);
+  // Declared before the instruments, so it is released only after they are closed.
+  std::optional<BenchLease> bench_lease;
+  if (!run.db_path.empty())
+    bench_lease.emplace(BenchLease::take(run.db_path, "running recipe '" + plan.recipe_name + "'"));
   const sequencer::BenchTiming timing = bench_timing(run.config);
   BenchInstruments bench = make_instruments(run.config, run.instruments);
   const instruments::Identity coil_id = bench.coil->identify();
@@ -321,6 +326,9 @@ RunEnd resume_run(db::Store& store, const Resumption& a, const RunHooks& hooks) 
   for (const auto& ev : store.events(a.run_id)) resumption += ev.kind == "resumed";
   if (r->seed) options.seed = resumed_seed(*r->seed, resumption);
 
+  std::optional<BenchLease> bench_lease;
+  if (!a.db_path.empty())
+    bench_lease.emplace(BenchLease::take(a.db_path, fmt::format("resuming run {}", a.run_id)));
   BenchInstruments bench = make_instruments(config, options);
   const auto coil_id = bench.coil->identify();
   const auto mag_id = bench.magnetometer->identify();

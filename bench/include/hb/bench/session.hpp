@@ -75,8 +75,10 @@ struct NewRun {
 // InputError. A caller may call it before it opens the store; run_recipe calls it again.
 void check_new_run(const RecipeFile& recipe, const NewRun& run);
 
-// Everything refusable is refused before an instrument moves or a run is stored (InputError);
-// instruments that cannot be reached throw instruments::InstrumentError, nothing stored.
+// Everything refusable is refused before an instrument moves or a run is stored (InputError;
+// BenchBusyError while another holds the bench's lease, hb/bench/bench_lease.hpp, which the
+// run holds until its instruments are closed); instruments that cannot be reached throw
+// instruments::InstrumentError, nothing stored.
 RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
                   const RunHooks& hooks);
 
