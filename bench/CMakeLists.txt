@@ -20,7 +20,9 @@ target_link_libraries(hb_bench
   PUBLIC hb_sequencer hb_db hb_calib hb_instruments hb_common nlohmann_json::nlohmann_json
   PRIVATE hb_sim hb_sim_servers hb_modbus hb_hmr2300 fmt::fmt OpenSSL::Crypto uuid)
 
+add_subdirectory(server)
+
 # The command line: parsing, the terminal's progress display, signals. Thin.
 file(GLOB HB_CLI_SOURCES CONFIGURE_DEPENDS cli/*.cpp)
 add_executable(bench ${HB_CLI_SOURCES})
-target_link_libraries(bench PRIVATE hb_bench fmt::fmt CLI11::CLI11)
+target_link_libraries(bench PRIVATE hb_bench hb_server fmt::fmt CLI11::CLI11)

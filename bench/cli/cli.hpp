@@ -29,6 +29,7 @@ using Commands = std::vector<Command>;
 void add_run_commands(CLI::App& app, Commands& commands);    // run, resume, check, fit
 void add_store_commands(CLI::App& app, Commands& commands);  // runs, show, report, correct
 void add_sim_command(CLI::App& app, Commands& commands);     // sim
+void add_serve_command(CLI::App& app, Commands& commands);   // serve
 
 // --db FILE, read from $BENCH_DB when not given, ./bench.db otherwise.
 CLI::Option* add_db_option(CLI::App& command, std::string& db);

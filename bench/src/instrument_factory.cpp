@@ -106,7 +106,9 @@ void check_instrument_settings(const BenchConfig& config, const InstrumentOption
 
 BenchInstruments make_instruments(const BenchConfig& config, const InstrumentOptions& options) {
   check_instrument_settings(config, options);
-  return simulated(config) ? make_simulated(config, options) : make_real(config);
+  BenchInstruments b = simulated(config) ? make_simulated(config, options) : make_real(config);
+  if (options.wrap) options.wrap(b);
+  return b;
 }
 
 sequencer::BenchTiming bench_timing(const BenchConfig& config) {

@@ -2,6 +2,7 @@
 // Builds the instruments a configuration names. Only this part of the program knows which are
 // simulated: everything past it sees the instrument interfaces.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -15,11 +16,17 @@
 
 namespace hb::bench {
 
+struct BenchInstruments;
+
 struct InstrumentOptions {
   // Replaces the simulated bench's configured seed (a run's --seed, a resumption's draw).
   std::optional<std::uint64_t> seed;
   // > 0: the in-process simulated bench runs at most this many times faster than real time.
   double sim_speed = 0.0;
+  // Called with the instruments once they are made, before anything talks to them. The
+  // station replaces coil and magnetometer by views that forward every call and show what
+  // the run reads; nothing else may change.
+  std::function<void(BenchInstruments&)> wrap;
 };
 
 struct BenchInstruments {

@@ -1,0 +1,37 @@
+#pragma once
+// `bench serve`: the operator station. An HTTP/1.1 server (Boost.Beast) for the station page
+// and its JSON API (docs/api.md), running the bench's runs on the same engine as `bench run`.
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "hb/bench/config.hpp"
+
+namespace hb::server {
+
+struct ServeOptions {
+  std::string listen = "127.0.0.1:8080";  // HOST:PORT; port 0 takes a free one
+  bench::BenchConfig config;
+  std::string db_path = "bench.db";
+  std::string recipes_dir = "recipes";
+  std::string report_dir = "reports";
+  // The secret every API request must carry as `Authorization: Bearer TOKEN`; without one
+  // the station listens on loopback addresses only.
+  std::optional<std::string> token;
+  double sim_speed = 0.0;
+  std::optional<std::uint64_t> seed;
+};
+
+// Serves until SIGINT, SIGTERM or SIGHUP, which stop a running run safely first; `ready` is
+// called with the station's URL once it listens. Returns the exit status: 0, or 3 when a run
+// had to be stopped. bench::InputError for what is refused before anything is opened: a bad
+// listen address, one that is not loopback without a token, a missing recipes folder, an
+// address already in use, a bad configuration.
+int serve(const ServeOptions& options, const std::function<void(const std::string& url)>& ready);
+
+// The token of a --token-file: its first line, trimmed; InputError when it is missing, empty
+// or shorter than 16 characters (a guessable token protects nothing).
+std::string read_token_file(const std::string& path);
+
+}  // namespace hb::server
