@@ -16,6 +16,8 @@ packages=(
   mbpoll socat python3-pymodbus python3-serial python3-serial-asyncio
   # the recipe schema's third-party validator
   python3-jsonschema
+  # the station page in a real browser: headless Chromium driven by Selenium
+  chromium chromium-driver python3-selenium
   # the installable program: man page, .deb, and the clean-root check of scripts/fresh-check.sh
   help2man dpkg-dev file mmdebstrap
 )
@@ -50,6 +52,10 @@ py=/usr/bin/python3
 check python3 test -x "$py"
 check "python3-pymodbus python3-serial python3-serial-asyncio" "$py" -c "import pymodbus.server"
 check python3-jsonschema "$py" -c "import jsonschema; jsonschema.Draft202012Validator"
+check python3-pymodbus "$py" -c "from pymodbus.client import ModbusTcpClient"
+check python3-selenium "$py" -c "from selenium.webdriver.chrome.service import Service"
+check chromium /usr/bin/chromium --headless --no-sandbox --disable-gpu --version
+check chromium-driver /usr/bin/chromedriver --version
 check mbpoll sh -c "command -v mbpoll"
 check socat socat -V
 check sqlite3 sqlite3 -version
