@@ -15,8 +15,10 @@ packages=(
   clang clang-format libclang-rt-14-dev
   # protocol peers: a third-party Modbus master, a serial line pair, an independent server
   mbpoll socat python3-pymodbus python3-serial python3-serial-asyncio
-  # the recipe schema's third-party validator; the PDF's readers; a real browser for pages
-  python3-jsonschema poppler-utils chromium chromium-driver python3-selenium
+  # the recipe schema's third-party validator; the PDF's readers
+  python3-jsonschema poppler-utils
+  # pages in a real browser: headless Chromium driven by Selenium
+  chromium chromium-driver python3-selenium
   # the installable program: man page, .deb, and the clean-root check of scripts/fresh-check.sh
   help2man groff-base dpkg-dev file mmdebstrap
 )
@@ -51,6 +53,10 @@ py=/usr/bin/python3
 check python3 test -x "$py"
 check "python3-pymodbus python3-serial python3-serial-asyncio" "$py" -c "import pymodbus.server"
 check python3-jsonschema "$py" -c "import jsonschema; jsonschema.Draft202012Validator"
+check python3-pymodbus "$py" -c "from pymodbus.client import ModbusTcpClient"
+check python3-selenium "$py" -c "from selenium.webdriver.chrome.service import Service"
+check chromium /usr/bin/chromium --headless --no-sandbox --disable-gpu --version
+check chromium-driver /usr/bin/chromedriver --version
 check mbpoll sh -c "command -v mbpoll"
 check socat socat -V
 check sqlite3 sqlite3 -version

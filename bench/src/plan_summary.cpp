@@ -2,6 +2,7 @@
 
 #include "hb/bench/analysis.hpp"
 #include "hb/bench/errors.hpp"
+#include "hb/bench/instrument_factory.hpp"
 #include "hb/calib/design.hpp"
 #include "hb/instruments/sensor_catalog.hpp"
 #include "hb/sim/config.hpp"
@@ -126,7 +127,8 @@ nlohmann::json plan_summary(const RecipeFile& recipe, const BenchConfig& config)
           {"max_field_nT", plan.max_field_nT},
           {"steps", steps},
           {"total_samples", plan.total_samples()},
-          {"lab_time_s", plan.estimated_lab_time_s()},
+          // On the bench the plan would run on: its coils' lag and its sensor's handling.
+          {"lab_time_s", plan.estimated_lab_time_s(bench_timing(config))},
           {"analysis",
            {{"model", plan.analysis.model},
             {"compare", plan.analysis.compare},

@@ -357,6 +357,7 @@ std::string md_certificate(const Report& r) {
           ? ""
           : ", certificate " + md_escape(st.reference.certificate) +
                 (st.reference.due.empty() ? "" : ", due " + md_escape(st.reference.due)));
+  out += fmt::format("| environment | {} |\n", md_escape(environment_text(r)));
   out += fmt::format("| method | {} |\n\n", md_escape(kMethodReference));
   return out;
 }

@@ -138,6 +138,7 @@ std::string facts(const Report& r) {
     ref += "; its certificate " + esc(st.reference.certificate) +
            (st.reference.due.empty() ? "" : ", due " + esc(st.reference.due));
   out += row("Reference standard", ref);
+  out += row("Environment", esc(environment_text(r)));
   out += row("Method", esc(kMethodReference) + "; recipe " + esc(run.recipe) + " (SHA-256 " +
                            esc(run.recipe_sha256) + "), model " + esc(r.model));
   out += row("Software", "helmholtz-bench " + esc(run.software_version));

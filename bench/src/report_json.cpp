@@ -64,6 +64,10 @@ json certificate_json(const Report& r) {
   const CertificateInfo& c = *r.certificate;
   const Station& st = r.station;
   json env = json::object();
+  if (r.ambient_temperature_C) {
+    env["ambient_temperature_C"] = *r.ambient_temperature_C;
+    env["recorded"] = r.ambient_temperature_recorded;
+  }
   return {{"number", c.number},
           {"issued", c.issued_at},
           {"calibration_date", c.calibration_date},

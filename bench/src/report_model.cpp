@@ -12,6 +12,7 @@
 #include "hb/bench/analysis.hpp"
 #include "hb/bench/errors.hpp"
 #include "hb/bench/report.hpp"
+#include "hb/sequencer/run.hpp"
 #include "stored_json.hpp"
 
 namespace hb::bench {
@@ -88,6 +89,11 @@ T in_units(const T& delta, const T& u_prev, const T& u) {
 }
 
 }  // namespace
+
+std::string environment_text(const Report& r) {
+  return r.ambient_temperature_C ? r.ambient_temperature_recorded
+                                 : "ambient temperature not recorded";
+}
 
 std::string certificate_prefix(const Station& station, const db::RunRecord& run) {
   const std::string& when = run.ended_at ? *run.ended_at : run.started_at;
@@ -218,6 +224,14 @@ Report build_report(db::RunReader& store, int64_t run_id, const std::string& mod
     r.history.push_back(h);
   }
   r.station = stored_station(*run);
+  // The last temperature the run recorded (a resumed run may have been asked again).
+  for (const auto& e : store.events(run_id)) {
+    if (e.kind != "environment") continue;
+    if (const auto t = sequencer::ambient_temperature_of_event(e.message)) {
+      r.ambient_temperature_C = t;
+      r.ambient_temperature_recorded = e.message;
+    }
+  }
   if (const auto c = store.certificate(run_id)) {
     CertificateInfo info;
     info.number = c->number;

@@ -188,7 +188,7 @@ Block facts(const Report& r) {
            (st.reference.calibrated.empty() ? "" : " of " + st.reference.calibrated) +
            (st.reference.due.empty() ? "" : ", due " + st.reference.due);
   rows.push_back({"Reference standard and traceability", ref});
-  rows.push_back({"Environment", "ambient temperature not recorded"});
+  rows.push_back({"Environment", environment_text(r)});
   rows.push_back({"Method", std::string(kMethodReference) + ". Recipe " + run.recipe +
                                 " (SHA-256 " + run.recipe_sha256 + "), model " + r.model + "."});
   rows.push_back({"Software", "helmholtz-bench " + run.software_version});

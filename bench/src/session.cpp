@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "hb/bench/analysis.hpp"
+#include "hb/bench/bench_lease.hpp"
 #include "hb/bench/errors.hpp"
 #include "hb/bench/files.hpp"
 #include "hb/bench/recorder.hpp"
@@ -45,6 +46,7 @@ struct Execution {
   db::RunLease& lease;
   const sequencer::Plan& plan;
   BenchInstruments& bench;
+  sequencer::BenchTiming timing;
   std::string db_path;
   std::string report_dir;
   std::size_t first_step = 0;  // the resume point
@@ -59,7 +61,9 @@ RunEnd execute(Execution& e, const RunHooks& hooks) {
   options.first_step = e.first_step;
   options.assume_yes = hooks.assume_yes;
   options.stop_requested = hooks.stop;
+  options.stop_reason = hooks.stop_reason;
   options.ask = hooks.ask;
+  options.timing = e.timing;
   sequencer::RunResult result;
   if (e.first_step < e.plan.steps.size()) {
     const sequencer::Bench instruments{*e.bench.coil, *e.bench.magnetometer, e.bench.power.get(),
@@ -274,6 +278,11 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
                   const RunHooks& hooks) {
   const sequencer::Plan& plan = recipe.plan;
   check_new_run(recipe, run);
+  // Declared before the instruments, so it is released only after they are closed.
+  std::optional<BenchLease> bench_lease;
+  if (!run.db_path.empty())
+    bench_lease.emplace(BenchLease::take(run.db_path, "running recipe '" + plan.recipe_name + "'"));
+  const sequencer::BenchTiming timing = bench_timing(run.config);
   BenchInstruments bench = make_instruments(run.config, run.instruments);
   const instruments::Identity coil_id = bench.coil->identify();
   const instruments::Identity mag_id = bench.magnetometer->identify();
@@ -303,10 +312,11 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
   auto started = store.start_run(r, to_step_records(plan));
   if (hooks.started) hooks.started(started.id);
 
-  say(hooks.err, fmt::format("run {} ({}): recipe '{}', sensor {} {}, {} steps, ~{} of lab time",
-                             started.id, r.uuid, plan.recipe_name, mag_id.model, r.dut_serial,
-                             plan.steps.size(), format_duration(plan.estimated_lab_time_s())));
-  Execution e{store, started.id, started.lease, plan, bench, run.db_path, run.report_dir};
+  say(hooks.err,
+      fmt::format("run {} ({}): recipe '{}', sensor {} {}, {} steps, ~{} of lab time", started.id,
+                  r.uuid, plan.recipe_name, mag_id.model, r.dut_serial, plan.steps.size(),
+                  format_duration(plan.estimated_lab_time_s(timing))));
+  Execution e{store, started.id, started.lease, plan, bench, timing, run.db_path, run.report_dir};
   return execute(e, hooks);
 }
 
@@ -346,6 +356,9 @@ RunEnd resume_run(db::Store& store, const Resumption& a, const RunHooks& hooks) 
   for (const auto& ev : store.events(a.run_id)) resumption += ev.kind == "resumed";
   if (r->seed) options.seed = resumed_seed(*r->seed, resumption);
 
+  std::optional<BenchLease> bench_lease;
+  if (!a.db_path.empty())
+    bench_lease.emplace(BenchLease::take(a.db_path, fmt::format("resuming run {}", a.run_id)));
   BenchInstruments bench = make_instruments(config, options);
   const auto coil_id = bench.coil->identify();
   const auto mag_id = bench.magnetometer->identify();
@@ -383,7 +396,7 @@ RunEnd resume_run(db::Store& store, const Resumption& a, const RunHooks& hooks) 
   if (hooks.started) hooks.started(a.run_id);
   say(hooks.err, fmt::format("run {} ({}): {}, {} of {} steps to go", a.run_id, r->uuid, message,
                              plan.steps.size() - from, plan.steps.size()));
-  Execution e{store, a.run_id, lease, plan, bench, a.db_path, a.report_dir};
+  Execution e{store, a.run_id, lease, plan, bench, bench_timing(config), a.db_path, a.report_dir};
   e.first_step = from;
   return execute(e, hooks);
 }

@@ -93,10 +93,15 @@ void RecipeParser::parse_step(const JsonReader& step) {
     const auto [off_s, on_s] = power_cycle_times(body);
     add_power_cycle(off_s, on_s, "power cycle", source);
   } else if (kind == "prompt") {
-    body.object({"message"});
+    body.object({"message", "record"});
     PlannedStep s;
     s.kind = StepKind::prompt;
     s.message = body.at("message").string(true);
+    if (const auto r = body.get("record")) {
+      s.record = r->string(true);
+      if (s.record != kAmbientTemperature)
+        r->fail("unknown quantity '" + s.record + "' (known: " + kAmbientTemperature + ")");
+    }
     s.label = "prompt: " + s.message;
     s.source = source;
     plan_.steps.push_back(std::move(s));

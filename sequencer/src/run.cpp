@@ -30,29 +30,70 @@ std::string fmt_vec(const Vec3& v) {
   return os.str();
 }
 
-double step_duration_s(const PlannedStep& s, double rate_hz) {
-  switch (s.kind) {
-    case StepKind::dwell:
-      return s.settle_s + static_cast<double>(s.samples) / rate_hz;
-    case StepKind::power_cycle:
-      return s.off_s + s.on_s;
-    case StepKind::wait:
-      return s.wait_s;
-    case StepKind::prompt:
-      return 0.0;
-  }
-  return 0.0;
+// "Mount the sensor (answered by Alice at 2024-05-01T10:00:00.000Z: done)": the run log
+// keeps who confirmed a prompt, when, and what they said.
+std::string answered_text(const std::string& message, const PromptAnswer& a) {
+  std::string text = message + " (answered by " + (a.by.empty() ? "an unnamed operator" : a.by);
+  if (!a.at.empty()) text += " at " + a.at;
+  if (!a.answer.empty()) text += ": " + a.answer;
+  return text + ")";
 }
+
+// How many times a prompt that records a value asks again for an answer it cannot read.
+constexpr int kRecordAttempts = 3;
+
+}  // namespace
+
+std::optional<double> parse_temperature_C(const std::string& answer) {
+  std::string t = answer;
+  std::replace(t.begin(), t.end(), ',', '.');
+  const char* begin = t.c_str();
+  char* end = nullptr;
+  const double v = std::strtod(begin, &end);
+  if (end == begin || !std::isfinite(v)) return std::nullopt;
+  std::string unit(end);
+  unit.erase(std::remove(unit.begin(), unit.end(), ' '), unit.end());
+  if (!unit.empty() && unit != "C" && unit != "°C" && unit != "degC") return std::nullopt;
+  if (v < -40.0 || v > 85.0) return std::nullopt;
+  return v;
+}
+
+std::string ambient_temperature_event(double celsius, const PromptAnswer& a) {
+  std::ostringstream os;
+  os << "ambient temperature " << celsius << " °C (answered by "
+     << (a.by.empty() ? std::string("an unnamed operator") : a.by);
+  if (!a.at.empty()) os << " at " << a.at;
+  os << ")";
+  return os.str();
+}
+
+std::optional<double> ambient_temperature_of_event(const std::string& message) {
+  const std::string head = "ambient temperature ";
+  if (message.rfind(head, 0) != 0) return std::nullopt;
+  const std::string rest = message.substr(head.size());
+  const auto unit = rest.find(" °C");
+  if (unit == std::string::npos) return std::nullopt;
+  return parse_temperature_C(rest.substr(0, unit));
+}
+
+namespace {
 
 class Runner {
  public:
   Runner(const Plan& plan, const Bench& bench, RunObserver& obs, const RunOptions& opt)
-      : plan_(plan), bench_(bench), obs_(obs), opt_(opt) {
+      : plan_(plan),
+        bench_(bench),
+        obs_(obs),
+        opt_(opt),
+        estimate_(estimate_lab_time(plan, opt.timing)) {
+    // The ETA counts down the same estimate `bench check` prints: the start, every step and
+    // the safe end; a resumed run has done the steps before its resume point.
+    total_s_ = estimate_.total_s();
+    done_s_ = estimate_.start_s;
     if (const auto* facts = instruments::find_sensor_model(plan_.sensor.model))
       nT_per_count_ = facts->nT_per_count;
-    for (const auto& s : plan_.steps) total_s_ += step_duration_s(s, plan_.sensor.rate_hz);
     for (std::size_t i = 0; i < opt_.first_step && i < plan_.steps.size(); ++i)
-      done_s_ += step_duration_s(plan_.steps[i], plan_.sensor.rate_hz);
+      done_s_ += estimate_.steps_s[i];
   }
 
   RunResult run() {
@@ -67,7 +108,7 @@ class Runner {
         report_progress(*current);
         execute(*current);
         current = nullptr;
-        done_s_ += step_duration_s(plan_.steps[i], plan_.sensor.rate_hz);
+        done_s_ += estimate_.steps_s[i];
         ++result.steps_completed;
       }
     } catch (const Stop& stop) {
@@ -163,7 +204,8 @@ class Runner {
 
   void check_stop() const {
     if (opt_.stop_requested && opt_.stop_requested->load())
-      throw Stop{RunOutcome::aborted, "stopped by the operator (signal)"};
+      throw Stop{RunOutcome::aborted,
+                 opt_.stop_reason ? opt_.stop_reason() : "stopped by the operator (signal)"};
   }
 
   // `step_done_s`: the estimated lab time of `s` already spent (its readings so far).
@@ -270,15 +312,46 @@ class Runner {
         wait_for(s.wait_s, "during the wait of step " + std::to_string(s.index));
         obs_.step_completed(s, std::nullopt);
         return;
-      case StepKind::prompt:
+      case StepKind::prompt: {
         obs_.step_started(s, std::nullopt);
         if (opt_.assume_yes) {
           obs_.event("prompt", s.message + " (answered by --yes)");
-        } else if (!opt_.ask || !opt_.ask(s.message)) {
-          throw Stop{RunOutcome::aborted, "the operator declined: " + s.message};
+          if (s.record == kAmbientTemperature)
+            obs_.event("warning",
+                       "the ambient temperature was not recorded: --yes answers "
+                       "no value");
+        } else {
+          const bool records = s.record == kAmbientTemperature;
+          const std::string question =
+              records ? s.message + " [answer: the ambient temperature in °C]" : s.message;
+          PromptAnswer a = opt_.ask ? opt_.ask(question) : PromptAnswer{};
+          // A stop asked for while the prompt waited (Abort, a signal) is that stop, not a
+          // declined prompt.
+          check_stop();
+          std::optional<double> celsius;
+          for (int attempt = 1; records && a.proceed; ++attempt) {
+            celsius = parse_temperature_C(a.answer);
+            if (celsius || attempt == kRecordAttempts) break;
+            obs_.event("warning", "'" + a.answer + "' is not a temperature in °C; asked again");
+            a = opt_.ask(question);
+            check_stop();
+          }
+          if (!a.proceed)
+            throw Stop{RunOutcome::aborted,
+                       "the operator declined: " + s.message +
+                           (a.by.empty() ? std::string() : " (declined by " + a.by + ")")};
+          obs_.event("prompt", answered_text(s.message, a));
+          if (celsius) {
+            obs_.event("environment", ambient_temperature_event(*celsius, a));
+          } else if (records) {
+            // The run goes on: the certificate then says the temperature was not recorded.
+            obs_.event("warning", "the ambient temperature was not recorded: '" + a.answer +
+                                      "' is not a temperature in °C");
+          }
         }
         obs_.step_completed(s, std::nullopt);
         return;
+      }
     }
   }
 
@@ -302,7 +375,7 @@ class Runner {
                                            std::to_string(s.field_tolerance_nT) + " nT of " +
                                            fmt_vec(s.field_nT) + " after settling" +
                                            coil_trouble()};
-      wait_for(0.1, during);
+      wait_for(kReadbackPoll_s, during);
       readback = bench_.coil.read_field();
     }
     obs_.step_started(s, readback);
@@ -340,7 +413,8 @@ class Runner {
       if (!kept.empty()) obs_.samples(s, kept);
       // Once per batch (about a second of readings): a long dwell shows progress, and a
       // controller that stopped or dropped its output is noticed within the batch.
-      report_progress(s, s.settle_s + static_cast<double>(valid) / plan_.sensor.rate_hz);
+      report_progress(
+          s, estimate_.settle_s[s.index] + static_cast<double>(valid) / plan_.sensor.rate_hz);
       check_coil(during);
     }
     const auto readback_end = bench_.coil.read_field();
@@ -467,10 +541,11 @@ class Runner {
       zeroed = true;
       // Let the controller ramp down before the output drops (bounded): dropping the output
       // of a coil at full current is what the ramp avoids.
-      const double until = bench_.clock.now_s() + 5.0;
+      const double until = bench_.clock.now_s() + kSafeRampMax_s;
       ramped = bench_.coil.read_field();
-      while (bench_.clock.now_s() < until && !within(*ramped, {0.0, 0.0, 0.0}, 10.0)) {
-        bench_.clock.sleep_for(0.1);
+      while (bench_.clock.now_s() < until &&
+             !within(*ramped, {0.0, 0.0, 0.0}, kSafeFieldTolerance_nT)) {
+        bench_.clock.sleep_for(kReadbackPoll_s);
         ramped = bench_.coil.read_field();
       }
     });
@@ -506,6 +581,7 @@ class Runner {
   Bench bench_;
   RunObserver& obs_;
   RunOptions opt_;
+  LabTimeEstimate estimate_;
   double total_s_ = 0.0;
   double done_s_ = 0.0;
   bool armed_ = false;

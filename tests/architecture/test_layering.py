@@ -78,11 +78,16 @@ def main() -> int:
     for driver in DRIVERS:
         for sim in sorted(reach(edges, driver) & SIMULATORS):
             failures.append(f"driver {driver} links the simulator {sim}")
-    # The program is a thin CLI over the application library.
+    # The program is a thin CLI over the application library, and the station (hb_server) is
+    # one more front end on it: it reaches the instruments, the store and the sequencer only
+    # through hb_bench, as the command line does.
     if "hb_bench" not in edges.get("bench", set()):
         failures.append("bench does not link hb_bench")
-    for lib in sorted(edges.get("bench", set()) & ours - {"hb_bench"}):
+    for lib in sorted(edges.get("bench", set()) & ours - {"hb_bench", "hb_server"}):
         failures.append(f"bench links {lib} directly; it goes through hb_bench")
+    if "hb_server" in ours:
+        for lib in sorted(edges.get("hb_server", set()) & ours - {"hb_bench", "hb_common"}):
+            failures.append(f"hb_server links {lib} directly; it goes through hb_bench")
     for f in failures:
         print("layering:", f)
     print(f"layering: {len(ours)} targets of ours, {sum(len(v) for v in edges.values())} edges, "

@@ -164,7 +164,7 @@ TEST_F(Certificate, ThePdfIsReadableAndSaysWhoWhatAndTheVerdict) {
        {std::string("CALIBRATION CERTIFICATE"), number, std::string("SIM-0001"),
         std::string("PASS"), std::string("Magnetics Lab"), std::string("D-K-1234"),
         std::string("RC-2026-017"), std::string("A. Tech"), std::string("Approved by"),
-        std::string("page 1 of"), std::string("Hao Dong")})
+        std::string("page 1 of"), std::string("Hao Dong"), std::string("Coverage factors k")})
     EXPECT_NE(text.find(s), std::string::npos) << s;
   ASSERT_EQ(std::system(("pdfinfo " + quote(pdf.string()) + " > " + quote(out)).c_str()), 0);
   const std::string meta = slurp(out);
@@ -172,6 +172,39 @@ TEST_F(Certificate, ThePdfIsReadableAndSaysWhoWhatAndTheVerdict) {
   const auto pages_at = meta.find("Pages:");
   ASSERT_NE(pages_at, std::string::npos) << meta;
   EXPECT_GE(std::atoi(meta.c_str() + pages_at + 6), 2) << meta;
+}
+
+TEST_F(Certificate, TheTemperatureAPromptRecordedIsAmongTheConditions) {
+  // A lab's copy of the recipe asks for the thermometer's reading before the first step.
+  json recipe = json::parse(slurp(dir_ / quick_calibration()));
+  recipe["steps"].insert(recipe["steps"].begin(),
+                         json{{"prompt",
+                               {{"message", "Read the coil room's thermometer"},
+                                {"record", "ambient_temperature_C"}}}});
+  spit(dir_ / "lab.json", recipe.dump(2));
+  // The first answer is not a temperature: it is asked again, and the second is kept.
+  const auto r = bench("run lab.json --db bench.db --quiet --operator 'A. Tech'", "warm\n23,1\n");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("[answer: the ambient temperature in °C]"), std::string::npos) << r.err;
+  const auto doc = json::parse(slurp(report_of("reports", 1)));
+  const auto& env = doc.at("certificate").at("environment");
+  EXPECT_EQ(env.at("ambient_temperature_C"), 23.1) << env;
+  EXPECT_NE(env.at("recorded").get<std::string>().find("answered by A. Tech at 20"),
+            std::string::npos)
+      << env;
+  const std::string out = dir_.string() + "/pdf.txt";
+  ASSERT_EQ(std::system(
+                ("pdftotext " + quote(report_of("reports", 1, ".pdf").string()) + " " + quote(out))
+                    .c_str()),
+            0);
+  EXPECT_NE(slurp(out).find("ambient temperature 23.1 °C"), std::string::npos) << slurp(out);
+
+  // Unattended, nothing is recorded, and the certificate says so.
+  ASSERT_EQ(bench("run lab.json --db bench.db --quiet --yes").exit_code, 0);
+  const auto second = json::parse(slurp(report_of("reports", 2)));
+  EXPECT_TRUE(second.at("certificate").at("environment").empty());
+  EXPECT_NE(slurp(report_of("reports", 2, ".md")).find("ambient temperature not recorded"),
+            std::string::npos);
 }
 
 TEST_F(Certificate, ExportedSamplesAreEveryStoredSampleAsCsvPythonReads) {

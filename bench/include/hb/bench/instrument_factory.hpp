@@ -2,6 +2,7 @@
 // Builds the instruments a configuration names. Only this part of the program knows which are
 // simulated: everything past it sees the instrument interfaces.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -11,14 +12,21 @@
 #include "hb/instruments/coil_controller.hpp"
 #include "hb/instruments/magnetometer.hpp"
 #include "hb/instruments/power_switch.hpp"
+#include "hb/sequencer/plan.hpp"
 
 namespace hb::bench {
+
+struct BenchInstruments;
 
 struct InstrumentOptions {
   // Replaces the simulated bench's configured seed (a run's --seed, a resumption's draw).
   std::optional<std::uint64_t> seed;
   // > 0: the in-process simulated bench runs at most this many times faster than real time.
   double sim_speed = 0.0;
+  // Called with the instruments once they are made, before anything talks to them. The
+  // station replaces coil and magnetometer by views that forward every call and show what
+  // the run reads; nothing else may change.
+  std::function<void(BenchInstruments&)> wrap;
 };
 
 struct BenchInstruments {
@@ -41,6 +49,11 @@ void check_instrument_settings(const BenchConfig& config, const InstrumentOption
 // InputError for a malformed URI or an unsupported combination, instruments::InstrumentError
 // when a real instrument cannot be reached.
 BenchInstruments make_instruments(const BenchConfig& config, const InstrumentOptions& options = {});
+
+// What this bench adds to a recipe's own times, for the estimate of lab time: the coils' lag
+// from the configuration's `sim.coil.tau_s` (whose default is the VMS-12's), and the sensor
+// as the in-process bench or the HMR2300 driver handles it. InputError for a bad `sim`.
+sequencer::BenchTiming bench_timing(const BenchConfig& config);
 
 // The simulated bench behind the real protocols, in real time (`bench sim`): the coil
 // controller as a Modbus TCP server and the HMR2300 on a pseudo-terminal, one physics model.

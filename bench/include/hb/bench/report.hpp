@@ -223,7 +223,14 @@ struct Report {
   // The laboratory and reference standard, from the run's stored configuration.
   Station station;
   std::optional<CertificateInfo> certificate;
+  // The conditions of the calibration the run recorded: the ambient temperature, when a
+  // prompt of its recipe asked for it, and that prompt's log entry (who gave it, when).
+  std::optional<double> ambient_temperature_C;
+  std::string ambient_temperature_recorded;
 };
+
+// "22.5 °C (answered by A. Tech at …)" or "ambient temperature not recorded".
+std::string environment_text(const Report& r);
 
 // How many calibrations a report's history shows (the newest): a fixed length, so a report
 // costs the same however many runs a serial has.

@@ -31,7 +31,7 @@ struct Progress {
   std::size_t step_count = 0;
   std::string label;
   double fraction = 0.0;  // of the estimated lab time, 0..1
-  double eta_s = 0.0;     // estimated lab time left
+  double eta_s = 0.0;     // estimated lab time left, the safe end included
 };
 
 // Everything the runner tells the outside world. Calls come from the runner's thread, in order.
@@ -48,11 +48,33 @@ class RunObserver {
   virtual void progress(const Progress& p) = 0;
 };
 
+// An operator's answer to a prompt step: it is recorded as the step's `prompt` event with who
+// answered and when, so the run log shows that a person confirmed it.
+struct PromptAnswer {
+  bool proceed = false;  // false: declined, the run aborts
+  std::string answer;    // what they answered ("" for a plain go-ahead)
+  std::string by;        // who answered ("" when nobody said)
+  std::string at;        // when, ISO 8601 UTC wall time
+};
+
+// An answer read as a temperature in °C: "22.5", "22,5", "22.5 C" or "22.5 °C", within
+// -40..85 °C (what the bench's instruments are made for); nothing otherwise.
+std::optional<double> parse_temperature_C(const std::string& answer);
+// The run log's entry (kind `environment`) of a recorded temperature, and its reading back:
+// "ambient temperature 22.5 °C (answered by A. Tech at 2026-01-05T09:00:00.000Z)".
+std::string ambient_temperature_event(double celsius, const PromptAnswer& a);
+std::optional<double> ambient_temperature_of_event(const std::string& message);
+
 struct RunOptions {
-  std::size_t first_step = 0;                           // resume point
-  bool assume_yes = false;                              // answer prompts (unattended runs)
-  std::function<bool(const std::string& message)> ask;  // a prompt; false = abort
-  const std::atomic<bool>* stop_requested = nullptr;    // Ctrl-C / SIGTERM
+  std::size_t first_step = 0;                                   // resume point
+  bool assume_yes = false;                                      // answer prompts (unattended runs)
+  std::function<PromptAnswer(const std::string& message)> ask;  // a prompt
+  const std::atomic<bool>* stop_requested = nullptr;            // Ctrl-C / SIGTERM / Abort
+  // Why the stop was asked for, for the run's reason; "stopped by the operator (signal)"
+  // when not given.
+  std::function<std::string()> stop_reason;
+  // What the bench adds to the recipe's times: the progress and its ETA count it down.
+  BenchTiming timing;
   double read_timeout_s = 2.0;          // no reading for this long: the sensor is silent
   std::size_t max_invalid_streak = 20;  // consecutive invalid readings within a dwell
   // A failed read is retried after restarting the sensor stream (a late reply, one bad frame,
@@ -61,7 +83,7 @@ struct RunOptions {
   std::size_t max_read_retries_per_step = 1;
   std::size_t max_read_retries = 3;
   // Extra time granted beyond settle_s for the readback to come within tolerance.
-  double max_extra_settle_s = 10.0;
+  double max_extra_settle_s = kMaxExtraSettle_s;
   // A stuck sensor repeats its output exactly, whatever the field does; a quiet sensor in a
   // steady field may repeat it for ever (a zero-field session of a sensor quieter than a count),
   // so only a field change can tell them apart. The run ends when every valid reading since a
