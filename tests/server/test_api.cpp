@@ -176,7 +176,7 @@ TEST_F(StationTest, ARunFromStartToItsReports) {
   EXPECT_FALSE(run["events"].empty());
   EXPECT_EQ(run["events"].back()["kind"], "safe-state");
 
-  // The reports in every format the program renders; no PDF unless one was written.
+  // The reports in every format the program renders, the certificate's PDF among them.
   EXPECT_EQ(run["reports"]["html"], "/api/runs/1/report.html");
   const auto rj = get("/api/runs/1/report.json");
   ASSERT_EQ(rj.status, 200u) << rj.body;
@@ -190,11 +190,20 @@ TEST_F(StationTest, ARunFromStartToItsReports) {
   const auto rm = get("/api/runs/1/report.md");
   EXPECT_EQ(rm.status, 200u);
   EXPECT_TRUE(contains(rm.body, "SIM-0001"));
-  EXPECT_REFUSED(get("/api/runs/1/report.pdf"), 404);
+  const auto rp = get("/api/runs/1/report.pdf");
+  ASSERT_EQ(rp.status, 200u);
+  EXPECT_EQ(rp.header("content-type"), "application/pdf");
+  EXPECT_EQ(rp.body.rfind("%PDF-", 0), 0u);
+  EXPECT_TRUE(contains(rp.header("content-disposition"), "filename=\"SIM-0001_20"));
   EXPECT_REFUSED(get("/api/runs/1/report.exe"), 404);
   EXPECT_REFUSED(get("/api/runs/2/report.json"), 404);
   // The report files the run wrote, as `bench run` writes them.
-  EXPECT_TRUE(fs::exists(dir_ / "reports/SIM-0001/run-1.html"));
+  const std::string uuid = run["uuid"].get<std::string>().substr(0, 8);
+  bool written = false;
+  for (const auto& f : fs::directory_iterator(dir_ / "reports/SIM-0001"))
+    written = written ||
+              (contains(f.path().filename().string(), uuid) && f.path().extension() == ".html");
+  EXPECT_TRUE(written) << "no reports/SIM-0001/SIM-0001_<date>_" << uuid << ".html";
 
   // History.
   const auto all = get("/api/runs").j()["runs"];
@@ -233,7 +242,9 @@ TEST_F(StationTest, ARunFromThePageIsTheRunBenchRunMakes) {
              "--report-dir", "cli-reports", "--quiet"},
             "run");
   ASSERT_EQ(run.wait(), 0) << run.err();
-  const json cli = json::parse(slurp(dir_ / "cli-reports/SIM-0001/run-1.json"));
+  json cli;
+  for (const auto& f : fs::directory_iterator(dir_ / "cli-reports/SIM-0001"))
+    if (f.path().extension() == ".json") cli = json::parse(slurp(f.path()));
   EXPECT_EQ(station["parameters"], cli["parameters"]);
 }
 

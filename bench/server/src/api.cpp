@@ -74,7 +74,7 @@ json run_list(db::Store& store, const std::optional<std::string>& serial,
   return out;
 }
 
-std::optional<json> run_detail(db::Store& store, int64_t run_id, bool has_pdf) {
+std::optional<json> run_detail(db::Store& store, int64_t run_id) {
   const auto r = store.run(run_id);
   if (!r) return std::nullopt;
   json j = summary(store, *r);
@@ -142,8 +142,7 @@ std::optional<json> run_detail(db::Store& store, int64_t run_id, bool has_pdf) {
   json reports = json::object();
   if (fitted) {
     const std::string base = "/api/runs/" + std::to_string(run_id) + "/report.";
-    for (const char* f : {"html", "md", "json"}) reports[f] = base + f;
-    if (has_pdf) reports["pdf"] = base + "pdf";
+    for (const char* f : {"html", "md", "json", "pdf"}) reports[f] = base + f;
   }
   j["reports"] = reports;
 
@@ -162,12 +161,16 @@ std::optional<RenderedReport> render_report(db::Store& store, int64_t run_id,
   } catch (const bench::NotFoundError&) {
     return std::nullopt;
   }
+  const std::string base = bench::report_file_base(report, ".");
+  const std::string name = base.substr(base.find_last_of('/') + 1) + "." + format;
   if (format == "json")
-    return RenderedReport{"application/json; charset=utf-8", bench::render_json(report).dump(2)};
+    return RenderedReport{"application/json; charset=utf-8", bench::render_json(report).dump(2),
+                          name};
   if (format == "html")
-    return RenderedReport{"text/html; charset=utf-8", bench::render_html(report)};
+    return RenderedReport{"text/html; charset=utf-8", bench::render_html(report), name};
   if (format == "md")
-    return RenderedReport{"text/markdown; charset=utf-8", bench::render_markdown(report)};
+    return RenderedReport{"text/markdown; charset=utf-8", bench::render_markdown(report), name};
+  if (format == "pdf") return RenderedReport{"application/pdf", bench::render_pdf(report), name};
   return std::nullopt;
 }
 

@@ -17,16 +17,17 @@ nlohmann::json run_list(db::Store& store, const std::optional<std::string>& seri
                         const std::optional<std::string>& search, std::size_t limit);
 
 // The run with `status`, `passed` (null unless completed and fitted), `reason`, its
-// validation, the models compared, its events and the links to its reports (`has_pdf`: a
-// PDF of it was written, so it is linked too).
-std::optional<nlohmann::json> run_detail(db::Store& store, int64_t run_id, bool has_pdf);
+// validation, the models compared, its events and the links to its reports in every format
+// (rendered from the store on request, so a run made by `bench run` has them too).
+std::optional<nlohmann::json> run_detail(db::Store& store, int64_t run_id);
 
 struct RenderedReport {
   std::string content_type;
   std::string body;
+  std::string file_name;  // as `bench run` names the file: <serial>_<date>_<uuid8>.<format>
 };
-// The report of a run's primary model in `format` (json, html, md), rendered from the store
-// as `bench report` does; nullopt when the run has no fit to report.
+// The report of a run's primary model in `format` (json, html, md, pdf), rendered from the
+// store as `bench report` does; nullopt when the run has no fit to report.
 std::optional<RenderedReport> render_report(db::Store& store, int64_t run_id,
                                             const std::string& format);
 

@@ -462,12 +462,7 @@ Outcome Api::start_run(const Request& req, const json& body,
 }
 
 Response Api::run(const Request& req, int64_t id) {
-  bool has_pdf = false;
-  if (const auto base = station_.report_base(id)) {
-    std::error_code ec;
-    has_pdf = std::filesystem::is_regular_file(*base + ".pdf", ec);
-  }
-  const auto detail = run_detail(store_, id, has_pdf);
+  const auto detail = run_detail(store_, id);
   if (!detail) return error_response(req, 404, fmt::format("run {}: no such run", id));
   return json_response(req, 200, *detail);
 }
@@ -476,15 +471,6 @@ Response Api::report(const Request& req, int64_t id, const std::string& format) 
   if (format != "json" && format != "html" && format != "md" && format != "pdf")
     return error_response(req, 404, "no report format '" + format + "' (json, html, md, pdf)");
   if (!store_.run(id)) return error_response(req, 404, fmt::format("run {}: no such run", id));
-  if (format == "pdf") {
-    // Only as a file the run's reports were written to: the program renders no PDF itself.
-    const auto base = station_.report_base(id);
-    std::ifstream in(base ? *base + ".pdf" : std::string(), std::ios::binary);
-    if (!base || !in) return error_response(req, 404, fmt::format("run {} has no PDF report", id));
-    std::ostringstream os;
-    os << in.rdbuf();
-    return make_response(req, http::status::ok, "application/pdf", os.str());
-  }
   const auto r = render_report(store_, id, format);
   if (!r)
     return error_response(
@@ -495,8 +481,7 @@ Response Api::report(const Request& req, int64_t id, const std::string& format) 
   res.set("Content-Security-Policy",
           "default-src 'none'; style-src 'unsafe-inline'; img-src data:; frame-ancestors 'none'");
   if (format != "html")
-    res.set(http::field::content_disposition,
-            fmt::format("inline; filename=\"run-{}.{}\"", id, format));
+    res.set(http::field::content_disposition, fmt::format("inline; filename=\"{}\"", r->file_name));
   return res;
 }
 

@@ -558,7 +558,6 @@ void Station::finish(const std::optional<bench::RunEnd>& end, const std::string&
         e["passed"] = passed;
         e["verdict"] = passed ? "pass" : "fail";
       }
-      if (end->report_base) report_bases_[id] = *end->report_base;
     } else if (id != 0) {
       // Stored, then something outside the run itself failed (the analysis' store, say).
       e["status"] = "failed";
@@ -582,13 +581,6 @@ void Station::finish(const std::optional<bench::RunEnd>& end, const std::string&
   publish_progress();
   hub_.publish("end", e);
   if (shutting && on_shutdown) on_shutdown(stopped);
-}
-
-std::optional<std::string> Station::report_base(int64_t run_id) const {
-  std::lock_guard lock(mutex_);
-  const auto it = report_bases_.find(run_id);
-  if (it == report_bases_.end()) return std::nullopt;
-  return it->second;
 }
 
 }  // namespace hb::server

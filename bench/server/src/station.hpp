@@ -79,9 +79,6 @@ class Station {
   // run had to be stopped.
   void shutdown(std::function<void(bool stopped_a_run)> done);
 
-  // The report files the station wrote for a run, without the extension.
-  std::optional<std::string> report_base(int64_t run_id) const;
-
  private:
   enum class State { idle, starting, running, prompt, stopping, analysing };
   static const char* to_string(State s);
@@ -135,7 +132,6 @@ class Station {
   bool shutting_down_ = false;
   bool stopped_by_shutdown_ = false;
   std::function<void(bool)> on_shutdown_;
-  std::map<int64_t, std::string> report_bases_;
   std::thread thread_;
 };
 
