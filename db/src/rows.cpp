@@ -55,6 +55,7 @@ RunRecord read_run(const Statement& s) {
   run.reason = r.opt_text();
   run.owner_pid = r.opt_integer();
   run.lease_until = r.opt_text();
+  run.station = r.text();
   return run;
 }
 

@@ -133,7 +133,19 @@ CREATE TABLE events (
 CREATE INDEX events_run ON events (run_id);
 )sql";
 
-constexpr std::array<Migration, 1> kMigrations{{{1, kV1}}};
+// Version 2: the bench's station id, under which the fleet's central store keys its runs
+// (docs/fleet.md). Generated once, when the file is created or migrated, so a bench that never
+// names itself still has a stable id; a configured `station.id` replaces it. A key/value table,
+// so more facts about the bench need no further migration.
+constexpr const char* kV2 = R"sql(
+CREATE TABLE station (
+  key TEXT PRIMARY KEY,
+  value TEXT NOT NULL
+);
+INSERT INTO station (key, value) VALUES ('id', 'bench-' || lower(hex(randomblob(6))));
+)sql";
+
+constexpr std::array<Migration, 2> kMigrations{{{1, kV1}, {2, kV2}}};
 
 int latest(std::span<const Migration> list) { return list.empty() ? 0 : list.back().version; }
 

@@ -42,7 +42,8 @@ std::optional<Vec3> opt_vec3_or_nan(Row& r);
 #define HB_RUN_COLUMNS                                                                        \
   "id, uuid, recipe_name, recipe_text, recipe_sha256, config_json, coil_model, coil_serial, " \
   "coil_firmware, mag_model, mag_serial, mag_firmware, dut_serial, operator, "                \
-  "software_version, seed, started_at, ended_at, status, reason, owner_pid, lease_until"
+  "software_version, seed, started_at, ended_at, status, reason, owner_pid, lease_until, "    \
+  "(SELECT value FROM station WHERE key = 'id')"
 #define HB_STEP_COLUMNS                                                                \
   "id, run_id, idx, kind, role, label, source, field_x_nT, field_y_nT, field_z_nT, "   \
   "settle_s, samples_planned, tolerance_nT, session, limit_per_axis_nT, "              \

@@ -137,4 +137,36 @@ std::optional<ValidationRecord> Store::latest_validation(int64_t run_id, const s
   return read_validation(*q);
 }
 
+std::vector<ValidationRecord> Store::validations(int64_t run_id) {
+  constexpr const char* op = "validations";
+  Use q(impl_->stmt(
+            op, "SELECT " HB_VALIDATION_COLUMNS " FROM validations WHERE run_id = ? ORDER BY id"),
+        op);
+  q->bind(run_id);
+  std::vector<ValidationRecord> out;
+  while (q->step()) out.push_back(read_validation(*q));
+  return out;
+}
+
+std::string Store::station_id() {
+  constexpr const char* op = "station_id";
+  Use q(impl_->stmt(op, "SELECT value FROM station WHERE key = 'id'"), op);
+  if (!q->step()) throw DbError(op, "the station table has no id");
+  return Row(*q).text();
+}
+
+void Store::set_station_id(const std::string& id) {
+  constexpr const char* op = "set_station_id";
+  // The id keys the bench in the central store and appears in reports: a plain name.
+  const bool plain =
+      !id.empty() && id.size() <= 64 && std::all_of(id.begin(), id.end(), [](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.';
+      });
+  if (!plain)
+    throw DbError(op, "station id '" + id +
+                          "' is not a plain name (letters, digits, '-', '_', '.'; at most 64)");
+  Use q(impl_->stmt(op, "UPDATE station SET value = ? WHERE key = 'id' AND value <> ?"), op);
+  q->bind(id).bind(id).run();
+}
+
 }  // namespace hb::db

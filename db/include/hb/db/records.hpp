@@ -55,6 +55,10 @@ struct RunRecord {
   std::optional<int64_t> owner_pid;  // the process that ran it last (for messages)
   // Unused by this code: liveness is the run's lease (lease.hpp), not a time.
   std::optional<std::string> lease_until;
+  // The bench the run was recorded on: not a column of `runs` but the station id of the store
+  // that holds it (a bench's own database) or the one it was synced from (the central store),
+  // so a report can name the bench either way.
+  std::string station;
 };
 
 struct StepRecord {

@@ -107,6 +107,16 @@ class Store final : public RunReader {
   std::optional<ValidationRecord> latest_validation(int64_t run_id,
                                                     const std::string& model) override;
 
+  // Every validation of a run, in insertion order (what a copy of the run needs; a report
+  // reads only the latest).
+  std::vector<ValidationRecord> validations(int64_t run_id);
+
+  // The bench's station id (docs/fleet.md): generated once when the file was created, or the
+  // one set_station_id stored. Every run of this file reports it.
+  std::string station_id();
+  // Adopts a configured id (a non-empty plain name); one transaction.
+  void set_station_id(const std::string& id);
+
   // SQLite's `PRAGMA integrity_check` plus `foreign_key_check`; "ok" when both are clean.
   std::string integrity_check();
 
