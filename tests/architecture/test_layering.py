@@ -22,6 +22,7 @@ ALLOWED = {
     "hb_common": set(),
     "hb_calib": set(),
     "hb_db": set(),
+    "hb_db_pg": {"hb_db"},
     "hb_instruments": set(),
     "hb_modbus_protocol": {"hb_instruments"},
     "hb_hmr2300_protocol": {"hb_instruments", "hb_common"},
