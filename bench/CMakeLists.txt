@@ -18,7 +18,7 @@ add_dependencies(hb_bench hb_version_info)
 target_include_directories(hb_bench PUBLIC include)
 target_link_libraries(hb_bench
   PUBLIC hb_sequencer hb_db hb_calib hb_instruments hb_common nlohmann_json::nlohmann_json
-  PRIVATE hb_sim hb_sim_servers hb_modbus hb_hmr2300 fmt::fmt OpenSSL::Crypto uuid)
+  PRIVATE hb_db_pg hb_sim hb_sim_servers hb_modbus hb_hmr2300 fmt::fmt OpenSSL::Crypto uuid)
 
 # The command line: parsing, the terminal's progress display, signals. Thin.
 file(GLOB HB_CLI_SOURCES CONFIGURE_DEPENDS cli/*.cpp)

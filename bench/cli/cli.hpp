@@ -29,6 +29,13 @@ using Commands = std::vector<Command>;
 void add_run_commands(CLI::App& app, Commands& commands);    // run, resume, check, fit
 void add_store_commands(CLI::App& app, Commands& commands);  // runs, show, report, correct
 void add_sim_command(CLI::App& app, Commands& commands);     // sim
+void add_sync_command(CLI::App& app, Commands& commands);    // sync
+
+// The continuous sync of `bench run`/`bench resume`: after the run's row is final, its runs
+// go to `sync_to` (else the configuration's station.sync_to; neither: no sync). Settles the
+// station id (InputError for a bad one) before anything runs.
+void set_sync_hook(bench::RunHooks& hooks, db::Store& store, const std::string& db_path,
+                   const std::optional<std::string>& sync_to, const bench::BenchConfig& config);
 
 // --db FILE, read from $BENCH_DB when not given, ./bench.db otherwise.
 CLI::Option* add_db_option(CLI::App& command, std::string& db);

@@ -60,6 +60,7 @@ struct RunArgs {
   std::string operator_name;
   std::optional<unsigned long long> seed;
   std::optional<std::string> coil, mag, power;
+  std::optional<std::string> sync_to;
   std::string report_dir = "reports";
   bool yes = false;
   bool quiet = false;
@@ -86,6 +87,7 @@ int run(const RunArgs& a) {
   install_stop_handlers();
   auto store = bench::open_store(a.db, notice);
   TerminalRun terminal(a.quiet, a.yes);
+  set_sync_hook(terminal.hooks, store, a.db, a.sync_to, run.config);
   try {
     return run_end(terminal, bench::run_recipe(store, recipe, run, terminal.hooks));
   } catch (const instruments::InstrumentError& e) {
@@ -98,6 +100,7 @@ struct ResumeArgs {
   long long run = 0;
   std::string db;
   std::optional<std::string> config;
+  std::optional<std::string> sync_to;
   std::string report_dir = "reports";
   bool yes = false;
   bool quiet = false;
@@ -114,6 +117,8 @@ int resume(const ResumeArgs& a) {
   r.sim_speed = a.sim_speed;
   install_stop_handlers();
   TerminalRun terminal(a.quiet, a.yes);
+  set_sync_hook(terminal.hooks, store, a.db, a.sync_to,
+                r.config ? *r.config : bench::load_bench_config(std::nullopt));
   try {
     return run_end(terminal, bench::resume_run(store, r, terminal.hooks));
   } catch (const instruments::InstrumentError& e) {
@@ -200,6 +205,9 @@ void add_run_commands(CLI::App& app, Commands& commands) {
       ->check(CLI::IsMember({"sim", "coil-relay", "none"}));
   add_session_flags(c_run, run_args->yes, run_args->quiet, run_args->report_dir,
                     run_args->sim_speed);
+  c_run->add_option("--sync-to", run_args->sync_to,
+                    "When the run ends, sync it to this central store (postgresql://…; "
+                    "default: the configuration's station.sync_to)");
   commands.push_back({c_run, [run_args] { return run(*run_args); }});
 
   auto resume_args = std::make_shared<ResumeArgs>();
@@ -212,6 +220,8 @@ void add_run_commands(CLI::App& app, Commands& commands) {
                        "must identify as the run's)");
   add_session_flags(c_resume, resume_args->yes, resume_args->quiet, resume_args->report_dir,
                     resume_args->sim_speed);
+  c_resume->add_option("--sync-to", resume_args->sync_to,
+                       "When the run ends, sync it to this central store (postgresql://…)");
   commands.push_back({c_resume, [resume_args] { return resume(*resume_args); }});
 
   auto check_args = std::make_shared<CheckArgs>();

@@ -43,6 +43,7 @@ int main(int argc, char** argv) {
   add_run_commands(app, commands);
   add_store_commands(app, commands);
   add_sim_command(app, commands);
+  add_sync_command(app, commands);
   auto help_topic = std::make_shared<std::string>();
   auto* c_help = app.add_subcommand("help", "Show the help of bench or of one command");
   c_help->add_option("command", *help_topic, "A command");

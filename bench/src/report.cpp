@@ -166,6 +166,7 @@ std::string md_provenance(const Report& r) {
   out += fmt::format("- started {}, ended {}\n", md_escape(run.started),
                      md_escape(run.ended.value_or("")));
   out += fmt::format("- operator: {}\n", md_escape(run.operator_name));
+  out += fmt::format("- bench: station {}\n", md_escape(run.station));
   out += fmt::format("- coil controller: {} {} ({})\n", md_escape(run.coil.model),
                      md_escape(run.coil.serial), md_escape(run.coil.firmware));
   out += fmt::format("- magnetometer: {} {} ({})\n", md_escape(run.magnetometer.model),

@@ -46,6 +46,7 @@ json render_json(const Report& r) {
       {"operator", run.operator_name},
       {"software_version", run.software_version},
       {"seed", run.seed ? json(*run.seed) : json()},
+      {"station", run.station},
       {"instruments",
        {{"coil", identity_json(run.coil)}, {"magnetometer", identity_json(run.magnetometer)}}},
       {"config", run.config}};
@@ -80,6 +81,7 @@ json render_json(const Report& r) {
   for (const auto& h : r.history) {
     json row = {{"run", h.run},
                 {"started", h.started},
+                {"station", h.station},
                 {"B0_nT", vec_json(h.B0_nT)},
                 {"b_nT", vec_json(h.b_nT)},
                 {"A", mat_json(h.A)}};

@@ -29,6 +29,7 @@ RunInfo run_info(const db::RunRecord& r) {
   info.operator_name = r.operator_name;
   info.software_version = r.software_version;
   info.seed = r.seed;
+  info.station = r.station;
   info.coil = {r.coil_model, r.coil_serial, r.coil_firmware};
   info.magnetometer = {r.mag_model, r.mag_serial, r.mag_firmware};
   if (!r.config_json.empty()) info.config = nlohmann::json::parse(r.config_json);
@@ -94,7 +95,7 @@ Report build_report(db::RunReader& store, int64_t run_id, const std::string& mod
     if (!f) continue;
     const auto p = FitSummary::from_json(nlohmann::json::parse(f->parameters_json),
                                          fmt::format("run {}'s fit {}", it->id, f->id));
-    HistoryPoint h{it->id, it->started_at, p.B0_nT, p.b_nT, p.A, std::nullopt};
+    HistoryPoint h{it->id, it->started_at, it->station, p.B0_nT, p.b_nT, p.A, std::nullopt};
     if (const auto v = store.latest_validation(it->id, r.model)) h.passed = v->passed;
     r.history.push_back(h);
   }

@@ -13,6 +13,7 @@
 #include "hb/bench/files.hpp"
 #include "hb/bench/recorder.hpp"
 #include "hb/bench/report.hpp"
+#include "hb/bench/sync.hpp"
 #include "hb/bench/version.hpp"
 #include "hb/calib/types.hpp"
 #include "hb/instruments/sensor_catalog.hpp"
@@ -80,6 +81,7 @@ RunEnd execute(Execution& e, const RunHooks& hooks) {
     say(hooks.err, fmt::format("bench: run {} {}: {}", e.run_id, end.status, result.reason));
     say(hooks.err, fmt::format("bench: {} steps completed; every sample recorded is kept in {}",
                                e.first_step + result.steps_completed, e.db_path));
+    if (hooks.finished) hooks.finished(e.run_id);
     return end;
   }
   say(hooks.out, fmt::format("run {} completed: {} valid samples stored in {}\n", e.run_id,
@@ -88,6 +90,7 @@ RunEnd execute(Execution& e, const RunHooks& hooks) {
       analyse_and_report(e.store, e.run_id, analysis_models(e.plan), e.report_dir, hooks);
   e.store.finish_run(e.run_id, "completed", "", ended);
   e.lease.release_and_remove();
+  if (hooks.finished) hooks.finished(e.run_id);
   end.status = "completed";
   end.verdict = analysis.verdict;
   end.report_base = analysis.report_base;
@@ -194,6 +197,7 @@ db::Store open_existing_store(const std::string& path,
 
 std::unique_ptr<db::RunReader> open_reader(const std::string& name,
                                            const std::function<void(const std::string&)>& notice) {
+  if (is_central_uri(name)) return open_central_reader(name);
   return std::make_unique<db::Store>(open_existing_store(name, notice));
 }
 

@@ -121,6 +121,7 @@ struct StepPoint {
 struct HistoryPoint {
   int64_t run = 0;
   std::string started;
+  std::string station;  // the bench it was calibrated on
   Vec3 B0_nT = Vec3::Zero();
   Vec3 b_nT = Vec3::Zero();
   Mat3 A = Mat3::Identity();
@@ -142,6 +143,8 @@ struct RunInfo {
   std::string operator_name;
   std::string software_version;
   std::optional<std::uint64_t> seed;
+  // The bench the run was recorded on: its station id (docs/fleet.md).
+  std::string station;
   InstrumentIdentity coil, magnetometer;
   nlohmann::json config = nlohmann::json::object();
 };

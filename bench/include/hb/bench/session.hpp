@@ -29,7 +29,8 @@ db::Store open_existing_store(const std::string& path,
                               const std::function<void(const std::string&)>& notice = {});
 
 // A store to read runs from, named as the command line names it: a bench's SQLite file
-// (which must exist). Listings, reports, exports and corrections read through this.
+// (which must exist) or the fleet's central store (postgresql://…, docs/fleet.md). Listings,
+// reports, exports and corrections read through this.
 std::unique_ptr<db::RunReader> open_reader(
     const std::string& name, const std::function<void(const std::string&)>& notice = {});
 
@@ -53,6 +54,9 @@ struct RunHooks {
   std::ostream* err = nullptr;                          // what happened: start, end, faults
   std::function<void(int64_t run_id)> started;          // the run row exists
   std::function<void()> measured;  // the instruments are done (and safe); analysis follows
+  // The run's row is final (its status no longer running, its lease released): the
+  // continuous sync to the central store hangs here. Must not throw.
+  std::function<void(int64_t run_id)> finished;
 };
 
 enum class Verdict { passed, validation_failed, not_completed };
