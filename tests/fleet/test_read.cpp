@@ -1,0 +1,123 @@
+// Reading from the central store: runs, show, report (every format) and correct --serial give
+// what the bench's own database gives, and the history of a serial holds every bench's runs.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <regex>
+
+#include "fleet_support.hpp"
+
+namespace hb::fleet_test {
+namespace {
+
+using nlohmann::json;
+
+// Run ids are each store's own: the central store numbers every bench's runs together.
+std::string without_run_ids(const std::string& text) {
+  static const std::regex id(R"((run:? |^ *)[0-9]+\b)", std::regex::multiline);
+  return std::regex_replace(text, id, "$1#");
+}
+
+class FleetRead : public FleetTest {
+ protected:
+  void SetUp() override {
+    FleetTest::SetUp();
+    if (HasFatalFailure()) return;
+    a_cfg_ = station_config("a", "cage-1");
+    b_cfg_ = station_config("b", "cage-2");
+    // SN-1 on both benches (bench B later), SN-2 on bench A only.
+    ASSERT_EQ(calibrate("a.db", "SN-1", 1, a_cfg_).exit_code, 0);
+    ASSERT_EQ(calibrate("a.db", "SN-2", 2, a_cfg_).exit_code, 0);
+    ASSERT_EQ(calibrate("b.db", "SN-1", 3, b_cfg_).exit_code, 0);
+    ASSERT_EQ(sync("a.db", "--config " + a_cfg_).exit_code, 0);
+    ASSERT_EQ(sync("b.db", "--config " + b_cfg_).exit_code, 0);
+    pg_ = quote(uri_);
+  }
+  json report_json(const std::string& db, const std::string& serial) {
+    const auto r = bench("report --serial " + serial + " --format json --db " + db);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return json::parse(r.out);
+  }
+  int64_t central_id(const std::string& uuid) {
+    return std::stoll(pg_text("SELECT id FROM runs WHERE uuid = '" + uuid + "'"));
+  }
+  std::string a_cfg_, b_cfg_, pg_;
+};
+
+TEST_F(FleetRead, AReportOfASerialCalibratedOnBothBenchesIsTheBenchReportWithTheWholeHistory) {
+  const json central = report_json(pg_, "SN-1");
+  const json b = report_json("b.db", "SN-1");
+  const json a = report_json("a.db", "SN-1");
+  // The latest calibration is bench B's, named as such.
+  EXPECT_EQ(central["run"]["uuid"], b["run"]["uuid"]);
+  EXPECT_EQ(central["run"]["station"], "cage-2");
+  EXPECT_EQ(b["run"]["station"], "cage-2");
+  EXPECT_EQ(central["run"]["id"], central_id(b["run"]["uuid"]));
+
+  // Everything but the run's id and the history is the bench's own report, value for value.
+  json c_rest = central, b_rest = b;
+  for (json* d : {&c_rest, &b_rest}) {
+    d->erase("history");
+    (*d)["run"].erase("id");
+  }
+  EXPECT_EQ(c_rest, b_rest) << c_rest.dump(1).substr(0, 2000);
+
+  // The history: both benches' calibrations of the serial, oldest first, each naming its bench.
+  ASSERT_EQ(a["history"].size(), 1u);
+  ASSERT_EQ(b["history"].size(), 1u);
+  json expected = json::array({a["history"][0], b["history"][0]});
+  expected[0]["run"] = central_id(a["run"]["uuid"]);
+  expected[1]["run"] = central_id(b["run"]["uuid"]);
+  EXPECT_EQ(central["history"], expected);
+  EXPECT_EQ(central["history"][0]["station"], "cage-1");
+  EXPECT_EQ(central["history"][1]["station"], "cage-2");
+
+  // Markdown and HTML: the same text but for the run ids (HTML also draws the history, which
+  // only the central store has whole, so it is compared for the serial of one bench).
+  for (const char* format : {"md", "html"}) {
+    const auto from_pg =
+        bench("report --serial SN-2 --format " + std::string(format) + " --db " + pg_);
+    const auto from_a =
+        bench("report --serial SN-2 --format " + std::string(format) + " --db a.db");
+    ASSERT_EQ(from_pg.exit_code, 0) << from_pg.err;
+    EXPECT_EQ(without_run_ids(from_pg.out), without_run_ids(from_a.out)) << format;
+    EXPECT_NE(from_pg.out.find("cage-1"), std::string::npos) << format;
+  }
+  const auto md = bench("report --serial SN-1 --db " + pg_);
+  const auto md_b = bench("report --serial SN-1 --db b.db");
+  EXPECT_EQ(without_run_ids(md.out), without_run_ids(md_b.out));
+  // By run id too, in the central store's numbering.
+  const auto by_run = bench("report --run " + std::to_string(central_id(a["run"]["uuid"])) +
+                            " --format json --db " + pg_);
+  ASSERT_EQ(by_run.exit_code, 0) << by_run.err;
+  EXPECT_EQ(json::parse(by_run.out)["run"]["uuid"], a["run"]["uuid"]);
+}
+
+TEST_F(FleetRead, RunsShowAndCorrectReadTheSameFromEitherStore) {
+  const auto runs_pg = bench("runs --serial SN-2 --db " + pg_);
+  const auto runs_a = bench("runs --serial SN-2 --db a.db");
+  ASSERT_EQ(runs_pg.exit_code, 0) << runs_pg.err;
+  EXPECT_EQ(without_run_ids(runs_pg.out), without_run_ids(runs_a.out));
+  const auto all = bench("runs --db " + pg_);
+  EXPECT_EQ(std::count(all.out.begin(), all.out.end(), '\n'), 4);  // header and three runs
+
+  const json a2 = report_json("a.db", "SN-2");
+  const auto show_pg =
+      bench("show " + std::to_string(central_id(a2["run"]["uuid"])) + " --db " + pg_);
+  const auto show_a = bench("show 2 --db a.db");
+  ASSERT_EQ(show_pg.exit_code, 0) << show_pg.err;
+  EXPECT_EQ(without_run_ids(show_pg.out), without_run_ids(show_a.out));
+  EXPECT_NE(show_pg.out.find("events"), std::string::npos);
+  EXPECT_EQ(bench("show 99 --db " + pg_).exit_code, 2);
+  EXPECT_EQ(bench("report --serial NOPE --db " + pg_).exit_code, 2);
+
+  e2e::spit(dir_ / "in.csv", "x_nT,y_nT,z_nT\n1000,2000,3000\n-500,0,12000\n");
+  const auto cor_pg = bench("correct --serial SN-1 --in in.csv --db " + pg_);
+  const auto cor_b = bench("correct --serial SN-1 --in in.csv --db b.db");
+  ASSERT_EQ(cor_pg.exit_code, 0) << cor_pg.err;
+  EXPECT_EQ(cor_pg.out, cor_b.out);
+  EXPECT_FALSE(cor_pg.out.empty());
+}
+
+}  // namespace
+}  // namespace hb::fleet_test
