@@ -9,6 +9,8 @@ packages=(
   cmake g++ ninja-build pkg-config git ccache
   libeigen3-dev libmodbus-dev libsqlite3-dev nlohmann-json3-dev
   libboost1.81-dev libboost-url1.81-dev libcli11-dev libfmt-dev libssl-dev uuid-dev
+  # the fleet's central store: libpq to build against, the server the fleet tests start
+  libpq-dev postgresql
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev sqlite3 hyperfine
   clang clang-format libclang-rt-14-dev
@@ -58,6 +60,15 @@ check dpkg-dev dpkg-shlibdeps --version
 check cmake cmake --version
 check ninja-build ninja --version
 check clang-format clang-format --version
+check libpq-dev pkg-config --exists libpq
+# The fleet tests start their own cluster with Debian's initdb and pg_ctl (as the user
+# postgres when run as root), from the newest major version installed.
+pg_bin=$(ls -d /usr/lib/postgresql/*/bin 2>/dev/null | sort -V | tail -n1)
+check postgresql test -x "$pg_bin/initdb"
+check postgresql "$pg_bin/initdb" --version
+check postgresql "$pg_bin/pg_ctl" --version
+check postgresql "$pg_bin/postgres" --version
+check postgresql id -u postgres
 if [ "$failed" -ne 0 ]; then
   echo "setup: incomplete; see above" >&2
   exit 1

@@ -44,9 +44,11 @@ int sync(const SyncArgs& a) {
 void set_sync_hook(bench::RunHooks& hooks, db::Store& store, const std::string& db_path,
                    const std::optional<std::string>& sync_to, const bench::BenchConfig& config) {
   const std::string uri = sync_to ? *sync_to : config.station.sync_to.value_or("");
-  // The station id is settled before the run, so a bad one is refused with nothing stored.
+  // The station id and the URI are settled before the run, so a bad one is refused with
+  // nothing stored.
   const std::string station = bench::station_id(store, config);
   if (uri.empty()) return;
+  bench::check_central_uri(uri);
   hooks.finished = [&store, db_path, uri, station](int64_t run_id) {
     bench::sync_after_run(store, db_path, run_id, uri, station, &std::cerr, &std::cerr);
   };

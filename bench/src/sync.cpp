@@ -35,6 +35,14 @@ pg::CentralStore open_central(const std::string& uri, pg::CentralStore::Access a
 
 bool is_central_uri(const std::string& name) { return pg::is_central_uri(name); }
 
+std::string check_central_uri(const std::string& uri) {
+  try {
+    return pg::redact_uri(uri);
+  } catch (const db::DbError& e) {
+    throw InputError(e.detail());
+  }
+}
+
 std::string station_id(db::Store& store, const BenchConfig& config) {
   if (!config.station.id.empty()) {
     try {

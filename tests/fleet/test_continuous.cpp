@@ -55,6 +55,14 @@ TEST_F(FleetContinuous, ABadStationIdIsRefusedBeforeTheRunStarts) {
   EXPECT_EQ(r.exit_code, 2) << r.err;
   EXPECT_NE(r.err.find("station.id"), std::string::npos) << r.err;
   EXPECT_EQ(sqlite_count(dir_ / "a.db", "SELECT count(*) FROM runs"), 0);
+  // So is a URI no sync could use.
+  const auto uri = calibrate("a.db", "SN-1", 1, "", "recipes/quick.json",
+                             "--sync-to 'postgresql://u:pw@h:99999/x'");
+  EXPECT_EQ(uri.exit_code, 2) << uri.err;
+  EXPECT_NE(uri.err.find("bench: postgresql://u@h:99999/x: not a valid PostgreSQL URI: port"),
+            std::string::npos)
+      << uri.err;
+  EXPECT_EQ(sqlite_count(dir_ / "a.db", "SELECT count(*) FROM runs"), 0);
 }
 
 }  // namespace

@@ -116,7 +116,11 @@ TEST_F(FleetKill, KilledAtSeveralMomentsThenRunAgainLeavesEveryRunOnceAndWhole) 
   ASSERT_TRUE(when([&] { return copying_samples(); }));
   const long long held = central_runs();
   kill_and_reap(pid);
-  EXPECT_EQ(check_whole(), held);
+  // The run being copied is absent, or (when its COPY ended in the instant before the kill)
+  // present whole: check_whole() checks each run it finds.
+  const long long after = check_whole();
+  EXPECT_GE(after, held);
+  EXPECT_LE(after, held + 1);
   // 3. After two runs committed, during the third.
   pid = start_sync();
   ASSERT_TRUE(when([&] { return central_runs() >= 2; }));

@@ -1,0 +1,45 @@
+// The bench's station id (schema version 2): generated once, kept, replaced only by a plain
+// configured name, and read with every run.
+#include <gtest/gtest.h>
+
+#include <regex>
+
+#include "db_fixture.hpp"
+
+namespace hb::db::test {
+namespace {
+
+TEST(DbStation, AnIdIsGeneratedOnceAndKeptAcrossOpens) {
+  TempDir dir;
+  const std::string path = dir.file("bench.db");
+  std::string first;
+  {
+    Store store = Store::open(path);
+    first = store.station_id();
+  }
+  EXPECT_TRUE(std::regex_match(first, std::regex("bench-[0-9a-f]{12}"))) << first;
+  EXPECT_EQ(Store::open(path).station_id(), first);
+  // Another file is another bench.
+  EXPECT_NE(Store::open(dir.file("other.db")).station_id(), first);
+}
+
+TEST(DbStation, AConfiguredIdReplacesItAndEveryRunReadsIt) {
+  TempDir dir;
+  Store store = Store::open(dir.file("bench.db"));
+  RunRecord r;
+  r.uuid = "u-1";
+  r.started_at = "2026-01-01T00:00:00.000Z";
+  const int64_t id = store.create_run(r);
+  EXPECT_EQ(store.run(id)->station, store.station_id());
+  store.set_station_id("cage-2");
+  EXPECT_EQ(store.station_id(), "cage-2");
+  EXPECT_EQ(store.run(id)->station, "cage-2");
+  EXPECT_EQ(store.runs().front().station, "cage-2");
+  for (const char* bad : {"", "cage 2", "../x", "a;b"}) {
+    EXPECT_THROW(store.set_station_id(bad), DbError) << bad;
+    EXPECT_EQ(store.station_id(), "cage-2");
+  }
+}
+
+}  // namespace
+}  // namespace hb::db::test
