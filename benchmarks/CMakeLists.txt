@@ -9,3 +9,8 @@ foreach(src ${HB_BENCHMARKS})
   target_compile_definitions(${name} PRIVATE HB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              HB_BENCH_EXE="$<TARGET_FILE:bench>")
 endforeach()
+
+# The central store's benchmarks start their own PostgreSQL cluster, as the fleet tests do.
+pkg_check_modules(PQ REQUIRED IMPORTED_TARGET libpq)
+target_link_libraries(bench_sync PRIVATE hb_db_pg PkgConfig::PQ SQLite::SQLite3)
+target_include_directories(bench_sync PRIVATE ${PROJECT_SOURCE_DIR}/tests/fleet)

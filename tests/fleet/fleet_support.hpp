@@ -22,6 +22,7 @@ inline long long sqlite_count(const std::filesystem::path& db, const std::string
   sqlite3* h = nullptr;
   if (sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK)
     throw std::runtime_error("cannot open " + db.string());
+  sqlite3_busy_timeout(h, 5000);  // a bench process may be writing
   sqlite3_stmt* st = nullptr;
   if (sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr) != SQLITE_OK) {
     const std::string why = sqlite3_errmsg(h);
@@ -101,7 +102,8 @@ class FleetTest : public e2e::BenchTest {
   // Every central row of every table, so "nothing changed" can be compared whole.
   std::string central_dump() {
     std::string out;
-    for (const char* t : {"runs", "steps", "fits", "validations", "events", "run_digests"})
+    for (const char* t :
+         {"stations", "runs", "steps", "fits", "validations", "events", "run_digests"})
       out += pg_text(std::string("SELECT md5(coalesce(string_agg(x::text, ',' ORDER BY x::text), "
                                  "'')) FROM ") +
                      t + " x") +

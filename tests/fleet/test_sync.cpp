@@ -2,7 +2,13 @@
 // a bad or unreachable store gets.
 #include <gtest/gtest.h>
 
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
 #include <regex>
+#include <thread>
 
 #include "fleet_support.hpp"
 
@@ -79,6 +85,46 @@ TEST_F(FleetSync, RowsAddedToASyncedRunAreAddedAndItsCentralIdKept) {
   EXPECT_EQ(s.out.rfind("synced 1 run (", 0), 0u) << s.out;
   EXPECT_EQ(pg_count("SELECT count(*) FROM fits"), fits + 1);
   EXPECT_EQ(pg_text("SELECT id FROM runs"), id);
+  const auto local = local_counts("a.db"), central = central_counts();
+  for (const char* t : kRunTables) EXPECT_EQ(central.at(t), local.at(t)) << t;
+  EXPECT_EQ(sync("a.db").out, synced_line(0, 0, 1));
+}
+
+TEST_F(FleetSync, AnInterruptedRunSyncedThenResumedReplacesItsCentralCopy) {
+  // A run paced at 20× real time, killed once it has stored samples.
+  const std::string cmd = "cd " + quote(dir_.string()) + " && exec " + quote(HB_BENCH_EXE) +
+                          " run " + quote(repo("recipes/quick.json")) +
+                          " --db a.db --serial SN-1 --yes --quiet --sim-speed 20 "
+                          "--report-dir reports >run.out 2>run.err";
+  const pid_t pid = fork();
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  for (int i = 0; i < 20000; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    try {
+      if (std::filesystem::exists(dir_ / "a.db") &&
+          sqlite_count(dir_ / "a.db", "SELECT count(*) FROM samples") > 50)
+        break;
+    } catch (const std::runtime_error&) {
+      // Not yet a bench database (its schema is being created).
+    }
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, nullptr, 0);
+
+  const auto first = sync("a.db");
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  EXPECT_EQ(pg_text("SELECT status FROM runs"), "interrupted");
+  const std::string id = pg_text("SELECT id FROM runs");
+
+  const auto resumed = bench("resume 1 --db a.db --yes --quiet --report-dir reports");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  const auto second = sync("a.db");
+  ASSERT_EQ(second.exit_code, 0) << second.err;
+  EXPECT_EQ(second.out.rfind("synced 1 run (", 0), 0u) << second.out;
+  EXPECT_EQ(pg_text("SELECT id || ' ' || status FROM runs"), id + " completed");
   const auto local = local_counts("a.db"), central = central_counts();
   for (const char* t : kRunTables) EXPECT_EQ(central.at(t), local.at(t)) << t;
   EXPECT_EQ(sync("a.db").out, synced_line(0, 0, 1));

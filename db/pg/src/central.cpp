@@ -325,10 +325,16 @@ std::optional<RunRecord> CentralStore::run_by_uuid(const std::string& uuid) {
 }
 
 std::vector<RunRecord> CentralStore::runs(const std::optional<std::string>& dut_serial) {
-  static const std::string sql = std::string("SELECT ") + kRunColumns +
-                                 " FROM runs WHERE $1::text IS NULL OR dut_serial = $1 "
+  // Two statements, not one with "$1 IS NULL OR ...": a prepared statement's generic plan for
+  // that could not use the serial's index, and the central store holds every bench's runs.
+  static const std::string all =
+      std::string("SELECT ") + kRunColumns + " FROM runs ORDER BY started_at DESC, id DESC";
+  static const std::string one = std::string("SELECT ") + kRunColumns +
+                                 " FROM runs WHERE dut_serial = $1 "
                                  "ORDER BY started_at DESC, id DESC";
-  const Result r = impl_->conn->prepared("runs", "runs", sql.c_str(), Params().add(dut_serial));
+  const Result r = dut_serial ? impl_->conn->prepared("runs", "runs_of_serial", one.c_str(),
+                                                      Params().add(*dut_serial))
+                              : impl_->conn->prepared("runs", "runs", all.c_str());
   std::vector<RunRecord> out;
   for (int i = 0; i < r.rows(); ++i) out.push_back(read_run(r, i));
   return out;

@@ -577,8 +577,9 @@ SyncResult sync_database(const std::string& sqlite_path, CentralStore& central,
   CentralStore::Impl& impl = central.impl();
   Conn& c = *impl.conn;
   if (options.station.empty()) throw DbError("sync", "no station id");
-  c.exec("sync",
-         "INSERT INTO stations (id) VALUES ($1) ON CONFLICT (id) DO UPDATE SET last_sync = now()",
+  // Known before its first run is written (runs reference it); a sync that stores nothing
+  // changes nothing, not even a time.
+  c.exec("sync", "INSERT INTO stations (id) VALUES ($1) ON CONFLICT (id) DO NOTHING",
          Params().add(options.station));
 
   Local local(sqlite_path);
@@ -625,6 +626,9 @@ SyncResult sync_database(const std::string& sqlite_path, CentralStore& central,
       }
     }
   }
+  if (result.runs > 0)
+    c.exec("sync", "UPDATE stations SET last_sync = now() WHERE id = $1",
+           Params().add(options.station));
   return result;
 }
 
