@@ -8,6 +8,7 @@
 #include <benchmark/benchmark.h>
 #include <sqlite3.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <stdexcept>
@@ -162,6 +163,9 @@ void BM_PlainCopySamples(benchmark::State& state) {
 BENCHMARK(BM_PlainCopySamples)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
 
 constexpr int kStoredRuns = 10000;
+// How long the one sync of the 10 000 runs took (a figure of its own: many small runs).
+double g_sync_seconds = 0.0;
+int64_t g_synced_samples = 0;
 constexpr int kSerials = 100;
 
 // A central store with kStoredRuns runs: one quick run made by `bench run`, cloned in its bench
@@ -213,7 +217,10 @@ COMMIT;
 )sql");
     const std::string target = PgCluster::get().create_database();
     auto central = CentralStore::open(target, CentralStore::Access::write);
+    const auto t0 = std::chrono::steady_clock::now();
     const auto r = hb::db::pg::sync_database(db.string(), central, {"bench-1", {}});
+    g_sync_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    g_synced_samples = r.samples;
     if (r.runs != kStoredRuns) throw std::runtime_error("the 10 000 runs were not all synced");
     return target;
   }();
@@ -234,6 +241,8 @@ void BM_ReportSerialFromCentral(benchmark::State& state) {
     benchmark::DoNotOptimize(report);
   }
   state.counters["history"] = static_cast<double>(history);
+  state.counters["sync_10000_runs_s"] = g_sync_seconds;
+  state.counters["sync_10000_runs_samples"] = static_cast<double>(g_synced_samples);
 }
 BENCHMARK(BM_ReportSerialFromCentral)->Unit(benchmark::kMillisecond)->UseRealTime();
 
@@ -254,14 +263,14 @@ void BM_ReportCommandFromCentral(benchmark::State& state) {
   const std::string uri = ten_thousand_runs_uri();
   for (auto _ : state) run_bench("report --serial SN-42 --db " + sh_quote(uri));
 }
-BENCHMARK(BM_ReportCommandFromCentral)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ReportCommandFromCentral)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
 
 // The same command on the bench's SQLite file, for comparison.
 void BM_ReportCommandFromSqlite(benchmark::State& state) {
   ten_thousand_runs_uri();
   for (auto _ : state) run_bench("report --serial SN-42 --db many.db");
 }
-BENCHMARK(BM_ReportCommandFromSqlite)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ReportCommandFromSqlite)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
 
 }  // namespace
 
