@@ -10,7 +10,7 @@ packages=(
   libeigen3-dev libmodbus-dev libsqlite3-dev nlohmann-json3-dev
   libboost1.81-dev libboost-url1.81-dev libcli11-dev libfmt-dev libssl-dev uuid-dev
   # the fleet's central store: libpq to build against, the server the fleet tests start
-  libpq-dev postgresql
+  libpq-dev postgresql openssl
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev sqlite3 hyperfine
   clang clang-format libclang-rt-14-dev
@@ -69,6 +69,7 @@ check postgresql "$pg_bin/initdb" --version
 check postgresql "$pg_bin/pg_ctl" --version
 check postgresql "$pg_bin/postgres" --version
 check postgresql id -u postgres
+check openssl openssl version
 if [ "$failed" -ne 0 ]; then
   echo "setup: incomplete; see above" >&2
   exit 1

@@ -4,6 +4,10 @@
 // and on 127.0.0.1 at a free port, stopped and removed when the process exits (normally, by
 // a failed assertion or an exception). PostgreSQL refuses to run as root, so as root the
 // cluster runs as the `postgres` user the package creates, in a folder it owns.
+//
+// TLS is on, with a certificate made here for 127.0.0.1 (openssl), and the database
+// kTlsDatabase admits TCP logins over TLS only, so a test can tell a TLS connection from a
+// plain one by whether it gets in.
 #include <libpq-fe.h>
 #include <netinet/in.h>
 #include <pwd.h>
@@ -38,6 +42,8 @@ class PgCluster {
   // trusts local users).
   static constexpr const char* kUser = "fleet";
   static constexpr const char* kPassword = "s3cr3t-Pa55";
+  // Owned by kUser; its TCP logins must use TLS (hostnossl lines reject the others).
+  static constexpr const char* kTlsDatabase = "tls_only";
 
   // The cluster of this process, started on first use. Throws std::runtime_error with one
   // line saying what is missing or what failed.
@@ -72,6 +78,8 @@ class PgCluster {
     return uri.substr(slash + 1, uri.find('?') - slash - 1);
   }
   int port() const { return port_; }
+  // The server's certificate, self-signed: the root a client verifies it with.
+  std::filesystem::path certificate() const { return dir_ / "server.crt"; }
   const std::filesystem::path& dir() const { return dir_; }
 
   // Runs SQL as the superuser; every row's columns joined by '|', rows by '\n'.
@@ -146,13 +154,33 @@ class PgCluster {
     run(bin_ / "initdb", "-D " + sh_quote((dir_ / "data").string()) +
                              " -U postgres --auth-local=trust --auth-host=scram-sha-256 --pwfile=" +
                              sh_quote(pwfile.string()) + " --no-sync -E UTF8 --locale=C.UTF-8");
+    // TLS: a one-day self-signed certificate for 127.0.0.1; the key readable by its owner only,
+    // as the server demands.
+    run("openssl",
+        "req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=127.0.0.1 -addext "
+        "subjectAltName=IP:127.0.0.1 -keyout " +
+            sh_quote((dir_ / "server.key").string()) + " -out " +
+            sh_quote((dir_ / "server.crt").string()));
+    run("chmod", "600 " + sh_quote((dir_ / "server.key").string()));
+    // The first matching line wins: TLS-only logins to kTlsDatabase, before initdb's lines.
+    const auto hba = dir_ / "data" / "pg_hba.conf";
+    std::string lines = std::string("hostssl ") + kTlsDatabase +
+                        " all 127.0.0.1/32 scram-sha-256\nhostnossl " + kTlsDatabase +
+                        " all 127.0.0.1/32 reject\n";
+    {
+      std::ifstream in(hba);
+      lines += std::string(std::istreambuf_iterator<char>(in), {});
+    }
+    std::ofstream(hba) << lines;
     // A free port: the kernel's pick, released just before the server takes it.
     for (int attempt = 0; attempt < 5; ++attempt) {
       port_ = free_port();
       const std::string options = "-k " + dir_.string() + " -p " + std::to_string(port_) +
                                   " -c listen_addresses=127.0.0.1 -c fsync=off "
                                   "-c synchronous_commit=off -c full_page_writes=off "
-                                  "-c max_connections=40";
+                                  "-c max_connections=40 -c ssl=on -c ssl_cert_file=" +
+                                  (dir_ / "server.crt").string() +
+                                  " -c ssl_key_file=" + (dir_ / "server.key").string();
       try {
         run(bin_ / "pg_ctl", "-D " + sh_quote((dir_ / "data").string()) + " -l " +
                                  sh_quote((dir_ / "log").string()) + " -w -t 60 -o " +
@@ -164,6 +192,7 @@ class PgCluster {
     }
     exec("postgres",
          std::string("CREATE ROLE ") + kUser + " LOGIN CREATEDB PASSWORD '" + kPassword + "'");
+    exec("postgres", std::string("CREATE DATABASE ") + kTlsDatabase + " OWNER " + kUser);
   }
 
   void stop() {

@@ -234,16 +234,36 @@ TEST_F(FleetSync, PasswordsComeFromTheUriThePassfileOrTheEnvironmentAndAreNeverS
   EXPECT_EQ(pg_count("SELECT count(*) FROM events WHERE message LIKE '%" + pw + "%'"), 0);
 }
 
-TEST_F(FleetSync, SslModeRequireIsPassedToLibpqAndAPlainServerIsRefused) {
+TEST_F(FleetSync, TlsIsUsedWhenTheUriAsksForItAndAServerThatCannotBeVerifiedIsRefused) {
   ASSERT_EQ(calibrate("a.db", "SN-1", 1).exit_code, 0);
-  const std::string tls = pg().tcp_uri(db_) + "?sslmode=require";
-  const auto r = bench("sync --to " + quote(tls) + " --db a.db", "",
-                       "PGPASSWORD=" + quote(PgCluster::kPassword));
-  EXPECT_EQ(r.exit_code, 3) << r.err;
-  // libpq's own words: the test cluster has no certificate, so TLS cannot be had.
-  EXPECT_NE(r.err.find("SSL"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("sslmode=require"), std::string::npos) << r.err;
-  EXPECT_EQ(pg_count("SELECT count(*) FROM pg_tables WHERE tablename = 'runs'"), 0);
+  const std::string env = "PGPASSFILE=/dev/null PGPASSWORD=" + quote(PgCluster::kPassword);
+  // The TLS-only database admits no plain connection: the refusal is the server's.
+  const std::string base = pg().tcp_uri(PgCluster::kTlsDatabase);
+  const auto plain = bench("sync --to " + quote(base + "?sslmode=disable") + " --db a.db", "", env);
+  EXPECT_EQ(plain.exit_code, 3) << plain.err;
+  EXPECT_NE(plain.err.find("no encryption"), std::string::npos) << plain.err;
+  // sslmode=require is passed to libpq and the sync goes over TLS.
+  const auto tls = bench("sync --to " + quote(base + "?sslmode=require") + " --db a.db", "", env);
+  ASSERT_EQ(tls.exit_code, 0) << tls.err;
+  EXPECT_EQ(tls.out.rfind("synced 1 run (", 0), 0u) << tls.out;
+  // verify-full checks the server's certificate against the given root ...
+  const auto verified =
+      bench("runs --db " +
+                quote(base + "?sslmode=verify-full&sslrootcert=" + pg().certificate().string()),
+            "", env);
+  EXPECT_EQ(verified.exit_code, 0) << verified.err;
+  // ... and refuses a server whose certificate that root did not sign.
+  const auto other = dir_ / "other.crt";
+  ASSERT_EQ(std::system(("openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=127.0.0.1 "
+                         "-keyout " +
+                         quote((dir_ / "other.key").string()) + " -out " + quote(other.string()) +
+                         " >/dev/null 2>&1")
+                            .c_str()),
+            0);
+  const auto forged = bench(
+      "runs --db " + quote(base + "?sslmode=verify-full&sslrootcert=" + other.string()), "", env);
+  EXPECT_EQ(forged.exit_code, 3) << forged.err;
+  EXPECT_NE(forged.err.find("certificate verify failed"), std::string::npos) << forged.err;
 }
 
 TEST_F(FleetSync, TheCentralSchemaIsVersionedAndANewerOneRefused) {

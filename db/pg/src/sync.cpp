@@ -365,16 +365,16 @@ Decision decide(const LocalRun& local, const CentralRun& central) {
   if (!same(local.identity, "identity", false, nullptr))
     return {Verdict::refuse, another + ": it names another start, recipe or sensor"};
   int64_t more = 0;
-  std::string differs = same(local.run, "runs", false, nullptr) ? "" : "the run's row";
+  std::string differs = same(local.run, "runs", false, nullptr) ? "" : "the run's row differs";
   for (const Table& t : kTables)
     if (!same(local.tables.at(t.name), t.name, t.part == Part::annotation, &more) &&
         differs.empty())
-      differs = std::string("its ") + t.name;
+      differs = std::string("its ") + t.name + " differ";
   if (differs.empty()) return {more == 0 ? Verdict::present : Verdict::replace, ""};
   // An interrupted run may since have been resumed on its bench: the one rewrite of a run's
   // record there is, and only of the same run (same identity).
   if (central.status == "interrupted") return {Verdict::replace, ""};
-  return {Verdict::refuse, another + ": " + differs + " differ"};
+  return {Verdict::refuse, another + ": " + differs};
 }
 
 // --- Writing ---
