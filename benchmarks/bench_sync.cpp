@@ -4,7 +4,8 @@
 //  - BM_PlainCopySamples: the same samples as one plain COPY into the same table, the
 //    ceiling a sync can approach;
 //  - BM_ReportSerialFromCentral: the report of a serial with 10 000 runs in the store (100
-//    serials, so its history has 100 calibrations), as `bench report --serial` builds it.
+//    serials, so its history has 100 calibrations), as `bench report --serial` builds it;
+//  - BM_ResyncNothingNew: a sync of those 10 000 runs again, every one already present.
 #include <benchmark/benchmark.h>
 #include <sqlite3.h>
 
@@ -245,6 +246,18 @@ void BM_ReportSerialFromCentral(benchmark::State& state) {
   state.counters["sync_10000_runs_samples"] = static_cast<double>(g_synced_samples);
 }
 BENCHMARK(BM_ReportSerialFromCentral)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// A sync that finds nothing new on a bench holding 10 000 runs: what every continuous sync
+// costs once the backlog is in.
+void BM_ResyncNothingNew(benchmark::State& state) {
+  auto central = CentralStore::open(ten_thousand_runs_uri(), CentralStore::Access::write);
+  for (auto _ : state) {
+    const auto r = hb::db::pg::sync_database((work_dir() / "many.db").string(), central,
+                                             {"bench-1", {}});
+    if (r.present != kStoredRuns || r.runs != 0) state.SkipWithError("the store changed");
+  }
+}
+BENCHMARK(BM_ResyncNothingNew)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The same report from the bench's SQLite file that was synced, for comparison.
 void BM_ReportSerialFromSqlite(benchmark::State& state) {

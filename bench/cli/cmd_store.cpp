@@ -11,6 +11,7 @@
 #include "hb/bench/errors.hpp"
 #include "hb/bench/files.hpp"
 #include "hb/bench/report.hpp"
+#include "hb/bench/sync.hpp"
 
 namespace hb::cli {
 
@@ -33,7 +34,9 @@ int show(const std::string& db_path, long long run_id) {
   auto reader = bench::open_reader(db_path, notice);
   auto& store = *reader;
   const auto r = store.run(run_id);
-  if (!r) throw bench::NotFoundError(fmt::format("run {}: no such run in {}", run_id, db_path));
+  if (!r)
+    throw bench::NotFoundError(
+        fmt::format("run {}: no such run in {}", run_id, bench::store_name(db_path)));
   std::cout << fmt::format("run {} ({})\n  recipe     {} (sha256 {})\n  status     {}{}\n", r->id,
                            r->uuid, r->recipe_name, r->recipe_sha256, r->status,
                            r->reason && !r->reason->empty() ? ": " + *r->reason : "");
@@ -150,6 +153,13 @@ std::vector<std::string> model_names() {
 
 }  // namespace
 
+namespace {
+
+// These commands read through a RunReader, so the central store serves them too.
+constexpr const char* kReaderDb = "SQLite database, or postgresql://… (the fleet's central store)";
+
+}  // namespace
+
 void add_store_commands(CLI::App& app, Commands& commands) {
   struct ListArgs {
     std::string db;
@@ -157,7 +167,7 @@ void add_store_commands(CLI::App& app, Commands& commands) {
   };
   auto list = std::make_shared<ListArgs>();
   auto* c_runs = app.add_subcommand("runs", "List stored runs");
-  add_db_option(*c_runs, list->db);
+  add_db_option(*c_runs, list->db)->description(kReaderDb);
   c_runs->add_option("--serial", list->serial, "Only runs of this DUT serial");
   commands.push_back({c_runs, [list] { return runs(list->db, list->serial); }});
 
@@ -168,7 +178,7 @@ void add_store_commands(CLI::App& app, Commands& commands) {
   auto shown = std::make_shared<ShowArgs>();
   auto* c_show = app.add_subcommand("show", "Show one stored run");
   c_show->add_option("run", shown->run, "Run id")->required();
-  add_db_option(*c_show, shown->db);
+  add_db_option(*c_show, shown->db)->description(kReaderDb);
   commands.push_back({c_show, [shown] { return show(shown->db, shown->run); }});
 
   auto rep = std::make_shared<ReportArgs>();
@@ -183,7 +193,7 @@ void add_store_commands(CLI::App& app, Commands& commands) {
   c_report->add_option("--out", rep->out, "Output file (default: stdout)");
   c_report->add_option("--model", rep->model, "Model (default: the run's primary model)")
       ->check(CLI::IsMember(model_names()));
-  add_db_option(*c_report, rep->db);
+  add_db_option(*c_report, rep->db)->description(kReaderDb);
   commands.push_back({c_report, [rep] { return report(*rep); }});
 
   auto cor = std::make_shared<CorrectArgs>();
@@ -198,7 +208,8 @@ void add_store_commands(CLI::App& app, Commands& commands) {
       ->check(CLI::IsMember(model_names()));
   c_correct->add_option("--in", cor->in, "Input CSV (default: stdin)");
   c_correct->add_option("--out", cor->out, "Output CSV (default: stdout)");
-  add_db_option(*c_correct, cor->db)->description("SQLite database, with --serial");
+  add_db_option(*c_correct, cor->db)
+      ->description("With --serial: SQLite database, or postgresql://… (the central store)");
   commands.push_back({c_correct, [cor] { return correct(*cor); }});
 }
 

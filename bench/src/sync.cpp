@@ -43,6 +43,15 @@ std::string check_central_uri(const std::string& uri) {
   }
 }
 
+std::string store_name(const std::string& name) {
+  if (!is_central_uri(name)) return name;
+  try {
+    return pg::redact_uri(name);
+  } catch (const db::DbError&) {
+    return "the central store";  // unparseable: nothing of it is shown
+  }
+}
+
 std::string station_id(db::Store& store, const BenchConfig& config) {
   if (!config.station.id.empty()) {
     try {
@@ -94,12 +103,7 @@ void sync_after_run(db::Store& store, const std::string& db_path, int64_t run_id
     failure = e.what();
   }
   if (failure.empty()) return;
-  std::string target = uri;
-  try {
-    target = pg::redact_uri(uri);
-  } catch (const db::DbError&) {
-    target = "the central store";  // unparseable: say nothing of it
-  }
+  const std::string target = store_name(uri);
   const std::string message =
       "sync to " + target + " failed: " + failure + "; the next sync retries it";
   if (err) *err << "bench: run " << run_id << ": " << message << "\n";

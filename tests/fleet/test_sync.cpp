@@ -226,7 +226,12 @@ TEST_F(FleetSync, PasswordsComeFromTheUriThePassfileOrTheEnvironmentAndAreNeverS
       "postgresql://fleet:" + pw + "@127.0.0.1:" + std::to_string(pg().port()) + "/" + db_;
   const auto in_uri = bench("runs --db " + quote(with_pw), "", "PGPASSFILE=/dev/null");
   EXPECT_EQ(in_uri.exit_code, 0) << in_uri.err;
-  for (const auto& r : {passfile, env, in_uri}) {
+  // A message that names the store names it without the password.
+  const auto missing = bench("show 99 --db " + quote(with_pw), "", "PGPASSFILE=/dev/null");
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.err.find("no such run in postgresql://fleet@127.0.0.1:"), std::string::npos)
+      << missing.err;
+  for (const auto& r : {passfile, env, in_uri, missing}) {
     EXPECT_EQ(r.out.find(pw), std::string::npos);
     EXPECT_EQ(r.err.find(pw), std::string::npos);
   }

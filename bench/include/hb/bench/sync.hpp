@@ -28,6 +28,9 @@ bool is_central_uri(const std::string& name);
 // Refuses, as an InputError, a URI that names no central store libpq could connect to; returns
 // it as it may be shown (without its password). Nothing is connected to.
 std::string check_central_uri(const std::string& uri);
+// A store's name as messages may show it: a central store's URI without its password, a
+// file's path as it is.
+std::string store_name(const std::string& name);
 
 // The station id this bench's runs are synced under: the configuration's `station.id` when it
 // has one (stored into the database, so its own reports name it too), else the id the
