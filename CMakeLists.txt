@@ -47,6 +47,7 @@ add_subdirectory(db)
 add_subdirectory(instruments)
 add_subdirectory(sequencer)
 add_subdirectory(bench)
+add_subdirectory(tools)
 
 if(HB_BUILD_TESTS)
   enable_testing()
@@ -61,3 +62,6 @@ endif()
 if(HB_FUZZ)
   add_subdirectory(fuzz)
 endif()
+
+# Installation and the Debian package (docs/install.md).
+add_subdirectory(packaging)

@@ -9,6 +9,7 @@
 #include "cli.hpp"
 #include "hb/bench/correct.hpp"
 #include "hb/bench/errors.hpp"
+#include "hb/bench/export.hpp"
 #include "hb/bench/files.hpp"
 #include "hb/bench/report.hpp"
 #include "hb/bench/sync.hpp"
@@ -19,14 +20,32 @@ namespace {
 
 std::string opt(const std::optional<std::string>& s) { return s ? *s : "-"; }
 
-int runs(const std::string& db_path, const std::optional<std::string>& serial) {
+std::string verdict_word(const db::RunSummary& r) {
+  if (r.status != "completed") return "-";
+  if (!r.passed) return r.model ? "NOT VALIDATED" : "NO FIT";
+  return *r.passed ? "PASS" : "FAIL";
+}
+
+int runs(const std::string& db_path, const std::optional<std::string>& serial, std::size_t limit) {
   auto reader = bench::open_reader(db_path, notice);
   auto& store = *reader;
-  std::cout << fmt::format("{:>5}  {:<14} {:<18} {:<12} {:<25} {:<25}\n", "id", "serial", "recipe",
-                           "status", "started", "ended");
-  for (const auto& r : store.runs(serial))
-    std::cout << fmt::format("{:>5}  {:<14} {:<18} {:<12} {:<25} {:<25}\n", r.id, r.dut_serial,
-                             r.recipe_name, r.status, r.started_at, opt(r.ended_at));
+  const auto total = store.count_runs(serial);
+  if (total == 0) {
+    std::cout << (serial ? "serial " + *serial + ": no run in " + db_path : "no run in " + db_path)
+              << "\n";
+    return kPassed;
+  }
+  std::cout << fmt::format("{:>5}  {:<14} {:<18} {:<11} {:<10} {:<11} {:<13} {:<22} {:<24}\n", "id",
+                           "serial", "recipe", "purpose", "model", "status", "verdict",
+                           "certificate", "started");
+  const auto rows = store.run_summaries(serial, limit);
+  for (const auto& r : rows)
+    std::cout << fmt::format("{:>5}  {:<14} {:<18} {:<11} {:<10} {:<11} {:<13} {:<22} {:<24}\n",
+                             r.id, r.dut_serial, r.recipe_name, r.purpose, r.model.value_or("-"),
+                             r.status, verdict_word(r), r.certificate.value_or("-"), r.started_at);
+  if (static_cast<std::size_t>(total) > rows.size())
+    std::cout << fmt::format("({} older runs not shown; --limit N shows more)\n",
+                             static_cast<std::size_t>(total) - rows.size());
   return kPassed;
 }
 
@@ -67,21 +86,31 @@ int show(const std::string& db_path, long long run_id) {
   return kPassed;
 }
 
+// The run a report or a correction is about: the one given, else the serial's latest
+// completed calibration (or its latest completed run of the given recipe).
 int64_t resolve_run(db::RunReader& store, const std::optional<std::string>& serial,
-                    const std::optional<long long>& run) {
+                    const std::optional<long long>& run,
+                    const std::optional<std::string>& recipe = std::nullopt) {
   if (run) {
     if (!store.run(*run)) throw bench::NotFoundError(fmt::format("run {}: no such run", *run));
     return *run;
   }
-  const auto id = store.latest_completed_run(*serial);
-  if (!id) throw bench::NotFoundError("serial " + *serial + ": no completed run");
-  return *id;
+  const auto id = recipe ? store.latest_completed_run(*serial, std::nullopt, *recipe)
+                         : store.latest_completed_run(*serial, std::string("calibration"));
+  if (id) return *id;
+  if (store.count_runs(*serial) == 0) throw bench::NotFoundError("serial " + *serial + ": no run");
+  if (recipe)
+    throw bench::NotFoundError("serial " + *serial + ": no completed run of recipe '" + *recipe +
+                               "'");
+  throw bench::NotFoundError(
+      "serial " + *serial + ": no completed calibration (checks are shown with --recipe or --run)");
 }
 
 struct ReportArgs {
   std::string db;
   std::optional<std::string> serial;
   std::optional<long long> run;
+  std::optional<std::string> recipe;
   std::string format = "md";
   std::optional<std::string> out;
   std::string model;
@@ -91,9 +120,11 @@ int report(const ReportArgs& a) {
   if (!a.serial && !a.run) throw UsageError("report: give --serial SN or --run RUN");
   auto reader = bench::open_reader(a.db, notice);
   auto& store = *reader;
-  const auto r = bench::build_report(store, resolve_run(store, a.serial, a.run), a.model);
+  if (a.recipe && !a.serial) throw UsageError("report: --recipe needs --serial");
+  const auto r = bench::build_report(store, resolve_run(store, a.serial, a.run, a.recipe), a.model);
   const std::string text = a.format == "json"   ? bench::render_json(r).dump(2) + "\n"
                            : a.format == "html" ? bench::render_html(r)
+                           : a.format == "pdf"  ? bench::render_pdf(r)
                                                 : bench::render_markdown(r);
   if (a.out)
     bench::write_file_text(*a.out, text);
@@ -108,6 +139,7 @@ struct CorrectArgs {
   std::string db;
   std::string model;
   std::optional<std::string> in, out;
+  bool with_uncertainty = false;
 };
 
 int correct(const CorrectArgs& a) {
@@ -130,18 +162,45 @@ int correct(const CorrectArgs& a) {
         bench::build_report(store, resolve_run(store, a.serial, std::nullopt), a.model));
   }
   const auto cal = bench::calibration_from_document(doc, source, a.model);
+  std::optional<bench::CorrectionBudget> budget;
+  if (a.with_uncertainty) budget = bench::correction_budget_from_document(doc, source);
   std::ifstream fin;
   if (a.in) {
     fin.open(*a.in);
     if (!fin) throw bench::InputError(*a.in + ": cannot read the input CSV");
   }
   std::istream& in = a.in ? static_cast<std::istream&>(fin) : std::cin;
-  const std::string out = bench::correct_csv(in, a.in ? *a.in : "stdin", cal);
+  const std::string out =
+      bench::correct_csv(in, a.in ? *a.in : "stdin", cal, budget ? &*budget : nullptr);
   // Written only once every line converted: a bad line leaves no half-written output.
   if (a.out)
     bench::write_file_text(*a.out, out);
   else
     std::cout << out;
+  return kPassed;
+}
+
+struct ExportArgs {
+  long long run = 0;
+  std::string what;
+  std::string format = "csv";
+  std::optional<std::string> out;
+  std::string db;
+};
+
+int export_run(const ExportArgs& a) {
+  auto reader = bench::open_reader(a.db, notice);
+  const auto what = a.what == "samples"      ? bench::ExportWhat::samples
+                    : a.what == "steps"      ? bench::ExportWhat::steps
+                    : a.what == "validation" ? bench::ExportWhat::validation
+                                             : bench::ExportWhat::fits;
+  const std::string text =
+      bench::export_run(*reader, a.run, what,
+                        a.format == "json" ? bench::ExportFormat::json : bench::ExportFormat::csv);
+  if (a.out)
+    bench::write_file_text(*a.out, text);
+  else
+    std::cout << text;
   return kPassed;
 }
 
@@ -164,12 +223,14 @@ void add_store_commands(CLI::App& app, Commands& commands) {
   struct ListArgs {
     std::string db;
     std::optional<std::string> serial;
+    std::size_t limit = 50;
   };
   auto list = std::make_shared<ListArgs>();
-  auto* c_runs = app.add_subcommand("runs", "List stored runs");
+  auto* c_runs = app.add_subcommand("runs", "List stored runs, newest first");
   add_db_option(*c_runs, list->db)->description(kReaderDb);
   c_runs->add_option("--serial", list->serial, "Only runs of this DUT serial");
-  commands.push_back({c_runs, [list] { return runs(list->db, list->serial); }});
+  c_runs->add_option("--limit", list->limit, "At most this many runs")->capture_default_str();
+  commands.push_back({c_runs, [list] { return runs(list->db, list->serial, list->limit); }});
 
   struct ShowArgs {
     std::string db;
@@ -183,18 +244,37 @@ void add_store_commands(CLI::App& app, Commands& commands) {
 
   auto rep = std::make_shared<ReportArgs>();
   auto* c_report = app.add_subcommand(
-      "report", "Report a calibration (latest completed run of a serial, or a run)");
+      "report", "Report a calibration (a serial's latest completed calibration, or a run)");
   auto* o_serial = c_report->add_option("--serial", rep->serial, "DUT serial");
   auto* o_run = c_report->add_option("--run", rep->run, "Run id");
   o_serial->excludes(o_run);
-  c_report->add_option("--format", rep->format, "md | html | json")
-      ->check(CLI::IsMember({"json", "md", "html"}))
+  c_report
+      ->add_option("--recipe", rep->recipe,
+                   "With --serial: its latest completed run of this recipe (default: its "
+                   "latest completed calibration)")
+      ->excludes(o_run);
+  c_report->add_option("--format", rep->format, "md | html | json | pdf")
+      ->check(CLI::IsMember({"json", "md", "html", "pdf"}))
       ->capture_default_str();
   c_report->add_option("--out", rep->out, "Output file (default: stdout)");
   c_report->add_option("--model", rep->model, "Model (default: the run's primary model)")
       ->check(CLI::IsMember(model_names()));
   add_db_option(*c_report, rep->db)->description(kReaderDb);
   commands.push_back({c_report, [rep] { return report(*rep); }});
+
+  auto exp = std::make_shared<ExportArgs>();
+  auto* c_export = app.add_subcommand(
+      "export", "A run's samples, steps, validation or fits as CSV (RFC 4180) or JSON");
+  c_export->add_option("run", exp->run, "Run id")->required();
+  c_export->add_option("--what", exp->what, "samples | steps | validation | fits")
+      ->required()
+      ->check(CLI::IsMember({"samples", "steps", "validation", "fits"}));
+  c_export->add_option("--format", exp->format, "csv | json")
+      ->check(CLI::IsMember({"csv", "json"}))
+      ->capture_default_str();
+  c_export->add_option("--out", exp->out, "Output file (default: stdout)");
+  add_db_option(*c_export, exp->db);
+  commands.push_back({c_export, [exp] { return export_run(*exp); }});
 
   auto cor = std::make_shared<CorrectArgs>();
   auto* c_correct =
@@ -208,6 +288,10 @@ void add_store_commands(CLI::App& app, Commands& commands) {
       ->check(CLI::IsMember(model_names()));
   c_correct->add_option("--in", cor->in, "Input CSV (default: stdin)");
   c_correct->add_option("--out", cor->out, "Output CSV (default: stdout)");
+  c_correct->add_flag(
+      "--with-uncertainty", cor->with_uncertainty,
+      "Add x_U_nT,y_U_nT,z_U_nT: the expanded uncertainty (95 %) of each corrected "
+      "reading after a fresh power-up (needs a document with an uncertainty budget)");
   add_db_option(*c_correct, cor->db)
       ->description("With --serial: SQLite database, or postgresql://… (the central store)");
   commands.push_back({c_correct, [cor] { return correct(*cor); }});

@@ -1,4 +1,6 @@
 // The calibration document: the report as JSON, loadable by `bench correct --calibration`.
+#include <fmt/format.h>
+
 #include "hb/bench/report.hpp"
 #include "stored_json.hpp"
 
@@ -26,6 +28,75 @@ json identity_json(const InstrumentIdentity& i) {
 
 }  // namespace
 
+std::string conformity_statement(const Report& r) {
+  if (!r.validation) return "No validation was measured: no statement of conformity is made.";
+  const auto& v = *r.validation;
+  std::size_t conditional = 0;
+  for (const auto& x : v.vectors) conditional += x.decision == "conditional";
+  const std::string limit = fmt::format("{:g} nT per axis", v.figures.limit_per_axis_nT);
+  const std::string decision = overall_decision(v);
+  if (decision == "fail" || (decision.empty() && !v.figures.passed))
+    return "The corrected field does not conform to the limit of " + limit + ": FAIL.";
+  if (decision == "conditional") {
+    const std::string within =
+        fmt::format("{} of {} vectors lie within their expanded uncertainty of the limit",
+                    conditional, v.vectors.size());
+    return v.figures.passed
+               ? "The corrected field is within the limit of " + limit + ", but " + within +
+                     ": PASS (conditional)."
+               : "The corrected field exceeds the limit of " + limit + " by less than its " +
+                     "expanded uncertainty (" + within + "): FAIL (conditional).";
+  }
+  return "The corrected field conforms to the limit of " + limit +
+         " at every validation vector, its expanded uncertainty included: PASS.";
+}
+
+std::string decision_rule_text(const Report& r) {
+  if (!r.validation) return "";
+  return std::string("Decision rule: ") + kDecisionRule +
+         ". The run's PASS or FAIL, and the program's exit status, is simple acceptance: every "
+         "|e_i| <= limit.";
+}
+
+namespace {
+
+json certificate_json(const Report& r) {
+  const CertificateInfo& c = *r.certificate;
+  const Station& st = r.station;
+  json env = json::object();
+  return {{"number", c.number},
+          {"issued", c.issued_at},
+          {"calibration_date", c.calibration_date},
+          {"recalibration_date", c.recalibration_date},
+          {"laboratory",
+           {{"name", st.lab.name},
+            {"address", st.lab.address},
+            {"accreditation_id", st.lab.accreditation_id}}},
+          {"station", {{"id", st.id}, {"name", st.name}}},
+          {"customer", r.run.customer},
+          {"item",
+           {{"model", r.run.magnetometer.model},
+            {"serial", r.serial},
+            {"firmware", r.run.magnetometer.firmware}}},
+          {"operator", r.run.operator_name},
+          {"method",
+           {{"reference", kMethodReference},
+            {"recipe", r.run.recipe},
+            {"recipe_sha256", r.run.recipe_sha256},
+            {"software", r.run.software_version}}},
+          {"reference_standard",
+           {{"description", st.reference.description},
+            {"coil_controller", identity_json(r.run.coil)},
+            {"certificate", st.reference.certificate},
+            {"calibrated", st.reference.calibrated},
+            {"due", st.reference.due}}},
+          {"environment", env},
+          {"decision_rule", decision_rule_text(r)},
+          {"conformity", conformity_statement(r)}};
+}
+
+}  // namespace
+
 json render_json(const Report& r) {
   json doc = r.parameters.to_json();
   doc["format"] = kDocumentFormat;
@@ -49,10 +120,19 @@ json render_json(const Report& r) {
       {"station", run.station},
       {"instruments",
        {{"coil", identity_json(run.coil)}, {"magnetometer", identity_json(run.magnetometer)}}},
-      {"config", run.config}};
+      {"config", run.config},
+      {"purpose", run.purpose},
+      {"customer", run.customer}};
+  if (r.certificate) doc["certificate"] = certificate_json(r);
   if (r.validation) {
     doc["validation"] = figures_json(r.validation->figures);
     doc["validation"]["vectors"] = detail::validation_rows_json(r.validation->vectors);
+    doc["validation"]["rms_error_nT"] = vec_json(rms_error_nT(*r.validation));
+    doc["validation"]["decision_rule"] = kDecisionRule;
+    const std::string decision = overall_decision(*r.validation);
+    const std::string kind = overall_kind(*r.validation);
+    doc["validation"]["decision"] = decision.empty() ? json() : json(decision);
+    doc["validation"]["kind"] = kind.empty() ? json() : json(kind);
   }
   json comparison = json::array();
   for (const auto& c : r.comparison) {
@@ -63,6 +143,9 @@ json render_json(const Report& r) {
       row["mean_modulus_nT"] = c.validation->mean_modulus_nT;
       row["max_modulus_nT"] = c.validation->max_modulus_nT;
     }
+    row["loo_cv_rms_nT"] = c.loo_cv_rms_nT ? json(*c.loo_cv_rms_nT) : json();
+    row["validation_rms_nT"] = c.validation_rms_nT ? json(*c.validation_rms_nT) : json();
+    row["recommended"] = c.recommended;
     comparison.push_back(row);
   }
   doc["comparison"] = comparison;
@@ -86,6 +169,9 @@ json render_json(const Report& r) {
                 {"b_nT", vec_json(h.b_nT)},
                 {"A", mat_json(h.A)}};
     if (h.passed) row["passed"] = *h.passed;
+    if (h.certificate) row["certificate"] = *h.certificate;
+    row["U"] = detail::figures_json(h.U);
+    if (h.drift_in_U) row["drift_in_U"] = detail::figures_json(*h.drift_in_U);
     history.push_back(row);
   }
   doc["history"] = history;

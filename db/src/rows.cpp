@@ -55,6 +55,8 @@ RunRecord read_run(const Statement& s) {
   run.reason = r.opt_text();
   run.owner_pid = r.opt_integer();
   run.lease_until = r.opt_text();
+  run.purpose = r.text();
+  run.customer = r.text();
   run.station = r.text();
   return run;
 }
@@ -82,6 +84,7 @@ StepRecord read_step(const Statement& s) {
   step.ended_at = r.opt_text();
   step.n_valid = r.integer();
   step.n_invalid = r.integer();
+  step.power_session = r.opt_integer();
   return step;
 }
 

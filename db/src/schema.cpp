@@ -133,11 +133,35 @@ CREATE TABLE events (
 CREATE INDEX events_run ON events (run_id);
 )sql";
 
-// Version 2: the bench's station id, under which the fleet's central store keys its runs
+// Version 2: what a run is for (a calibration that earns a certificate, or a check), who it
+// was for, and the certificates issued. A certificate's sequence is AUTOINCREMENT so a number
+// is never given twice, even after a row is deleted. The index serves a serial's history and
+// its latest calibration however many runs the file holds.
+constexpr const char* kV2 = R"sql(
+ALTER TABLE runs ADD COLUMN purpose TEXT NOT NULL DEFAULT 'calibration'
+  CHECK (purpose IN ('calibration', 'check'));
+ALTER TABLE runs ADD COLUMN customer TEXT NOT NULL DEFAULT '';
+CREATE INDEX runs_serial_purpose ON runs (dut_serial, purpose, status, started_at);
+-- Every command looks for runs left running by a dead process: only those are indexed.
+CREATE INDEX runs_running ON runs (id) WHERE status = 'running';
+
+CREATE TABLE certificates (
+  sequence INTEGER PRIMARY KEY AUTOINCREMENT,
+  run_id INTEGER NOT NULL UNIQUE REFERENCES runs (id) ON DELETE CASCADE,
+  number TEXT NOT NULL UNIQUE,
+  issued_at TEXT NOT NULL
+);
+)sql";
+// Version 3: the power session of every step, which the session-referenced estimator pairs
+// sweeps by. Rows of a file of an earlier version keep NULL; the analysis then counts the stored
+// power cycles, which gives the same numbers for every plan.
+constexpr const char* kV3 = "ALTER TABLE steps ADD COLUMN power_session INTEGER;";
+
+// Version 4: the bench's station id, under which the fleet's central store keys its runs
 // (docs/fleet.md). Generated once, when the file is created or migrated, so a bench that never
 // names itself still has a stable id; a configured `station.id` replaces it. A key/value table,
 // so more facts about the bench need no further migration.
-constexpr const char* kV2 = R"sql(
+constexpr const char* kV4 = R"sql(
 CREATE TABLE station (
   key TEXT PRIMARY KEY,
   value TEXT NOT NULL
@@ -145,7 +169,7 @@ CREATE TABLE station (
 INSERT INTO station (key, value) VALUES ('id', 'bench-' || lower(hex(randomblob(6))));
 )sql";
 
-constexpr std::array<Migration, 2> kMigrations{{{1, kV1}, {2, kV2}}};
+constexpr std::array<Migration, 4> kMigrations{{{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}}};
 
 int latest(std::span<const Migration> list) { return list.empty() ? 0 : list.back().version; }
 

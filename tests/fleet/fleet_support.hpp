@@ -15,8 +15,8 @@ namespace hb::fleet_test {
 using e2e::quote;
 
 // The tables a run is made of, as both stores name them.
-inline const char* const kRunTables[] = {"runs", "steps",       "samples",
-                                         "fits", "validations", "events"};
+inline const char* const kRunTables[] = {"runs",        "steps",  "samples",     "fits",
+                                         "validations", "events", "certificates"};
 
 inline long long sqlite_count(const std::filesystem::path& db, const std::string& sql) {
   sqlite3* h = nullptr;
@@ -72,12 +72,23 @@ class FleetTest : public e2e::BenchTest {
     return file;
   }
 
-  // One simulated calibration on the bench whose database is `db`.
+  // quick.json as a calibration, which earns a certificate when it completes (quick.json
+  // itself is a check): written into the test's folder; its absolute path.
+  std::string quick_calibration() {
+    std::string text = e2e::slurp(repo("recipes/quick.json"));
+    text.replace(text.find("\"purpose\": \"check\""), 18, "\"purpose\": \"calibration\"");
+    text.replace(text.find("\"recipe\": \"quick\""), 17, "\"recipe\": \"quick-cal\"");
+    e2e::spit(dir_ / "quick-cal.json", text);
+    return (dir_ / "quick-cal.json").string();
+  }
+
+  // One simulated run on the bench whose database is `db` (quick.json: a check run).
   e2e::Result calibrate(const std::string& db, const std::string& serial, int seed,
                         const std::string& config = "",
                         const std::string& recipe = "recipes/quick.json",
                         const std::string& extra = "") {
-    return bench("run " + quote(repo(recipe)) + " --db " + db + " --serial " + serial + " --seed " +
+    const std::string path = recipe.front() == '/' ? recipe : repo(recipe);
+    return bench("run " + quote(path) + " --db " + db + " --serial " + serial + " --seed " +
                  std::to_string(seed) + " --yes --quiet --report-dir reports" +
                  (config.empty() ? "" : " --config " + config) + " " + extra);
   }
@@ -102,8 +113,8 @@ class FleetTest : public e2e::BenchTest {
   // Every central row of every table, so "nothing changed" can be compared whole.
   std::string central_dump() {
     std::string out;
-    for (const char* t :
-         {"stations", "runs", "steps", "fits", "validations", "events", "run_digests"})
+    for (const char* t : {"stations", "runs", "steps", "fits", "validations", "events",
+                          "certificates", "run_digests"})
       out += pg_text(std::string("SELECT md5(coalesce(string_agg(x::text, ',' ORDER BY x::text), "
                                  "'')) FROM ") +
                      t + " x") +

@@ -18,6 +18,14 @@ std::string without_run_ids(const std::string& text) {
   return std::regex_replace(text, id, "$1#");
 }
 
+// A Markdown report without its history section.
+std::string without_history(const std::string& md) {
+  const auto from = md.find("## History of this serial");
+  if (from == std::string::npos) return md;
+  const auto to = md.find("\n## ", from);
+  return md.substr(0, from) + (to == std::string::npos ? "" : md.substr(to + 1));
+}
+
 class FleetRead : public FleetTest {
  protected:
   void SetUp() override {
@@ -25,16 +33,22 @@ class FleetRead : public FleetTest {
     if (HasFatalFailure()) return;
     a_cfg_ = station_config("a", "cage-1");
     b_cfg_ = station_config("b", "cage-2");
-    // SN-1 on both benches (bench B later), SN-2 on bench A only.
-    ASSERT_EQ(calibrate("a.db", "SN-1", 1, a_cfg_).exit_code, 0);
-    ASSERT_EQ(calibrate("a.db", "SN-2", 2, a_cfg_).exit_code, 0);
-    ASSERT_EQ(calibrate("b.db", "SN-1", 3, b_cfg_).exit_code, 0);
+    // Calibrations: SN-1 on both benches (bench B later), SN-2 on bench A only; then a check
+    // of SN-2 for a customer on bench A.
+    const std::string cal = quick_calibration();
+    ASSERT_EQ(calibrate("a.db", "SN-1", 1, a_cfg_, cal).exit_code, 0);
+    ASSERT_EQ(calibrate("a.db", "SN-2", 2, a_cfg_, cal).exit_code, 0);
+    ASSERT_EQ(calibrate("b.db", "SN-1", 3, b_cfg_, cal).exit_code, 0);
+    ASSERT_EQ(calibrate("a.db", "SN-2", 4, a_cfg_, "recipes/quick.json", "--customer 'Acme Labs'")
+                  .exit_code,
+              0);
     ASSERT_EQ(sync("a.db", "--config " + a_cfg_).exit_code, 0);
     ASSERT_EQ(sync("b.db", "--config " + b_cfg_).exit_code, 0);
     pg_ = quote(uri_);
   }
-  json report_json(const std::string& db, const std::string& serial) {
-    const auto r = bench("report --serial " + serial + " --format json --db " + db);
+  json report_json(const std::string& db, const std::string& serial,
+                   const std::string& extra = "") {
+    const auto r = bench("report --serial " + serial + " --format json --db " + db + " " + extra);
     EXPECT_EQ(r.exit_code, 0) << r.err;
     return json::parse(r.out);
   }
@@ -53,6 +67,11 @@ TEST_F(FleetRead, AReportOfASerialCalibratedOnBothBenchesIsTheBenchReportWithThe
   EXPECT_EQ(central["run"]["station"], "cage-2");
   EXPECT_EQ(b["run"]["station"], "cage-2");
   EXPECT_EQ(central["run"]["id"], central_id(b["run"]["uuid"]));
+  // Its certificate, as bench B numbered it.
+  ASSERT_TRUE(b.contains("certificate")) << b.dump(1).substr(0, 2000);
+  EXPECT_EQ(central["certificate"], b["certificate"]);
+  EXPECT_EQ(b["certificate"]["number"].get<std::string>().rfind("cage-2-", 0), 0u)
+      << b["certificate"];
 
   // Everything but the run's id and the history is the bench's own report, value for value.
   json c_rest = central, b_rest = b;
@@ -68,9 +87,16 @@ TEST_F(FleetRead, AReportOfASerialCalibratedOnBothBenchesIsTheBenchReportWithThe
   json expected = json::array({a["history"][0], b["history"][0]});
   expected[0]["run"] = central_id(a["run"]["uuid"]);
   expected[1]["run"] = central_id(b["run"]["uuid"]);
-  EXPECT_EQ(central["history"], expected);
+  // The drift of bench B's calibration from bench A's is known only where both are.
+  json history = central["history"];
+  EXPECT_FALSE(b["history"][0].contains("drift_in_U"));
+  ASSERT_TRUE(history[1].contains("drift_in_U")) << history[1];
+  history[1].erase("drift_in_U");
+  EXPECT_EQ(history, expected);
   EXPECT_EQ(central["history"][0]["station"], "cage-1");
   EXPECT_EQ(central["history"][1]["station"], "cage-2");
+  EXPECT_EQ(central["history"][0]["certificate"], a["certificate"]["number"]);
+  EXPECT_EQ(central["history"][1]["certificate"], b["certificate"]["number"]);
 
   // Markdown and HTML: the same text but for the run ids (HTML also draws the history, which
   // only the central store has whole, so it is compared for the serial of one bench).
@@ -83,9 +109,15 @@ TEST_F(FleetRead, AReportOfASerialCalibratedOnBothBenchesIsTheBenchReportWithThe
     EXPECT_EQ(without_run_ids(from_pg.out), without_run_ids(from_a.out)) << format;
     EXPECT_NE(from_pg.out.find("cage-1"), std::string::npos) << format;
   }
+  // SN-1's Markdown but for its history, which lists bench A's certificate only centrally.
   const auto md = bench("report --serial SN-1 --db " + pg_);
   const auto md_b = bench("report --serial SN-1 --db b.db");
-  EXPECT_EQ(without_run_ids(md.out), without_run_ids(md_b.out));
+  EXPECT_EQ(without_run_ids(without_history(md.out)), without_run_ids(without_history(md_b.out)));
+  EXPECT_NE(without_history(md.out), md.out);
+  for (const json* d : {&a, &b}) {
+    const std::string number = (*d)["certificate"]["number"];
+    EXPECT_NE(md.out.find("| " + number + " |"), std::string::npos) << number;
+  }
   // By run id too, in the central store's numbering.
   const auto by_run = bench("report --run " + std::to_string(central_id(a["run"]["uuid"])) +
                             " --format json --db " + pg_);
@@ -98,8 +130,17 @@ TEST_F(FleetRead, RunsShowAndCorrectReadTheSameFromEitherStore) {
   const auto runs_a = bench("runs --serial SN-2 --db a.db");
   ASSERT_EQ(runs_pg.exit_code, 0) << runs_pg.err;
   EXPECT_EQ(without_run_ids(runs_pg.out), without_run_ids(runs_a.out));
+  // The listing names each run's purpose and the calibration's certificate.
+  EXPECT_NE(runs_pg.out.find(" check "), std::string::npos) << runs_pg.out;
+  EXPECT_NE(runs_pg.out.find(" calibration "), std::string::npos) << runs_pg.out;
+  EXPECT_NE(runs_pg.out.find(" cage-1-"), std::string::npos) << runs_pg.out;
   const auto all = bench("runs --db " + pg_);
-  EXPECT_EQ(std::count(all.out.begin(), all.out.end(), '\n'), 4);  // header and three runs
+  EXPECT_EQ(std::count(all.out.begin(), all.out.end(), '\n'), 5);  // header and four runs
+  // --limit cuts the listing the same way in both.
+  const auto one_pg = bench("runs --serial SN-2 --limit 1 --db " + pg_);
+  const auto one_a = bench("runs --serial SN-2 --limit 1 --db a.db");
+  EXPECT_EQ(without_run_ids(one_pg.out), without_run_ids(one_a.out));
+  EXPECT_NE(one_pg.out.find("1 older runs not shown"), std::string::npos) << one_pg.out;
 
   const json a2 = report_json("a.db", "SN-2");
   const auto show_pg =

@@ -47,7 +47,7 @@ def base_recipe():
             {"axis_sweep": {"axes": ["x", "y", "z"], "levels_nT": [2000, 5000]}},
             {"validate": {"vectors_nT": [[1000, 2000, 3000]], "limit_per_axis_nT": 50}},
         ],
-        "analysis": {"model": "paper", "compare": ["paper-no-b"]},
+        "analysis": {"model": "paper", "compare": ["paper-no-b"], "estimator": "paper"},
     }
 
 
@@ -152,6 +152,7 @@ ACCEPTED = {
         set_in(["format_version"], 1.0), set_in(["defaults", "samples"], 20.0))),
     "analysis without compare": apply(set_in(["analysis"], {"model": "paper"})),
     "a $schema key naming the schema for editors": apply(set_in(["$schema"], "./recipe.schema.json")),
+    "purpose check": apply(set_in(["purpose"], "check")),
     "empty analysis object": apply(set_in(["analysis"], {})),
 }
 
@@ -163,6 +164,7 @@ BROKEN = {
     # unknown keys
     "unknown key at the top level": set_in(["stpes"], []),
     "unknown key in sensor": set_in(["sensor", "baud"], 9600),
+    "a purpose that is neither calibration nor check": set_in(["purpose"], "demo"),
     "unknown key in defaults": set_in(["defaults", "settle"], 1),
     "unknown key in limits": set_in(["limits", "max_current_A"], 1),
     "unknown key in analysis": set_in(["analysis", "models"], ["paper"]),
@@ -197,6 +199,7 @@ BROKEN = {
                                                    [[1000, "2000", 3000]]),
     "a prompt message a number": append_step({"prompt": {"message": 3}}),
     "compare a string": set_in(["analysis", "compare"], "affine"),
+    "an unknown estimator": set_in(["analysis", "estimator"], "session"),
     "sensor an array": set_in(["sensor"], ["HMR2300R", 10, "ascii"]),
     "limits a number": set_in(["limits"], 10000),
     "a null value": set_in(["defaults", "field_tolerance_nT"], None),

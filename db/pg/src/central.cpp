@@ -132,12 +132,14 @@ InspectedUri checked(const std::string& uri) {
 constexpr const char* kRunColumns =
     "id, uuid, recipe_name, recipe_text, recipe_sha256, config_json, coil_model, coil_serial, "
     "coil_firmware, mag_model, mag_serial, mag_firmware, dut_serial, operator, software_version, "
-    "seed, started_at, ended_at, status, reason, owner_pid, lease_until, station";
-#define HB_PG_STEP_COLUMNS                                                             \
-  "run_id, idx, kind, role, label, source, field_x_nT, field_y_nT, field_z_nT, "       \
-  "settle_s, samples_planned, tolerance_nT, session, limit_per_axis_nT, "              \
-  "readback_start_x_nT, readback_start_y_nT, readback_start_z_nT, readback_end_x_nT, " \
-  "readback_end_y_nT, readback_end_z_nT, status, started_at, ended_at, n_valid, n_invalid"
+    "seed, started_at, ended_at, status, reason, owner_pid, lease_until, purpose, customer, "
+    "station";
+#define HB_PG_STEP_COLUMNS                                                                   \
+  "run_id, idx, kind, role, label, source, field_x_nT, field_y_nT, field_z_nT, "             \
+  "settle_s, samples_planned, tolerance_nT, session, limit_per_axis_nT, "                    \
+  "readback_start_x_nT, readback_start_y_nT, readback_start_z_nT, readback_end_x_nT, "       \
+  "readback_end_y_nT, readback_end_z_nT, status, started_at, ended_at, n_valid, n_invalid, " \
+  "power_session"
 #define HB_PG_FIT_COLUMNS                                                                \
   "id, run_id, model, created_at, software_version, parameters_json, B0_x_nT, B0_y_nT, " \
   "B0_z_nT, b_x_nT, b_y_nT, b_z_nT, cond_A"
@@ -165,6 +167,10 @@ class Cols {
     return real();
   }
   bool boolean() { return r_.text(row_, col_++) == "t"; }
+  std::optional<bool> opt_boolean() {
+    if (r_.null(row_, col_)) return ++col_, std::nullopt;
+    return boolean();
+  }
   Vec3 vec3() { return {real(), real(), real()}; }
   // As the SQLite store reads a triple: absent when all three are NULL, NaN for one NULL.
   std::optional<Vec3> opt_vec3() {
@@ -205,6 +211,8 @@ RunRecord read_run(const Result& r, int row) {
   run.reason = c.opt_text();
   run.owner_pid = c.opt_integer();
   run.lease_until = c.opt_text();
+  run.purpose = c.text();
+  run.customer = c.text();
   run.station = c.text();
   return run;
 }
@@ -233,6 +241,7 @@ StepRecord read_step(const Result& r, int row) {
   s.ended_at = c.opt_text();
   s.n_valid = c.integer();
   s.n_invalid = c.integer();
+  s.power_session = c.opt_integer();
   return s;
 }
 
@@ -340,14 +349,120 @@ std::vector<RunRecord> CentralStore::runs(const std::optional<std::string>& dut_
   return out;
 }
 
-std::optional<int64_t> CentralStore::latest_completed_run(const std::string& dut_serial) {
-  const Result r =
-      impl_->conn->prepared("latest_completed_run", "latest_completed_run",
-                            "SELECT id FROM runs WHERE dut_serial = $1 AND status = 'completed' "
-                            "ORDER BY started_at DESC, id DESC LIMIT 1",
-                            Params().add(dut_serial));
+std::optional<int64_t> CentralStore::latest_completed_run(
+    const std::string& dut_serial, const std::optional<std::string>& purpose,
+    const std::optional<std::string>& recipe) {
+  // The serial's index narrows it to the serial's runs whichever filters are given.
+  const Result r = impl_->conn->prepared(
+      "latest_completed_run", "latest_completed_run",
+      "SELECT id FROM runs WHERE dut_serial = $1 AND status = 'completed' "
+      "AND ($2::text IS NULL OR purpose = $2) AND ($3::text IS NULL OR recipe_name = $3) "
+      "ORDER BY started_at DESC, id DESC LIMIT 1",
+      Params().add(dut_serial).add(purpose).add(recipe));
   if (r.rows() == 0) return std::nullopt;
   return r.integer(0, 0);
+}
+
+// As the SQLite store's listing: the first model fitted is the recipe's own, and the verdict
+// is its latest validation.
+#define HB_PG_SUMMARY_SELECT                                                              \
+  "SELECT r.id, r.uuid, r.dut_serial, r.recipe_name, r.purpose, r.status, r.started_at, " \
+  "r.ended_at, f.model, "                                                                 \
+  "(SELECT v.passed FROM validations v WHERE v.run_id = r.id AND v.model = f.model "      \
+  " ORDER BY v.id DESC LIMIT 1), "                                                        \
+  "(SELECT c.number FROM certificates c WHERE c.run_id = r.id) "                          \
+  "FROM runs r LEFT JOIN fits f ON f.run_id = r.id "                                      \
+  "AND f.id = (SELECT min(id) FROM fits WHERE run_id = r.id) "
+
+std::vector<RunSummary> CentralStore::run_summaries(const std::optional<std::string>& dut_serial,
+                                                    std::size_t limit) {
+  // Two statements, as for runs(): the serial's index gives its runs in order.
+  const auto n = static_cast<int64_t>(limit);
+  const Result r = dut_serial ? impl_->conn->prepared("run_summaries", "run_summaries_of_serial",
+                                                      HB_PG_SUMMARY_SELECT
+                                                      "WHERE r.dut_serial = $1 "
+                                                      "ORDER BY r.started_at DESC, r.id DESC "
+                                                      "LIMIT $2",
+                                                      Params().add(*dut_serial).add(n))
+                              : impl_->conn->prepared("run_summaries", "run_summaries",
+                                                      HB_PG_SUMMARY_SELECT
+                                                      "ORDER BY r.started_at DESC, r.id DESC "
+                                                      "LIMIT $1",
+                                                      Params().add(n));
+  std::vector<RunSummary> out;
+  for (int i = 0; i < r.rows(); ++i) {
+    Cols c(r, i);
+    RunSummary s;
+    s.id = c.integer();
+    s.uuid = c.text();
+    s.dut_serial = c.text();
+    s.recipe_name = c.text();
+    s.purpose = c.text();
+    s.status = c.text();
+    s.started_at = c.text();
+    s.ended_at = c.opt_text();
+    s.model = c.opt_text();
+    s.passed = c.opt_boolean();
+    s.certificate = c.opt_text();
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+int64_t CentralStore::count_runs(const std::optional<std::string>& dut_serial) {
+  const Result r =
+      dut_serial ? impl_->conn->prepared("count_runs", "count_runs_of_serial",
+                                         "SELECT count(*) FROM runs WHERE dut_serial = $1",
+                                         Params().add(*dut_serial))
+                 : impl_->conn->prepared("count_runs", "count_runs", "SELECT count(*) FROM runs");
+  return r.integer(0, 0);
+}
+
+std::vector<HistoryRecord> CentralStore::history(const std::string& dut_serial,
+                                                 const std::string& model, std::size_t limit) {
+  // Every bench's calibrations of the serial together, each naming the bench it came from.
+  const Result r = impl_->conn->prepared(
+      "history", "history",
+      "SELECT r.id, r.started_at, r.station, r.ended_at, f.parameters_json, "
+      "(SELECT v.passed FROM validations v WHERE v.run_id = r.id AND v.fit_id = f.id "
+      " ORDER BY v.id DESC LIMIT 1), "
+      "c.number "
+      "FROM runs r "
+      "JOIN fits f ON f.run_id = r.id AND f.id = (SELECT max(id) FROM fits "
+      "                                           WHERE run_id = r.id AND model = $2) "
+      "LEFT JOIN certificates c ON c.run_id = r.id "
+      "WHERE r.dut_serial = $1 AND r.purpose = 'calibration' AND r.status = 'completed' "
+      "ORDER BY r.started_at DESC, r.id DESC LIMIT $3",
+      Params().add(dut_serial).add(model).add(static_cast<int64_t>(limit)));
+  std::vector<HistoryRecord> out;
+  for (int i = 0; i < r.rows(); ++i) {
+    Cols c(r, i);
+    HistoryRecord h;
+    h.run_id = c.integer();
+    h.started_at = c.text();
+    h.station = c.text();
+    h.ended_at = c.opt_text();
+    h.parameters_json = c.text();
+    h.passed = c.opt_boolean();
+    h.certificate = c.opt_text();
+    out.push_back(std::move(h));
+  }
+  return out;
+}
+
+std::optional<CertificateRecord> CentralStore::certificate(int64_t run_id) {
+  const Result r = impl_->conn->prepared(
+      "certificate", "certificate",
+      "SELECT sequence, run_id, number, issued_at FROM certificates WHERE run_id = $1",
+      Params().add(run_id));
+  if (r.rows() == 0) return std::nullopt;
+  Cols c(r, 0);
+  CertificateRecord cert;
+  cert.sequence = c.integer();
+  cert.run_id = c.integer();
+  cert.number = c.text();
+  cert.issued_at = c.text();
+  return cert;
 }
 
 std::vector<StepRecord> CentralStore::steps(int64_t run_id) {

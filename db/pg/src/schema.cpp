@@ -166,7 +166,29 @@ CREATE TABLE events (
 );
 )sql";
 
-constexpr std::array<Migration, 1> kMigrations{{{1, kV1}}};
+// Version 2: what the benches' schema versions 2 and 3 added. A run's purpose and customer
+// (defaults as on the bench, so the rows of runs synced before read as the bench's migrated
+// rows do), the serial's index by purpose for its history and latest calibration, each step's
+// power session, and the certificates. A certificate keeps the bench's sequence, which is only
+// unique on its bench; its number is unique across the fleet, so two benches that gave one
+// number to two runs cannot both store it.
+constexpr const char* kV2 = R"sql(
+ALTER TABLE runs ADD COLUMN purpose text NOT NULL DEFAULT 'calibration'
+  CHECK (purpose IN ('calibration', 'check'));
+ALTER TABLE runs ADD COLUMN customer text NOT NULL DEFAULT '';
+CREATE INDEX runs_serial_purpose ON runs (dut_serial, purpose, status, started_at);
+
+ALTER TABLE steps ADD COLUMN power_session bigint;
+
+CREATE TABLE certificates (
+  run_id bigint PRIMARY KEY REFERENCES runs (id) ON DELETE CASCADE,
+  sequence bigint NOT NULL,
+  number text NOT NULL UNIQUE,
+  issued_at text COLLATE "C" NOT NULL
+);
+)sql";
+
+constexpr std::array<Migration, 2> kMigrations{{{1, kV1}, {2, kV2}}};
 
 // Any constant, the same in every bench: migrations of one database never run side by side.
 constexpr const char* kMigrationLock = "SELECT pg_advisory_xact_lock(7239001)";

@@ -41,13 +41,16 @@ struct Table {
 };
 
 // In the order rows are written (a validation needs its fit); deleted in reverse. `run_id`
-// is replaced by the central id.
-constexpr std::array<Table, 4> kTables{{
+// is replaced by the central id. A certificate is issued once the run has completed, so a run
+// synced in between gains it later, as it would a fit.
+constexpr std::array<Table, 5> kTables{{
     {"steps", "SELECT * FROM steps WHERE run_id = ?1 ORDER BY idx", Part::record, "id"},
     {"fits", "SELECT * FROM fits WHERE run_id = ?1 ORDER BY id", Part::annotation, nullptr},
     {"validations", "SELECT * FROM validations WHERE run_id = ?1 ORDER BY id", Part::annotation,
      nullptr},
     {"events", "SELECT * FROM events WHERE run_id = ?1 ORDER BY id", Part::annotation, nullptr},
+    {"certificates", "SELECT * FROM certificates WHERE run_id = ?1 ORDER BY sequence",
+     Part::annotation, nullptr},
 }};
 
 // Samples are keyed by step index centrally (a bench's step row ids mean nothing elsewhere).
@@ -532,6 +535,30 @@ void delete_children(Conn& c, int64_t central_id, const std::string& month) {
   c.exec("sync", "DELETE FROM run_digests WHERE run_id = $1", id);
 }
 
+// A certificate number the central store already gives to another run: that run's
+// description, for the refusal. Numbers are made on each bench from its station id, so two
+// benches sharing an id (or both naming none) can give one number twice; the central store
+// keeps the first and refuses the second rather than let one number name two calibrations.
+std::optional<std::string> certificate_taken(Conn& c, const LocalRun& r) {
+  const Rows& certs = r.tables.at("certificates");
+  const int col = certs.index("number");
+  if (certs.cells.empty() || col < 0) return std::nullopt;
+  for (const auto& row : certs.cells) {
+    const auto number = param_of(row[static_cast<std::size_t>(col)]);
+    if (!number) continue;
+    const Result taken = c.exec("sync",
+                                "SELECT r.id, r.station, r.local_id FROM certificates k "
+                                "JOIN runs r ON r.id = k.run_id WHERE k.number = $1 "
+                                "AND r.uuid <> $2",
+                                Params().add(*number).add(r.cell("uuid")));
+    if (taken.rows() > 0)
+      return "the central store holds certificate " + *number + " for another run (central run " +
+             std::string(taken.text(0, 0)) + ": run " + std::string(taken.text(0, 2)) +
+             " of station " + std::string(taken.text(0, 1)) + ")";
+  }
+  return std::nullopt;
+}
+
 struct Outcome {
   Verdict verdict;
   std::string why;
@@ -555,8 +582,9 @@ Outcome sync_run(CentralStore::Impl& impl, Local& local, const LocalRun& r,
         const Decision d = decide(r, it->second);
         if (d.verdict != Verdict::replace) return {d.verdict, d.why, 0};
         existing = it->second.id;
-        delete_children(c, *existing, month);
       }
+      if (const auto why = certificate_taken(c, r)) return {Verdict::refuse, *why, 0};
+      if (existing) delete_children(c, *existing, month);
       const int64_t id = write_run_row(c, r, station, month, existing);
       for (const Table& t : kTables) copy_rows(c, t.name, r.tables.at(t.name), id);
       const int64_t n = copy_samples(c, local, r.id, id, month);
@@ -564,7 +592,8 @@ Outcome sync_run(CentralStore::Impl& impl, Local& local, const LocalRun& r,
       tx.commit();
       return {Verdict::replace, "", n};
     } catch (const detail::PgError& e) {
-      // Another sync inserted the same UUID between our look-up and our insert: look again.
+      // Another sync inserted the same UUID, or another run with the same certificate
+      // number, between our look-up and our insert: look again, which then tells which.
       if (e.sqlstate() != detail::kUniqueViolation || attempt > 0) throw;
     }
   }

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "hb/bench/station.hpp"
 #include "hb/calib/types.hpp"
 #include "hb/db/store.hpp"
 
@@ -43,6 +44,30 @@ struct Diagnostic {
   std::optional<int> step;  // the plan index it concerns, if one
 };
 
+// One family of sources of the uncertainty budget ("line fits", "zero-field sessions",
+// "coil constant", ...): its covariance over the 21 parameters (calib/uncertainty.hpp's order)
+// and its degrees of freedom (the smallest of the family's; none: infinite, Type B).
+struct BudgetSource {
+  std::string source;
+  std::string type;  // "A" | "B"
+  std::optional<double> dof;
+  Eigen::Matrix<double, 21, 21> covariance = Eigen::Matrix<double, 21, 21>::Zero();
+  std::vector<int> undetermined;  // parameters it bears on but cannot evaluate
+};
+
+// The sensor's power-up repeatability (σ of the offset each power-up draws): what every
+// corrected reading carries after a fresh power-up, whatever the calibration.
+struct Repeatability {
+  std::optional<Vec3> sd_nT;  // none: not determined
+  std::optional<double> dof;  // none: infinite (the station's figure)
+  std::string source;         // "zero-field sessions" | "station" | "not determined"
+};
+
+struct NoiseFigures {
+  Vec3 sample_sd_nT = Vec3::Zero();  // within-dwell sd pooled over the dwells used
+  double dof = 0.0;
+};
+
 // What the analysis stores for each fit (the fits table's parameters_json), and reads back.
 struct FitSummary {
   Vec3 B0_nT = Vec3::Zero();  // the offset o for an affine fit
@@ -68,6 +93,14 @@ struct FitSummary {
   std::optional<ParameterFigures> expanded;
   std::optional<ParameterFigures> coverage_factors;
   std::vector<Diagnostic> diagnostics;
+  // How the intercepts were referenced: "session-referenced" | "paper" (empty in a fit stored
+  // before estimators existed).
+  std::string estimator;
+  std::optional<Decomposition> decomposition_sigma;  // 1σ of the decomposition
+  std::optional<ParameterFigures> degrees_of_freedom;
+  std::vector<BudgetSource> budget;
+  std::optional<Repeatability> repeatability;
+  std::optional<NoiseFigures> noise;
 
   nlohmann::json to_json() const;
   static FitSummary from_json(const nlohmann::json& stored, const std::string& where);
@@ -84,6 +117,9 @@ struct ValidationRow {
   std::optional<Vec3> U_nT;  // expanded uncertainty of the corrected vector, where known
   // Under the stated decision rule: "pass", "fail" or "conditional" (the limit within U).
   std::string decision;
+  // "in-session" (the vector was measured in a power session the calibration used) or
+  // "after a fresh power-up"; empty in a validation stored before kinds existed.
+  std::string kind;
 };
 
 struct ValidationFigures {
@@ -99,10 +135,19 @@ struct Validation {
   std::vector<ValidationRow> vectors;
 };
 
+// The method every calibration follows, as a certificate cites it.
+inline constexpr const char* kMethodReference =
+    "Hao Dong, Sheng Tao, Chen Xiaoqian: The error correction of three-axis magnetometer "
+    "measurement. Spacecraft Environment Engineering 28(5), 2011, pp. 463-466, "
+    "doi:10.3969/j.issn.1673-1379.2011.05.012";
+
 // The run's other models beside the reported one.
 struct ModelComparison {
   std::string model;
   std::optional<ValidationFigures> validation;
+  std::optional<double> loo_cv_rms_nT;
+  std::optional<double> validation_rms_nT;  // per-axis RMS error over the vectors
+  bool recommended = false;
 };
 
 // A completed dwell's statistics: the points of the plots.
@@ -126,6 +171,21 @@ struct HistoryPoint {
   Vec3 b_nT = Vec3::Zero();
   Mat3 A = Mat3::Identity();
   std::optional<bool> passed;
+  std::optional<std::string> certificate;
+  // The expanded uncertainty of this calibration's parameters, where it has one, or twice
+  // its 1σ.
+  ParameterFigures U;
+  // The change from the previous calibration in units of the uncertainty of that change,
+  // √(U_prev² + U²); absent for the first.
+  std::optional<ParameterFigures> drift_in_U;
+};
+
+// The certificate of a completed calibration (its number is stored and never reused).
+struct CertificateInfo {
+  std::string number;
+  std::string issued_at;           // ISO 8601 time of the first issue
+  std::string calibration_date;    // YYYY-MM-DD: the day the run ended
+  std::string recalibration_date;  // YYYY-MM-DD: the station's interval later
 };
 
 struct InstrumentIdentity {
@@ -147,6 +207,8 @@ struct RunInfo {
   std::string station;
   InstrumentIdentity coil, magnetometer;
   nlohmann::json config = nlohmann::json::object();
+  std::string purpose;   // calibration | check
+  std::string customer;  // may be empty
 };
 
 struct Report {
@@ -160,8 +222,31 @@ struct Report {
   std::optional<Validation> validation;
   std::vector<ModelComparison> comparison;
   std::vector<StepPoint> steps;
-  std::vector<HistoryPoint> history;  // oldest first
+  std::vector<HistoryPoint> history;  // oldest first, at most kHistoryLength
+  // The laboratory and reference standard, from the run's stored configuration.
+  Station station;
+  std::optional<CertificateInfo> certificate;
 };
+
+// How many calibrations a report's history shows (the newest): a fixed length, so a report
+// costs the same however many runs a serial has.
+inline constexpr std::size_t kHistoryLength = 20;
+
+// The prefix of a run's certificate number: the station's id (or "HB") and the year.
+std::string certificate_prefix(const Station& station, const db::RunRecord& run);
+
+// The decision rule of every validation vector's `decision` (docs/calibration.md): ILAC-G8
+// guarded acceptance with a guard band of U. "pass": every |e_i| + U_i <= limit; "fail": some
+// |e_i| - U_i > limit; "conditional": the limit lies within e ± U (or U is not determined and
+// no axis fails). `passed` stays simple acceptance (|e_i| <= limit), which sets the exit status.
+extern const char* const kDecisionRule;
+std::string decide(const Vec3& error_nT, const std::optional<Vec3>& U_nT, double limit_per_axis_nT);
+// Over a validation's vectors: "fail" if any fails, else "conditional" if any is, else "pass".
+std::string overall_decision(const Validation& v);
+// "in-session", "after a fresh power-up", "mixed", or "" when the rows do not say.
+std::string overall_kind(const Validation& v);
+// RMS of the per-axis errors over the vectors, per axis.
+Vec3 rms_error_nT(const Validation& v);
 
 // The report of the latest fit of `model` of a run (its primary model when empty).
 // NotFoundError for an unknown run or an absent fit.
@@ -177,8 +262,18 @@ std::string render_text(const Report& r);
 std::string render_markdown(const Report& r);
 // Self-contained HTML with inline SVG plots; every string from the run is escaped.
 std::string render_html(const Report& r);
+// A4 PDF: the certificate of a completed calibration, or the report of any other run.
+std::string render_pdf(const Report& r);
 
-// Writes <dir>/<serial>/run-<id>.{md,html,json}; returns the path without the extension.
+// The certificate's statement of conformity under its decision rule, and that rule, in words.
+std::string conformity_statement(const Report& r);
+std::string decision_rule_text(const Report& r);
+
+// <dir>/<serial>/<serial>_<YYYYMMDD>_<first 8 of the run's UUID>: the reports' path without
+// the extension.
+std::string report_file_base(const Report& r, const std::string& dir);
+// Writes the report in every format at report_file_base(); a file that exists already is
+// never overwritten (InputError). Returns the path without the extension.
 std::string write_report_files(const Report& r, const std::string& dir);
 
 // Text from a run (serials, operator names, recipe names) is data, never markup: HTML

@@ -62,7 +62,16 @@ class CentralStore final : public RunReader {
   std::optional<RunRecord> run(int64_t id) override;
   std::optional<RunRecord> run_by_uuid(const std::string& uuid) override;
   std::vector<RunRecord> runs(const std::optional<std::string>& dut_serial) override;
-  std::optional<int64_t> latest_completed_run(const std::string& dut_serial) override;
+  std::optional<int64_t> latest_completed_run(
+      const std::string& dut_serial, const std::optional<std::string>& purpose = std::nullopt,
+      const std::optional<std::string>& recipe = std::nullopt) override;
+  std::vector<RunSummary> run_summaries(const std::optional<std::string>& dut_serial,
+                                        std::size_t limit) override;
+  int64_t count_runs(const std::optional<std::string>& dut_serial) override;
+  // Every bench's calibrations of the serial; HistoryRecord::station names each one's bench.
+  std::vector<HistoryRecord> history(const std::string& dut_serial, const std::string& model,
+                                     std::size_t limit) override;
+  std::optional<CertificateRecord> certificate(int64_t run_id) override;
   std::vector<StepRecord> steps(int64_t run_id) override;
   std::vector<SampleRecord> samples(int64_t run_id, int idx) override;
   int64_t count_samples(int64_t run_id, bool valid_only) override;
