@@ -1,4 +1,4 @@
-// The bench's station id (schema version 2): generated once, kept, replaced only by a plain
+// The bench's station id (schema version 4): generated once, kept, replaced only by a plain
 // configured name, and read with every run.
 #include <gtest/gtest.h>
 
@@ -39,6 +39,31 @@ TEST(DbStation, AConfiguredIdReplacesItAndEveryRunReadsIt) {
     EXPECT_THROW(store.set_station_id(bad), DbError) << bad;
     EXPECT_EQ(store.station_id(), "cage-2");
   }
+}
+
+TEST(DbStation, AFileOfTheVersionBeforeGetsAnIdWhenOpened) {
+  TempDir dir;
+  const std::string path = dir.file("bench.db");
+  RunRecord r;
+  r.uuid = "u-1";
+  r.started_at = "2026-01-01T00:00:00.000Z";
+  int64_t id = 0;
+  {
+    Store store = Store::open(path);
+    id = store.create_run(r);
+  }
+  {
+    // What a bench of the release before wrote: version 3, no station table.
+    RawDb raw(path);
+    ASSERT_EQ(raw.exec("DROP TABLE station; DELETE FROM schema_version WHERE version = 4"),
+              SQLITE_OK);
+    EXPECT_EQ(raw.integer("SELECT max(version) FROM schema_version"), 3);
+  }
+  Store store = Store::open(path);
+  EXPECT_EQ(store.schema_version(), 4);
+  EXPECT_TRUE(std::regex_match(store.station_id(), std::regex("bench-[0-9a-f]{12}")))
+      << store.station_id();
+  EXPECT_EQ(store.run(id)->station, store.station_id());
 }
 
 }  // namespace

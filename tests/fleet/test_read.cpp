@@ -125,6 +125,37 @@ TEST_F(FleetRead, AReportOfASerialCalibratedOnBothBenchesIsTheBenchReportWithThe
   EXPECT_EQ(json::parse(by_run.out)["run"]["uuid"], a["run"]["uuid"]);
 }
 
+TEST_F(FleetRead, ACheckRunReadsWithItsPurposeAndCustomerAndNoCertificate) {
+  // The serial's report is its calibration; --recipe asks for the later check.
+  EXPECT_EQ(report_json(pg_, "SN-2")["run"]["purpose"], "calibration");
+  json central = report_json(pg_, "SN-2", "--recipe quick");
+  json a = report_json("a.db", "SN-2", "--recipe quick");
+  EXPECT_EQ(a["run"]["purpose"], "check");
+  EXPECT_EQ(a["run"]["customer"], "Acme Labs");
+  EXPECT_FALSE(a.contains("certificate"));
+  EXPECT_EQ(central["run"]["id"], central_id(a["run"]["uuid"]));
+  central["run"].erase("id");
+  a["run"].erase("id");
+  // The history is of the serial's calibrations: bench A's one, in each store's numbering.
+  ASSERT_EQ(a["history"].size(), 1u);
+  a["history"][0]["run"] = central["history"][0]["run"];
+  EXPECT_EQ(central, a) << central.dump(1).substr(0, 2000);
+  EXPECT_EQ(pg_text("SELECT purpose || '/' || customer FROM runs WHERE recipe_name = 'quick'"),
+            "check/Acme Labs");
+  for (const char* format : {"md", "html"}) {
+    const auto from_pg = bench("report --serial SN-2 --recipe quick --format " +
+                               std::string(format) + " --db " + pg_);
+    const auto from_a =
+        bench("report --serial SN-2 --recipe quick --format " + std::string(format) + " --db a.db");
+    ASSERT_EQ(from_pg.exit_code, 0) << from_pg.err;
+    EXPECT_EQ(without_run_ids(from_pg.out), without_run_ids(from_a.out)) << format;
+  }
+  // The HTML names the customer of a check too (Markdown only on a certificate).
+  EXPECT_NE(
+      bench("report --serial SN-2 --recipe quick --format html --db " + pg_).out.find("Acme Labs"),
+      std::string::npos);
+}
+
 TEST_F(FleetRead, RunsShowAndCorrectReadTheSameFromEitherStore) {
   const auto runs_pg = bench("runs --serial SN-2 --db " + pg_);
   const auto runs_a = bench("runs --serial SN-2 --db a.db");

@@ -47,6 +47,13 @@ TEST_F(FleetSync, TwoBenchesIntoOneStoreHoldEveryRowOfBoth) {
   const auto la = local_counts("a.db"), lb = local_counts("b.db"), c = central_counts();
   for (const char* t : kRunTables) EXPECT_EQ(c.at(t), la.at(t) + lb.at(t)) << t;
   EXPECT_GT(c.at("samples"), 500);
+  // The columns the benches' later schema versions added come along with their values.
+  const std::string sessions = "SELECT count(power_session) * 1000 + sum(power_session) FROM steps";
+  EXPECT_EQ(pg_count(sessions),
+            sqlite_count(dir_ / "a.db", sessions) + sqlite_count(dir_ / "b.db", sessions));
+  EXPECT_GT(pg_count(sessions), 0);
+  EXPECT_EQ(pg_text("SELECT string_agg(purpose, ',' ORDER BY purpose) FROM runs"),
+            "calibration,check,check,check,check");  // the dead run is a calibration
   EXPECT_EQ(pg_text("SELECT string_agg(status, ',' ORDER BY status) FROM runs"),
             "completed,completed,completed,failed,interrupted");
   // Keys: the UUID, and the bench each run came from.
@@ -159,6 +166,69 @@ TEST_F(FleetSync, TheSameUuidWithOtherContentIsRefusedNamingTheRun) {
   EXPECT_NE(d.err.find(uuid + ") refused"), std::string::npos) << d.err;
   EXPECT_NE(d.err.find("another start, recipe or sensor"), std::string::npos) << d.err;
   // Never merged, never overwritten.
+  EXPECT_EQ(central_dump(), before);
+}
+
+TEST_F(FleetSync, ACertificateIssuedAfterASyncIsAddedToTheRunsCentralCopy) {
+  ASSERT_EQ(
+      calibrate("a.db", "SN-1", 1, station_config("a", "cage-1"), quick_calibration()).exit_code,
+      0);
+  // As if a sync had run between the end of the run and the issue of its certificate.
+  sqlite_exec(dir_ / "a.db",
+              "CREATE TABLE saved AS SELECT * FROM certificates; DELETE FROM certificates");
+  ASSERT_EQ(sync("a.db").exit_code, 0);
+  EXPECT_EQ(pg_count("SELECT count(*) FROM certificates"), 0);
+  const std::string id = pg_text("SELECT id FROM runs");
+  sqlite_exec(dir_ / "a.db", "INSERT INTO certificates SELECT * FROM saved; DROP TABLE saved");
+
+  const auto s = sync("a.db");
+  ASSERT_EQ(s.exit_code, 0) << s.err;
+  EXPECT_EQ(s.out.rfind("synced 1 run (", 0), 0u) << s.out;
+  EXPECT_EQ(pg_text("SELECT run_id || ' ' || number FROM certificates"),
+            id + " cage-1-" + pg_text("SELECT substr(ended_at, 1, 4) FROM runs") + "-000001");
+  const auto local = local_counts("a.db"), central = central_counts();
+  for (const char* t : kRunTables) EXPECT_EQ(central.at(t), local.at(t)) << t;
+  EXPECT_EQ(sync("a.db").out, synced_line(0, 0, 1));
+}
+
+TEST_F(FleetSync, ACertificateNumberAnotherRunHoldsIsRefusedAndTheOthersSynced) {
+  // Neither bench names itself, so both number their first certificate HB-<year>-000001.
+  const std::string cal = quick_calibration();
+  ASSERT_EQ(calibrate("a.db", "SN-1", 1, "", cal).exit_code, 0);
+  ASSERT_EQ(calibrate("b.db", "SN-2", 2, "", cal).exit_code, 0);
+  ASSERT_EQ(calibrate("b.db", "SN-3", 3).exit_code, 0);  // a check: no certificate
+  ASSERT_EQ(sync("a.db").exit_code, 0);
+  const std::string number = pg_text("SELECT number FROM certificates");
+  EXPECT_EQ(number.rfind("HB-", 0), 0u) << number;
+  const std::string a_station = db::Store::open((dir_ / "a.db").string()).station_id();
+  const std::string b_uuid = db::Store::open((dir_ / "b.db").string()).run(1)->uuid;
+
+  const auto b = sync("b.db");
+  EXPECT_EQ(b.exit_code, 2) << b.err;
+  EXPECT_EQ(b.out, synced_line(1,
+                               sqlite_count(dir_ / "b.db",
+                                            "SELECT count(*) FROM samples s JOIN steps st ON "
+                                            "st.id = s.step_id WHERE st.run_id = 2"),
+                               0));
+  EXPECT_NE(
+      b.err.find("bench: run 1 (" + b_uuid + ") refused: the central store holds certificate " +
+                 number + " for another run (central run " +
+                 pg_text("SELECT id FROM runs WHERE dut_serial = 'SN-1'") + ": run 1 of station " +
+                 a_station + ")"),
+      std::string::npos)
+      << b.err;
+  EXPECT_EQ(pg_text("SELECT string_agg(dut_serial, ',' ORDER BY dut_serial) FROM runs"),
+            "SN-1,SN-3");
+  EXPECT_EQ(pg_text("SELECT r.dut_serial FROM certificates c JOIN runs r ON r.id = c.run_id"),
+            "SN-1");
+
+  // The run itself with another number on a copy of its bench's file: its certificates differ.
+  const std::string before = central_dump();
+  std::filesystem::copy_file(dir_ / "a.db", dir_ / "c.db");
+  sqlite_exec(dir_ / "c.db", "UPDATE certificates SET number = 'HB-0000-999999'");
+  const auto c = sync("c.db");
+  EXPECT_EQ(c.exit_code, 2) << c.err;
+  EXPECT_NE(c.err.find("its certificates differ"), std::string::npos) << c.err;
   EXPECT_EQ(central_dump(), before);
 }
 
