@@ -252,8 +252,8 @@ BENCHMARK(BM_ReportSerialFromCentral)->Unit(benchmark::kMillisecond)->UseRealTim
 void BM_ResyncNothingNew(benchmark::State& state) {
   auto central = CentralStore::open(ten_thousand_runs_uri(), CentralStore::Access::write);
   for (auto _ : state) {
-    const auto r = hb::db::pg::sync_database((work_dir() / "many.db").string(), central,
-                                             {"bench-1", {}});
+    const auto r =
+        hb::db::pg::sync_database((work_dir() / "many.db").string(), central, {"bench-1", {}});
     if (r.present != kStoredRuns || r.runs != 0) state.SkipWithError("the store changed");
   }
 }

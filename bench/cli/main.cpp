@@ -37,7 +37,8 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", hb::bench::version_text());
   app.footer(
       "Exit status: 0 passed, 1 validation failed, 2 bad input or usage, 3 instrument "
-      "fault, abort or central store failure.\nbench help COMMAND (or bench COMMAND --help) tells more.");
+      "fault, abort or central store failure.\nbench help COMMAND (or bench COMMAND --help) tells "
+      "more.");
 
   Commands commands;
   add_run_commands(app, commands);
