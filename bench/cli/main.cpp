@@ -37,13 +37,15 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", hb::bench::version_text());
   app.footer(
       "Exit status: 0 passed, 1 validation failed, 2 bad input or usage, 3 instrument "
-      "fault or abort.\nbench help COMMAND (or bench COMMAND --help) tells more.");
+      "fault, abort or central store failure.\nbench help COMMAND (or bench COMMAND --help) tells "
+      "more.");
 
   Commands commands;
   add_run_commands(app, commands);
   add_store_commands(app, commands);
   add_sim_command(app, commands);
   add_serve_command(app, commands);
+  add_sync_command(app, commands);
   auto help_topic = std::make_shared<std::string>();
   auto* c_help = app.add_subcommand("help", "Show the help of bench or of one command");
   c_help->add_option("command", *help_topic, "A command");

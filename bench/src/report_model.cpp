@@ -35,6 +35,7 @@ RunInfo run_info(const db::RunRecord& r) {
   info.operator_name = r.operator_name;
   info.software_version = r.software_version;
   info.seed = r.seed;
+  info.station = r.station;
   info.coil = {r.coil_model, r.coil_serial, r.coil_firmware};
   info.magnetometer = {r.mag_model, r.mag_serial, r.mag_firmware};
   if (!r.config_json.empty()) info.config = nlohmann::json::parse(r.config_json);
@@ -211,8 +212,8 @@ Report build_report(db::RunReader& store, int64_t run_id, const std::string& mod
   for (auto it = records.rbegin(); it != records.rend(); ++it) {
     const auto p = FitSummary::from_json(nlohmann::json::parse(it->parameters_json),
                                          fmt::format("run {}'s fit", it->run_id));
-    HistoryPoint h{it->run_id,      it->started_at,        p.B0_nT,     p.b_nT, p.A, it->passed,
-                   it->certificate, expanded_or_2sigma(p), std::nullopt};
+    HistoryPoint h{it->run_id, it->started_at,  it->station,           p.B0_nT,     p.b_nT, p.A,
+                   it->passed, it->certificate, expanded_or_2sigma(p), std::nullopt};
     if (!r.history.empty()) {
       const HistoryPoint& prev = r.history.back();
       ParameterFigures d;

@@ -57,6 +57,7 @@ RunRecord read_run(const Statement& s) {
   run.lease_until = r.opt_text();
   run.purpose = r.text();
   run.customer = r.text();
+  run.station = r.text();
   return run;
 }
 

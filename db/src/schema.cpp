@@ -157,7 +157,19 @@ CREATE TABLE certificates (
 // power cycles, which gives the same numbers for every plan.
 constexpr const char* kV3 = "ALTER TABLE steps ADD COLUMN power_session INTEGER;";
 
-constexpr std::array<Migration, 3> kMigrations{{{1, kV1}, {2, kV2}, {3, kV3}}};
+// Version 4: the bench's station id, under which the fleet's central store keys its runs
+// (docs/fleet.md). Generated once, when the file is created or migrated, so a bench that never
+// names itself still has a stable id; a configured `station.id` replaces it. A key/value table,
+// so more facts about the bench need no further migration.
+constexpr const char* kV4 = R"sql(
+CREATE TABLE station (
+  key TEXT PRIMARY KEY,
+  value TEXT NOT NULL
+);
+INSERT INTO station (key, value) VALUES ('id', 'bench-' || lower(hex(randomblob(6))));
+)sql";
+
+constexpr std::array<Migration, 4> kMigrations{{{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}}};
 
 int latest(std::span<const Migration> list) { return list.empty() ? 0 : list.back().version; }
 

@@ -104,7 +104,8 @@ std::vector<HistoryRecord> Store::history(const std::string& dut_serial, const s
                                           std::size_t limit) {
   constexpr const char* op = "history";
   Use q(impl_->stmt(op,
-                    "SELECT r.id, r.started_at, r.ended_at, f.parameters_json, "
+                    "SELECT r.id, r.started_at, (SELECT value FROM station WHERE key = 'id'), "
+                    "r.ended_at, f.parameters_json, "
                     "(SELECT v.passed FROM validations v WHERE v.fit_id = f.id "
                     " ORDER BY v.id DESC LIMIT 1), "
                     "c.number "
@@ -123,6 +124,7 @@ std::vector<HistoryRecord> Store::history(const std::string& dut_serial, const s
     HistoryRecord h;
     h.run_id = r.integer();
     h.started_at = r.text();
+    h.station = r.text();
     h.ended_at = r.opt_text();
     h.parameters_json = r.text();
     if (const auto passed = r.opt_integer()) h.passed = *passed != 0;
@@ -240,6 +242,38 @@ std::optional<ValidationRecord> Store::latest_validation(int64_t run_id, const s
   q->bind(run_id).bind(model);
   if (!q->step()) return std::nullopt;
   return read_validation(*q);
+}
+
+std::vector<ValidationRecord> Store::validations(int64_t run_id) {
+  constexpr const char* op = "validations";
+  Use q(impl_->stmt(
+            op, "SELECT " HB_VALIDATION_COLUMNS " FROM validations WHERE run_id = ? ORDER BY id"),
+        op);
+  q->bind(run_id);
+  std::vector<ValidationRecord> out;
+  while (q->step()) out.push_back(read_validation(*q));
+  return out;
+}
+
+std::string Store::station_id() {
+  constexpr const char* op = "station_id";
+  Use q(impl_->stmt(op, "SELECT value FROM station WHERE key = 'id'"), op);
+  if (!q->step()) throw DbError(op, "the station table has no id");
+  return Row(*q).text();
+}
+
+void Store::set_station_id(const std::string& id) {
+  constexpr const char* op = "set_station_id";
+  // The id keys the bench in the central store and appears in reports: a plain name.
+  const bool plain =
+      !id.empty() && id.size() <= 64 && std::all_of(id.begin(), id.end(), [](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.';
+      });
+  if (!plain)
+    throw DbError(op, "station id '" + id +
+                          "' is not a plain name (letters, digits, '-', '_', '.'; at most 64)");
+  Use q(impl_->stmt(op, "UPDATE station SET value = ? WHERE key = 'id' AND value <> ?"), op);
+  q->bind(id).bind(id).run();
 }
 
 }  // namespace hb::db

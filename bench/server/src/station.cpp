@@ -10,6 +10,8 @@
 #include "hb/bench/errors.hpp"
 #include "hb/bench/files.hpp"
 #include "hb/bench/plan_summary.hpp"
+#include "hb/bench/session.hpp"
+#include "hb/bench/sync.hpp"
 #include "hb/bench/version.hpp"
 #include "hb/instruments/types.hpp"
 
@@ -432,6 +434,16 @@ void Station::run_thread(StartRequest request, std::shared_ptr<const bench::Reci
       }
       publish_progress();
     };
+    // The configuration's station.sync_to syncs each run to the central store as `bench run`
+    // does; the station id and the URI are settled before anything moves.
+    const std::string sync_to = run.config.station.sync_to.value_or("");
+    const std::string station_id = bench::station_id(store, run.config);
+    if (!sync_to.empty()) {
+      bench::check_central_uri(sync_to);
+      hooks.finished = [&store, db = options_.db_path, sync_to, station_id](int64_t id) {
+        bench::sync_after_run(store, db, id, sync_to, station_id, &std::cerr, &std::cerr);
+      };
+    }
     end = bench::run_recipe(store, *recipe, run, hooks);
   } catch (const bench::BenchBusyError& e) {
     failure = e.what();

@@ -57,6 +57,10 @@ struct RunRecord {
   std::optional<std::string> lease_until;
   std::string purpose = "calibration";  // calibration | check
   std::string customer;                 // whom the calibration is for; may be empty
+  // The bench the run was recorded on: not a column of `runs` but the station id of the store
+  // that holds it (a bench's own database) or the one it was synced from (the central store),
+  // so a report can name the bench either way.
+  std::string station;
 };
 
 struct StepRecord {
@@ -139,6 +143,7 @@ struct RunSummary {
 struct HistoryRecord {
   int64_t run_id = 0;
   std::string started_at;
+  std::string station;  // the bench it was calibrated on, as RunRecord::station
   std::optional<std::string> ended_at;
   std::string parameters_json;
   std::optional<bool> passed;
