@@ -273,7 +273,7 @@ void add_store_commands(CLI::App& app, Commands& commands) {
       ->check(CLI::IsMember({"csv", "json"}))
       ->capture_default_str();
   c_export->add_option("--out", exp->out, "Output file (default: stdout)");
-  add_db_option(*c_export, exp->db);
+  add_db_option(*c_export, exp->db)->description(kReaderDb);
   commands.push_back({c_export, [exp] { return export_run(*exp); }});
 
   auto cor = std::make_shared<CorrectArgs>();

@@ -2,12 +2,16 @@
 // configured name, and read with every run.
 #include <gtest/gtest.h>
 
-#include <regex>
-
 #include "db_fixture.hpp"
 
 namespace hb::db::test {
 namespace {
+
+// "bench-" and 12 lowercase hex digits: what the store generates.
+bool is_generated_id(const std::string& id) {
+  return id.size() == 18 && id.rfind("bench-", 0) == 0 &&
+         id.find_first_not_of("0123456789abcdef", 6) == std::string::npos;
+}
 
 TEST(DbStation, AnIdIsGeneratedOnceAndKeptAcrossOpens) {
   TempDir dir;
@@ -17,7 +21,7 @@ TEST(DbStation, AnIdIsGeneratedOnceAndKeptAcrossOpens) {
     Store store = Store::open(path);
     first = store.station_id();
   }
-  EXPECT_TRUE(std::regex_match(first, std::regex("bench-[0-9a-f]{12}"))) << first;
+  EXPECT_TRUE(is_generated_id(first)) << first;
   EXPECT_EQ(Store::open(path).station_id(), first);
   // Another file is another bench.
   EXPECT_NE(Store::open(dir.file("other.db")).station_id(), first);
@@ -61,8 +65,7 @@ TEST(DbStation, AFileOfTheVersionBeforeGetsAnIdWhenOpened) {
   }
   Store store = Store::open(path);
   EXPECT_EQ(store.schema_version(), 4);
-  EXPECT_TRUE(std::regex_match(store.station_id(), std::regex("bench-[0-9a-f]{12}")))
-      << store.station_id();
+  EXPECT_TRUE(is_generated_id(store.station_id())) << store.station_id();
   EXPECT_EQ(store.run(id)->station, store.station_id());
 }
 

@@ -2,8 +2,9 @@
 // what the bench's own database gives, and the history of a serial holds every bench's runs.
 #include <gtest/gtest.h>
 
+#include <cctype>
+
 #include <nlohmann/json.hpp>
-#include <regex>
 
 #include "fleet_support.hpp"
 
@@ -12,10 +13,44 @@ namespace {
 
 using nlohmann::json;
 
-// Run ids are each store's own: the central store numbers every bench's runs together.
+// Run ids are each store's own (the central store numbers every bench's runs together): a
+// number after "run " or "run: ", or first on a line (a listing's id column), becomes '#'.
+// By hand, not with <regex>: GCC 12 warns inside it in the sanitizer build.
 std::string without_run_ids(const std::string& text) {
-  static const std::regex id(R"((run:? |^ *)[0-9]+\b)", std::regex::multiline);
-  return std::regex_replace(text, id, "$1#");
+  auto word = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; };
+  // The end of a whole number starting at `at`, or npos.
+  auto number_end = [&](std::size_t at) {
+    std::size_t end = at;
+    while (end < text.size() && std::isdigit(static_cast<unsigned char>(text[end]))) ++end;
+    return end > at && (end == text.size() || !word(text[end])) ? end : std::string::npos;
+  };
+  std::string out;
+  std::size_t i = 0;
+  bool line_start = true;
+  while (i < text.size()) {
+    std::size_t head = std::string::npos;  // where a number to hide starts
+    if (line_start) {
+      head = i;
+      while (head < text.size() && text[head] == ' ') ++head;
+    } else if (text.compare(i, 5, "run: ") == 0) {
+      head = i + 5;
+    } else if (text.compare(i, 4, "run ") == 0) {
+      head = i + 4;
+    }
+    line_start = false;
+    if (head != std::string::npos) {
+      if (const auto end = number_end(head); end != std::string::npos) {
+        out.append(text, i, head - i);
+        out += '#';
+        i = end;
+        continue;
+      }
+    }
+    out += text[i];
+    line_start = text[i] == '\n';
+    ++i;
+  }
+  return out;
 }
 
 // A Markdown report without its history section.
@@ -189,6 +224,19 @@ TEST_F(FleetRead, RunsShowAndCorrectReadTheSameFromEitherStore) {
   ASSERT_EQ(cor_pg.exit_code, 0) << cor_pg.err;
   EXPECT_EQ(cor_pg.out, cor_b.out);
   EXPECT_FALSE(cor_pg.out.empty());
+
+  // Exports: every kind and format gives the same bytes from either store.
+  const std::string central = std::to_string(central_id(a2["run"]["uuid"]));
+  for (const std::string what : {"samples", "steps", "validation", "fits"})
+    for (const std::string format : {"csv", "json"}) {
+      SCOPED_TRACE(what + " as " + format);
+      const auto pg =
+          bench("export " + central + " --what " + what + " --format " + format + " --db " + pg_);
+      const auto local = bench("export 2 --what " + what + " --format " + format + " --db a.db");
+      ASSERT_EQ(pg.exit_code, 0) << pg.err;
+      EXPECT_FALSE(pg.out.empty());
+      EXPECT_EQ(without_run_ids(pg.out), without_run_ids(local.out));
+    }
 }
 
 }  // namespace
