@@ -229,6 +229,18 @@ class StationPage(unittest.TestCase):
             n = re.match(r"(\d+) / 20", now["samples"])
             if not shot_taken and now["label"].startswith("x = ") and now["phase"] == "acquiring" and n \
                     and int(n.group(1)) >= 8:
+                # The live plot fills with this dwell's readings, spread over its time (they
+                # come in batches, each after the progress that counts it).
+                plotted = []
+                plot_deadline = time.monotonic() + 3
+                while time.monotonic() < plot_deadline:
+                    plotted = d.execute_script(
+                        "return station.plot.samples.map((s) => [s.t_s, s.valid, s.field_nT[0]]);")
+                    if len(plotted) >= 3 and plotted[-1][0] > plotted[0][0]:
+                        break
+                    time.sleep(0.02)
+                self.assertGreaterEqual(len(plotted), 3, plotted)
+                self.assertGreater(plotted[-1][0], plotted[0][0], plotted)
                 page.shot("running")
                 shot_taken = True
             time.sleep(0.05)

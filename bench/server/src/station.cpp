@@ -1,6 +1,7 @@
 #include "station.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <iostream>
 #include <sstream>
 
@@ -30,7 +31,7 @@ json vec(const instruments::Vec3& v) { return json::array({v[0], v[1], v[2]}); }
 // within a step is sent at most ten times a second for the same reason; a new step, a
 // prompt, a change of state always goes out at once.
 constexpr double kSampleSpacing_s = 0.1;
-constexpr auto kSampleWallSpacing = std::chrono::milliseconds(50);
+constexpr double kSampleWallSpacing_s = 0.05;
 constexpr auto kProgressWallSpacing = std::chrono::milliseconds(100);
 
 void log_line(const std::string& line) {
@@ -112,15 +113,23 @@ class Station::Observer final : public sequencer::RunObserver {
       if (!s_.live_) return;
       auto& live = *s_.live_;
       const auto now = std::chrono::steady_clock::now();
+      // The readings come in batches (about a second of them); the pages may get one per
+      // kSampleWallSpacing of real time since the last one sent, spread evenly over the lab
+      // time the batch covers, and never more than one per kSampleSpacing_s of lab time. A
+      // budget per batch, not per reading: every reading of a batch arrives at the same moment.
+      double spacing = kSampleSpacing_s;
+      if (live.last_sample_t_s >= 0.0 && !batch.empty()) {
+        const double wall_s = std::chrono::duration<double>(now - live.last_sample_wall).count();
+        const double allowed = std::max(1.0, std::floor(wall_s / kSampleWallSpacing_s));
+        spacing = std::max(spacing, (batch.back().t_s - live.last_sample_t_s) / allowed);
+      }
       for (const auto& m : batch) {
         if (m.valid) {
           ++live.samples;
           ++live.samples_done;
         }
         // The dwell's first reading always, so its plot starts where the dwell does.
-        if (live.last_sample_t_s < 0.0 ||
-            (m.t_s - live.last_sample_t_s >= kSampleSpacing_s - 1e-9 &&
-             now - live.last_sample_wall >= kSampleWallSpacing)) {
+        if (live.last_sample_t_s < 0.0 || m.t_s - live.last_sample_t_s >= spacing - 1e-9) {
           live.last_sample_t_s = m.t_s;
           live.last_sample_wall = now;
           shown.push_back({{"step", step.index},
