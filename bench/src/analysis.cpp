@@ -220,22 +220,30 @@ calib::FitOptions stored_fit_options(const db::RunRecord& run) {
 }
 
 // A sample at the sensor's full scale was clipped: the dwell's mean is wrong by an unknown
-// amount, whatever its noise says.
-void check_saturation(const std::vector<RecordedDwell>& dwells, const std::string& sensor_model,
-                      std::vector<Diagnostic>& out) {
+// amount, whatever its noise says. Such a zero-field or fit dwell is left out of the fits (a
+// clipped mean would bend its line), a validation dwell is kept and flagged; returns the plan
+// indices left out.
+std::set<int> check_saturation(const std::vector<RecordedDwell>& dwells,
+                               const std::string& sensor_model, std::vector<Diagnostic>& out) {
+  std::set<int> excluded;
   const auto* facts = instruments::find_sensor_model(sensor_model);
-  if (facts == nullptr) return;
+  if (facts == nullptr) return excluded;
   const double limit = facts->full_scale_nT() - facts->nT_per_count / 2.0;
   for (const auto& d : dwells) {
     const auto& s = d.observation.stats;
     const double peak = std::max(s.max_nT.maxCoeff(), -s.min_nT.minCoeff());
     if (peak < limit) continue;
+    const bool fitted =
+        d.observation.role == calib::Role::zero_field || d.observation.role == calib::Role::fit;
+    if (fitted) excluded.insert(d.step.idx);
     out.push_back({"saturation",
                    fmt::format("step {} ({}): a reading reached the {}'s full scale of ±{:.0f} nT; "
-                               "its mean is clipped",
-                               d.step.idx, d.step.label, sensor_model, facts->full_scale_nT()),
+                               "its mean is clipped{}",
+                               d.step.idx, d.step.label, sensor_model, facts->full_scale_nT(),
+                               fitted ? ", so the step is left out of the fit" : ""),
                    d.step.idx});
   }
+  return excluded;
 }
 
 }  // namespace
@@ -261,9 +269,12 @@ std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
   if (!run) throw NotFoundError(fmt::format("run {}: no such run", run_id));
   const calib::FitOptions options = stored_fit_options(*run);
   const auto data = recorded_dwells(store, run_id);
+  std::vector<Diagnostic> run_diagnostics;
+  const std::set<int> saturated = check_saturation(data, run->mag_model, run_diagnostics);
   std::vector<calib::Observation> observations;
   std::set<int> calibration_sessions;
   for (const auto& d : data) {
+    if (saturated.count(d.step.idx)) continue;
     observations.push_back(d.observation);
     if (d.observation.role == calib::Role::zero_field || d.observation.role == calib::Role::fit)
       calibration_sessions.insert(d.observation.power_session);
@@ -274,8 +285,6 @@ std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
       validation.push_back({d.observation.applied_nT, d.observation.stats.mean_nT,
                             d.step.limit_per_axis_nT.value_or(0.0), d.observation.stats,
                             calibration_sessions.count(d.observation.power_session) > 0});
-  std::vector<Diagnostic> run_diagnostics;
-  check_saturation(data, run->mag_model, run_diagnostics);
   std::vector<ModelOutcome> out;
   for (const auto& name : models) {
     const auto model = calib::model_from_string(name);

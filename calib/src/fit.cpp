@@ -1,5 +1,6 @@
 #include "hb/calib/fit.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -125,6 +126,8 @@ struct Point {
   // The zero-field mean of its own power session (session-referenced), else B0 or nothing.
   bool session_referenced = false;
   Vec3 reference_nT = Vec3::Zero();
+  // The standard error its weight comes from: the dwell's own, but see settle_zero_sems.
+  Vec3 sem_nT = Vec3::Zero();
 };
 
 CovarianceComponent component(std::string source, char type, double dof = kInfiniteDof) {
@@ -138,11 +141,50 @@ CovarianceComponent component(std::string source, char type, double dof = kInfin
 // Points are weighted by 1/sem² only when every point has a standard error on every axis
 // from at least kMinSamplesForWeights samples; otherwise the noise is taken as unknown
 // (design.hpp says why the limit).
+// A standard error this small against its mean is rounding in the mean's arithmetic over
+// readings that were all the same (1293.333… repeated), not a measured noise: it counts as 0.
+bool sem_known(const Point& p, int axis) {
+  return p.sem_nT(axis) > 1e-9 * std::max(1.0, std::abs(p.o->stats.mean_nT(axis)));
+}
+
 bool all_sems_usable(const std::vector<Point>& points) {
-  for (const Point& p : points)
-    if (p.o->stats.n < kMinSamplesForWeights || (p.o->stats.sem_nT.array() <= 0.0).any())
-      return false;
+  for (const Point& p : points) {
+    if (p.o->stats.n < kMinSamplesForWeights) return false;
+    for (int i = 0; i < 3; ++i)
+      if (!sem_known(p, i)) return false;
+  }
   return true;
+}
+
+// A dwell whose readings on an axis were all one count has a standard error of 0 there: a
+// quiet, quantised sensor, not a perfect one. Weighted by 1/0 it would take its line over, and
+// taken as "no noise known" it would switch every line to unweighted; it is weighted instead
+// with the median of the other points' standard errors on that axis (same sensor, same
+// noise), and said so. Only where such points are the exception: when most of an axis's
+// standard errors are 0, the sensor is quieter than a count and its noise is not known from
+// the dwells (the lines then go unweighted, and two-level lines are not determined).
+void settle_zero_sems(std::vector<Point>& points, std::vector<Diagnostic>& diagnostics) {
+  for (int i = 0; i < 3; ++i) {
+    std::vector<double> positive;
+    for (const Point& p : points)
+      if (p.o->stats.n >= kMinSamplesForWeights && p.sem_nT(i) > 0.0)
+        positive.push_back(p.sem_nT(i));
+    if (positive.empty()) continue;
+    std::sort(positive.begin(), positive.end());
+    const std::size_t m = positive.size() / 2;
+    const double median =
+        positive.size() % 2 == 1 ? positive[m] : 0.5 * (positive[m - 1] + positive[m]);
+    for (Point& p : points) {
+      if (p.o->stats.n < kMinSamplesForWeights || sem_known(p, i)) continue;
+      p.sem_nT(i) = median;
+      char text[200];
+      std::snprintf(text, sizeof text,
+                    "step %d: every reading on axis %s was the same count (standard error 0); "
+                    "weighted with the other points' median standard error, %.3g nT",
+                    p.o->step, axis_name(i), median);
+      diagnostics.push_back({"zero_sem", text, p.o->step});
+    }
+  }
 }
 
 // A weighted least-squares problem y = X·θ on the dwells of one line (paper) or of one output
@@ -545,7 +587,7 @@ std::vector<Point> reference_points(const std::vector<const Observation*>& obs, 
                                     const FitOptions& options, const Vec3& fallback_nT) {
   std::vector<Point> points;
   for (const Observation* o : obs) {
-    Point p{o, false, fallback_nT};
+    Point p{o, false, fallback_nT, o->stats.sem_nT};
     if (options.estimator == Estimator::session_referenced && o->power_session >= 0) {
       const auto it = z.by_power_session.find(o->power_session);
       if (it != z.by_power_session.end()) {
@@ -583,12 +625,15 @@ FitResult fit_paper(Model model, const std::vector<Observation>& observations,
       }
     }
   }
-  const std::vector<Point> points = reference_points(sweep_obs, z, options, z.B0_nT);
+  std::vector<Point> points = reference_points(sweep_obs, z, options, z.B0_nT);
+  std::vector<Diagnostic> sem_notes;
+  settle_zero_sems(points, sem_notes);
   const bool weighted = all_sems_usable(points);
   const std::vector<double> point_dof = sample_dofs(points);
 
   // The calibration is set once the lines are fitted; the budget's components come first.
   FitResult r{Calibration::affine(Vec3::Zero(), Mat3::Identity())};
+  r.diagnostics = sem_notes;
   std::array<std::array<LsProblem, 3>, 3> lines;
   Mat3 A, b_ij, residual_rms;
   Vec3 ss_axis = Vec3::Zero();
@@ -608,7 +653,7 @@ FitResult fit_paper(Model model, const std::vector<Observation>& observations,
       for (Eigen::Index k = 0; k < n; ++k) {
         const Point& p = points[pts[static_cast<std::size_t>(k)]];
         y(k) = p.o->stats.mean_nT(i) - p.reference_nT(i);
-        const double sem = p.o->stats.sem_nT(i);
+        const double sem = p.sem_nT(i);
         w(k) = weighted ? 1.0 / (sem * sem) : 1.0;
       }
       LsProblem& f = lines[i][j];
@@ -704,11 +749,14 @@ FitResult fit_affine(const std::vector<Observation>& observations, const FitOpti
   // y = W − m_s + B0 for a session-referenced point, W for the others.
   for (Point& pt : points)
     if (pt.session_referenced) pt.reference_nT -= z.B0_nT;
+  std::vector<Diagnostic> sem_notes;
+  settle_zero_sems(points, sem_notes);
   const bool weighted = all_sems_usable(points);
   const std::vector<double> point_dof = sample_dofs(points);
 
   // The calibration is set once the three axes are fitted.
   FitResult r{Calibration::affine(Vec3::Zero(), Mat3::Identity())};
+  r.diagnostics = sem_notes;
   std::array<LsProblem, 3> axes;
   Vec3 offset, rss_axis = Vec3::Zero();
   Mat3 M;
@@ -719,7 +767,7 @@ FitResult fit_affine(const std::vector<Observation>& observations, const FitOpti
     Eigen::VectorXd w(n), y(n);
     for (Eigen::Index k = 0; k < n; ++k) {
       const Point& pt = points[static_cast<std::size_t>(k)];
-      const double sem = pt.o->stats.sem_nT(i);
+      const double sem = pt.sem_nT(i);
       w(k) = weighted ? 1.0 / (sem * sem) : 1.0;
       y(k) = pt.o->stats.mean_nT(i) - pt.reference_nT(i);
     }

@@ -135,6 +135,30 @@ TEST_F(BudgetReport, OneZeroFieldSessionLeavesTheReadingsUNotDetermined) {
   EXPECT_NE(render_markdown(rep).find("single\\_session"), std::string::npos);
 }
 
+// A sensor whose x offset sits near the HMR2300's ±200 000 nT full scale: the x sweep's top
+// levels clip. Those dwells are flagged and left out of the fit, so x's line is fitted on the
+// levels that did not clip and A_xx stays the sensor's.
+TEST_F(BudgetReport, ASaturatedAxisIsFlaggedAndItsClippedDwellsLeftOutOfTheFit) {
+  const auto end =
+      run_with("hmr2300-paper.json", {{"sensor", {{"B0_nT", {197000.0, 1320.0, -444.0}}}}});
+  ASSERT_EQ(end.status, "completed") << end.reason;
+  const Report rep = build_report(*store_, end.run_id, "");
+  std::size_t left_out = 0, flagged = 0;
+  for (const auto& d : rep.parameters.diagnostics)
+    if (d.code == "saturation") {
+      ++flagged;
+      left_out += d.message.find("left out of the fit") != std::string::npos;
+    }
+  // 197 000 + A_xx·B_x reaches 200 000 from B_x ≈ 3100 nT: the x levels 3500 to 5000 clip,
+  // and so do the Table-1 vectors with x = 4000 nT, which are flagged and kept.
+  EXPECT_GE(left_out, 4u);
+  EXPECT_LE(left_out, 5u);
+  EXPECT_GT(flagged, left_out);
+  // The truth's A_xx is 0.96 (docs/simulation.md): what a clipped line would bend to 0.57.
+  EXPECT_NEAR(rep.parameters.A(0, 0), 0.96, 0.01);
+  EXPECT_NE(render_markdown(rep).find("saturation"), std::string::npos);
+}
+
 // bench check --json: the design's prediction. For the paper design the slopes' σ is the
 // closed form σ_m/√Sxx of each axis's per-sample σ, and B0's √(v/K), exactly.
 TEST_F(BudgetReport, CheckPredictsTheDesignsUncertainties) {

@@ -162,6 +162,33 @@ TEST(Budget, SessionReferencedInterceptsDoNotCarryTheSweepSessionsOffset) {
   EXPECT_TRUE(referenced.diagnostics.empty()) << referenced.diagnostics.front().message;
 }
 
+TEST(Budget, AZeroStandardErrorIsWeightedLikeItsLineNotTakenAsNoNoise) {
+  // Every sem of this run is 5/√100 = 0.5 nT; one dwell read the same count all along y.
+  std::mt19937_64 rng(3);
+  testing::RunShape shape;
+  shape.levels_nT = testing::paper_levels();
+  const auto original = testing::make_run(testing::Truth{}, shape, &rng);
+  auto quiet = original;
+  Observation* step = nullptr;
+  for (auto& o : quiet)
+    if (o.role == Role::fit && step == nullptr) step = &o;
+  ASSERT_NE(step, nullptr);
+  step->step = 7;
+  step->stats.sem_nT(1) = 0.0;
+  const FitResult a = fit(Model::paper, original);
+  const FitResult b = fit(Model::paper, quiet);
+  // Weighted with the line's median sem (0.5 nT): the same fit, figures and all, as if it
+  // had read its noise; the whole fit did not go unweighted.
+  EXPECT_LT((*b.calibration.b_ij_nT() - *a.calibration.b_ij_nT()).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((b.A_sigma - a.A_sigma).cwiseAbs().maxCoeff(), 1e-15);
+  EXPECT_LT((b.b_ij_sigma_nT - a.b_ij_sigma_nT).cwiseAbs().maxCoeff(), 1e-12);
+  ASSERT_FALSE(b.diagnostics.empty());
+  EXPECT_EQ(b.diagnostics.front().code, "zero_sem");
+  EXPECT_EQ(b.diagnostics.front().step, 7);
+  EXPECT_NE(b.diagnostics.front().message.find("axis y"), std::string::npos)
+      << b.diagnostics.front().message;
+}
+
 TEST(Budget, ASweepInASessionWithoutZeroFallsBackToB0AndSaysSo) {
   auto obs = referenced_run(0.0);
   for (auto& o : obs)
