@@ -196,15 +196,25 @@ Report build_report(db::RunReader& store, int64_t run_id, const std::string& mod
     }
     r.comparison.push_back(c);
   }
-  // The recommendation: the smallest validation error where the run validated, else the
-  // smallest leave-one-out error (what the fit predicts for steps it did not see).
+  // The recommendation: the smallest leave-one-out error, what a model predicts for steps it
+  // did not see. The validation error is shown beside it but does not rank: on a few vectors
+  // a model with more parameters can win by chance. A model without a leave-one-out figure
+  // ranks by its validation. The report's own model (the recipe's) stays recommended unless
+  // another predicts clearly better, by more than kClearlyBetter: on sweeps of one sign the
+  // affine model's offset absorbs b and it ties the paper's model, which it is not for fields
+  // of the other sign.
+  constexpr double kClearlyBetter = 0.9;
   auto score = [](const ModelComparison& c) {
-    return c.validation_rms_nT ? *c.validation_rms_nT : c.loo_cv_rms_nT.value_or(HUGE_VAL);
+    return c.loo_cv_rms_nT ? *c.loo_cv_rms_nT : c.validation_rms_nT.value_or(HUGE_VAL);
   };
-  if (!r.comparison.empty())
-    std::min_element(r.comparison.begin(), r.comparison.end(), [&](const auto& a, const auto& b) {
-      return score(a) < score(b);
-    })->recommended = true;
+  if (!r.comparison.empty()) {
+    auto best = std::min_element(r.comparison.begin(), r.comparison.end(),
+                                 [&](const auto& a, const auto& b) { return score(a) < score(b); });
+    const auto own = std::find_if(r.comparison.begin(), r.comparison.end(),
+                                  [&](const auto& c) { return c.model == r.model; });
+    if (own != r.comparison.end() && score(*best) >= kClearlyBetter * score(*own)) best = own;
+    best->recommended = true;
+  }
   r.steps = completed_dwells(store, run_id);
   // The serial's history: this model's latest fit of its newest completed calibrations,
   // oldest first, each with its drift from the one before in units of U.

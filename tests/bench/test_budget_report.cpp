@@ -159,6 +159,25 @@ TEST_F(BudgetReport, ASaturatedAxisIsFlaggedAndItsClippedDwellsLeftOutOfTheFit) 
   EXPECT_NE(render_markdown(rep).find("saturation"), std::string::npos);
 }
 
+// The comparison recommends by cross-validation. On the paper's sweeps (all of one sign) the
+// affine model's offset absorbs b: its leave-one-out error ties the paper model's, so the
+// recipe's model stays recommended.
+TEST_F(BudgetReport, TheComparisonRecommendsByLeaveOneOutAndKeepsTheRecipesModelOnATie) {
+  const auto end = run(*store_, "hmr2300-paper.json");
+  const Report rep = build_report(*store_, end.run_id, "");
+  ASSERT_EQ(rep.comparison.size(), 3u);
+  std::map<std::string, const ModelComparison*> by;
+  for (const auto& c : rep.comparison) by[c.model] = &c;
+  for (const char* m : {"paper", "paper-no-b", "affine"}) ASSERT_TRUE(by.at(m)->loo_cv_rms_nT) << m;
+  // paper-no-b fits the same lines (it leaves b out of the correction only): the same error.
+  EXPECT_DOUBLE_EQ(*by.at("paper-no-b")->loo_cv_rms_nT, *by.at("paper")->loo_cv_rms_nT);
+  EXPECT_LT(*by.at("affine")->loo_cv_rms_nT, 1.2 * *by.at("paper")->loo_cv_rms_nT);
+  EXPECT_TRUE(by.at("paper")->recommended);
+  EXPECT_FALSE(by.at("paper-no-b")->recommended);
+  EXPECT_FALSE(by.at("affine")->recommended);
+  EXPECT_TRUE(by.at("affine")->validation_rms_nT);  // shown beside it
+}
+
 // bench check --json: the design's prediction. For the paper design the slopes' σ is the
 // closed form σ_m/√Sxx of each axis's per-sample σ, and B0's √(v/K), exactly.
 TEST_F(BudgetReport, CheckPredictsTheDesignsUncertainties) {
