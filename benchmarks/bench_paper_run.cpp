@@ -1,6 +1,6 @@
 // The main job on the virtual clock: `bench run recipes/hmr2300-paper.json` as a user runs it
 // (a fresh database, the run, the fits, the validation and the reports), timed against the
-// recipe's lab time. Issue 2 asks for at least 1000× faster than lab time.
+// recipe's lab time. The aim is at least 1000× faster than lab time, so CI can afford many runs.
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
