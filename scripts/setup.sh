@@ -57,15 +57,13 @@ check "python3-pymodbus python3-serial python3-serial-asyncio" "$py" -c "import 
 check python3-jsonschema "$py" -c "import jsonschema; jsonschema.Draft202012Validator"
 check python3-pymodbus "$py" -c "from pymodbus.client import ModbusTcpClient"
 check python3-selenium "$py" -c "from selenium.webdriver.chrome.service import Service"
-check chromium /usr/bin/chromium --headless --no-sandbox --disable-gpu --version
-check chromium-driver /usr/bin/chromedriver --version
 check mbpoll sh -c "command -v mbpoll"
 check socat socat -V
 check sqlite3 sqlite3 -version
 check poppler-utils pdftotext -v
+check poppler-utils pdftoppm -v
 check chromium /usr/bin/chromium --headless --no-sandbox --disable-gpu --dump-dom about:blank
 check chromium-driver /usr/bin/chromedriver --version
-check python3-selenium "$py" -c "import selenium.webdriver"
 check fonts-dejavu-core test -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf
 check help2man help2man --version
 check groff-base groff --version
