@@ -227,14 +227,18 @@ std::string diagnostics(const FitSummary& p) {
 
 std::string comparison(const std::vector<ModelComparison>& models) {
   std::string out =
-      "<h2>Models compared</h2><table class=\"keep\"><tr><th>model</th><th>largest per-axis "
-      "error (nT)</th><th>mean |e| (nT)</th><th></th></tr>";
+      "<h2>Models compared</h2><table class=\"keep\"><tr><th>model</th><th>leave-one-out "
+      "rms (nT)</th><th>largest per-axis error (nT)</th><th>mean |e| (nT)</th><th></th>"
+      "<th></th></tr>";
   for (const auto& c : models)
     if (c.validation)
-      out +=
-          fmt::format("<tr><td>{}</td><td>{:.1f}</td><td>{:.1f}</td><td class=\"{}\">{}</td></tr>",
-                      esc(c.model), c.validation->max_axis_error_nT, c.validation->mean_modulus_nT,
-                      pass_class(c.validation->passed), pass_word(c.validation->passed));
+      out += fmt::format(
+          "<tr><td>{}</td><td>{}</td><td>{:.1f}</td><td>{:.1f}</td><td class=\"{}\">{}</td>"
+          "<td>{}</td></tr>",
+          esc(c.model), c.loo_cv_rms_nT ? fmt::format("{:.2f}", *c.loo_cv_rms_nT) : "n/d",
+          c.validation->max_axis_error_nT, c.validation->mean_modulus_nT,
+          pass_class(c.validation->passed), pass_word(c.validation->passed),
+          c.recommended ? "recommended" : "");
   return out + "</table>";
 }
 
