@@ -70,17 +70,6 @@ std::string add_days(const std::string& date, int days) {
                      static_cast<unsigned>(ymd.month()), static_cast<unsigned>(ymd.day()));
 }
 
-// U where the fit has it, else twice its 1σ: the coverage of a drift stays comparable.
-ParameterFigures expanded_or_2sigma(const FitSummary& f) {
-  if (f.expanded) return *f.expanded;
-  ParameterFigures u;
-  u.B0_nT = 2.0 * f.B0_sigma_nT;
-  u.b_nT = 2.0 * f.b_sigma_nT;
-  u.b_ij_nT = 2.0 * f.b_ij_sigma_nT;
-  u.A = 2.0 * f.A_sigma;
-  return u;
-}
-
 template <class T>
 T in_units(const T& delta, const T& u_prev, const T& u) {
   const T combined = (u_prev.array().square() + u.array().square()).sqrt().matrix();
@@ -90,6 +79,16 @@ T in_units(const T& delta, const T& u_prev, const T& u) {
 }
 
 }  // namespace
+
+ParameterFigures expanded_or_2sigma(const FitSummary& f) {
+  if (f.expanded) return *f.expanded;
+  ParameterFigures u;
+  u.B0_nT = 2.0 * f.B0_sigma_nT;
+  u.b_nT = 2.0 * f.b_sigma_nT;
+  u.b_ij_nT = 2.0 * f.b_ij_sigma_nT;
+  u.A = 2.0 * f.A_sigma;
+  return u;
+}
 
 std::string environment_text(const Report& r) {
   return r.ambient_temperature_C ? r.ambient_temperature_recorded

@@ -10,17 +10,6 @@ namespace {
 
 constexpr const char* kAxis[] = {"x", "y", "z"};
 
-// U where the analysis gave one, else twice the 1σ: the band's coverage stays near 95 %.
-ParameterFigures expanded(const FitSummary& f) {
-  if (f.expanded) return *f.expanded;
-  ParameterFigures u;
-  u.B0_nT = 2.0 * f.B0_sigma_nT;
-  u.b_nT = 2.0 * f.b_sigma_nT;
-  u.b_ij_nT = 2.0 * f.b_ij_sigma_nT;
-  u.A = 2.0 * f.A_sigma;
-  return u;
-}
-
 std::string u_name(const FitSummary& f) { return f.expanded ? "±U (95 %)" : "±2σ"; }
 
 bool single_axis(const Vec3& a, int j) {
@@ -33,7 +22,7 @@ bool single_axis(const Vec3& a, int j) {
 void zero_field(const Report& r, std::vector<Figure>& out) {
   const FitSummary& p = r.parameters;
   if (p.session_means_nT.empty() || r.model == "affine") return;
-  const auto u = expanded(p);
+  const auto u = expanded_or_2sigma(p);
   const double n = static_cast<double>(p.session_means_nT.size());
   for (int i = 0; i < 3; ++i) {
     Plot plot;

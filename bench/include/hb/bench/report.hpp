@@ -232,6 +232,10 @@ struct Report {
   std::string ambient_temperature_recorded;
 };
 
+// A fit's expanded uncertainties where the analysis gave them, else twice its 1σ: bands and
+// drifts keep a coverage near 95 % either way.
+ParameterFigures expanded_or_2sigma(const FitSummary& f);
+
 // "22.5 °C (answered by A. Tech at …)" or "ambient temperature not recorded".
 std::string environment_text(const Report& r);
 
