@@ -18,8 +18,10 @@ fi
 asan_dir=${ASAN_BUILD_DIR:-build-asan}
 BUILD_DIR=$asan_dir BUILD_TYPE=Debug scripts/build.sh -DHB_SANITIZE=ON -DHB_BUILD_BENCHMARKS=OFF \
   "-DCMAKE_CXX_FLAGS_DEBUG=-g -O1" "$@"
-# halt_on_error: a UBSan report fails the test instead of scrolling past. Tests labelled
+# halt_on_error: a UBSan report fails the test instead of scrolling past; scripts/lsan.supp
+# names the leaks that are third-party caches, not ours. Tests labelled
 # `slow` (many-seed Monte-Carlo, real-time browser runs) check statistics or timing, not
 # memory: the first pass ran them, so the sanitizer pass, several times slower, leaves them out.
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
+  LSAN_OPTIONS=suppressions=$(pwd)/scripts/lsan.supp \
   ctest --test-dir "$asan_dir" --output-on-failure -j"$(nproc)" --timeout 600 -LE slow

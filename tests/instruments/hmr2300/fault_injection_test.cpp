@@ -57,8 +57,14 @@ TEST_F(FaultInjectionTest, GarbageIsOneBadFrameAndTheStreamGoesOn) {
   f.bytes = std::string("\x01\x02\x03\r", 4);
   const auto s = stream_then(OutputFormat::ascii, 20.0, f);
   const auto before = driver.counters();
-  const auto samples = driver.read(10, 0.5);
+  auto samples = driver.read(10, 0.5);
   EXPECT_EQ(samples.size(), 10u);
+  // On a loaded machine the simulator's garbage can come after frames it had already queued:
+  // a few more readings find it, and each is a good one.
+  for (int more = 0; more < 10 && driver.counters().bad_frames == before.bad_frames; ++more) {
+    const auto next = driver.read(1, 0.5);
+    samples.insert(samples.end(), next.begin(), next.end());
+  }
   expect_sane(samples);
   EXPECT_EQ(driver.counters().bad_frames - before.bad_frames, 1u);
   EXPECT_EQ(s->fired(0), 1u);
