@@ -481,7 +481,9 @@ int64_t copy_samples(Conn& c, Local& local, int64_t local_id, int64_t central_id
                      const std::string& month) {
   sqlite3_stmt* s = local.query(kSamplesSelect, local_id);
   const std::string prefix = std::to_string(central_id) + '\t' + month + '\t';
-  constexpr std::size_t kChunk = 1 << 20;
+  // Sent in pieces of 64 kB: the server parses each while the next is formatted. A run's
+  // samples (about 1 MB for a paper run) as one piece would leave it idle until the end.
+  constexpr std::size_t kChunk = 1 << 16;
   std::string data;
   data.reserve(kChunk + 4096);
   int64_t n = 0;
