@@ -32,14 +32,18 @@ std::vector<RecordedDwell> recorded_dwells(db::RunReader& store, int64_t run_id)
     const auto role = calib::role_from_string(step.role);
     if (!role) continue;
     std::vector<calib::Vec3> valid;
+    std::vector<double> times;
     std::size_t invalid = 0;
     for (const auto& s : store.samples(run_id, step.idx)) {
-      if (s.valid)
+      if (s.valid) {
         valid.push_back(to_eigen(s.field_nT));
-      else
+        times.push_back(s.t_s);
+      } else {
         ++invalid;
+      }
     }
-    RecordedDwell d{step, {}};
+    RecordedDwell d{step, {}, {}};
+    if (*role == calib::Role::zero_field) d.series = {times, valid};
     d.observation.role = *role;
     d.observation.applied_nT = to_eigen(step.field_nT);
     d.observation.stats = calib::step_stats(valid, invalid);
@@ -128,7 +132,7 @@ FitSummary summary(const calib::FitResult& r) {
                : rep.dof              ? "zero-field sessions"
                                       : "station";
   f.repeatability = rep;
-  f.noise = NoiseFigures{r.sample_sd_nT, r.sample_sd_dof};
+  f.noise = NoiseFigures{r.sample_sd_nT, r.sample_sd_dof, std::nullopt};
   for (const auto& d : r.diagnostics)
     f.diagnostics.push_back(
         {d.code, d.message, d.step >= 0 ? std::optional<int>(d.step) : std::nullopt});
@@ -285,12 +289,18 @@ std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
       validation.push_back({d.observation.applied_nT, d.observation.stats.mean_nT,
                             d.step.limit_per_axis_nT.value_or(0.0), d.observation.stats,
                             calibration_sessions.count(d.observation.power_session) > 0});
+  std::vector<calib::NoiseSeries> zero_field;
+  for (const auto& d : data)
+    if (d.observation.role == calib::Role::zero_field && !saturated.count(d.step.idx))
+      zero_field.push_back(d.series);
+  const calib::NoiseCharacter noise_character = calib::characterise_noise(zero_field);
   std::vector<ModelOutcome> out;
   for (const auto& name : models) {
     const auto model = calib::model_from_string(name);
     if (!model) throw InputError("unknown model '" + name + "' (" + calib::known_models() + ")");
     const auto result = calib::fit(*model, observations, options);
     FitSummary fs = summary(result);
+    if (fs.noise) fs.noise->character = noise_character;
     fs.diagnostics.insert(fs.diagnostics.begin(), run_diagnostics.begin(), run_diagnostics.end());
     db::FitRecord f;
     f.run_id = run_id;

@@ -87,6 +87,18 @@ std::vector<std::string> basis_lines(const FitSummary& p) {
   if (p.noise)
     out.push_back(fmt::format("sample noise {} nT (1σ, pooled over {:.0f} dof)",
                               vecn(p.noise->sample_sd_nT, 2), p.noise->dof));
+  if (p.noise && p.noise->character && p.noise->character->sessions > 0) {
+    const auto& c = *p.noise->character;
+    std::string allan;
+    for (const auto& a : c.allan)
+      if (a.tau_s >= 0.99 && (allan.empty() || a.tau_s >= 9.9))
+        allan +=
+            fmt::format("{}{:g} s: {}", allan.empty() ? "" : "; ", a.tau_s, vecn(a.adev_nT, 2));
+    out.push_back(fmt::format(
+        "zero-field noise {} nT/√Hz (white), drift {} nT/min within a session; Allan "
+        "deviation {} nT",
+        vecn(c.white_nT_per_rtHz, 2), vecn(c.drift_nT_per_min, 2), allan.empty() ? "-" : allan));
+  }
   return out;
 }
 

@@ -269,7 +269,19 @@ nlohmann::json FitSummary::to_json() const {
         {"sd_nT", repeatability->sd_nT ? vec_json(*repeatability->sd_nT) : json()},
         {"dof", repeatability->dof ? json(*repeatability->dof) : json()},
         {"source", repeatability->source}};
-  if (noise) out["noise"] = {{"sample_sd_nT", vec_json(noise->sample_sd_nT)}, {"dof", noise->dof}};
+  if (noise) {
+    out["noise"] = {{"sample_sd_nT", vec_json(noise->sample_sd_nT)}, {"dof", noise->dof}};
+    if (const auto& c = noise->character; c && c->sessions > 0) {
+      json allan = json::array();
+      for (const auto& a : c->allan)
+        allan.push_back({{"tau_s", a.tau_s}, {"adev_nT", vec_json(a.adev_nT)}, {"pairs", a.pairs}});
+      out["noise"]["sample_interval_s"] = c->sample_interval_s;
+      out["noise"]["white_nT_per_rtHz"] = vec_json(c->white_nT_per_rtHz);
+      out["noise"]["allan"] = allan;
+      out["noise"]["drift_nT_per_min"] = vec_json(c->drift_nT_per_min);
+      out["noise"]["sessions"] = c->sessions;
+    }
+  }
   return out;
 }
 
@@ -296,8 +308,21 @@ FitSummary FitSummary::from_json(const nlohmann::json& stored, const std::string
       x.source = rep->at("source").string();
       f.repeatability = x;
     }
-    if (const auto n = r.get("noise"))
-      f.noise = NoiseFigures{read_vec(n->at("sample_sd_nT")), n->at("dof").number()};
+    if (const auto n = r.get("noise")) {
+      f.noise = NoiseFigures{read_vec(n->at("sample_sd_nT")), n->at("dof").number(), std::nullopt};
+      if (const auto w = n->get("white_nT_per_rtHz")) {
+        calib::NoiseCharacter c;
+        c.white_nT_per_rtHz = read_vec(*w);
+        c.sample_interval_s = n->at("sample_interval_s").number();
+        c.drift_nT_per_min = read_vec(n->at("drift_nT_per_min"));
+        c.sessions = static_cast<std::size_t>(n->at("sessions").integer(0, 1u << 30));
+        const auto allan = n->at("allan");
+        for (std::size_t k = 0, m = allan.array(false); k < m; ++k)
+          c.allan.push_back({allan[k].at("tau_s").number(), read_vec(allan[k].at("adev_nT")),
+                             static_cast<std::size_t>(allan[k].at("pairs").integer(0, 1u << 30))});
+        f.noise->character = c;
+      }
+    }
     if (const auto diags = r.get("diagnostics")) {
       for (std::size_t k = 0, n = diags->array(false); k < n; ++k) {
         const auto d = (*diags)[k];

@@ -43,6 +43,16 @@ TEST_F(BudgetReport, TheDocumentCarriesTheBudgetInTheShapeOfTheParameters) {
       EXPECT_TRUE(doc.at(key).contains(p)) << p;
   }
   EXPECT_EQ(doc.at("fit").at("estimator"), "session-referenced");
+  // The zero-field sessions' noise: white level σ·√(2Δt) at 10 Hz (within 25 %: from the 58
+  // differences of two 30-reading sessions its relative sd is 1/√116, 9 %), an Allan
+  // deviation from τ = 0.1 s, a drift.
+  const auto& noise = doc.at("noise");
+  for (int i = 0; i < 3; ++i)
+    EXPECT_NEAR(noise.at("white_nT_per_rtHz")[i].get<double>(),
+                noise.at("sample_sd_nT")[i].get<double>() * std::sqrt(0.2),
+                0.25 * noise.at("sample_sd_nT")[i].get<double>() * std::sqrt(0.2));
+  EXPECT_NEAR(noise.at("allan")[0].at("tau_s").get<double>(), 0.1, 1e-6);
+  EXPECT_EQ(noise.at("drift_nT_per_min").size(), 3u);
   EXPECT_EQ(doc.at("parameters").at("decomposition").at("scale").size(), 3u);
   EXPECT_EQ(doc.at("covariance").at("matrix").size(), 21u);
   EXPECT_EQ(doc.at("covariance").at("parameters").at(20), "A_zz");

@@ -8,6 +8,7 @@
 #include "hb/bench/report.hpp"
 #include "hb/bench/station.hpp"
 #include "hb/calib/fit.hpp"
+#include "hb/calib/noise.hpp"
 #include "hb/calib/uncertainty.hpp"
 #include "hb/db/store.hpp"
 #include "hb/sequencer/plan.hpp"
@@ -39,6 +40,7 @@ ParameterFigures parameter_figures(const calib::ParameterFigureSet& f,
 struct RecordedDwell {
   db::StepRecord step;
   calib::Observation observation;
+  calib::NoiseSeries series;  // the valid readings, kept for zero-field dwells only
 };
 std::vector<RecordedDwell> recorded_dwells(db::RunReader& store, int64_t run_id);
 

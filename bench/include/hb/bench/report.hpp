@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hb/bench/station.hpp"
+#include "hb/calib/noise.hpp"
 #include "hb/calib/types.hpp"
 #include "hb/db/store.hpp"
 
@@ -66,6 +67,9 @@ struct Repeatability {
 struct NoiseFigures {
   Vec3 sample_sd_nT = Vec3::Zero();  // within-dwell sd pooled over the dwells used
   double dof = 0.0;
+  // From the zero-field sessions' readings: white level, Allan deviation, drift (none in a
+  // document of an older bench, or without zero-field sessions).
+  std::optional<calib::NoiseCharacter> character;
 };
 
 // What the analysis stores for each fit (the fits table's parameters_json), and reads back.
