@@ -817,6 +817,9 @@ int serve(const ServeOptions& o, const std::function<void(const std::string& url
   const std::string shown_host = a.is_v6() ? "[" + a.to_string() + "]" : a.to_string();
   ready("http://" + shown_host + ":" + std::to_string(bound.port()) + "/");
   io.run();
+  // The run thread may still be finishing (its last event, the reply it owes): it ends before
+  // the connections it would reach are destroyed with the I/O context.
+  station.join();
   return exit_code;
 }
 

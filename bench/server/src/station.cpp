@@ -214,7 +214,9 @@ Station::Station(StationOptions options, EventHub& hub)
       view_(options_.config, hub),
       monitor_({options_.config, options_.db_path, options_.seed}, view_) {}
 
-Station::~Station() {
+Station::~Station() { join(); }
+
+void Station::join() {
   monitor_.stop();
   if (thread_.joinable()) thread_.join();
 }

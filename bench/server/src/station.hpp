@@ -44,6 +44,10 @@ class Station {
  public:
   Station(StationOptions options, EventHub& hub);
   ~Station();
+  // Stops the bench monitor and waits for the run thread to end. The server calls it once its
+  // I/O has stopped and before the I/O context goes: the run thread's last replies and events
+  // reach connections that live in that context.
+  void join();
   Station(const Station&) = delete;
   Station& operator=(const Station&) = delete;
 
