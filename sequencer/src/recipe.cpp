@@ -48,8 +48,8 @@ Plan RecipeParser::parse(const JsonReader& doc) {
   if (!version.json().is_number() || version.json().get<double>() != 1.0)
     version.fail("must be 1 (the only format this program reads)");
   // "$schema" lets an editor find the recipe schema for completion; it means nothing here.
-  doc.object({"$schema", "recipe", "format_version", "description", "purpose", "sensor",
-              "defaults", "limits", "steps", "analysis"});
+  doc.object({"$schema", "recipe", "format_version", "description", "purpose", "sensor", "defaults",
+              "limits", "steps", "analysis"});
   if (const auto s = doc.get("$schema")) s->string();
   plan_.recipe_name = doc.at("recipe").string(true);
   if (const auto d = doc.get("description")) plan_.description = d->string();

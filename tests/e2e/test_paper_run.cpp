@@ -225,7 +225,8 @@ TEST_F(PaperRun, StringsFromTheRunAreEscapedInTheReport) {
   ASSERT_EQ(html.exit_code, 0) << html.err;
   EXPECT_EQ(html.out.find("<script>"), std::string::npos);
   EXPECT_NE(html.out.find("&lt;script&gt;alert(1)&lt;/script&gt;"), std::string::npos);
-  EXPECT_NE(html.out.find("data:image/svg+xml;base64,"), std::string::npos);  // the plots are inline
+  EXPECT_NE(html.out.find("data:image/svg+xml;base64,"),
+            std::string::npos);  // the plots are inline
   // The stored serial itself is unchanged (bound parameters, no escaping in the data).
   EXPECT_EQ(query_text(dir_ / "bench.db", "SELECT dut_serial FROM runs WHERE id = 1"),
             "<script>alert(1)</script>");

@@ -11,7 +11,6 @@ enum class ExportWhat { samples, steps, validation, fits };
 enum class ExportFormat { csv, json };
 
 // NotFoundError for an unknown run.
-std::string export_run(db::RunReader& store, int64_t run_id, ExportWhat what,
-                       ExportFormat format);
+std::string export_run(db::RunReader& store, int64_t run_id, ExportWhat what, ExportFormat format);
 
 }  // namespace hb::bench
