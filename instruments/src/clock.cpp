@@ -1,4 +1,5 @@
 #include <chrono>
+#include <cstdio>
 #include <ctime>
 #include <stdexcept>
 #include <thread>
@@ -6,8 +7,6 @@
 #include "hb/instruments/clock.hpp"
 
 namespace hb::instruments {
-
-namespace {
 
 std::string iso_utc(std::chrono::system_clock::time_point tp) {
   const auto ms =
@@ -21,6 +20,8 @@ std::string iso_utc(std::chrono::system_clock::time_point tp) {
   std::snprintf(out, sizeof out, "%s.%03dZ", buf, static_cast<int>(ms % 1000));
   return out;
 }
+
+namespace {
 
 class AnchoredClock : public Clock {
  public:

@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "hb/bench/bench_lease.hpp"
+#include "hb/instruments/clock.hpp"
 
 namespace hb::server {
 
@@ -20,16 +21,7 @@ json vec(const instruments::Vec3& v) { return json::array({v[0], v[1], v[2]}); }
 // ISO 8601 UTC with milliseconds, as every time of the API; null when never.
 json iso(const std::optional<std::chrono::system_clock::time_point>& t) {
   if (!t) return nullptr;
-  const auto ms =
-      std::chrono::duration_cast<std::chrono::milliseconds>(t->time_since_epoch()).count();
-  const std::time_t secs = static_cast<std::time_t>(ms / 1000);
-  std::tm tm{};
-  gmtime_r(&secs, &tm);
-  char buf[40];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
-  char out[48];
-  std::snprintf(out, sizeof out, "%s.%03dZ", buf, static_cast<int>(ms % 1000));
-  return out;
+  return instruments::iso_utc(*t);
 }
 
 json identity_json(const std::optional<instruments::Identity>& id) {

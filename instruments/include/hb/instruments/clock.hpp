@@ -3,6 +3,7 @@
 // bench/ that waits or timestamps takes a Clock. The interface lives in instruments/ because both
 // the drivers (timeouts) and the sequencer (settle, dwell) wait, and the sequencer depends on
 // instruments, not the reverse.
+#include <chrono>
 #include <memory>
 #include <string>
 
@@ -18,6 +19,10 @@ class Clock {
   // Wall-clock time of `t_s` on this time line, as ISO-8601 UTC with milliseconds.
   virtual std::string wall_time_iso(double t_s) const = 0;
 };
+
+// A wall-clock time as ISO-8601 UTC with milliseconds ("2026-05-01T10:00:12.345Z"), the form
+// of every stored and served time.
+std::string iso_utc(std::chrono::system_clock::time_point tp);
 
 // std::chrono::steady_clock; wall time anchored to system_clock at construction.
 std::unique_ptr<Clock> make_real_clock();
