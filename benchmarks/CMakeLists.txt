@@ -3,7 +3,7 @@ file(GLOB HB_BENCHMARKS CONFIGURE_DEPENDS *.cpp)
 foreach(src ${HB_BENCHMARKS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE benchmark::benchmark SQLite::SQLite3 hb_bench hb_sim hb_sim_servers
+  target_link_libraries(${name} PRIVATE benchmark::benchmark SQLite::SQLite3 hb_app hb_sim hb_sim_servers
                                         hb_modbus hb_hmr2300)
   add_dependencies(${name} bench)
   target_compile_definitions(${name} PRIVATE HB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -24,8 +24,8 @@
 #include <string>
 #include <vector>
 
-#include "hb/bench/config.hpp"
-#include "hb/bench/instrument_factory.hpp"
+#include "hb/app/configuration.hpp"
+#include "hb/app/instrument_factory.hpp"
 #include "hb/sequencer/recipe.hpp"
 
 extern char** environ;
@@ -174,10 +174,9 @@ int main(int argc, char** argv) {
                   100.0 * (planned - taken) / taken);
       if (r == 0) {
         // Where the time went, against the plan's parts.
-        hb::bench::BenchConfig c =
-            hb::bench::bench_config_from_json(json::parse(config), "bench.json");
+        app::Configuration c = app::configuration_from_json(json::parse(config), "bench.json");
         const auto plan = hb::sequencer::load_recipe_file((dir / recipe).string());
-        const auto e = hb::sequencer::estimate_lab_time(plan, hb::bench::bench_timing(c));
+        const auto e = hb::sequencer::estimate_lab_time(plan, app::instrument_timing(c));
         std::string start, end;
         const auto rows = steps(dir / "run.db", start, end);
         std::string before = start;

@@ -1,4 +1,18 @@
-# What every part may use: reading JSON documents people write, and addresses (URIs).
-add_library(hb_common STATIC src/json_reader.cpp src/uri.cpp)
-target_include_directories(hb_common PUBLIC include)
-target_link_libraries(hb_common PUBLIC nlohmann_json::nlohmann_json PRIVATE Boost::url)
+# What every part may use: reading JSON documents people write, addresses (URIs), CSV as
+# spreadsheets write it, the refusals of bad input, and the software's version.
+# libcsv ships no pkg-config file.
+find_library(HB_LIBCSV csv REQUIRED)
+find_path(HB_LIBCSV_INCLUDE csv.h REQUIRED)
+
+# The version and commit, looked up at every build (the commit changes without a re-configure).
+set(HB_VERSION_CPP ${CMAKE_CURRENT_BINARY_DIR}/version_info.cpp)
+add_custom_target(hb_version_info
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DVERSION=${PROJECT_VERSION}
+          -DOUT=${HB_VERSION_CPP} -P ${PROJECT_SOURCE_DIR}/cmake/version.cmake
+  BYPRODUCTS ${HB_VERSION_CPP}
+  COMMENT "" VERBATIM)
+
+add_library(hb_common STATIC src/json_reader.cpp src/uri.cpp src/csv.cpp ${HB_VERSION_CPP})
+add_dependencies(hb_common hb_version_info)
+target_include_directories(hb_common PUBLIC include PRIVATE ${HB_LIBCSV_INCLUDE})
+target_link_libraries(hb_common PUBLIC nlohmann_json::nlohmann_json PRIVATE Boost::url ${HB_LIBCSV})

@@ -8,7 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hb/sim/config.hpp"
+#include "hb/sim/sim_config.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);

@@ -1,5 +1,5 @@
 # Programs that measure and print, asserting nothing: the figures behind docs/calibration.md.
 find_package(fmt REQUIRED)
 add_executable(calibration_floor calibration_floor.cpp)
-target_link_libraries(calibration_floor PRIVATE hb_bench hb_calib fmt::fmt nlohmann_json::nlohmann_json)
+target_link_libraries(calibration_floor PRIVATE hb_app hb_calib fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(calibration_floor PRIVATE HB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -19,12 +19,12 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "hb/bench/analysis.hpp"
-#include "hb/bench/plan_summary.hpp"
-#include "hb/bench/report.hpp"
-#include "hb/bench/session.hpp"
+#include "hb/analysis/analyse.hpp"
+#include "hb/app/plan_summary.hpp"
+#include "hb/app/session.hpp"
 #include "hb/calib/calibration.hpp"
 #include "hb/calib/fit.hpp"
+#include "hb/report/report.hpp"
 
 namespace {
 
@@ -78,9 +78,12 @@ struct Tally {
 
 void run_case(const std::string& recipe_name, const Sensor& sensor, int seeds,
               const std::filesystem::path& dir) {
-  using namespace hb::bench;
+  using namespace hb::analysis;
+  using namespace hb::report;
+  using namespace hb::app;
+  using namespace hb::common;
   const RecipeFile recipe = load_recipe(std::string(HB_SOURCE_DIR) + "/recipes/" + recipe_name);
-  BenchConfig config;
+  Configuration config;
   config.sim = {{"sensor", sensor.sim}};
   const json predicted = plan_summary(recipe, config)["predicted"];
   const std::string db = (dir / (recipe_name + "-" + sensor.name + ".db")).string();

@@ -7,7 +7,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "hb/bench/session.hpp"
+#include "hb/app/session.hpp"
 
 namespace hb::cli {
 
@@ -32,17 +32,11 @@ void add_sim_command(CLI::App& app, Commands& commands);     // sim
 void add_serve_command(CLI::App& app, Commands& commands);   // serve
 void add_sync_command(CLI::App& app, Commands& commands);    // sync
 
-// The continuous sync of `bench run`/`bench resume`: after the run's row is final, its runs
-// go to `sync_to` (else the configuration's station.sync_to; neither: no sync). Settles the
-// station id (InputError for a bad one) before anything runs.
-void set_sync_hook(bench::RunHooks& hooks, db::Store& store, const std::string& db_path,
-                   const std::optional<std::string>& sync_to, const bench::BenchConfig& config);
-
 // --db FILE, read from $BENCH_DB when not given, ./bench.db otherwise.
 CLI::Option* add_db_option(CLI::App& command, std::string& db);
 
 // The exit status of a finished run.
-int exit_status(bench::Verdict verdict);
+int exit_status(app::Verdict verdict);
 
 // Ctrl-C, SIGTERM and SIGHUP ask for a safe stop (the first one; later ones only say that it
 // is under way: the safe state is never skipped). SIGPIPE is ignored so a closed output pipe

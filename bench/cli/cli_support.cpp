@@ -30,13 +30,13 @@ CLI::Option* add_db_option(CLI::App& command, std::string& db) {
       ->capture_default_str();
 }
 
-int exit_status(bench::Verdict verdict) {
+int exit_status(app::Verdict verdict) {
   switch (verdict) {
-    case bench::Verdict::passed:
+    case app::Verdict::passed:
       return kPassed;
-    case bench::Verdict::validation_failed:
+    case app::Verdict::validation_failed:
       return kValidationFailed;
-    case bench::Verdict::not_completed:
+    case app::Verdict::not_completed:
       return kFault;
   }
   return kFault;

@@ -7,11 +7,11 @@
 #include <fmt/format.h>
 
 #include "cli.hpp"
-#include "hb/bench/errors.hpp"
-#include "hb/bench/files.hpp"
-#include "hb/bench/instrument_factory.hpp"
-#include "hb/bench/plan_summary.hpp"
-#include "hb/bench/session.hpp"
+#include "hb/app/files.hpp"
+#include "hb/app/instrument_factory.hpp"
+#include "hb/app/plan_summary.hpp"
+#include "hb/app/session.hpp"
+#include "hb/common/errors.hpp"
 #include "progress_display.hpp"
 
 namespace hb::cli {
@@ -28,7 +28,7 @@ std::string terminal_operator(const std::string& operator_name) {
 // What the technician at a terminal sees and answers during a run.
 struct TerminalRun {
   ProgressDisplay display;
-  bench::RunHooks hooks;
+  app::RunHooks hooks;
 
   TerminalRun(bool quiet, bool yes, const std::string& operator_name = "")
       : display(stderr, quiet) {
@@ -46,13 +46,13 @@ struct TerminalRun {
       // The end of input is no answer: nobody is there to confirm.
       a.proceed = static_cast<bool>(std::getline(std::cin, line)) && line != "q" && line != "Q";
       a.answer = line;
-      a.at = bench::now_iso();
+      a.at = app::now_iso();
       return a;
     };
   }
 };
 
-int run_end(TerminalRun& terminal, const bench::RunEnd& end) {
+int run_end(TerminalRun& terminal, const app::RunEnd& end) {
   terminal.display.finish();
   return exit_status(end.verdict);
 }
@@ -86,9 +86,9 @@ struct RunArgs {
 
 int run(const RunArgs& a) {
   // Everything that can be refused is refused before an instrument moves or a run is stored.
-  const bench::RecipeFile recipe = bench::load_recipe(a.recipe);
-  bench::NewRun run;
-  run.config = bench::load_bench_config(a.config);
+  const app::RecipeFile recipe = app::load_recipe(a.recipe);
+  app::NewRun run;
+  run.config = app::load_configuration(a.config);
   if (a.coil) run.config.coil = *a.coil;
   if (a.mag) run.config.magnetometer = *a.mag;
   if (a.power) run.config.power = *a.power;
@@ -99,15 +99,15 @@ int run(const RunArgs& a) {
   run.customer = a.customer;
   run.db_path = a.db;
   run.report_dir = a.report_dir;
-  bench::check_new_run(recipe, run);
+  app::check_new_run(recipe, run);
 
   // Before anything can move: a Ctrl-C from here on ends in the safe state, not in death.
   install_stop_handlers();
-  auto store = bench::open_store(a.db, notice);
+  auto store = app::open_store(a.db, notice);
   TerminalRun terminal(a.quiet, a.yes, a.operator_name);
-  set_sync_hook(terminal.hooks, store, a.db, a.sync_to, run.config);
+  app::set_sync_hook(terminal.hooks, store, a.db, a.sync_to, run.config);
   try {
-    return run_end(terminal, bench::run_recipe(store, recipe, run, terminal.hooks));
+    return run_end(terminal, app::run_recipe(store, recipe, run, terminal.hooks));
   } catch (const instruments::InstrumentError& e) {
     std::cerr << "bench: cannot reach the instruments: " << e.what() << "\n";
     return kFault;
@@ -126,19 +126,19 @@ struct ResumeArgs {
 };
 
 int resume(const ResumeArgs& a) {
-  auto store = bench::open_existing_store(a.db, notice);
-  bench::Resumption r;
+  auto store = app::open_existing_store(a.db, notice);
+  app::Resumption r;
   r.run_id = a.run;
-  if (a.config) r.config = bench::load_bench_config(a.config);
+  if (a.config) r.config = app::load_configuration(a.config);
   r.db_path = a.db;
   r.report_dir = a.report_dir;
   r.sim_speed = a.sim_speed;
   install_stop_handlers();
   TerminalRun terminal(a.quiet, a.yes);
-  set_sync_hook(terminal.hooks, store, a.db, a.sync_to,
-                r.config ? *r.config : bench::load_bench_config(std::nullopt));
+  app::set_sync_hook(terminal.hooks, store, a.db, a.sync_to,
+                     r.config ? *r.config : app::load_configuration(std::nullopt));
   try {
-    return run_end(terminal, bench::resume_run(store, r, terminal.hooks));
+    return run_end(terminal, app::resume_run(store, r, terminal.hooks));
   } catch (const instruments::InstrumentError& e) {
     std::cerr << "bench: cannot reach the instruments: " << e.what() << "\n";
     return kFault;
@@ -152,10 +152,10 @@ struct CheckArgs {
 };
 
 int check(const CheckArgs& a) {
-  const auto recipe = bench::load_recipe(a.recipe);
-  const auto config = bench::load_bench_config(a.config);
+  const auto recipe = app::load_recipe(a.recipe);
+  const auto config = app::load_configuration(a.config);
   if (a.json) {
-    std::cout << bench::plan_summary(recipe, config).dump(2) << "\n";
+    std::cout << app::plan_summary(recipe, config).dump(2) << "\n";
     return kPassed;
   }
   const std::string& path = a.recipe;
@@ -169,26 +169,35 @@ int check(const CheckArgs& a) {
     std::cout << fmt::format("{:>4}  {:<11} {:<10} {:<40} {:>8.1f} {:>8}\n", s.index,
                              sequencer::to_string(s.kind), sequencer::to_string(s.role), s.label,
                              s.kind == sequencer::StepKind::dwell ? s.settle_s : 0.0, s.samples);
-  const double lab_time_s = plan.estimated_lab_time_s(bench::bench_timing(config));
+  const double lab_time_s = plan.estimated_lab_time_s(app::instrument_timing(config));
   std::cout << fmt::format(
       "{} steps, {} samples in total, estimated lab time {:.0f} s ({}); analysis {}",
       plan.steps.size(), plan.total_samples(), lab_time_s, format_duration(lab_time_s),
-      plan.analysis.model);
-  for (const auto& m : plan.analysis.compare) std::cout << ", " << m;
+      calib::to_string(plan.analysis.model));
+  for (const auto m : plan.analysis.compare) std::cout << ", " << calib::to_string(m);
   std::cout << "\n";
   return kPassed;
 }
 
 int fit(const std::string& db_path, long long run, const std::vector<std::string>& models) {
-  auto store = bench::open_existing_store(db_path, notice);
+  auto store = app::open_existing_store(db_path, notice);
   const auto r = store.run(run);
-  if (!r) throw bench::NotFoundError(fmt::format("run {}: no such run in {}", run, db_path));
+  if (!r) throw common::NotFoundError(fmt::format("run {}: no such run in {}", run, db_path));
   if (r->status != "completed")
-    throw bench::InputError(fmt::format("run {} is {}, not completed", run, r->status));
-  bench::RunHooks hooks;
+    throw common::InputError(fmt::format("run {} is {}, not completed", run, r->status));
+  // The run's own estimator and station terms, with the models asked for.
+  auto inputs = app::stored_analysis_inputs(store, *r);
+  inputs.models.clear();
+  for (const auto& name : models) {
+    const auto m = calib::model_from_string(name);
+    if (!m)
+      throw common::InputError("unknown model '" + name + "' (" + calib::known_models() + ")");
+    inputs.models.push_back(*m);
+  }
+  app::RunHooks hooks;
   hooks.out = &std::cout;
   hooks.err = &std::cerr;
-  return exit_status(bench::analyse_and_report(store, run, models, "", hooks).verdict);
+  return exit_status(app::analyse_and_report(store, run, inputs, "", hooks).verdict);
 }
 
 std::vector<std::string> model_names() {

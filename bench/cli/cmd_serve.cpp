@@ -4,7 +4,7 @@
 #include <memory>
 
 #include "cli.hpp"
-#include "hb/bench/config.hpp"
+#include "hb/app/configuration.hpp"
 #include "hb/server/server.hpp"
 
 namespace hb::cli {
@@ -26,7 +26,7 @@ struct ServeArgs {
 int serve(const ServeArgs& a) {
   server::ServeOptions o;
   o.listen = a.listen;
-  o.config = bench::load_bench_config(a.config);
+  o.config = app::load_configuration(a.config);
   if (a.coil) o.config.coil = *a.coil;
   if (a.mag) o.config.magnetometer = *a.mag;
   if (a.power) o.config.power = *a.power;

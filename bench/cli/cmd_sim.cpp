@@ -5,8 +5,8 @@
 #include <memory>
 
 #include "cli.hpp"
-#include "hb/bench/errors.hpp"
-#include "hb/bench/instrument_factory.hpp"
+#include "hb/app/instrument_factory.hpp"
+#include "hb/common/errors.hpp"
 #include "hb/common/uri.hpp"
 
 namespace hb::cli {
@@ -21,14 +21,14 @@ struct SimArgs {
 };
 
 int sim(const SimArgs& a) {
-  const auto config = bench::load_bench_config(a.config);
-  bench::ProtocolSimulator::Options options;
+  const auto config = app::load_configuration(a.config);
+  app::ProtocolSimulator::Options options;
   try {
     const auto listen = common::parse_host_port(a.coil_listen, "--coil-listen");
     options.coil_host = listen.host;
     options.coil_port = listen.port;
   } catch (const common::UriError& e) {
-    throw bench::InputError(e.what());
+    throw common::InputError(e.what());
   }
   options.hmr2300_link = a.hmr2300_link;
   options.seed = a.seed;
@@ -41,7 +41,7 @@ int sim(const SimArgs& a) {
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
-  bench::ProtocolSimulator simulator(config, options);
+  app::ProtocolSimulator simulator(config, options);
   std::printf("%s\n", simulator.ready_line().c_str());
   std::fflush(stdout);
   int sig = 0;

@@ -7,12 +7,13 @@
 #include <fmt/format.h>
 
 #include "cli.hpp"
-#include "hb/bench/correct.hpp"
-#include "hb/bench/errors.hpp"
-#include "hb/bench/export.hpp"
-#include "hb/bench/files.hpp"
-#include "hb/bench/report.hpp"
-#include "hb/bench/sync.hpp"
+#include "hb/analysis/correct.hpp"
+#include "hb/app/central_sync.hpp"
+#include "hb/app/files.hpp"
+#include "hb/common/errors.hpp"
+#include "hb/report/export.hpp"
+#include "hb/report/formats.hpp"
+#include "hb/report/report.hpp"
 
 namespace hb::cli {
 
@@ -27,7 +28,7 @@ std::string verdict_word(const db::RunSummary& r) {
 }
 
 int runs(const std::string& db_path, const std::optional<std::string>& serial, std::size_t limit) {
-  auto reader = bench::open_reader(db_path, notice);
+  auto reader = app::open_reader(db_path, notice);
   auto& store = *reader;
   const auto total = store.count_runs(serial);
   if (total == 0) {
@@ -50,12 +51,12 @@ int runs(const std::string& db_path, const std::optional<std::string>& serial, s
 }
 
 int show(const std::string& db_path, long long run_id) {
-  auto reader = bench::open_reader(db_path, notice);
+  auto reader = app::open_reader(db_path, notice);
   auto& store = *reader;
   const auto r = store.run(run_id);
   if (!r)
-    throw bench::NotFoundError(
-        fmt::format("run {}: no such run in {}", run_id, bench::store_name(db_path)));
+    throw common::NotFoundError(
+        fmt::format("run {}: no such run in {}", run_id, app::store_name(db_path)));
   std::cout << fmt::format("run {} ({})\n  recipe     {} (sha256 {})\n  status     {}{}\n", r->id,
                            r->uuid, r->recipe_name, r->recipe_sha256, r->status,
                            r->reason && !r->reason->empty() ? ": " + *r->reason : "");
@@ -92,17 +93,17 @@ int64_t resolve_run(db::RunReader& store, const std::optional<std::string>& seri
                     const std::optional<long long>& run,
                     const std::optional<std::string>& recipe = std::nullopt) {
   if (run) {
-    if (!store.run(*run)) throw bench::NotFoundError(fmt::format("run {}: no such run", *run));
+    if (!store.run(*run)) throw common::NotFoundError(fmt::format("run {}: no such run", *run));
     return *run;
   }
   const auto id = recipe ? store.latest_completed_run(*serial, std::nullopt, *recipe)
                          : store.latest_completed_run(*serial, std::string("calibration"));
   if (id) return *id;
-  if (store.count_runs(*serial) == 0) throw bench::NotFoundError("serial " + *serial + ": no run");
+  if (store.count_runs(*serial) == 0) throw common::NotFoundError("serial " + *serial + ": no run");
   if (recipe)
-    throw bench::NotFoundError("serial " + *serial + ": no completed run of recipe '" + *recipe +
-                               "'");
-  throw bench::NotFoundError(
+    throw common::NotFoundError("serial " + *serial + ": no completed run of recipe '" + *recipe +
+                                "'");
+  throw common::NotFoundError(
       "serial " + *serial + ": no completed calibration (checks are shown with --recipe or --run)");
 }
 
@@ -118,16 +119,14 @@ struct ReportArgs {
 
 int report(const ReportArgs& a) {
   if (!a.serial && !a.run) throw UsageError("report: give --serial SN or --run RUN");
-  auto reader = bench::open_reader(a.db, notice);
+  auto reader = app::open_reader(a.db, notice);
   auto& store = *reader;
   if (a.recipe && !a.serial) throw UsageError("report: --recipe needs --serial");
-  const auto r = bench::build_report(store, resolve_run(store, a.serial, a.run, a.recipe), a.model);
-  const std::string text = a.format == "json"   ? bench::render_json(r).dump(2) + "\n"
-                           : a.format == "html" ? bench::render_html(r)
-                           : a.format == "pdf"  ? bench::render_pdf(r)
-                                                : bench::render_markdown(r);
+  const auto r =
+      report::build_report(store, resolve_run(store, a.serial, a.run, a.recipe), a.model);
+  const std::string text = report::find_format(a.format)->render(r);
   if (a.out)
-    bench::write_file_text(*a.out, text);
+    app::write_file_text(*a.out, text);
   else
     std::cout << text;
   return kPassed;
@@ -150,31 +149,31 @@ int correct(const CorrectArgs& a) {
   if (a.calibration) {
     source = *a.calibration;
     try {
-      doc = common::parse_json(bench::read_file_text(source), source);
+      doc = common::parse_json(app::read_file_text(source), source);
     } catch (const common::JsonError& e) {
-      throw bench::InputError(e.what());
+      throw common::InputError(e.what());
     }
   } else {
-    auto reader = bench::open_reader(a.db, notice);
+    auto reader = app::open_reader(a.db, notice);
     auto& store = *reader;
     source = "serial " + *a.serial;
-    doc = bench::render_json(
-        bench::build_report(store, resolve_run(store, a.serial, std::nullopt), a.model));
+    doc = report::render_json(
+        report::build_report(store, resolve_run(store, a.serial, std::nullopt), a.model));
   }
-  const auto cal = bench::calibration_from_document(doc, source, a.model);
-  std::optional<bench::CorrectionBudget> budget;
-  if (a.with_uncertainty) budget = bench::correction_budget_from_document(doc, source);
+  const auto cal = analysis::calibration_from_document(doc, source, a.model);
+  std::optional<analysis::CorrectionBudget> budget;
+  if (a.with_uncertainty) budget = analysis::correction_budget_from_document(doc, source);
   std::ifstream fin;
   if (a.in) {
     fin.open(*a.in);
-    if (!fin) throw bench::InputError(*a.in + ": cannot read the input CSV");
+    if (!fin) throw common::InputError(*a.in + ": cannot read the input CSV");
   }
   std::istream& in = a.in ? static_cast<std::istream&>(fin) : std::cin;
   const std::string out =
-      bench::correct_csv(in, a.in ? *a.in : "stdin", cal, budget ? &*budget : nullptr);
+      analysis::correct_csv(in, a.in ? *a.in : "stdin", cal, budget ? &*budget : nullptr);
   // Written only once every line converted: a bad line leaves no half-written output.
   if (a.out)
-    bench::write_file_text(*a.out, out);
+    app::write_file_text(*a.out, out);
   else
     std::cout << out;
   return kPassed;
@@ -189,16 +188,16 @@ struct ExportArgs {
 };
 
 int export_run(const ExportArgs& a) {
-  auto reader = bench::open_reader(a.db, notice);
-  const auto what = a.what == "samples"      ? bench::ExportWhat::samples
-                    : a.what == "steps"      ? bench::ExportWhat::steps
-                    : a.what == "validation" ? bench::ExportWhat::validation
-                                             : bench::ExportWhat::fits;
-  const std::string text =
-      bench::export_run(*reader, a.run, what,
-                        a.format == "json" ? bench::ExportFormat::json : bench::ExportFormat::csv);
+  auto reader = app::open_reader(a.db, notice);
+  const auto what = a.what == "samples"      ? report::ExportWhat::samples
+                    : a.what == "steps"      ? report::ExportWhat::steps
+                    : a.what == "validation" ? report::ExportWhat::validation
+                                             : report::ExportWhat::fits;
+  const std::string text = report::export_run(
+      *reader, a.run, what,
+      a.format == "json" ? report::ExportFormat::json : report::ExportFormat::csv);
   if (a.out)
-    bench::write_file_text(*a.out, text);
+    app::write_file_text(*a.out, text);
   else
     std::cout << text;
   return kPassed;
@@ -253,8 +252,10 @@ void add_store_commands(CLI::App& app, Commands& commands) {
                    "With --serial: its latest completed run of this recipe (default: its "
                    "latest completed calibration)")
       ->excludes(o_run);
-  c_report->add_option("--format", rep->format, "md | html | json | pdf")
-      ->check(CLI::IsMember({"json", "md", "html", "pdf"}))
+  std::vector<std::string> formats;
+  for (const auto& f : report::formats()) formats.emplace_back(f.name);
+  c_report->add_option("--format", rep->format, report::format_names())
+      ->check(CLI::IsMember(formats))
       ->capture_default_str();
   c_report->add_option("--out", rep->out, "Output file (default: stdout)");
   c_report->add_option("--model", rep->model, "Model (default: the run's primary model)")

@@ -5,8 +5,8 @@
 #include <iostream>
 
 #include "cli.hpp"
-#include "hb/bench/errors.hpp"
-#include "hb/bench/version.hpp"
+#include "hb/common/errors.hpp"
+#include "hb/common/version.hpp"
 #include "suggest.hpp"
 
 namespace {
@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
   CLI::App app{"helmholtz-bench: automated magnetometer calibration on a Helmholtz-coil bench",
                "bench"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", hb::bench::version_text());
+  app.set_version_flag("--version", hb::common::version_text());
   app.footer(
       "Exit status: 0 passed, 1 validation failed, 2 bad input or usage, 3 instrument "
       "fault, abort or central store failure.\nbench help COMMAND (or bench COMMAND --help) tells "
@@ -70,7 +70,7 @@ int main(int argc, char** argv) {
   } catch (const UsageError& e) {
     std::cerr << "bench: " << e.what() << "\n";
     return kBadInput;
-  } catch (const hb::bench::InputError& e) {
+  } catch (const hb::common::InputError& e) {
     std::cerr << "bench: " << e.what() << "\n";
     return kBadInput;
   } catch (const std::exception& e) {

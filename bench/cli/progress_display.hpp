@@ -1,7 +1,7 @@
 #pragma once
 // Progress for the technician: a one-line bar with step name, percentage and ETA on a
 // terminal; plain lines (one per step) otherwise, so logs and CI stay readable. It observes a
-// run after the store (bench::Recorder) and prints its events as notes.
+// run after the store (app::Recorder) and prints its events as notes.
 #include <cstdio>
 #include <string>
 

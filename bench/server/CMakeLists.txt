@@ -12,5 +12,5 @@ file(GLOB HB_SERVER_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(hb_server STATIC ${HB_SERVER_SOURCES} ${HB_WEB_CPP})
 target_include_directories(hb_server PUBLIC include PRIVATE src)
 target_link_libraries(hb_server
-  PUBLIC hb_bench
-  PRIVATE hb_common Boost::headers Boost::url Threads::Threads fmt::fmt nlohmann_json::nlohmann_json)
+  PUBLIC hb_app
+  PRIVATE hb_report hb_analysis hb_common Boost::headers Boost::url Threads::Threads fmt::fmt nlohmann_json::nlohmann_json)

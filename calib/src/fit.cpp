@@ -818,26 +818,6 @@ FitResult fit_affine(const std::vector<Observation>& observations, const FitOpti
 
 }  // namespace
 
-const char* to_string(Role role) {
-  switch (role) {
-    case Role::zero_field:
-      return "zero_field";
-    case Role::fit:
-      return "fit";
-    case Role::check:
-      return "check";
-    case Role::validation:
-      return "validation";
-  }
-  return "unknown";
-}
-
-std::optional<Role> role_from_string(std::string_view name) {
-  for (Role r : {Role::zero_field, Role::fit, Role::check, Role::validation})
-    if (name == to_string(r)) return r;
-  return std::nullopt;
-}
-
 FitResult fit(Model model, const std::vector<Observation>& observations,
               const FitOptions& options) {
   return model == Model::affine ? fit_affine(observations, options)

@@ -15,7 +15,8 @@ namespace hb::common {
 
 namespace {
 
-std::string list(std::initializer_list<std::string_view> items) {
+template <class Items>
+std::string list(const Items& items) {
   std::string s;
   for (auto it = items.begin(); it != items.end(); ++it) {
     if (it != items.begin()) s += std::next(it) == items.end() ? " or " : ", ";
@@ -218,6 +219,13 @@ std::string JsonReader::string(bool non_empty) const {
 }
 
 std::string JsonReader::choice(std::initializer_list<std::string_view> choices) const {
+  const std::string s = string();
+  if (std::find(choices.begin(), choices.end(), s) == choices.end())
+    fail("must be " + list(choices) + ", not '" + s + "'");
+  return s;
+}
+
+std::string JsonReader::choice(const std::vector<std::string>& choices) const {
   const std::string s = string();
   if (std::find(choices.begin(), choices.end(), s) == choices.end())
     fail("must be " + list(choices) + ", not '" + s + "'");

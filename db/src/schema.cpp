@@ -169,7 +169,29 @@ CREATE TABLE station (
 INSERT INTO station (key, value) VALUES ('id', 'bench-' || lower(hex(randomblob(6))));
 )sql";
 
-constexpr std::array<Migration, 4> kMigrations{{{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}}};
+// Version 5: what a run's analysis is told when the run starts, typed: the models to fit (the
+// recipe's first), the estimator and the station's Type-B terms. The analysis reads these
+// instead of parsing the stored recipe and configuration again. A run of an earlier version
+// has no row; its analysis inputs are derived once from its stored recipe and configuration.
+// And the value an event records, typed (the ambient temperature in °C of an `environment`
+// event), taken once from the log entries of the runs recorded before it had a column.
+constexpr const char* kV5 = R"sql(
+CREATE TABLE analysis_inputs (
+  run_id INTEGER PRIMARY KEY REFERENCES runs (id) ON DELETE CASCADE,
+  models TEXT NOT NULL,
+  estimator TEXT NOT NULL,
+  coil_constant_rel REAL NOT NULL,
+  orthogonality_deg REAL NOT NULL,
+  residual_field_nT REAL NOT NULL,
+  reference_magnetometer_nT REAL NOT NULL,
+  sensor_repeatability_nT REAL
+);
+ALTER TABLE events ADD COLUMN value REAL;
+UPDATE events SET value = CAST(substr(message, 21, instr(message, ' °C') - 21) AS REAL)
+  WHERE kind = 'environment' AND message LIKE 'ambient temperature % °C%';
+)sql";
+
+constexpr std::array<Migration, 5> kMigrations{{{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}}};
 
 int latest(std::span<const Migration> list) { return list.empty() ? 0 : list.back().version; }
 

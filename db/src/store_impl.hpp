@@ -148,9 +148,11 @@ struct Store::Impl {
   }
 
   void insert_event(const char* op, int64_t run_id, const std::string& kind,
-                    const std::string& message, const std::string& at) {
-    Use q(stmt(op, "INSERT INTO events (run_id, at, kind, message) VALUES (?, ?, ?, ?)"), op);
-    q->bind(run_id).bind(at).bind(kind).bind(message).run();
+                    const std::string& message, const std::string& at,
+                    std::optional<double> value = std::nullopt) {
+    Use q(stmt(op, "INSERT INTO events (run_id, at, kind, message, value) VALUES (?, ?, ?, ?, ?)"),
+          op);
+    q->bind(run_id).bind(at).bind(kind).bind(message).bind(value).run();
   }
 
   int64_t insert_run(const char* op, const RunRecord& run) {

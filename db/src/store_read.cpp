@@ -1,4 +1,6 @@
 // Reading runs, steps, samples, events, fits and validations back.
+#include <algorithm>
+
 #include "schema.hpp"
 #include "store_impl.hpp"
 
@@ -196,7 +198,7 @@ int64_t Store::count_samples(int64_t run_id, bool valid_only) {
 std::vector<EventRecord> Store::events(int64_t run_id) {
   constexpr const char* op = "events";
   Use q(impl_->stmt(op,
-                    "SELECT id, run_id, at, kind, message FROM events WHERE run_id = ? "
+                    "SELECT id, run_id, at, kind, message, value FROM events WHERE run_id = ? "
                     "ORDER BY id"),
         op);
   q->bind(run_id);
@@ -209,6 +211,7 @@ std::vector<EventRecord> Store::events(int64_t run_id) {
     e.at = r.text();
     e.kind = r.text();
     e.message = r.text();
+    e.value = r.opt_real();
     out.push_back(std::move(e));
   }
   return out;
@@ -274,6 +277,33 @@ void Store::set_station_id(const std::string& id) {
                           "' is not a plain name (letters, digits, '-', '_', '.'; at most 64)");
   Use q(impl_->stmt(op, "UPDATE station SET value = ? WHERE key = 'id' AND value <> ?"), op);
   q->bind(id).bind(id).run();
+}
+
+std::optional<AnalysisInputsRecord> Store::analysis_inputs(int64_t run_id) {
+  constexpr const char* op = "analysis_inputs";
+  Use q(impl_->stmt(op,
+                    "SELECT run_id, models, estimator, coil_constant_rel, orthogonality_deg, "
+                    "residual_field_nT, reference_magnetometer_nT, sensor_repeatability_nT "
+                    "FROM analysis_inputs WHERE run_id = ?"),
+        op);
+  q->bind(run_id);
+  if (!q->step()) return std::nullopt;
+  Row r(*q);
+  AnalysisInputsRecord in;
+  in.run_id = r.integer();
+  const std::string models = r.text();
+  for (std::size_t from = 0; from <= models.size();) {
+    const std::size_t comma = std::min(models.find(',', from), models.size());
+    in.models.push_back(models.substr(from, comma - from));
+    from = comma + 1;
+  }
+  in.estimator = r.text();
+  in.coil_constant_rel = r.real();
+  in.orthogonality_deg = r.real();
+  in.residual_field_nT = r.real();
+  in.reference_magnetometer_nT = r.real();
+  in.sensor_repeatability_nT = r.opt_real();
+  return in;
 }
 
 }  // namespace hb::db

@@ -26,8 +26,8 @@ void Store::finish_run(int64_t run_id, const std::string& status, const std::str
 }
 
 void Store::add_event(int64_t run_id, const std::string& kind, const std::string& message,
-                      const std::string& at) {
-  impl_->insert_event("add_event", run_id, kind, message, at);
+                      const std::string& at, std::optional<double> value) {
+  impl_->insert_event("add_event", run_id, kind, message, at, value);
 }
 
 void Store::insert_planned_steps(int64_t run_id, const std::vector<StepRecord>& steps) {
@@ -138,6 +138,26 @@ CertificateRecord Store::issue_certificate(int64_t run_id, const std::string& pr
   }
   tx.commit();
   return CertificateRecord{sequence, run_id, prefix + digits, issued_at};
+}
+
+void Store::set_analysis_inputs(const AnalysisInputsRecord& in) {
+  constexpr const char* op = "set_analysis_inputs";
+  std::string models;
+  for (const auto& m : in.models) {
+    if (m.empty() || m.find(',') != std::string::npos)
+      throw DbError(op, "a model name must be a non-empty word without commas: '" + m + "'");
+    models += (models.empty() ? "" : ",") + m;
+  }
+  if (models.empty()) throw DbError(op, "no model to fit");
+  Use q(impl_->stmt(op,
+                    "INSERT OR REPLACE INTO analysis_inputs (run_id, models, estimator, "
+                    "coil_constant_rel, orthogonality_deg, residual_field_nT, "
+                    "reference_magnetometer_nT, sensor_repeatability_nT) "
+                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?)"),
+        op);
+  q->bind(in.run_id).bind(models).bind(in.estimator).bind(in.coil_constant_rel);
+  q->bind(in.orthogonality_deg).bind(in.residual_field_nT).bind(in.reference_magnetometer_nT);
+  q->bind(in.sensor_repeatability_nT).run();
 }
 
 }  // namespace hb::db

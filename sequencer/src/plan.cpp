@@ -106,7 +106,7 @@ double LabTimeEstimate::total_s() const {
   return t;
 }
 
-LabTimeEstimate estimate_lab_time(const Plan& plan, const BenchTiming& timing) {
+LabTimeEstimate estimate_lab_time(const Plan& plan, const InstrumentTiming& timing) {
   LabTimeEstimate e;
   e.start_s = timing.sensor_configure_s;
   e.steps_s.reserve(plan.steps.size());
@@ -148,8 +148,15 @@ LabTimeEstimate estimate_lab_time(const Plan& plan, const BenchTiming& timing) {
   return e;
 }
 
-double Plan::estimated_lab_time_s(const BenchTiming& timing) const {
+double Plan::estimated_lab_time_s(const InstrumentTiming& timing) const {
   return estimate_lab_time(*this, timing).total_s();
+}
+
+std::vector<calib::Model> Analysis::models() const {
+  std::vector<calib::Model> out{model};
+  for (const auto m : compare)
+    if (m != model) out.push_back(m);
+  return out;
 }
 
 }  // namespace hb::sequencer

@@ -104,14 +104,25 @@ void RecipeParser::parse_sensor(const JsonReader& s) {
 }
 
 void RecipeParser::parse_analysis(const std::optional<JsonReader>& a) {
+  // A model the calibration library does not know is refused by model_shortfall, with the
+  // list of those it knows.
+  auto model_of = [this](const JsonReader& j, const std::string& path) {
+    const std::string name = j.string();
+    if (const auto why = model_shortfall(name)) throw common::JsonError(file_, path, *why);
+    return *calib::model_from_string(name);
+  };
   if (a) {
     a->object({"model", "compare", "estimator"});
-    if (const auto m = a->get("model")) plan_.analysis.model = m->string();
-    if (const auto e = a->get("estimator"))
-      plan_.analysis.estimator = e->choice({"session-referenced", "paper"});
+    if (const auto m = a->get("model")) plan_.analysis.model = model_of(*m, "analysis.model");
+    if (const auto e = a->get("estimator")) {
+      std::vector<std::string> names;
+      for (const auto estimator : calib::all_estimators())
+        names.emplace_back(calib::to_string(estimator));
+      plan_.analysis.estimator = *calib::estimator_from_string(e->choice(names));
+    }
   }
   // The default model too must be one the steps support.
-  if (const auto why = model_shortfall(plan_.analysis.model))
+  if (const auto why = model_shortfall(calib::to_string(plan_.analysis.model)))
     throw common::JsonError(file_, "analysis.model", *why);
   const auto compare = a ? a->get("compare") : std::nullopt;
   if (!compare) return;
@@ -119,12 +130,13 @@ void RecipeParser::parse_analysis(const std::optional<JsonReader>& a) {
   const std::size_t n = compare->array(false);
   for (std::size_t i = 0; i < n; ++i) {
     const JsonReader item = (*compare)[i];
-    const std::string model = item.string();
+    const std::string name = item.string();
     const auto& seen = plan_.analysis.compare;
-    if (model == plan_.analysis.model || std::find(seen.begin(), seen.end(), model) != seen.end())
-      item.fail("repeats model '" + model + "'");
-    if (const auto why = model_shortfall(model)) item.fail(*why);
-    plan_.analysis.compare.push_back(model);
+    const auto model = calib::model_from_string(name);
+    if (model && (*model == plan_.analysis.model ||
+                  std::find(seen.begin(), seen.end(), *model) != seen.end()))
+      item.fail("repeats model '" + name + "'");
+    plan_.analysis.compare.push_back(model_of(item, item.path()));
   }
 }
 

@@ -67,20 +67,11 @@ std::string ambient_temperature_event(double celsius, const PromptAnswer& a) {
   return os.str();
 }
 
-std::optional<double> ambient_temperature_of_event(const std::string& message) {
-  const std::string head = "ambient temperature ";
-  if (message.rfind(head, 0) != 0) return std::nullopt;
-  const std::string rest = message.substr(head.size());
-  const auto unit = rest.find(" °C");
-  if (unit == std::string::npos) return std::nullopt;
-  return parse_temperature_C(rest.substr(0, unit));
-}
-
 namespace {
 
 class Runner {
  public:
-  Runner(const Plan& plan, const Bench& bench, RunObserver& obs, const RunOptions& opt)
+  Runner(const Plan& plan, const Instruments& bench, RunObserver& obs, const RunOptions& opt)
       : plan_(plan),
         bench_(bench),
         obs_(obs),
@@ -342,7 +333,7 @@ class Runner {
                            (a.by.empty() ? std::string() : " (declined by " + a.by + ")")};
           obs_.event("prompt", answered_text(s.message, a));
           if (celsius) {
-            obs_.event("environment", ambient_temperature_event(*celsius, a));
+            obs_.environment(*celsius, ambient_temperature_event(*celsius, a));
           } else if (records) {
             // The run goes on: the certificate then says the temperature was not recorded.
             obs_.event("warning", "the ambient temperature was not recorded: '" + a.answer +
@@ -578,7 +569,7 @@ class Runner {
   }
 
   const Plan& plan_;
-  Bench bench_;
+  Instruments bench_;
   RunObserver& obs_;
   RunOptions opt_;
   LabTimeEstimate estimate_;
@@ -624,7 +615,7 @@ double max_commanded_nT(const Plan& plan) {
   return m;
 }
 
-RunResult run_plan(const Plan& plan, const Bench& bench, RunObserver& observer,
+RunResult run_plan(const Plan& plan, const Instruments& bench, RunObserver& observer,
                    const RunOptions& options) {
   return Runner(plan, bench, observer, options).run();
 }

@@ -56,7 +56,7 @@ TEST_F(Cli, HelpOfEveryCommandNamesTheProgramTheEnvironmentAndTheDefaults) {
       EXPECT_NE(help.out.find("Env:BENCH_DB"), std::string::npos) << c;
     }
   }
-  EXPECT_NE(bench("help report").out.find("--format TEXT:{json,md,html,pdf}=md"),
+  EXPECT_NE(bench("help report").out.find("--format TEXT:{json,html,md,pdf}=md"),
             std::string::npos);
   EXPECT_NE(bench("help run").out.find("--report-dir TEXT=reports"), std::string::npos);
   const auto top = bench("help");

@@ -5,7 +5,7 @@ pkg_check_modules(PQ REQUIRED IMPORTED_TARGET libpq)
 file(GLOB HB_FLEET_TEST_SOURCES CONFIGURE_DEPENDS *.cpp)
 add_executable(test_fleet ${HB_FLEET_TEST_SOURCES})
 target_include_directories(test_fleet PRIVATE ${PROJECT_SOURCE_DIR}/tests/e2e)
-target_link_libraries(test_fleet PRIVATE hb_bench hb_db_pg hb_db PkgConfig::PQ SQLite::SQLite3
+target_link_libraries(test_fleet PRIVATE hb_app hb_db_pg hb_db PkgConfig::PQ SQLite::SQLite3
                                          nlohmann_json::nlohmann_json GTest::gtest
                                          GTest::gtest_main)
 target_compile_definitions(test_fleet PRIVATE HB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

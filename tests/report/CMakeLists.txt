@@ -1,3 +1,11 @@
+# The report model and its renderers on recorded runs, and the figures' drawing.
+file(GLOB HB_TEST_SOURCES CONFIGURE_DEPENDS *.cpp)
+hb_add_test(test_report ${HB_TEST_SOURCES})
+target_link_libraries(test_report PRIVATE hb_report hb_app hb_sim PkgConfig::CAIRO)
+target_include_directories(test_report PRIVATE ${PROJECT_SOURCE_DIR}/tests/db
+                                               ${PROJECT_SOURCE_DIR}/tests/support
+                                               ${PROJECT_SOURCE_DIR}/report/src)
+
 # The HTML report opened in a real browser (headless Chromium through chromedriver).
 if(EXISTS /usr/bin/python3)
   set(HB_REPORT_PYTHON /usr/bin/python3)

@@ -21,11 +21,11 @@ Plan recipe(const std::string& name) {
   return load_recipe_file(std::string(HB_SOURCE_DIR) + "/recipes/" + name);
 }
 
-// The in-process bench as the instrument factory describes it (bench_timing of a "sim"
+// The in-process bench as the instrument factory describes it (instrument_timing of a "sim"
 // configuration): the sensor takes no time to configure, and its invalid readings after a
 // power-up land in the next dwell.
-BenchTiming in_process() {
-  BenchTiming t;
+InstrumentTiming in_process() {
+  InstrumentTiming t;
   t.sensor_configure_s = 0.0;
   t.sensor_stop_s = 0.0;
   t.invalid_after_power_up = sim::SensorModel::kInvalidAfterPulse;
@@ -38,7 +38,7 @@ struct Bench {
   sim::SimCoilController coil{world};
   sim::SimMagnetometer mag{world};
   sim::SimPowerSwitch power{world};
-  sequencer::Bench bench() { return {coil, mag, &power, *clock}; }
+  sequencer::Instruments bench() { return {coil, mag, &power, *clock}; }
 };
 
 // Notes the progress with the lab time it was reported at, and the events.
@@ -58,7 +58,12 @@ class Watch : public RunObserver {
   void event(const std::string& kind, const std::string& message) override {
     events.emplace_back(kind, message);
   }
+  void environment(double celsius, const std::string& message) override {
+    temperatures.push_back(celsius);
+    event("environment", message);
+  }
   void progress(const Progress& p) override { seen.push_back({clock_.now_s(), p}); }
+  std::vector<double> temperatures;
 
  private:
   instruments::Clock& clock_;
@@ -66,7 +71,7 @@ class Watch : public RunObserver {
 
 // Runs `plan` and returns the lab time it took, checking the ETA all along: at every progress
 // report, the lab time still to come is the ETA within 5 % of the whole run.
-double run_and_check_eta(const Plan& plan, const BenchTiming& timing) {
+double run_and_check_eta(const Plan& plan, const InstrumentTiming& timing) {
   Bench b;
   Watch watch(*b.clock);
   RunOptions o;
@@ -91,7 +96,7 @@ TEST(LabTime, TheQuickRecipeTakesWhatItsEstimateSays) {
   const double took = run_and_check_eta(plan, in_process());
   EXPECT_NEAR(took, estimate, 0.05 * took) << "took " << took << " s, estimated " << estimate;
   // What the recipe states alone (38 s) leaves out the coils' settling and the safe end.
-  BenchTiming instant = in_process();
+  InstrumentTiming instant = in_process();
   instant.coil_tau_s = 1e-9;
   EXPECT_LT(plan.estimated_lab_time_s(instant), 0.9 * took);
 }
@@ -196,8 +201,6 @@ TEST(Prompt, TemperaturesAreReadInTheWaysPeopleWriteThem) {
   const PromptAnswer a{true, "21,75", "Grace", "2024-05-01T10:00:00.000Z"};
   const std::string text = ambient_temperature_event(21.75, a);
   EXPECT_EQ(text, "ambient temperature 21.75 °C (answered by Grace at 2024-05-01T10:00:00.000Z)");
-  EXPECT_EQ(ambient_temperature_of_event(text), 21.75);
-  EXPECT_FALSE(ambient_temperature_of_event("Mount the sensor (answered by Grace)"));
 }
 
 Plan with_temperature_prompt() {
@@ -226,7 +229,9 @@ TEST(Prompt, ARecordingPromptAsksAgainUntilTheAnswerIsATemperatureAndLogsIt) {
   EXPECT_EQ(watch.events[0].second, "'warm' is not a temperature in °C; asked again");
   EXPECT_EQ(watch.events[1].first, "prompt");
   EXPECT_EQ(watch.events[2].first, "environment");
-  EXPECT_EQ(ambient_temperature_of_event(watch.events[2].second), 22.4);
+  EXPECT_EQ(watch.events[2].second,
+            "ambient temperature 22.4 °C (answered by Grace at 2024-05-01T10:00:00.000Z)");
+  EXPECT_EQ(watch.temperatures, std::vector<double>{22.4});
 }
 
 TEST(Prompt, AnAnswerThatNeverReadsLetsTheRunGoOnWithoutATemperature) {

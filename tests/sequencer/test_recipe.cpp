@@ -95,8 +95,9 @@ TEST(Recipe, PaperRecipeExpandsToThePapersProcedure) {
   EXPECT_EQ(p.sensor.rate_hz, 10.0);
   EXPECT_EQ(p.sensor.format, instruments::OutputFormat::ascii);
   EXPECT_EQ(p.max_field_nT, 10000.0);
-  EXPECT_EQ(p.analysis.model, "paper");
-  EXPECT_EQ(p.analysis.compare, (std::vector<std::string>{"paper-no-b", "affine"}));
+  EXPECT_EQ(p.analysis.model, calib::Model::paper);
+  EXPECT_EQ(p.analysis.compare,
+            (std::vector<calib::Model>{calib::Model::paper_no_b, calib::Model::affine}));
   ASSERT_EQ(p.steps.size(), 10u + 10u + 30u + 14u);
 
   // The paper power-cycles the DUT before each 2-minute zero-field session.
@@ -139,8 +140,8 @@ TEST(Recipe, PaperRecipeExpandsToThePapersProcedure) {
 
 // A bench that adds nothing to the recipe's own times: coils that follow at once, a sensor
 // configured in no time.
-BenchTiming instant_bench() {
-  BenchTiming t;
+InstrumentTiming instant_bench() {
+  InstrumentTiming t;
   t.coil_tau_s = 1e-9;
   t.sensor_configure_s = 0.0;
   t.sensor_stop_s = 0.0;
@@ -160,7 +161,7 @@ TEST(Recipe, PaperRecipeLabTimeIsItsOwnTimesPlusWhatTheBenchAdds) {
   // at the start; 2 s of settling covers the coils' lag of 0.3·ln(ΔB/5 nT) up to a change of
   // 3700 nT, so only the bigger jumps (x 5000 → y 500 and the like) wait longer; the safe
   // end ramps down from the last vector.
-  const BenchTiming bench;
+  const InstrumentTiming bench;
   const LabTimeEstimate e = estimate_lab_time(p, bench);
   EXPECT_DOUBLE_EQ(e.start_s, bench.sensor_configure_s);
   const double extra = e.total_s() - p.estimated_lab_time_s(instant_bench());
@@ -191,7 +192,7 @@ TEST(Recipe, ADwellWaitsForTheCoilsWhenItsSettleTimeIsShorterThanTheirLag) {
   EXPECT_NEAR(e.settle_s[1], 1.5, 1e-9);
   // From 5000 nT to within 10 nT of zero: 0.3·ln(500) = 1.86 s on the 0.1 s grid, then the
   // stream stops.
-  EXPECT_NEAR(e.end_s, 1.9 + BenchTiming{}.sensor_stop_s, 1e-9);
+  EXPECT_NEAR(e.end_s, 1.9 + InstrumentTiming{}.sensor_stop_s, 1e-9);
 }
 
 TEST(Recipe, QuickRecipeRunsInUnderAMinute) {
@@ -409,7 +410,7 @@ TEST(Recipe, ModelsTheStepsCannotSupportAreRefused) {
                  "model 'paper-no-b' needs at least 2 distinct non-zero single-axis levels on "
                  "axis z (found 1)");
   r["analysis"] = {{"model", "affine"}};
-  EXPECT_EQ(load(r).analysis.model, "affine");
+  EXPECT_EQ(load(r).analysis.model, calib::Model::affine);
 
   r = base_recipe();
   r["analysis"]["model"] = "polynomial";
@@ -573,9 +574,9 @@ TEST(Recipe, EveryStepKnowsItsPowerSession) {
 
 TEST(Recipe, TheEstimatorIsSessionReferencedUnlessTheRecipeAsksForThePapers) {
   Json r = base_recipe();
-  EXPECT_EQ(load(r).analysis.estimator, "session-referenced");
+  EXPECT_EQ(load(r).analysis.estimator, calib::Estimator::session_referenced);
   r["analysis"]["estimator"] = "paper";
-  EXPECT_EQ(load(r).analysis.estimator, "paper");
+  EXPECT_EQ(load(r).analysis.estimator, calib::Estimator::paper);
   r["analysis"]["estimator"] = "referenced";
   EXPECT_REFUSED(r.dump(), "analysis.estimator",
                  "must be 'session-referenced' or 'paper', not 'referenced'");

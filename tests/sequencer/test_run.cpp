@@ -41,7 +41,7 @@ struct SimBench {
   sim::SimCoilController coil{world};
   sim::SimMagnetometer mag{world};
   sim::SimPowerSwitch power{world};
-  Bench bench(instruments::Magnetometer* m = nullptr) {
+  Instruments instruments(instruments::Magnetometer* m = nullptr) {
     return {coil, m ? *m : static_cast<instruments::Magnetometer&>(mag), &power, *clock};
   }
 };
@@ -199,7 +199,7 @@ class RunPlan : public ::testing::Test {
 };
 
 TEST_F(RunPlan, CompletesEveryStepAndLeavesTheBenchSafe) {
-  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  const auto r = run_plan(plan_, b_.instruments(), obs_, options());
   EXPECT_EQ(r.outcome, RunOutcome::completed) << r.reason;
   EXPECT_EQ(r.steps_completed, plan_.steps.size());
   EXPECT_EQ(obs_.completed.size(), plan_.steps.size());
@@ -213,7 +213,7 @@ TEST_F(RunPlan, AStopMidDwellAbortsSafelyAndKeepsTheReadingsSoFar) {
   obs_.on_samples = [&](const PlannedStep& s, std::size_t batch) {
     if (s.index == k && batch == 0) stop_ = true;
   };
-  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  const auto r = run_plan(plan_, b_.instruments(), obs_, options());
   EXPECT_EQ(r.outcome, RunOutcome::aborted);
   EXPECT_TRUE(contains(r.reason, "operator")) << r.reason;
   EXPECT_EQ(obs_.failed, std::vector<std::size_t>{k});
@@ -226,7 +226,7 @@ TEST_F(RunPlan, AStopMidDwellAbortsSafelyAndKeepsTheReadingsSoFar) {
 
 TEST_F(RunPlan, AStopBeforeTheStartDrivesNothing) {
   stop_ = true;
-  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  const auto r = run_plan(plan_, b_.instruments(), obs_, options());
   EXPECT_EQ(r.outcome, RunOutcome::aborted);
   EXPECT_TRUE(obs_.started.empty());
   EXPECT_TRUE(obs_.failed.empty());  // no step was in progress
@@ -238,7 +238,7 @@ TEST_F(RunPlan, ASensorThatLosesPowerMidRunFailsWithNoReadingAfterOneRetry) {
   obs_.on_samples = [&](const PlannedStep& s, std::size_t batch) {
     if (s.index == k && batch == 0) b_.world.coil.set_dut_power(false);  // cable pulled
   };
-  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  const auto r = run_plan(plan_, b_.instruments(), obs_, options());
   EXPECT_EQ(r.outcome, RunOutcome::failed);
   EXPECT_TRUE(contains(r.reason, "no reading")) << r.reason;
   EXPECT_TRUE(contains(r.reason, "after restarting the stream")) << r.reason;
@@ -258,7 +258,7 @@ TEST_F(RunPlan, ALatchedCoilFaultMidZeroFieldSessionFailsNamingTheFault) {
       b_.world.coil.latch_fault(
           static_cast<std::uint16_t>(instruments::CoilFault::over_temperature));
   };
-  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  const auto r = run_plan(plan_, b_.instruments(), obs_, options());
   EXPECT_EQ(r.outcome, RunOutcome::failed);
   EXPECT_TRUE(contains(r.reason, "over-temperature")) << r.reason;
   EXPECT_EQ(obs_.failed, std::vector<std::size_t>{k});
@@ -274,7 +274,7 @@ TEST_F(RunPlan, AnInterlockOpenedMidSweepFails) {
   obs_.on_samples = [&](const PlannedStep& s, std::size_t batch) {
     if (s.index == k && batch == 0) b_.world.coil.set_interlock_closed(false);
   };
-  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  const auto r = run_plan(plan_, b_.instruments(), obs_, options());
   EXPECT_EQ(r.outcome, RunOutcome::failed);
   EXPECT_TRUE(contains(r.reason, "interlock open")) << r.reason;
   EXPECT_TRUE(contains(r.reason, "dropped its output")) << r.reason;
@@ -287,7 +287,7 @@ TEST_F(RunPlan, AReadbackThatNeverComesWithinToleranceFails) {
   b_.world.coil.set_slew_nT_per_s(20.0);
   auto o = options();
   o.max_extra_settle_s = 3.0;
-  const auto r = run_plan(plan_, b_.bench(), obs_, o);
+  const auto r = run_plan(plan_, b_.instruments(), obs_, o);
   EXPECT_EQ(r.outcome, RunOutcome::failed);
   EXPECT_TRUE(contains(r.reason, "not within")) << r.reason;
   const std::size_t k = first_step_of(plan_, StepRole::fit);
@@ -306,7 +306,7 @@ TEST_F(RunPlan, AStreakOfInvalidReadingsFails) {
       for (auto& m : batch) m.valid = false;
   };
   auto o = options();
-  const auto r = run_plan(plan_, b_.bench(&faulty), obs_, o);
+  const auto r = run_plan(plan_, b_.instruments(&faulty), obs_, o);
   EXPECT_EQ(r.outcome, RunOutcome::failed);
   EXPECT_TRUE(contains(r.reason, "invalid readings in a row")) << r.reason;
   EXPECT_EQ(obs_.failed, std::vector<std::size_t>{k});
@@ -319,7 +319,7 @@ TEST_F(RunPlan, OneTransientReadFailureIsRetriedAndTheRunCompletes) {
   faulty.before_read = [&](std::size_t call) {
     if (call == 5) throw InstrumentError("magnetometer", "read", "late reply", true);
   };
-  const auto r = run_plan(plan_, b_.bench(&faulty), obs_, options());
+  const auto r = run_plan(plan_, b_.instruments(&faulty), obs_, options());
   EXPECT_EQ(r.outcome, RunOutcome::completed) << r.reason;
   EXPECT_EQ(r.retries, 1u);
   ASSERT_EQ(obs_.count("retry"), 1u);
@@ -342,7 +342,7 @@ TEST_F(RunPlan, RetriesAreBoundedPerStepAndPerRun) {
   };
   auto o = options();
   o.max_read_retries = 2;
-  const auto r = run_plan(plan_, b_.bench(&faulty), obs_, o);
+  const auto r = run_plan(plan_, b_.instruments(&faulty), obs_, o);
   EXPECT_EQ(r.outcome, RunOutcome::failed);
   EXPECT_TRUE(contains(r.reason, "one bad frame")) << r.reason;
   EXPECT_EQ(r.retries, 2u);
@@ -355,7 +355,7 @@ TEST_F(RunPlan, AnErrorOfAnotherKindFromAnInstrumentStillEndsSafe) {
   faulty.before_read = [&](std::size_t call) {
     if (call == 3) throw std::out_of_range("driver bug");
   };
-  const auto r = run_plan(plan_, b_.bench(&faulty), obs_, options());
+  const auto r = run_plan(plan_, b_.instruments(&faulty), obs_, options());
   EXPECT_EQ(r.outcome, RunOutcome::failed);
   EXPECT_TRUE(contains(r.reason, "unexpected error: driver bug")) << r.reason;
   EXPECT_EQ(obs_.failed.size(), 1u);
@@ -368,7 +368,7 @@ TEST_F(RunPlan, AnObserverThatCannotStoreStillGetsTheBenchSafe) {
   obs_.on_completed = [&](const PlannedStep& s) {
     if (s.index == k) throw std::runtime_error("db: complete_step: database or disk is full");
   };
-  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  const auto r = run_plan(plan_, b_.instruments(), obs_, options());
   EXPECT_EQ(r.outcome, RunOutcome::failed);
   EXPECT_TRUE(contains(r.reason, "disk is full")) << r.reason;
   expect_safe(b_, obs_);
@@ -378,7 +378,7 @@ TEST_F(RunPlan, AResumeRunsOnlyTheStepsFromTheFirstOneGiven) {
   const std::size_t from = first_step_of(plan_, StepRole::fit);
   auto o = options();
   o.first_step = from;
-  const auto r = run_plan(plan_, b_.bench(), obs_, o);
+  const auto r = run_plan(plan_, b_.instruments(), obs_, o);
   EXPECT_EQ(r.outcome, RunOutcome::completed) << r.reason;
   EXPECT_EQ(r.steps_completed, plan_.steps.size() - from);
   ASSERT_FALSE(obs_.started.empty());
@@ -404,7 +404,7 @@ TEST_F(RunPlan, ADeclinedPromptAborts) {
     asked = m;
     return PromptAnswer{};
   };
-  const auto r = run_plan(plan, b_.bench(), obs_, o);
+  const auto r = run_plan(plan, b_.instruments(), obs_, o);
   EXPECT_EQ(r.outcome, RunOutcome::aborted);
   EXPECT_EQ(asked, "Is the sensor mounted?");
   EXPECT_EQ(obs_.failed, std::vector<std::size_t>{0});
@@ -428,7 +428,7 @@ constexpr double kMidSweep_s = 15.0;
 TEST_F(RunPlan, AStuckSensorFailsAfterTheThresholdOfIdenticalReadings) {
   SimBench b(config_with(sim::FaultKind::sensor_stuck, kMidSweep_s));
   const auto o = options();
-  const auto r = run_plan(plan_, b.bench(), obs_, o);
+  const auto r = run_plan(plan_, b.instruments(), obs_, o);
   EXPECT_EQ(r.outcome, RunOutcome::failed);
   EXPECT_TRUE(contains(r.reason, "sensor stuck: raw counts (")) << r.reason;
   EXPECT_TRUE(contains(r.reason, "repeated by " + std::to_string(o.max_identical_readings) +
@@ -447,7 +447,7 @@ TEST_F(RunPlan, AStuckSensorFailsAfterTheThresholdOfIdenticalReadings) {
 
 TEST_F(RunPlan, AControllerWhoseServerHeartbeatStopsFailsAsStopped) {
   SimBench b(config_with(sim::FaultKind::stop_server_heartbeat, kMidSweep_s));
-  const auto r = run_plan(plan_, b.bench(), obs_, options());
+  const auto r = run_plan(plan_, b.instruments(), obs_, options());
   EXPECT_EQ(r.outcome, RunOutcome::failed);
   EXPECT_TRUE(contains(r.reason, "coil controller stopped (server heartbeat frozen at"))
       << r.reason;
@@ -467,7 +467,7 @@ TEST_F(RunPlan, HonestPaperRunsNeverLookStuck) {
     SimBench b(c);
     TestObserver obs;
     const auto o = options();
-    const auto r = run_plan(paper, b.bench(), obs, o);
+    const auto r = run_plan(paper, b.instruments(), obs, o);
     EXPECT_EQ(r.outcome, RunOutcome::completed) << r.reason;
     std::size_t readings = 0;
     for (const auto& [step, n] : obs.samples_of) readings += n;
@@ -486,14 +486,14 @@ TEST_F(RunPlan, AQuietSensorInASteadyFieldIsNeverCalledStuck) {
   SimBench b(c);
   TestObserver obs;
   const auto o = options();
-  const auto r = run_plan(plan_, b.bench(), obs, o);
+  const auto r = run_plan(plan_, b.instruments(), obs, o);
   EXPECT_EQ(r.outcome, RunOutcome::completed) << r.reason;
   // Every dwell is one count repeated: far longer streaks than the threshold, all steady.
   EXPECT_GT(obs.longest_identical, 2 * o.max_identical_readings) << obs.longest_identical;
 }
 
 TEST_F(RunPlan, ProgressIsReportedForEveryBatchOfReadings) {
-  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  const auto r = run_plan(plan_, b_.instruments(), obs_, options());
   ASSERT_EQ(r.outcome, RunOutcome::completed) << r.reason;
   const std::size_t k = first_step_of(plan_, StepRole::fit);  // 20 readings at 10 Hz: 2 batches
   std::vector<double> of_k;
@@ -508,7 +508,7 @@ TEST_F(RunPlan, ProgressIsReportedForEveryBatchOfReadings) {
 }
 
 TEST_F(RunPlan, TheRunLogTalliesTheSensorLink) {
-  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  const auto r = run_plan(plan_, b_.instruments(), obs_, options());
   ASSERT_EQ(r.outcome, RunOutcome::completed) << r.reason;
   const auto frames = b_.mag.counters().frames;
   EXPECT_GT(frames, 0u);
@@ -530,7 +530,7 @@ TEST_F(RunPlan, ASafeStateCommandThatFailsOnceIsRetried) {
   obs_.on_samples = [&](const PlannedStep& s, std::size_t) {
     if (s.index == k) stop_ = true;
   };
-  const Bench bench{coil, b_.mag, &b_.power, *b_.clock};
+  const Instruments bench{coil, b_.mag, &b_.power, *b_.clock};
   const auto r = run_plan(plan_, bench, obs_, options());
   EXPECT_EQ(r.outcome, RunOutcome::aborted);
   EXPECT_EQ(refusals, 2);
@@ -551,7 +551,7 @@ TEST_F(RunPlan, AnOutputThatCannotBeSwitchedOffLeavesTheWatchdogArmed) {
   obs_.on_samples = [&](const PlannedStep& s, std::size_t) {
     if (s.index == k) stop_ = true;
   };
-  const Bench bench{coil, b_.mag, &b_.power, *b_.clock};
+  const Instruments bench{coil, b_.mag, &b_.power, *b_.clock};
   const auto r = run_plan(plan_, bench, obs_, options());
   // An operator stop that could not be made safe is a failure, and says so.
   EXPECT_EQ(r.outcome, RunOutcome::failed);
@@ -578,7 +578,7 @@ namespace {
 TEST_F(RunPlan, AWatchdogTripLeftByADeadHostIsClearedAtTakeoverAndLogged) {
   // What a killed host leaves on a real controller: the watchdog fault latched.
   b_.world.coil.latch_fault(static_cast<std::uint16_t>(instruments::CoilFault::watchdog));
-  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  const auto r = run_plan(plan_, b_.instruments(), obs_, options());
   EXPECT_EQ(r.outcome, RunOutcome::completed) << r.reason;
   EXPECT_TRUE(contains(obs_.message_of("fault-reset"), "watchdog"))
       << obs_.message_of("fault-reset");
@@ -587,7 +587,7 @@ TEST_F(RunPlan, AWatchdogTripLeftByADeadHostIsClearedAtTakeoverAndLogged) {
 TEST_F(RunPlan, AnyOtherLatchedFaultAtTheStartRefusesTheRun) {
   b_.world.coil.latch_fault(static_cast<std::uint16_t>(instruments::CoilFault::watchdog) |
                             static_cast<std::uint16_t>(instruments::CoilFault::over_temperature));
-  const auto r = run_plan(plan_, b_.bench(), obs_, options());
+  const auto r = run_plan(plan_, b_.instruments(), obs_, options());
   EXPECT_EQ(r.outcome, RunOutcome::failed);
   EXPECT_TRUE(contains(r.reason, "over-temperature")) << r.reason;
   EXPECT_EQ(r.steps_completed, 0u);

@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <cctype>
 
-#include "hb/bench/errors.hpp"
-#include "hb/bench/report.hpp"
+#include "hb/app/report_files.hpp"
+#include "hb/common/errors.hpp"
+#include "hb/report/formats.hpp"
+#include "hb/report/report.hpp"
 
 namespace hb::server {
 
@@ -29,7 +31,7 @@ struct Verdict {
   std::optional<db::ValidationRecord> validation;
 };
 
-Verdict verdict_of(db::Store& store, const db::RunRecord& r) {
+Verdict verdict_of(db::RunReader& store, const db::RunRecord& r) {
   Verdict v;
   if (r.status != "completed") return v;
   const auto fits = store.fits(r.id);
@@ -45,7 +47,7 @@ json verdict_word(const Verdict& v) {
   return *v.passed ? "pass" : "fail";
 }
 
-json summary(db::Store& store, const db::RunRecord& r) {
+json summary(db::RunReader& store, const db::RunRecord& r) {
   const Verdict v = verdict_of(store, r);
   return {{"id", r.id},
           {"serial", r.dut_serial},
@@ -62,7 +64,7 @@ json summary(db::Store& store, const db::RunRecord& r) {
 
 }  // namespace
 
-json run_list(db::Store& store, const std::optional<std::string>& serial,
+json run_list(db::RunReader& store, const std::optional<std::string>& serial,
               const std::optional<std::string>& search, std::size_t limit) {
   json out = json::array();
   const std::string needle = search ? lower(*search) : "";
@@ -74,7 +76,7 @@ json run_list(db::Store& store, const std::optional<std::string>& serial,
   return out;
 }
 
-std::optional<json> run_detail(db::Store& store, int64_t run_id) {
+std::optional<json> run_detail(db::RunReader& store, int64_t run_id) {
   const auto r = store.run(run_id);
   if (!r) return std::nullopt;
   json j = summary(store, *r);
@@ -114,7 +116,7 @@ std::optional<json> run_detail(db::Store& store, int64_t run_id) {
   bool fitted = false;
   if (!seen.empty()) {
     try {
-      const bench::Report report = bench::build_report(store, run_id, "");
+      const report::Report report = report::build_report(store, run_id, "");
       fitted = true;
       if (report.validation) {
         const auto& f = report.validation->figures;
@@ -135,14 +137,15 @@ std::optional<json> run_detail(db::Store& store, int64_t run_id) {
                            {"max_modulus_nT", f.max_modulus_nT},
                            {"vectors", vectors}};
       }
-    } catch (const bench::NotFoundError&) {
+    } catch (const common::NotFoundError&) {
       // A fit that cannot be reported leaves the run without reports, nothing else.
     }
   }
   json reports = json::object();
   if (fitted) {
     const std::string base = "/api/runs/" + std::to_string(run_id) + "/report.";
-    for (const char* f : {"html", "md", "json", "pdf"}) reports[f] = base + f;
+    for (const auto& f : report::formats())
+      reports[std::string(f.name)] = base + std::string(f.name);
   }
   j["reports"] = reports;
 
@@ -153,25 +156,20 @@ std::optional<json> run_detail(db::Store& store, int64_t run_id) {
   return j;
 }
 
-std::optional<RenderedReport> render_report(db::Store& store, int64_t run_id,
+std::optional<RenderedReport> render_report(db::RunReader& store, int64_t run_id,
                                             const std::string& format) {
-  bench::Report report;
+  report::Report report;
   try {
-    report = bench::build_report(store, run_id, "");
-  } catch (const bench::NotFoundError&) {
+    report = report::build_report(store, run_id, "");
+  } catch (const common::NotFoundError&) {
     return std::nullopt;
   }
-  const std::string base = bench::report_file_base(report, ".");
-  const std::string name = base.substr(base.find_last_of('/') + 1) + "." + format;
-  if (format == "json")
-    return RenderedReport{"application/json; charset=utf-8", bench::render_json(report).dump(2),
-                          name};
-  if (format == "html")
-    return RenderedReport{"text/html; charset=utf-8", bench::render_html(report), name};
-  if (format == "md")
-    return RenderedReport{"text/markdown; charset=utf-8", bench::render_markdown(report), name};
-  if (format == "pdf") return RenderedReport{"application/pdf", bench::render_pdf(report), name};
-  return std::nullopt;
+  const auto* f = report::find_format(format);
+  if (!f) return std::nullopt;
+  const std::string base = app::report_file_base(report, ".");
+  const std::string name =
+      base.substr(base.find_last_of('/') + 1) + "." + std::string(f->extension);
+  return RenderedReport{std::string(f->content_type), f->render(report), name};
 }
 
 }  // namespace hb::server

@@ -8,18 +8,18 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hb/db/store.hpp"
+#include "hb/db/reader.hpp"
 
 namespace hb::server {
 
 // Newest first. `serial`: that serial's runs; `search`: serials containing it (any case).
-nlohmann::json run_list(db::Store& store, const std::optional<std::string>& serial,
+nlohmann::json run_list(db::RunReader& store, const std::optional<std::string>& serial,
                         const std::optional<std::string>& search, std::size_t limit);
 
 // The run with `status`, `passed` (null unless completed and fitted), `reason`, its
 // validation, the models compared, its events and the links to its reports in every format
 // (rendered from the store on request, so a run made by `bench run` has them too).
-std::optional<nlohmann::json> run_detail(db::Store& store, int64_t run_id);
+std::optional<nlohmann::json> run_detail(db::RunReader& store, int64_t run_id);
 
 struct RenderedReport {
   std::string content_type;
@@ -28,7 +28,7 @@ struct RenderedReport {
 };
 // The report of a run's primary model in `format` (json, html, md, pdf), rendered from the
 // store as `bench report` does; nullopt when the run has no fit to report.
-std::optional<RenderedReport> render_report(db::Store& store, int64_t run_id,
+std::optional<RenderedReport> render_report(db::RunReader& store, int64_t run_id,
                                             const std::string& format);
 
 }  // namespace hb::server

@@ -28,12 +28,13 @@
 #include "api.hpp"
 #include "assets.hpp"
 #include "event_hub.hpp"
-#include "hb/bench/errors.hpp"
-#include "hb/bench/files.hpp"
-#include "hb/bench/session.hpp"
+#include "hb/app/files.hpp"
+#include "hb/app/session.hpp"
+#include "hb/common/errors.hpp"
 #include "hb/common/uri.hpp"
+#include "hb/report/formats.hpp"
 #include "hb/server/server.hpp"
-#include "station.hpp"
+#include "run_coordinator.hpp"
 
 namespace hb::server {
 
@@ -168,12 +169,12 @@ class Session : public std::enable_shared_from_this<Session> {
 
 class Api {
  public:
-  Api(Station& station, EventHub& hub, db::Store& store, Security security)
+  Api(RunCoordinator& station, EventHub& hub, db::RunReader& store, Security security)
       : station_(station), hub_(hub), store_(store), security_(std::move(security)) {}
 
   Security& security() { return security_; }
   EventHub& hub() { return hub_; }
-  Station& station() { return station_; }
+  RunCoordinator& station() { return station_; }
   bool shutting_down = false;
 
   Outcome handle(const Request& req, const std::shared_ptr<Session>& session);
@@ -192,9 +193,9 @@ class Api {
   Response prompt(const Request& req, const json& body);
   Response asset(const Request& req, const std::string& path);
 
-  Station& station_;
+  RunCoordinator& station_;
   EventHub& hub_;
-  db::Store& store_;
+  db::RunReader& store_;
   Security security_;
 };
 
@@ -436,7 +437,7 @@ Outcome Api::start_run(const Request& req, const json& body,
   if (recipe == body.end() || !recipe->is_string() || recipe->get<std::string>().empty())
     return {error_response(req, 400, "recipe must be given: the name of a recipe file")};
   std::string error;
-  Station::StartRequest r;
+  RunCoordinator::StartRequest r;
   r.recipe = recipe->get<std::string>();
   r.serial = text_field(body, "serial", kMaxTextField, error);
   if (r.serial && r.serial->empty())
@@ -468,8 +469,9 @@ Response Api::run(const Request& req, int64_t id) {
 }
 
 Response Api::report(const Request& req, int64_t id, const std::string& format) {
-  if (format != "json" && format != "html" && format != "md" && format != "pdf")
-    return error_response(req, 404, "no report format '" + format + "' (json, html, md, pdf)");
+  if (!report::find_format(format))
+    return error_response(req, 404,
+                          "no report format '" + format + "' (" + report::format_names() + ")");
   if (!store_.run(id)) return error_response(req, 404, fmt::format("run {}: no such run", id));
   const auto r = render_report(store_, id, format);
   if (!r)
@@ -714,18 +716,18 @@ std::set<std::string> own_hosts(const std::string& listen_host, const tcp::endpo
 
 std::string read_token_file(const std::string& path) {
   std::ifstream in(path);
-  if (!in) throw bench::InputError("--token-file " + path + ": cannot read it");
+  if (!in) throw common::InputError("--token-file " + path + ": cannot read it");
   std::string line;
   std::getline(in, line);
   line = trim(line);
   if (line.size() < 16)
-    throw bench::InputError("--token-file " + path +
-                            ": the token must be at least 16 characters on its first line (for "
-                            "example: openssl rand -hex 16 > " +
-                            path + ")");
+    throw common::InputError("--token-file " + path +
+                             ": the token must be at least 16 characters on its first line (for "
+                             "example: openssl rand -hex 16 > " +
+                             path + ")");
   if (!printable_text(line) || line.find(' ') != std::string::npos)
-    throw bench::InputError("--token-file " + path +
-                            ": the token must be one word of printable characters");
+    throw common::InputError("--token-file " + path +
+                             ": the token must be one word of printable characters");
   return line;
 }
 
@@ -734,51 +736,51 @@ int serve(const ServeOptions& o, const std::function<void(const std::string& url
   try {
     listen = common::parse_host_port(o.listen, "--listen");
   } catch (const common::UriError& e) {
-    throw bench::InputError(e.what());
+    throw common::InputError(e.what());
   }
   std::error_code fs_ec;
   if (!std::filesystem::is_directory(o.recipes_dir, fs_ec))
-    throw bench::InputError("--recipes " + o.recipes_dir + ": no such folder");
-  bench::InstrumentOptions instruments;
+    throw common::InputError("--recipes " + o.recipes_dir + ": no such folder");
+  app::InstrumentOptions instruments;
   instruments.sim_speed = o.sim_speed;
-  bench::check_instrument_settings(o.config, instruments);
+  app::check_instrument_settings(o.config, instruments);
 
   asio::io_context resolve_io;
   tcp::resolver resolver(resolve_io);
   beast::error_code ec;
   const auto found = resolver.resolve(listen.host, std::to_string(listen.port), ec);
   if (ec || found.empty())
-    throw bench::InputError("--listen " + o.listen + ": cannot resolve '" + listen.host +
-                            "': " + ec.message());
+    throw common::InputError("--listen " + o.listen + ": cannot resolve '" + listen.host +
+                             "': " + ec.message());
   const tcp::endpoint endpoint = found.begin()->endpoint();
   if (!endpoint.address().is_loopback() && !o.token)
-    throw bench::InputError(
+    throw common::InputError(
         "--listen " + o.listen +
         " is not a loopback address: anyone who can reach it could run "
         "the bench, so give --token-file FILE (every request must then carry the token)");
 
   // Declared before the I/O context, so they outlive the connections it destroys.
   EventHub hub;
-  db::Store store = bench::open_store(
+  const auto store = app::open_store_reader(
       o.db_path, [](const std::string& line) { std::cerr << "bench serve: " << line << "\n"; });
-  StationOptions so;
+  CoordinatorOptions so;
   so.config = o.config;
   so.db_path = o.db_path;
   so.recipes_dir = o.recipes_dir;
   so.report_dir = o.report_dir;
   so.sim_speed = o.sim_speed;
   so.seed = o.seed;
-  Station station(so, hub);
+  RunCoordinator station(so, hub);
 
   asio::io_context io(1);
   Security security;
   security.token = o.token;
-  Api api(station, hub, store, security);
+  Api api(station, hub, *store, security);
   auto listener = std::make_shared<Listener>(io, api);
   try {
     listener->listen(endpoint);
   } catch (const boost::system::system_error& e) {
-    throw bench::InputError("--listen " + o.listen + ": cannot listen: " + e.code().message());
+    throw common::InputError("--listen " + o.listen + ": cannot listen: " + e.code().message());
   }
   const tcp::endpoint bound = listener->local_endpoint();
   api.security().port = bound.port();

@@ -509,7 +509,7 @@ int64_t CentralStore::count_samples(int64_t run_id, bool valid_only) {
 std::vector<EventRecord> CentralStore::events(int64_t run_id) {
   const Result r = impl_->conn->prepared(
       "events", "events",
-      "SELECT id, run_id, at, kind, message FROM events WHERE run_id = $1 ORDER BY id",
+      "SELECT id, run_id, at, kind, message, value FROM events WHERE run_id = $1 ORDER BY id",
       Params().add(run_id));
   std::vector<EventRecord> out;
   for (int i = 0; i < r.rows(); ++i) {
@@ -520,6 +520,7 @@ std::vector<EventRecord> CentralStore::events(int64_t run_id) {
     e.at = c.text();
     e.kind = c.text();
     e.message = c.text();
+    e.value = c.opt_real();
     out.push_back(std::move(e));
   }
   return out;

@@ -2,7 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hb/sim/config.hpp"
+#include "hb/sim/sim_config.hpp"
 
 namespace hb::sim {
 namespace {

@@ -9,8 +9,8 @@
 #include <nlohmann/json.hpp>
 
 #include "hb/instruments/coil_controller.hpp"
-#include "hb/sim/config.hpp"
 #include "hb/sim/faults.hpp"
+#include "hb/sim/sim_config.hpp"
 #include "hb/sim/sim_instruments.hpp"
 
 namespace hb::sim {

@@ -12,17 +12,6 @@
 
 namespace hb::calib {
 
-enum class Role {
-  zero_field,  // (0,0,0) dwell of one power session: B0 (paper eq. 1–3)
-  fit,         // a dwell the fits use
-  check,       // measured and reported, used by no fit
-  validation,  // a Table-1 vector, held out of every fit
-};
-
-// "zero_field", "fit", "check", "validation": the names stored with every step.
-const char* to_string(Role role);
-std::optional<Role> role_from_string(std::string_view name);
-
 struct Observation {
   Role role = Role::fit;
   Vec3 applied_nT = Vec3::Zero();  // commanded field B

@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -71,6 +72,7 @@ class JsonReader {
   std::string string(bool non_empty = false) const;
   // One of `choices`; the error lists them.
   std::string choice(std::initializer_list<std::string_view> choices) const;
+  std::string choice(const std::vector<std::string>& choices) const;
   std::array<double, 3> vec3(Bound bound = Bound::any) const;
   std::array<std::array<double, 3>, 3> mat3() const;
 

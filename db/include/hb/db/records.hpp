@@ -10,6 +10,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace hb::db {
 
@@ -102,6 +103,9 @@ struct EventRecord {
   std::string at;
   std::string kind;  // free word: resumed, aborted, warning, step_failed, ...
   std::string message;
+  // What the event records as a number: the ambient temperature in °C of an `environment`
+  // event (schema version 5); none for every other event.
+  std::optional<double> value;
 };
 
 struct FitRecord {
@@ -114,6 +118,20 @@ struct FitRecord {
   Vec3 B0_nT{};
   std::optional<Vec3> b_nT;  // absent for models without the b term
   std::optional<double> cond_A;
+};
+
+// What a run's analysis is told when the run starts (schema version 5): the models to fit, the
+// first the recipe's, the estimator and the station's Type-B standard uncertainties, as the
+// calibration library names them.
+struct AnalysisInputsRecord {
+  int64_t run_id = 0;
+  std::vector<std::string> models;  // stored comma-separated: "paper,paper-no-b,affine"
+  std::string estimator;            // "session-referenced" | "paper"
+  double coil_constant_rel = 0.0;
+  double orthogonality_deg = 0.0;
+  double residual_field_nT = 0.0;
+  double reference_magnetometer_nT = 0.0;
+  std::optional<double> sensor_repeatability_nT;
 };
 
 struct CertificateRecord {

@@ -17,8 +17,6 @@
 
 namespace hb::db {
 
-using Vec3 = std::array<double, 3>;
-
 // One connection to one file. Not thread-safe: use one Store per thread or process; other
 // connections (a technician's `sqlite3`) may read and write the same file concurrently.
 // Every writing call is one transaction: it applies fully or, on a DbError, not at all.
@@ -69,7 +67,7 @@ class Store final : public RunReader {
   void finish_run(int64_t run_id, const std::string& status, const std::string& reason,
                   const std::string& ended_at);
   void add_event(int64_t run_id, const std::string& kind, const std::string& message,
-                 const std::string& at);
+                 const std::string& at, std::optional<double> value = std::nullopt);
 
   // Steps. The planned steps are stored pending, their id/run_id/status fields ignored.
   void insert_planned_steps(int64_t run_id, const std::vector<StepRecord>& steps);
@@ -86,6 +84,11 @@ class Store final : public RunReader {
   void fail_step(int64_t run_id, int idx, const std::string& reason, const std::string& at);
   // Any status -> pending, deleting the step's samples, so a resume can redo it.
   void reset_step(int64_t run_id, int idx);
+
+  // The typed inputs of a run's analysis, stored when it starts (replacing any earlier ones),
+  // and read back; none for a run recorded before they were stored.
+  void set_analysis_inputs(const AnalysisInputsRecord& inputs);
+  std::optional<AnalysisInputsRecord> analysis_inputs(int64_t run_id);
 
   // The run's certificate: the one it has, or a new one numbered `prefix` + its sequence
   // (zero-padded to 6 digits), in one transaction. A number is never given twice.

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "hb/calib/fit.hpp"
+#include "hb/calib/names.hpp"
 #include "hb/instruments/magnetometer.hpp"
 #include "hb/instruments/types.hpp"
 
@@ -66,11 +66,13 @@ struct SensorSpec {
 };
 
 struct Analysis {
-  std::string model = "paper";       // paper | paper-no-b | affine
-  std::vector<std::string> compare;  // further models to fit and store
-  // How intercepts are referenced: "session-referenced" (to the zero-field mean of the sweep's
-  // own power session) or "paper" (to B0, the paper's eq. 8–10, to reproduce it).
-  std::string estimator = "session-referenced";
+  calib::Model model = calib::Model::paper;
+  std::vector<calib::Model> compare;  // further models to fit and store
+  // How intercepts are referenced: to the zero-field mean of the sweep's own power session,
+  // or to B0 (the paper's eq. 8–10, to reproduce it).
+  calib::Estimator estimator = calib::Estimator::session_referenced;
+  // The recipe's model, then the ones it compares: what a completed run fits.
+  std::vector<calib::Model> models() const;
 };
 
 // What the bench adds to the times a recipe states, for the estimate of lab time
@@ -78,7 +80,7 @@ struct Analysis {
 // controller whose field loop settles like the VMS-12's first-order lag, and an HMR2300 on
 // its serial link, whose driver drops the invalid readings after a power-up while the field
 // settles.
-struct BenchTiming {
+struct InstrumentTiming {
   double coil_tau_s = 0.3;  // time constant of the controller's field loop
   // Configuring the sensor (rate, format, offsets off: four write-enabled commands) and
   // stopping its stream (the line must fall quiet), as the HMR2300 driver does them.
@@ -120,13 +122,13 @@ struct Plan {
 
   std::size_t total_samples() const;  // valid samples over all dwells
   // estimate_lab_time(*this, timing).total_s()
-  double estimated_lab_time_s(const BenchTiming& timing = {}) const;
+  double estimated_lab_time_s(const InstrumentTiming& timing = {}) const;
 };
 
 // Per dwell: the settle time, or longer when the coils need longer to come within the
 // dwell's tolerance of its field (the lag from the field before, as the run re-reads it),
 // then its samples at the sensor's rate; per power cycle its off and on times plus stopping
 // and configuring the sensor; every wait; and the start and the safe end around them.
-LabTimeEstimate estimate_lab_time(const Plan& plan, const BenchTiming& timing = {});
+LabTimeEstimate estimate_lab_time(const Plan& plan, const InstrumentTiming& timing = {});
 
 }  // namespace hb::sequencer

@@ -19,7 +19,7 @@
 
 namespace hb::sequencer {
 
-struct Bench {
+struct Instruments {
   instruments::CoilController& coil;
   instruments::Magnetometer& magnetometer;
   instruments::PowerSwitch* power;  // nullptr: no DUT power switching ("none")
@@ -45,6 +45,12 @@ class RunObserver {
   virtual void step_completed(const PlannedStep& step, const std::optional<Vec3>& readback_nT) = 0;
   virtual void step_failed(const PlannedStep& step, const std::string& reason) = 0;
   virtual void event(const std::string& kind, const std::string& message) = 0;
+  // A condition of the calibration the run recorded, as a number and its log entry: the
+  // ambient temperature in °C a prompt asked for. Logged as an `environment` event unless an
+  // observer keeps the number too.
+  virtual void environment(double /*celsius*/, const std::string& message) {
+    event("environment", message);
+  }
   virtual void progress(const Progress& p) = 0;
 };
 
@@ -60,10 +66,9 @@ struct PromptAnswer {
 // An answer read as a temperature in °C: "22.5", "22,5", "22.5 C" or "22.5 °C", within
 // -40..85 °C (what the bench's instruments are made for); nothing otherwise.
 std::optional<double> parse_temperature_C(const std::string& answer);
-// The run log's entry (kind `environment`) of a recorded temperature, and its reading back:
+// The run log's entry (kind `environment`) of a recorded temperature:
 // "ambient temperature 22.5 °C (answered by A. Tech at 2026-01-05T09:00:00.000Z)".
 std::string ambient_temperature_event(double celsius, const PromptAnswer& a);
-std::optional<double> ambient_temperature_of_event(const std::string& message);
 
 struct RunOptions {
   std::size_t first_step = 0;                                   // resume point
@@ -74,7 +79,7 @@ struct RunOptions {
   // when not given.
   std::function<std::string()> stop_reason;
   // What the bench adds to the recipe's times: the progress and its ETA count it down.
-  BenchTiming timing;
+  InstrumentTiming timing;
   double read_timeout_s = 2.0;          // no reading for this long: the sensor is silent
   std::size_t max_invalid_streak = 20;  // consecutive invalid readings within a dwell
   // A failed read is retried after restarting the sensor stream (a late reply, one bad frame,
@@ -125,7 +130,7 @@ struct RunResult {
 // coil controller reports at the end; a `sensor-link` event before it tallies the sensor's
 // frames and bad frames. The watchdog stays armed when the output could not be switched off,
 // so the controller still drops it once the feeding stops.
-RunResult run_plan(const Plan& plan, const Bench& bench, RunObserver& observer,
+RunResult run_plan(const Plan& plan, const Instruments& bench, RunObserver& observer,
                    const RunOptions& options);
 
 // The largest |component| the plan commands (for the controller-limit check before a run).

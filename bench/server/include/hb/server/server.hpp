@@ -6,13 +6,13 @@
 #include <optional>
 #include <string>
 
-#include "hb/bench/config.hpp"
+#include "hb/app/configuration.hpp"
 
 namespace hb::server {
 
 struct ServeOptions {
   std::string listen = "127.0.0.1:8080";  // HOST:PORT; port 0 takes a free one
-  bench::BenchConfig config;
+  app::Configuration config;
   std::string db_path = "bench.db";
   std::string recipes_dir = "recipes";
   std::string report_dir = "reports";
@@ -25,7 +25,7 @@ struct ServeOptions {
 
 // Serves until SIGINT, SIGTERM or SIGHUP, which stop a running run safely first; `ready` is
 // called with the station's URL once it listens. Returns the exit status: 0, or 3 when a run
-// had to be stopped. bench::InputError for what is refused before anything is opened: a bad
+// had to be stopped. common::InputError for what is refused before anything is opened: a bad
 // listen address, one that is not loopback without a token, a missing recipes folder, an
 // address already in use, a bad configuration.
 int serve(const ServeOptions& options, const std::function<void(const std::string& url)>& ready);

@@ -1,0 +1,59 @@
+#pragma once
+// What happens when a run completes: fit the recipe's model (and the ones it compares) on the
+// stored samples, validate each against the run's Table-1 steps, and store both. Working from
+// the store, not from memory, makes a fresh run, a resumed run and a re-analysis the same.
+#include <string>
+#include <vector>
+
+#include "hb/analysis/document.hpp"
+#include "hb/analysis/station_profile.hpp"
+#include "hb/calib/fit.hpp"
+#include "hb/calib/noise.hpp"
+#include "hb/calib/uncertainty.hpp"
+#include "hb/db/store.hpp"
+
+namespace hb::analysis {
+
+// What a run's analysis is told, typed, as the run stored it when it started: the models to
+// fit (the first is the recipe's, the one its report shows), how the intercepts are
+// referenced, and the station's Type-B terms.
+struct AnalysisInputs {
+  std::vector<calib::Model> models;
+  calib::Estimator estimator = calib::Estimator::session_referenced;
+  UncertaintyTerms terms;
+  bool operator==(const AnalysisInputs&) const = default;
+};
+// As the store holds them, and back: InputError for a model or estimator this version does
+// not know (a run recorded by a newer bench).
+db::AnalysisInputsRecord to_record(int64_t run_id, const AnalysisInputs& inputs);
+AnalysisInputs from_record(const db::AnalysisInputsRecord& record);
+
+struct ModelOutcome {
+  calib::Model model = calib::Model::paper;
+  int64_t fit_id = 0;
+  bool validated = false;  // the run had validation steps
+  bool passed = false;
+};
+
+// Fits and validates the inputs' models on run `run_id` and adds their rows. Throws
+// calib::CalibError when the data cannot support a model.
+std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
+                                      const AnalysisInputs& inputs, const std::string& now_iso);
+
+// How a run fits: its estimator and the station's Type-B terms. A run's analysis and bench
+// check's prediction both ask here.
+calib::FitOptions fit_options(calib::Estimator estimator, const UncertaintyTerms& terms);
+
+// The calibration library's figures in the report's shape.
+ParameterFigures parameter_figures(const calib::ParameterFigureSet& f,
+                                   const calib::Decomposition& d);
+
+// A completed dwell as the fits see it: its row and the statistics of its valid samples.
+struct RecordedDwell {
+  db::StepRecord step;
+  calib::Observation observation;
+  calib::NoiseSeries series;  // the valid readings, kept for zero-field dwells only
+};
+std::vector<RecordedDwell> recorded_dwells(db::RunReader& store, int64_t run_id);
+
+}  // namespace hb::analysis

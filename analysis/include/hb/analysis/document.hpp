@@ -1,0 +1,159 @@
+#pragma once
+// The calibration document: what the analysis of a run finds (the fit summary, its
+// uncertainty figures, the validation rows and the decision), as typed data. It is the
+// contract between the analysis, which writes it into the store, and the reports, which
+// read it back and render it.
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "hb/calib/noise.hpp"
+#include "hb/calib/types.hpp"
+
+namespace hb::analysis {
+
+using calib::Mat3;
+using calib::Vec3;
+
+// A as a metrologist reads it: per-axis scale factors, the non-orthogonality of the sensor's
+// axes and their misalignment to the coil frame (docs/calibration.md gives the convention
+// that composes A from them).
+struct Decomposition {
+  Vec3 scale = Vec3::Ones();
+  Vec3 non_orthogonality_deg = Vec3::Zero();
+  Vec3 misalignment_deg = Vec3::Zero();
+};
+
+// Numbers in the shape of the parameters: their uncertainties, coverage factors or degrees
+// of freedom, key for key.
+struct ParameterFigures {
+  Vec3 B0_nT = Vec3::Zero();
+  Vec3 b_nT = Vec3::Zero();
+  Mat3 b_ij_nT = Mat3::Zero();
+  Mat3 A = Mat3::Zero();
+  std::optional<Decomposition> decomposition;
+};
+
+// Something the analysis found that a reader must know: saturation, a single zero-field
+// session, lack of fit, hysteresis, ...
+struct Diagnostic {
+  std::string code;  // saturation | single_session | lack_of_fit | hysteresis | ...
+  std::string message;
+  std::optional<int> step;  // the plan index it concerns, if one
+};
+
+// One family of sources of the uncertainty budget ("line fits", "zero-field sessions",
+// "coil constant", ...): its covariance over the 21 parameters (calib/uncertainty.hpp's order)
+// and its degrees of freedom (the smallest of the family's; none: infinite, Type B).
+struct BudgetSource {
+  std::string source;
+  std::string type;  // "A" | "B"
+  std::optional<double> dof;
+  Eigen::Matrix<double, 21, 21> covariance = Eigen::Matrix<double, 21, 21>::Zero();
+  std::vector<int> undetermined;  // parameters it bears on but cannot evaluate
+};
+
+// The sensor's power-up repeatability (σ of the offset each power-up draws): what every
+// corrected reading carries after a fresh power-up, whatever the calibration.
+struct Repeatability {
+  std::optional<Vec3> sd_nT;  // none: not determined
+  std::optional<double> dof;  // none: infinite (the station's figure)
+  std::string source;         // "zero-field sessions" | "station" | "not determined"
+};
+
+struct NoiseFigures {
+  Vec3 sample_sd_nT = Vec3::Zero();  // within-dwell sd pooled over the dwells used
+  double dof = 0.0;
+  // From the zero-field sessions' readings: white level, Allan deviation, drift (none in a
+  // document of an older bench, or without zero-field sessions).
+  std::optional<calib::NoiseCharacter> character;
+};
+
+// What the analysis stores for each fit (the fits table's parameters_json), and reads back.
+struct FitSummary {
+  Vec3 B0_nT = Vec3::Zero();  // the offset o for an affine fit
+  Vec3 b_nT = Vec3::Zero();
+  std::optional<Mat3> b_ij_nT;
+  Mat3 A = Mat3::Identity();
+  // 1σ
+  Vec3 B0_sigma_nT = Vec3::Zero();
+  Vec3 b_sigma_nT = Vec3::Zero();
+  Mat3 b_ij_sigma_nT = Mat3::Zero();
+  Mat3 A_sigma = Mat3::Zero();
+  std::vector<Vec3> session_means_nT;
+  Vec3 session_spread_sd_nT = Vec3::Zero();
+  double cond_A = 1.0;
+  Mat3 residual_rms_nT = Mat3::Zero();
+  Vec3 residual_rms_axis_nT = Vec3::Zero();
+  std::optional<double> loo_cv_rms_nT;  // none when some step determines its own prediction
+  std::size_t n_steps = 0;
+  // The uncertainty budget, where the analysis computed one (docs/calibration.md): expanded
+  // uncertainties U at 95 % coverage and their coverage factors k, and the values' metrological
+  // reading of A.
+  std::optional<Decomposition> decomposition;
+  std::optional<ParameterFigures> expanded;
+  std::optional<ParameterFigures> coverage_factors;
+  std::vector<Diagnostic> diagnostics;
+  // How the intercepts were referenced: "session-referenced" | "paper" (empty in a fit stored
+  // before estimators existed).
+  std::string estimator;
+  std::optional<Decomposition> decomposition_sigma;  // 1σ of the decomposition
+  std::optional<ParameterFigures> degrees_of_freedom;
+  std::vector<BudgetSource> budget;
+  std::optional<Repeatability> repeatability;
+  std::optional<NoiseFigures> noise;
+
+  nlohmann::json to_json() const;
+  static FitSummary from_json(const nlohmann::json& stored, const std::string& where);
+};
+
+struct ValidationRow {
+  Vec3 true_nT = Vec3::Zero();
+  Vec3 measured_nT = Vec3::Zero();
+  Vec3 corrected_nT = Vec3::Zero();
+  Vec3 error_nT = Vec3::Zero();
+  double error_modulus_nT = 0.0;
+  double limit_per_axis_nT = 0.0;
+  bool passed = false;
+  std::optional<Vec3> U_nT;  // expanded uncertainty of the corrected vector, where known
+  // Under the stated decision rule: "pass", "fail" or "conditional" (the limit within U).
+  std::string decision;
+  // "in-session" (the vector was measured in a power session the calibration used) or
+  // "after a fresh power-up"; empty in a validation stored before kinds existed.
+  std::string kind;
+};
+
+struct ValidationFigures {
+  double limit_per_axis_nT = 0.0;  // the strictest of the vectors' limits
+  bool passed = false;
+  double max_axis_error_nT = 0.0;
+  double mean_modulus_nT = 0.0;
+  double max_modulus_nT = 0.0;
+};
+
+struct Validation {
+  ValidationFigures figures;
+  std::vector<ValidationRow> vectors;
+};
+
+// A fit's expanded uncertainties where the analysis gave them, else twice its 1σ: bands and
+// drifts keep a coverage near 95 % either way.
+ParameterFigures expanded_or_2sigma(const FitSummary& f);
+
+// The decision rule of every validation vector's `decision` (docs/calibration.md): ILAC-G8
+// guarded acceptance with a guard band of U. "pass": every |e_i| + U_i <= limit; "fail": some
+// |e_i| - U_i > limit; "conditional": the limit lies within e ± U (or U is not determined and
+// no axis fails). `passed` stays simple acceptance (|e_i| <= limit), which sets the exit status.
+extern const char* const kDecisionRule;
+std::string decide(const Vec3& error_nT, const std::optional<Vec3>& U_nT, double limit_per_axis_nT);
+// Over a validation's vectors: "fail" if any fails, else "conditional" if any is, else "pass".
+std::string overall_decision(const Validation& v);
+// "in-session", "after a fresh power-up", "mixed", or "" when the rows do not say.
+std::string overall_kind(const Validation& v);
+// RMS of the per-axis errors over the vectors, per axis.
+Vec3 rms_error_nT(const Validation& v);
+
+}  // namespace hb::analysis

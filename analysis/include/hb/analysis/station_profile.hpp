@@ -1,0 +1,58 @@
+#pragma once
+// The station: the laboratory and the bench a calibration is made on, the reference standard
+// the coil system is traced to, and the Type-B terms of its uncertainty budget. The `station`
+// object of the configuration file (docs/configuration.md).
+#include <optional>
+#include <string>
+
+#include "hb/common/json_reader.hpp"
+
+namespace hb::analysis {
+
+// Type-B standard uncertainties (k = 1) of the reference standard, and the sensor's power-up
+// repeatability to assume when a run cannot measure it (a single zero-field session).
+struct UncertaintyTerms {
+  double coil_constant_rel = 0.0;          // relative, of the field each axis makes
+  double orthogonality_deg = 0.0;          // of the coil axes' angles
+  double residual_field_nT = 0.0;          // of the field left at a zero setpoint, per axis
+  double reference_magnetometer_nT = 0.0;  // of the controller's readback, per axis
+  std::optional<double> sensor_repeatability_nT;
+  bool operator==(const UncertaintyTerms&) const = default;
+};
+
+struct StationProfile {
+  // A stable name of this bench ("cage-2") for the fleet's central store; when empty, one is
+  // generated once and kept in the bench's database.
+  std::string id;
+  std::string name;  // for people: "Cage 2, building C"
+
+  struct Lab {
+    std::string name, address, accreditation_id;
+    bool operator==(const Lab&) const = default;
+  } lab;
+
+  // The coil system and its controller's reference magnetometer: what every field it makes is
+  // traced to.
+  struct Reference {
+    std::string description;
+    std::string certificate;  // the number of its own calibration certificate
+    std::string calibrated;   // ISO date of that calibration
+    std::string due;          // ISO date its calibration is due
+    bool operator==(const Reference&) const = default;
+  } reference;
+
+  UncertaintyTerms uncertainty;
+
+  // The recommended recalibration date of a certificate is its calibration date plus this.
+  int recalibration_interval_days = 365;
+  // Sync each finished run to the fleet's central store (a postgresql:// URI).
+  std::optional<std::string> sync_to;
+
+  bool operator==(const StationProfile&) const = default;
+};
+
+// The `station` object; JsonError naming the key.
+StationProfile station_from_json(const common::JsonReader& j);
+common::Json to_json(const StationProfile& s);
+
+}  // namespace hb::analysis

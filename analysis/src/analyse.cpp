@@ -1,0 +1,356 @@
+#include "hb/analysis/analyse.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include <fmt/format.h>
+
+#include "hb/analysis/document_json.hpp"
+#include "hb/calib/fit.hpp"
+#include "hb/calib/step_stats.hpp"
+#include "hb/calib/validation.hpp"
+#include "hb/common/errors.hpp"
+#include "hb/common/version.hpp"
+#include "hb/instruments/sensor_catalog.hpp"
+
+namespace hb::analysis {
+
+using stored::to_eigen;
+
+std::vector<RecordedDwell> recorded_dwells(db::RunReader& store, int64_t run_id) {
+  std::vector<RecordedDwell> out;
+  // A version-1 store has no power session per step: the stored power cycles give it.
+  int counted_power_session = 0;
+  for (const auto& step : store.steps(run_id)) {
+    if (step.kind == "power_cycle") ++counted_power_session;
+    if (step.kind != "dwell" || step.status != "completed") continue;
+    const auto role = calib::role_from_string(step.role);
+    if (!role) continue;
+    std::vector<calib::Vec3> valid;
+    std::vector<double> times;
+    std::size_t invalid = 0;
+    for (const auto& s : store.samples(run_id, step.idx)) {
+      if (s.valid) {
+        valid.push_back(to_eigen(s.field_nT));
+        times.push_back(s.t_s);
+      } else {
+        ++invalid;
+      }
+    }
+    RecordedDwell d{step, {}, {}};
+    if (*role == calib::Role::zero_field) d.series = {times, valid};
+    d.observation.role = *role;
+    d.observation.applied_nT = to_eigen(step.field_nT);
+    d.observation.stats = calib::step_stats(valid, invalid);
+    d.observation.session = step.session ? static_cast<int>(*step.session) : -1;
+    d.observation.power_session =
+        step.power_session ? static_cast<int>(*step.power_session) : counted_power_session;
+    d.observation.step = step.idx;
+    out.push_back(std::move(d));
+  }
+  return out;
+}
+
+namespace {
+
+Decomposition decomposition(const calib::Decomposition& d) {
+  return {d.scale, d.non_orthogonality_deg, d.misalignment_deg};
+}
+
+// The budget as stored: the sources grouped by family (the nine lines are one "line fits"),
+// each with the smallest dof of its members, so a document stays small and a later U from it
+// (bench correct) is never narrower than the analysis's.
+std::vector<BudgetSource> budget_families(const std::vector<calib::CovarianceComponent>& parts) {
+  auto family = [](const std::string& source) -> std::string {
+    for (const char* prefix :
+         {"line ", "affine fit", "zero-field mean of power session",
+          "power-up offset of the session", "coil constant", "orthogonality", "residual field"}) {
+      if (source.rfind(prefix, 0) != 0) continue;
+      const std::string p = prefix;
+      if (p == "line ") return "line fits";
+      if (p == "affine fit") return "affine fits";
+      if (p == "zero-field mean of power session") return "zero-field means of the sweep sessions";
+      if (p == "power-up offset of the session") return "power-up offset of the sweep sessions";
+      return p;
+    }
+    return source;
+  };
+  std::vector<BudgetSource> out;
+  for (const auto& c : parts) {
+    const std::string name = family(c.source);
+    auto it = std::find_if(out.begin(), out.end(), [&](const auto& b) { return b.source == name; });
+    if (it == out.end()) {
+      out.push_back(
+          {name, std::string(1, c.type), std::nullopt, Eigen::Matrix<double, 21, 21>::Zero(), {}});
+      it = out.end() - 1;
+    }
+    it->covariance += c.covariance;
+    if (std::isfinite(c.dof)) it->dof = it->dof ? std::min(*it->dof, c.dof) : c.dof;
+    for (int p : c.undetermined)
+      if (std::find(it->undetermined.begin(), it->undetermined.end(), p) == it->undetermined.end())
+        it->undetermined.push_back(p);
+  }
+  return out;
+}
+
+FitSummary summary(const calib::FitResult& r) {
+  const auto& c = r.calibration;
+  FitSummary f;
+  f.B0_nT = c.B0_nT();
+  f.b_nT = c.b_nT();
+  f.b_ij_nT = c.b_ij_nT();
+  f.A = c.A();
+  f.B0_sigma_nT = r.B0_sigma_nT;
+  f.b_sigma_nT = r.b_sigma_nT;
+  f.b_ij_sigma_nT = r.b_ij_sigma_nT;
+  f.A_sigma = r.A_sigma;
+  f.session_means_nT = r.session_means_nT;
+  f.session_spread_sd_nT = r.session_spread_sd_nT;
+  f.cond_A = c.cond_A();
+  f.residual_rms_nT = r.residual_rms_nT;
+  f.residual_rms_axis_nT = r.residual_rms_axis_nT;
+  if (std::isfinite(r.loo_cv_rms_nT)) f.loo_cv_rms_nT = r.loo_cv_rms_nT;
+  f.n_steps = r.n_steps_used;
+
+  f.estimator = calib::to_string(r.estimator);
+  const auto budget = calib::parameter_budget(c.A(), r.components);
+  f.decomposition = decomposition(calib::decompose(c.A()));
+  f.decomposition_sigma = decomposition(budget.decomposition.u);
+  f.expanded = parameter_figures(budget.U, budget.decomposition.U);
+  f.coverage_factors = parameter_figures(budget.k, budget.decomposition.k);
+  f.degrees_of_freedom = parameter_figures(budget.dof, budget.decomposition.dof);
+  f.budget = budget_families(r.components);
+  Repeatability rep;
+  rep.sd_nT = r.repeatability_sd_nT;
+  if (std::isfinite(r.repeatability_dof)) rep.dof = r.repeatability_dof;
+  rep.source = !r.repeatability_sd_nT ? "not determined"
+               : rep.dof              ? "zero-field sessions"
+                                      : "station";
+  f.repeatability = rep;
+  f.noise = NoiseFigures{r.sample_sd_nT, r.sample_sd_dof, std::nullopt};
+  for (const auto& d : r.diagnostics)
+    f.diagnostics.push_back(
+        {d.code, d.message, d.step >= 0 ? std::optional<int>(d.step) : std::nullopt});
+  return f;
+}
+
+struct ValidationItem {
+  calib::Vec3 true_nT;
+  calib::Vec3 measured_nT;
+  double limit_per_axis_nT;
+  calib::StepStats stats;
+  bool in_session = false;
+};
+
+// Each vector against the limit of its own validate step (a recipe may hold several); the
+// run's figures are over all of them and its limit, for the Table-1 heading, the strictest.
+calib::ValidationResult validate_each(const calib::Calibration& c,
+                                      const std::vector<ValidationItem>& items) {
+  calib::ValidationResult all;
+  all.passed = !items.empty();
+  all.limit_per_axis_nT = items.empty() ? 0.0 : items.front().limit_per_axis_nT;
+  double modulus_sum = 0.0;
+  for (const auto& item : items) {
+    const auto one = calib::validate(c, {{item.true_nT, item.measured_nT}}, item.limit_per_axis_nT);
+    all.vectors.push_back(one.vectors.front());
+    all.passed = all.passed && one.passed;
+    all.limit_per_axis_nT = std::min(all.limit_per_axis_nT, item.limit_per_axis_nT);
+    all.max_axis_error_nT = std::max(all.max_axis_error_nT, one.max_axis_error_nT);
+    all.max_modulus_nT = std::max(all.max_modulus_nT, one.max_modulus_nT);
+    modulus_sum += one.vectors.front().error_modulus_nT;
+  }
+  if (!items.empty()) all.mean_modulus_nT = modulus_sum / static_cast<double>(items.size());
+  return all;
+}
+
+// The corrected vector's expanded uncertainty: the calibration's parameters, the vector's own
+// noise (its dwell's sem, N − 1 dof) and the power-up repeatability a user meets.
+std::optional<Vec3> vector_U(const calib::FitResult& fit, const ValidationItem& item) {
+  const auto terms = calib::reading_terms(fit, item.stats.sem_nT.cwiseAbs2(),
+                                          std::max(1.0, static_cast<double>(item.stats.n) - 1.0));
+  const auto u =
+      calib::correction_uncertainty(fit.calibration, fit.components, item.measured_nT, terms);
+  Vec3 U;
+  for (int c = 0; c < 3; ++c) {
+    if (!u[static_cast<std::size_t>(c)].determined()) return std::nullopt;
+    U(c) = u[static_cast<std::size_t>(c)].U;
+  }
+  return U;
+}
+
+std::vector<ValidationRow> validation_rows(const calib::ValidationResult& v,
+                                           const std::vector<ValidationItem>& items,
+                                           const calib::FitResult& fit) {
+  std::vector<ValidationRow> rows;
+  for (std::size_t k = 0; k < v.vectors.size(); ++k) {
+    const auto& x = v.vectors[k];
+    ValidationRow row;
+    row.true_nT = x.true_nT;
+    row.measured_nT = x.measured_nT;
+    row.corrected_nT = x.corrected_nT;
+    row.error_nT = x.error_nT;
+    row.error_modulus_nT = x.error_modulus_nT;
+    row.limit_per_axis_nT = items[k].limit_per_axis_nT;
+    row.passed = x.passed;
+    row.U_nT = vector_U(fit, items[k]);
+    row.decision = decide(row.error_nT, row.U_nT, row.limit_per_axis_nT);
+    row.kind = items[k].in_session ? "in-session" : "after a fresh power-up";
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+// A sample at the sensor's full scale was clipped: the dwell's mean is wrong by an unknown
+// amount, whatever its noise says. Such a zero-field or fit dwell is left out of the fits (a
+// clipped mean would bend its line), a validation dwell is kept and flagged; returns the plan
+// indices left out.
+std::set<int> check_saturation(const std::vector<RecordedDwell>& dwells,
+                               const std::string& sensor_model, std::vector<Diagnostic>& out) {
+  std::set<int> excluded;
+  const auto* facts = instruments::find_sensor_model(sensor_model);
+  if (facts == nullptr) return excluded;
+  const double limit = facts->full_scale_nT() - facts->nT_per_count / 2.0;
+  for (const auto& d : dwells) {
+    const auto& s = d.observation.stats;
+    const double peak = std::max(s.max_nT.maxCoeff(), -s.min_nT.minCoeff());
+    if (peak < limit) continue;
+    const bool fitted =
+        d.observation.role == calib::Role::zero_field || d.observation.role == calib::Role::fit;
+    if (fitted) excluded.insert(d.step.idx);
+    out.push_back({"saturation",
+                   fmt::format("step {} ({}): a reading reached the {}'s full scale of ±{:.0f} nT; "
+                               "its mean is clipped{}",
+                               d.step.idx, d.step.label, sensor_model, facts->full_scale_nT(),
+                               fitted ? ", so the step is left out of the fit" : ""),
+                   d.step.idx});
+  }
+  return excluded;
+}
+
+}  // namespace
+
+db::AnalysisInputsRecord to_record(int64_t run_id, const AnalysisInputs& in) {
+  db::AnalysisInputsRecord r;
+  r.run_id = run_id;
+  for (const auto m : in.models) r.models.emplace_back(calib::to_string(m));
+  r.estimator = calib::to_string(in.estimator);
+  r.coil_constant_rel = in.terms.coil_constant_rel;
+  r.orthogonality_deg = in.terms.orthogonality_deg;
+  r.residual_field_nT = in.terms.residual_field_nT;
+  r.reference_magnetometer_nT = in.terms.reference_magnetometer_nT;
+  r.sensor_repeatability_nT = in.terms.sensor_repeatability_nT;
+  return r;
+}
+
+AnalysisInputs from_record(const db::AnalysisInputsRecord& r) {
+  AnalysisInputs in;
+  for (const auto& name : r.models) {
+    const auto m = calib::model_from_string(name);
+    if (!m)
+      throw common::InputError(
+          fmt::format("run {}: its analysis names model '{}', which this "
+                      "version does not know ({})",
+                      r.run_id, name, calib::known_models()));
+    in.models.push_back(*m);
+  }
+  const auto e = calib::estimator_from_string(r.estimator);
+  if (!e)
+    throw common::InputError(
+        fmt::format("run {}: its analysis names estimator '{}', which this "
+                    "version does not know ({})",
+                    r.run_id, r.estimator, calib::known_estimators()));
+  in.estimator = *e;
+  in.terms = {r.coil_constant_rel, r.orthogonality_deg, r.residual_field_nT,
+              r.reference_magnetometer_nT, r.sensor_repeatability_nT};
+  return in;
+}
+
+calib::FitOptions fit_options(calib::Estimator estimator, const UncertaintyTerms& u) {
+  calib::FitOptions o;
+  o.estimator = estimator;
+  o.station = {u.coil_constant_rel, u.orthogonality_deg, u.residual_field_nT,
+               u.reference_magnetometer_nT, u.sensor_repeatability_nT};
+  return o;
+}
+
+ParameterFigures parameter_figures(const calib::ParameterFigureSet& f,
+                                   const calib::Decomposition& d) {
+  return {f.B0_nT, f.b_nT, f.b_ij_nT, f.A, decomposition(d)};
+}
+
+std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
+                                      const AnalysisInputs& inputs, const std::string& now_iso) {
+  const auto run = store.run(run_id);
+  if (!run) throw common::NotFoundError(fmt::format("run {}: no such run", run_id));
+  const calib::FitOptions options = fit_options(inputs.estimator, inputs.terms);
+  const auto data = recorded_dwells(store, run_id);
+  std::vector<Diagnostic> run_diagnostics;
+  const std::set<int> saturated = check_saturation(data, run->mag_model, run_diagnostics);
+  std::vector<calib::Observation> observations;
+  std::set<int> calibration_sessions;
+  for (const auto& d : data) {
+    if (saturated.count(d.step.idx)) continue;
+    observations.push_back(d.observation);
+    if (d.observation.role == calib::Role::zero_field || d.observation.role == calib::Role::fit)
+      calibration_sessions.insert(d.observation.power_session);
+  }
+  std::vector<ValidationItem> validation;
+  for (const auto& d : data)
+    if (d.observation.role == calib::Role::validation)
+      validation.push_back({d.observation.applied_nT, d.observation.stats.mean_nT,
+                            d.step.limit_per_axis_nT.value_or(0.0), d.observation.stats,
+                            calibration_sessions.count(d.observation.power_session) > 0});
+  std::vector<calib::NoiseSeries> zero_field;
+  for (const auto& d : data)
+    if (d.observation.role == calib::Role::zero_field && !saturated.count(d.step.idx))
+      zero_field.push_back(d.series);
+  const calib::NoiseCharacter noise_character = calib::characterise_noise(zero_field);
+  std::vector<ModelOutcome> out;
+  for (const auto model : inputs.models) {
+    const std::string name = calib::to_string(model);
+    const auto result = calib::fit(model, observations, options);
+    FitSummary fs = summary(result);
+    if (fs.noise) fs.noise->character = noise_character;
+    fs.diagnostics.insert(fs.diagnostics.begin(), run_diagnostics.begin(), run_diagnostics.end());
+    db::FitRecord f;
+    f.run_id = run_id;
+    f.model = name;
+    f.created_at = now_iso;
+    f.software_version = common::software_identity();
+    f.parameters_json = fs.to_json().dump();
+    for (int i = 0; i < 3; ++i)
+      f.B0_nT[static_cast<std::size_t>(i)] = result.calibration.B0_nT()[i];
+    if (model == calib::Model::paper) {
+      db::Vec3 b{};
+      for (int i = 0; i < 3; ++i) b[static_cast<std::size_t>(i)] = result.calibration.b_nT()[i];
+      f.b_nT = b;
+    }
+    f.cond_A = result.calibration.cond_A();
+    ModelOutcome o;
+    o.model = model;
+    o.fit_id = store.add_fit(f);
+    if (!validation.empty()) {
+      const auto v = validate_each(result.calibration, validation);
+      db::ValidationRecord r;
+      r.fit_id = o.fit_id;
+      r.run_id = run_id;
+      r.model = name;
+      r.created_at = now_iso;
+      r.limit_per_axis_nT = v.limit_per_axis_nT;
+      r.passed = v.passed;
+      r.max_axis_error_nT = v.max_axis_error_nT;
+      r.mean_modulus_nT = v.mean_modulus_nT;
+      r.max_modulus_nT = v.max_modulus_nT;
+      r.vectors_json = stored::validation_rows_json(validation_rows(v, validation, result)).dump();
+      store.add_validation(r);
+      o.validated = true;
+      o.passed = v.passed;
+    }
+    out.push_back(std::move(o));
+  }
+  return out;
+}
+
+}  // namespace hb::analysis

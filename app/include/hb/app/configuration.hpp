@@ -1,0 +1,33 @@
+#pragma once
+// The bench configuration file (--config, JSON): which instruments to use, and the settings
+// of the simulated bench when it is one of them. Command-line flags override the file.
+#include <optional>
+#include <string>
+
+#include "hb/analysis/station_profile.hpp"
+#include "hb/common/json_reader.hpp"
+
+namespace hb::app {
+
+struct Configuration {
+  std::string coil = "sim";          // sim | modbus-tcp://… | modbus-rtu://…
+  std::string magnetometer = "sim";  // sim | hmr2300://…
+  std::string power = "sim";         // sim | coil-relay | none
+  // The simulated bench's own object; only the instrument factory reads it.
+  common::Json sim = common::Json::object();
+  // The laboratory, the reference standard and its uncertainty terms.
+  analysis::StationProfile station;
+  // Where this configuration came from, for errors: a file, or a stored run.
+  std::string source = "(built-in defaults)";
+
+  // As a configuration file says it (what a run stores, and what resume reads back).
+  common::Json to_json() const;
+};
+
+// The file (or the built-in defaults without one), checked whole: unknown keys, malformed
+// URIs and a bad `sim` or `station` object are InputErrors naming the file and the key.
+Configuration load_configuration(const std::optional<std::string>& path);
+// The same from parsed JSON; `where` names its origin in errors.
+Configuration configuration_from_json(const common::Json& j, const std::string& where);
+
+}  // namespace hb::app

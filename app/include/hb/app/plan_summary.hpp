@@ -1,0 +1,16 @@
+#pragma once
+// A recipe's plan as data, before anything moves: what `bench check --json` prints and what
+// the station shows before a run starts.
+#include <nlohmann/json.hpp>
+
+#include "hb/app/configuration.hpp"
+#include "hb/app/session.hpp"
+
+namespace hb::app {
+
+// {"recipe", "file", "description", "sensor", "steps": [...], "total_samples", "lab_time_s",
+//  "analysis", "predicted"}. `config` is the bench the plan would run on; "predicted" holds
+// the uncertainties and validation RMS error its design should give on it (calib::predict).
+nlohmann::json plan_summary(const RecipeFile& recipe, const Configuration& config);
+
+}  // namespace hb::app

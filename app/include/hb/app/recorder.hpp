@@ -1,0 +1,48 @@
+#pragma once
+// The observer of a run that stores it (every step and sample, at least at every step
+// boundary), then passes each call on to a live observer (a progress display, the station's
+// event stream). The store comes first: what a person sees has been recorded.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "hb/db/store.hpp"
+#include "hb/sequencer/run.hpp"
+
+namespace hb::app {
+
+class Recorder final : public sequencer::RunObserver {
+ public:
+  // `live` may be null; it must outlive the recorder.
+  Recorder(db::Store& store, int64_t run_id, instruments::Clock& clock,
+           sequencer::RunObserver* live = nullptr);
+  void step_started(const sequencer::PlannedStep& step,
+                    const std::optional<sequencer::Vec3>& readback_nT) override;
+  void samples(const sequencer::PlannedStep& step,
+               const std::vector<instruments::MagSample>& batch) override;
+  void step_completed(const sequencer::PlannedStep& step,
+                      const std::optional<sequencer::Vec3>& readback_nT) override;
+  void step_failed(const sequencer::PlannedStep& step, const std::string& reason) override;
+  void event(const std::string& kind, const std::string& message) override;
+  void environment(double celsius, const std::string& message) override;
+  void progress(const sequencer::Progress& p) override;
+
+ private:
+  std::string now() const;
+  void flush(int idx);
+  void tell_live(const std::function<void(sequencer::RunObserver&)>& call);
+
+  db::Store& store_;
+  int64_t run_id_;
+  instruments::Clock& clock_;
+  sequencer::RunObserver* live_;
+  std::vector<db::SampleRecord> pending_;
+  int64_t seq_ = 0;
+  bool step_open_ = false;
+  double last_flush_s_ = 0.0;
+};
+
+// The planned steps as store rows.
+std::vector<db::StepRecord> to_step_records(const sequencer::Plan& plan);
+
+}  // namespace hb::app

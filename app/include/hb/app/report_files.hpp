@@ -1,0 +1,22 @@
+#pragma once
+// Where a run's reports go and what its certificate is numbered: the application's side of
+// the reports, which render bytes and never touch a file.
+#include <string>
+
+#include "hb/analysis/station_profile.hpp"
+#include "hb/db/records.hpp"
+#include "hb/report/report.hpp"
+
+namespace hb::app {
+
+// The prefix of a run's certificate number: the station's id (or "HB") and the year.
+std::string certificate_prefix(const analysis::StationProfile& station, const db::RunRecord& run);
+
+// <dir>/<serial>/<serial>_<YYYYMMDD>_<first 8 of the run's UUID>: the reports' path without
+// the extension.
+std::string report_file_base(const report::Report& r, const std::string& dir);
+// Writes the report in every format at report_file_base(); a file that exists already is
+// never overwritten (InputError). Returns the path without the extension.
+std::string write_report_files(const report::Report& r, const std::string& dir);
+
+}  // namespace hb::app

@@ -1,0 +1,122 @@
+#include "hb/app/central_sync.hpp"
+
+#include <ostream>
+
+#include <fmt/format.h>
+
+#include "hb/app/files.hpp"
+#include "hb/common/errors.hpp"
+#include "hb/db/pg/central.hpp"
+
+namespace hb::app {
+
+namespace {
+
+namespace pg = db::pg;
+
+// The detail of a central store's DbError, which already names the (redacted) URI.
+[[noreturn]] void rethrow_central(const db::DbError& e) {
+  throw CentralStoreError("central store " + e.detail());
+}
+
+pg::CentralStore open_central(const std::string& uri, pg::CentralStore::Access access) {
+  try {
+    return pg::CentralStore::open(uri, access);
+  } catch (const pg::UriError& e) {
+    throw common::InputError(e.detail());
+  } catch (const pg::MissingStoreError& e) {
+    throw common::NotFoundError(e.detail());
+  } catch (const db::DbError& e) {
+    rethrow_central(e);
+  }
+}
+
+}  // namespace
+
+bool is_central_uri(const std::string& name) { return pg::is_central_uri(name); }
+
+std::string check_central_uri(const std::string& uri) {
+  try {
+    return pg::redact_uri(uri);
+  } catch (const db::DbError& e) {
+    throw common::InputError(e.detail());
+  }
+}
+
+std::string store_name(const std::string& name) {
+  if (!is_central_uri(name)) return name;
+  try {
+    return pg::redact_uri(name);
+  } catch (const db::DbError&) {
+    return "the central store";  // unparseable: nothing of it is shown
+  }
+}
+
+std::string station_id(db::Store& store, const Configuration& config) {
+  if (!config.station.id.empty()) {
+    try {
+      store.set_station_id(config.station.id);
+    } catch (const db::DbError& e) {
+      throw common::InputError(config.source + ": station.id: " + e.detail());
+    }
+  }
+  return store.station_id();
+}
+
+std::string summary_line(const SyncSummary& s) {
+  return fmt::format("synced {} run{} ({} samples), {} already present", s.runs,
+                     s.runs == 1 ? "" : "s", s.samples, s.present);
+}
+
+SyncSummary sync_runs(const std::string& db_path, const std::string& uri,
+                      const std::string& station) {
+  auto central = open_central(uri, pg::CentralStore::Access::write);
+  SyncSummary s;
+  s.target = central.display_uri();
+  pg::SyncResult r;
+  try {
+    r = pg::sync_database(db_path, central, {station, {}});
+  } catch (const db::DbError& e) {
+    rethrow_central(e);
+  }
+  s.runs = r.runs;
+  s.samples = r.samples;
+  s.present = r.present;
+  for (const auto& x : r.refused) s.refused.push_back({x.local_id, x.uuid, x.why});
+  return s;
+}
+
+void sync_after_run(db::Store& store, const std::string& db_path, int64_t run_id,
+                    const std::string& uri, const std::string& station, std::ostream* out,
+                    std::ostream* err) {
+  std::string failure;
+  try {
+    const SyncSummary s = sync_runs(db_path, uri, station);
+    if (out) *out << summary_line(s) << " to " << s.target << "\n";
+    for (const auto& x : s.refused) {
+      if (err) *err << fmt::format("bench: run {} ({}) was not synced: {}\n", x.run, x.uuid, x.why);
+      if (x.run == run_id) failure = "refused: " + x.why;
+    }
+  } catch (const std::exception& e) {
+    // InputError (a malformed URI), CentralStoreError, or the bench database itself: the
+    // messages hold no password (the URI is redacted before anything is said about it).
+    failure = e.what();
+  }
+  if (failure.empty()) return;
+  const std::string target = store_name(uri);
+  const std::string message =
+      "sync to " + target + " failed: " + failure + "; the next sync retries it";
+  if (err) *err << "bench: run " << run_id << ": " << message << "\n";
+  try {
+    store.add_event(run_id, "sync_failed", message, now_iso());
+  } catch (const db::DbError& e) {
+    if (err)
+      *err << "bench: run " << run_id << ": cannot log the failed sync: " << e.what() << "\n";
+  }
+}
+
+std::unique_ptr<db::RunReader> open_central_reader(const std::string& uri) {
+  return std::make_unique<pg::CentralStore>(open_central(uri, pg::CentralStore::Access::read));
+}
+
+}  // namespace hb::app

@@ -1,0 +1,42 @@
+#include "hb/app/configuration.hpp"
+
+#include "hb/app/instrument_factory.hpp"
+#include "hb/common/errors.hpp"
+
+namespace hb::app {
+
+common::Json Configuration::to_json() const {
+  common::Json j = {{"coil", coil}, {"magnetometer", magnetometer}, {"power", power}};
+  if (!sim.empty()) j["sim"] = sim;
+  if (station != analysis::StationProfile{}) j["station"] = analysis::to_json(station);
+  return j;
+}
+
+Configuration load_configuration(const std::optional<std::string>& path) {
+  if (!path) return Configuration{};
+  try {
+    return configuration_from_json(common::parse_json(common::read_text_file(*path), *path), *path);
+  } catch (const common::JsonError& e) {
+    throw common::InputError(e.what());
+  }
+}
+
+Configuration configuration_from_json(const common::Json& j, const std::string& where) {
+  Configuration config;
+  config.source = where;
+  try {
+    const common::JsonReader r(j, where);
+    r.object({"coil", "magnetometer", "power", "sim", "station"});
+    if (const auto v = r.get("coil")) config.coil = v->string(true);
+    if (const auto v = r.get("magnetometer")) config.magnetometer = v->string(true);
+    if (const auto v = r.get("power")) config.power = v->choice({"sim", "coil-relay", "none"});
+    if (const auto v = r.get("sim")) config.sim = v->json();
+    if (const auto v = r.get("station")) config.station = analysis::station_from_json(*v);
+  } catch (const common::JsonError& e) {
+    throw common::InputError(e.what());
+  }
+  check_instrument_settings(config);
+  return config;
+}
+
+}  // namespace hb::app

@@ -1,0 +1,173 @@
+#include "hb/app/instrument_factory.hpp"
+
+#include <fmt/format.h>
+
+#include "hb/common/errors.hpp"
+#include "hb/hmr2300/hmr2300.hpp"
+#include "hb/hmr2300/protocol.hpp"
+#include "hb/modbus/coil_controller.hpp"
+#include "hb/modbus/endpoint.hpp"
+#include "hb/sim/hmr2300_pty.hpp"
+#include "hb/sim/modbus_server.hpp"
+#include "hb/sim/sim_config.hpp"
+#include "hb/sim/sim_instruments.hpp"
+
+namespace hb::app {
+
+namespace {
+
+constexpr const char* kSim = "sim";
+
+bool simulated(const Configuration& c) { return c.coil == kSim && c.magnetometer == kSim; }
+
+sim::SimConfig sim_config(const Configuration& config, std::optional<std::uint64_t> seed) {
+  sim::SimConfig s;
+  try {
+    s = sim::sim_config_from_json(config.sim, config.source, "sim");
+  } catch (const common::JsonError& e) {
+    throw common::InputError(e.what());
+  }
+  if (seed) s.seed = *seed;
+  return s;
+}
+
+InstrumentSet make_simulated(const Configuration& config, const InstrumentOptions& options) {
+  InstrumentSet b;
+  // The in-process bench runs on a virtual clock: the paper's 30-minute procedure takes
+  // well under a second, unless it is paced to be watched.
+  b.clock = options.sim_speed > 0.0 ? instruments::make_paced_clock(options.sim_speed)
+                                    : instruments::make_virtual_clock();
+  const sim::SimConfig s = sim_config(config, options.seed);
+  auto world = std::make_shared<sim::SimWorld>(s, *b.clock);
+  b.coil = std::make_unique<sim::SimCoilController>(*world);
+  b.magnetometer = std::make_unique<sim::SimMagnetometer>(*world);
+  // The simulated controller's relay is the simulated DUT supply: "sim" and "coil-relay"
+  // are the same switch here.
+  if (config.power != "none") b.power = std::make_unique<sim::SimPowerSwitch>(*world);
+  b.shared = world;
+  b.seed = s.seed;
+  b.sensor_baud = sim::SensorSettings{}.baud;  // the simulated sensor starts at its factory baud
+  return b;
+}
+
+modbus::Endpoint coil_endpoint(const Configuration& config) {
+  try {
+    return modbus::parse_endpoint_uri(config.coil);
+  } catch (const common::UriError& e) {
+    throw common::InputError(config.source + ": coil: " + e.what());
+  }
+}
+
+void check_magnetometer_uri(const Configuration& config) {
+  try {
+    hmr2300::parse_uri(config.magnetometer);
+  } catch (const common::UriError& e) {
+    throw common::InputError(config.source + ": magnetometer: " + e.what());
+  }
+}
+
+InstrumentSet make_real(const Configuration& config) {
+  const modbus::Endpoint endpoint = coil_endpoint(config);
+  check_magnetometer_uri(config);
+  InstrumentSet b;
+  b.clock = instruments::make_real_clock();
+  auto connection = std::make_shared<modbus::Connection>(endpoint);
+  b.shared = connection;
+  b.coil = std::make_unique<modbus::ModbusCoilController>(connection, *b.clock);
+  b.magnetometer = hmr2300::Hmr2300::from_uri(config.magnetometer, *b.clock);
+  b.sensor_baud = hmr2300::parse_uri(config.magnetometer).baud;
+  if (config.power == "coil-relay")
+    b.power = std::make_unique<modbus::ModbusPowerSwitch>(connection);
+  return b;
+}
+
+}  // namespace
+
+void check_instrument_settings(const Configuration& config, const InstrumentOptions& options) {
+  if (!(options.sim_speed >= 0.0)) throw common::InputError("--sim-speed: must be > 0");
+  // Checked with real instruments too: one file may configure a bench and the `bench sim`
+  // it talks to.
+  sim_config(config, std::nullopt);
+  if (simulated(config)) return;
+  if (options.sim_speed > 0.0)
+    throw common::InputError(
+        "--sim-speed paces the in-process simulated bench only (coil and magnetometer \"sim\")");
+  if (config.coil == kSim || config.magnetometer == kSim)
+    throw common::InputError(
+        "an in-process simulated instrument cannot share a field with a real one: use "
+        "\"sim\" for both coil and magnetometer, or run `bench sim` and give both URIs");
+  coil_endpoint(config);
+  check_magnetometer_uri(config);
+  if (config.power == kSim)
+    throw common::InputError(
+        "power: 'sim' is the in-process simulated relay; with a real coil controller use "
+        "'coil-relay' (its coil 0) or 'none'");
+}
+
+InstrumentSet make_instruments(const Configuration& config, const InstrumentOptions& options) {
+  check_instrument_settings(config, options);
+  InstrumentSet b = simulated(config) ? make_simulated(config, options) : make_real(config);
+  if (options.wrap) options.wrap(b);
+  return b;
+}
+
+sequencer::InstrumentTiming instrument_timing(const Configuration& config) {
+  sequencer::InstrumentTiming t;
+  // A real controller is taken to settle like the simulated one (the configuration's truth,
+  // or its default): the same `sim` object also describes the `bench sim` a bench talks to.
+  t.coil_tau_s = sim_config(config, std::nullopt).coil.tau_s;
+  if (simulated(config)) {
+    // The in-process sensor takes no time to configure or stop, and has no buffer: the
+    // invalid readings after a power-up come at the start of the next dwell
+    // (docs/simulation.md), not during its settle.
+    t.sensor_configure_s = 0.0;
+    t.sensor_stop_s = 0.0;
+    t.invalid_after_power_up = sim::SensorModel::kInvalidAfterPulse;
+  }
+  return t;
+}
+
+struct ProtocolSimulator::Impl {
+  std::unique_ptr<instruments::Clock> clock = instruments::make_real_clock();
+  sim::SimConfig config;
+  std::unique_ptr<sim::SimWorld> world;
+  std::unique_ptr<sim::ModbusServer> coil_server;
+  std::unique_ptr<sim::Hmr2300Pty> sensor_server;
+  std::string link;
+};
+
+ProtocolSimulator::ProtocolSimulator(const Configuration& config, const Options& options)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->config = sim_config(config, options.seed);
+  impl_->world = std::make_unique<sim::SimWorld>(impl_->config, *impl_->clock);
+  auto& world = *impl_->world;
+  // The config's sim.faults schedule goes to both servers; each drives its own timed faults
+  // from its serving loop, so no fault thread runs here.
+  impl_->coil_server =
+      std::make_unique<sim::ModbusServer>(world.coil, options.coil_host, options.coil_port);
+  impl_->coil_server->set_fault_schedule(world.faults, *impl_->clock);
+  impl_->coil_server->start();
+  if (options.hmr2300_link) {
+    impl_->link = *options.hmr2300_link;
+    impl_->sensor_server =
+        std::make_unique<sim::Hmr2300Pty>(world.sensor, *impl_->clock, impl_->link);
+    impl_->sensor_server->set_fault_schedule(world.faults,
+                                             [&world](bool on) { world.coil.set_dut_power(on); });
+    impl_->sensor_server->start();
+  }
+}
+
+ProtocolSimulator::~ProtocolSimulator() { stop(); }
+
+std::string ProtocolSimulator::ready_line() const {
+  return fmt::format("ready coil={} hmr2300={} serial={} seed={} faults={}",
+                     impl_->coil_server->uri(), impl_->link.empty() ? "-" : impl_->link,
+                     impl_->config.sensor.serial, impl_->config.seed, impl_->world->faults->size());
+}
+
+void ProtocolSimulator::stop() {
+  if (impl_->sensor_server) impl_->sensor_server->stop();
+  if (impl_->coil_server) impl_->coil_server->stop();
+}
+
+}  // namespace hb::app

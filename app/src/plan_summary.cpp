@@ -1,0 +1,147 @@
+#include "hb/app/plan_summary.hpp"
+
+#include "hb/analysis/analyse.hpp"
+#include "hb/analysis/document_json.hpp"
+#include "hb/app/instrument_factory.hpp"
+#include "hb/calib/design.hpp"
+#include "hb/common/errors.hpp"
+#include "hb/instruments/sensor_catalog.hpp"
+#include "hb/sim/sim_config.hpp"
+
+namespace hb::app {
+
+namespace {
+
+using nlohmann::json;
+
+// What the prediction assumes of the sensor: the simulated sensor's own truth on a simulated
+// bench; on a real one, the defaults of the simulated HMR2300 (5 nT noise, 3 nT power-up
+// repeatability, A = I), the repeatability replaced by the station's figure where it gives one.
+std::pair<calib::NoiseModel, std::string> noise_model(const sequencer::Plan& plan,
+                                                      const Configuration& config) {
+  calib::NoiseModel m;
+  const auto* facts = instruments::find_sensor_model(plan.sensor.model);
+  const double q = facts ? facts->nT_per_count : 0.0;
+  std::string source = "assumed: a typical HMR2300 (5 nT noise, 3 nT power-up repeatability)";
+  if (config.magnetometer == "sim") {
+    sim::SimConfig sim;
+    try {
+      sim = sim::sim_config_from_json(config.sim, config.source);
+    } catch (const common::JsonError& e) {
+      throw common::InputError(e.what());
+    }
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        m.A(i, j) = sim.sensor.A[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)];
+    m.sample_sigma_nT = calib::effective_sample_sigma_nT(
+        sim.sensor.noise_nT, sim.sensor.quantize ? q : 0.0, sim.coil.noise_nT, m.A);
+    m.session_sigma_nT = sim.sensor.session_sigma_nT;
+    source = "the simulated sensor's truth";
+  } else {
+    m.sample_sigma_nT = calib::effective_sample_sigma_nT(5.0, q, 0.5, m.A);
+    if (const auto rep = config.station.uncertainty.sensor_repeatability_nT) {
+      m.session_sigma_nT = *rep;
+      source += "; repeatability from the station";
+    }
+  }
+  return {m, source};
+}
+
+json model_names(const std::vector<calib::Model>& models) {
+  json out = json::array();
+  for (const auto m : models) out.push_back(calib::to_string(m));
+  return out;
+}
+
+json predicted(const sequencer::Plan& plan, const Configuration& config) {
+  const calib::Model model = plan.analysis.model;
+  const std::string model_name = calib::to_string(model);
+  std::vector<calib::PlannedDwell> dwells;
+  for (const auto& s : plan.steps) {
+    const auto role = sequencer::calib_role(s.role);
+    if (s.kind != sequencer::StepKind::dwell || !role) continue;
+    dwells.push_back({*role, calib::Vec3(s.field_nT[0], s.field_nT[1], s.field_nT[2]), s.samples,
+                      s.session, s.power_session});
+  }
+  const auto [noise, source] = noise_model(plan, config);
+  const calib::FitOptions options =
+      analysis::fit_options(plan.analysis.estimator, config.station.uncertainty);
+  calib::Prediction p;
+  try {
+    p = calib::predict(model, dwells, noise, options);
+  } catch (const calib::CalibError& e) {
+    // The recipe check lets through only plans the model can fit, so this is a plan the
+    // prediction's own fits refuse: say so in the summary rather than fail the check.
+    return {{"model", model_name}, {"error", e.what()}};
+  }
+  auto figures = [](const calib::ParameterFigureSet& f, const calib::Decomposition& d) {
+    return analysis::stored::figures_json(analysis::parameter_figures(f, d));
+  };
+  json out = {{"model", model_name},
+              {"estimator", calib::to_string(plan.analysis.estimator)},
+              {"uncertainties", figures(p.budget.u, p.budget.decomposition.u)},
+              {"expanded_uncertainties", figures(p.budget.U, p.budget.decomposition.U)},
+              {"assumptions",
+               {{"sample_sigma_nT", analysis::stored::vec_json(noise.sample_sigma_nT)},
+                {"session_sigma_nT", noise.session_sigma_nT},
+                {"source", source}}}};
+  out["validation_rms_nT"] = p.validated ? analysis::stored::vec_json(p.validation_rms_nT) : json();
+  out["floor_rms_nT"] = p.validated ? analysis::stored::vec_json(p.floor_rms_nT) : json();
+  return out;
+}
+
+}  // namespace
+
+nlohmann::json plan_summary(const RecipeFile& recipe, const Configuration& config) {
+  const sequencer::Plan& plan = recipe.plan;
+  json steps = json::array();
+  for (const auto& s : plan.steps) {
+    json step = {{"index", s.index},
+                 {"kind", sequencer::to_string(s.kind)},
+                 {"role", sequencer::to_string(s.role)},
+                 {"label", s.label},
+                 {"source", s.source}};
+    switch (s.kind) {
+      case sequencer::StepKind::dwell:
+        step["field_nT"] = json::array({s.field_nT[0], s.field_nT[1], s.field_nT[2]});
+        step["settle_s"] = s.settle_s;
+        step["samples"] = s.samples;
+        step["field_tolerance_nT"] = s.field_tolerance_nT;
+        if (s.session >= 0) step["session"] = s.session;
+        step["power_session"] = s.power_session;
+        if (s.role == sequencer::StepRole::validation)
+          step["limit_per_axis_nT"] = s.limit_per_axis_nT;
+        break;
+      case sequencer::StepKind::power_cycle:
+        step["off_s"] = s.off_s;
+        step["on_s"] = s.on_s;
+        break;
+      case sequencer::StepKind::prompt:
+        step["message"] = s.message;
+        break;
+      case sequencer::StepKind::wait:
+        step["seconds"] = s.wait_s;
+        break;
+    }
+    steps.push_back(step);
+  }
+  return {{"recipe", plan.recipe_name},
+          {"file", recipe.path},
+          {"description", plan.description},
+          {"sensor",
+           {{"model", plan.sensor.model},
+            {"rate_hz", plan.sensor.rate_hz},
+            {"format", instruments::to_string(plan.sensor.format)}}},
+          {"max_field_nT", plan.max_field_nT},
+          {"steps", steps},
+          {"total_samples", plan.total_samples()},
+          // On the bench the plan would run on: its coils' lag and its sensor's handling.
+          {"lab_time_s", plan.estimated_lab_time_s(instrument_timing(config))},
+          {"analysis",
+           {{"model", calib::to_string(plan.analysis.model)},
+            {"compare", model_names(plan.analysis.compare)},
+            {"estimator", calib::to_string(plan.analysis.estimator)}}},
+          {"predicted", predicted(plan, config)}};
+}
+
+}  // namespace hb::app

@@ -1,0 +1,118 @@
+#include "hb/app/recorder.hpp"
+
+namespace hb::app {
+
+namespace {
+// A long dwell (a 2-minute zero-field session) is committed in pieces too, so a crash loses
+// seconds of lab time, not the session's data; the step still counts only when complete.
+// Lab time on either clock: a simulated run stores what a real one would, so a kill of a
+// simulated run meets the same partly stored steps a crash of a real run leaves.
+constexpr double kFlushInterval_s = 2.0;
+}  // namespace
+
+Recorder::Recorder(db::Store& store, int64_t run_id, instruments::Clock& clock,
+                   sequencer::RunObserver* live)
+    : store_(store), run_id_(run_id), clock_(clock), live_(live) {}
+
+std::string Recorder::now() const { return clock_.wall_time_iso(clock_.now_s()); }
+
+void Recorder::step_started(const sequencer::PlannedStep& step,
+                            const std::optional<sequencer::Vec3>& readback_nT) {
+  pending_.clear();
+  seq_ = 0;
+  store_.start_step(run_id_, static_cast<int>(step.index), readback_nT, now());
+  step_open_ = true;
+  last_flush_s_ = clock_.now_s();
+  tell_live([&](sequencer::RunObserver& o) { o.step_started(step, readback_nT); });
+}
+
+void Recorder::samples(const sequencer::PlannedStep& step,
+                       const std::vector<instruments::MagSample>& batch) {
+  for (const auto& m : batch) {
+    db::SampleRecord r;
+    r.seq = seq_++;
+    r.t_s = m.t_s;
+    r.field_nT = m.field_nT;
+    r.raw = m.raw;
+    r.valid = m.valid;
+    pending_.push_back(r);
+  }
+  if (clock_.now_s() - last_flush_s_ >= kFlushInterval_s) flush(static_cast<int>(step.index));
+  tell_live([&](sequencer::RunObserver& o) { o.samples(step, batch); });
+}
+
+void Recorder::flush(int idx) {
+  if (pending_.empty()) return;
+  store_.append_samples(run_id_, idx, pending_);
+  pending_.clear();
+  last_flush_s_ = clock_.now_s();
+}
+
+void Recorder::step_completed(const sequencer::PlannedStep& step,
+                              const std::optional<sequencer::Vec3>& readback_nT) {
+  store_.complete_step(run_id_, static_cast<int>(step.index), pending_, readback_nT, now());
+  pending_.clear();
+  step_open_ = false;
+  tell_live([&](sequencer::RunObserver& o) { o.step_completed(step, readback_nT); });
+}
+
+void Recorder::step_failed(const sequencer::PlannedStep& step, const std::string& reason) {
+  const int idx = static_cast<int>(step.index);
+  // A step that failed before it started (during settling) has nothing to keep.
+  if (!step_open_) store_.start_step(run_id_, idx, std::nullopt, now());
+  flush(idx);
+  store_.fail_step(run_id_, idx, reason, now());
+  step_open_ = false;
+  tell_live([&](sequencer::RunObserver& o) { o.step_failed(step, reason); });
+}
+
+void Recorder::event(const std::string& kind, const std::string& message) {
+  store_.add_event(run_id_, kind, message, now());
+  tell_live([&](sequencer::RunObserver& o) { o.event(kind, message); });
+}
+
+void Recorder::environment(double celsius, const std::string& message) {
+  store_.add_event(run_id_, "environment", message, now(), celsius);
+  tell_live([&](sequencer::RunObserver& o) { o.environment(celsius, message); });
+}
+
+void Recorder::progress(const sequencer::Progress& p) {
+  tell_live([&](sequencer::RunObserver& o) { o.progress(p); });
+}
+
+// What a person watches must never stop what the bench records: a live view that fails (a
+// closed terminal pipe, a broken viewer) is dropped, and the run log says so.
+void Recorder::tell_live(const std::function<void(sequencer::RunObserver&)>& call) {
+  if (live_ == nullptr) return;
+  try {
+    call(*live_);
+  } catch (const std::exception& e) {
+    live_ = nullptr;
+    store_.add_event(run_id_, "live-view",
+                     std::string("the live view failed and was dropped: ") + e.what(), now());
+  }
+}
+
+std::vector<db::StepRecord> to_step_records(const sequencer::Plan& plan) {
+  std::vector<db::StepRecord> out;
+  out.reserve(plan.steps.size());
+  for (const auto& s : plan.steps) {
+    db::StepRecord r;
+    r.idx = static_cast<int>(s.index);
+    r.kind = sequencer::to_string(s.kind);
+    r.role = sequencer::to_string(s.role);
+    r.label = s.label;
+    r.source = s.source;
+    r.field_nT = s.field_nT;
+    r.settle_s = s.settle_s;
+    r.samples_planned = static_cast<int64_t>(s.samples);
+    r.tolerance_nT = s.field_tolerance_nT;
+    if (s.session >= 0) r.session = s.session;
+    r.power_session = s.power_session;
+    if (s.role == sequencer::StepRole::validation) r.limit_per_axis_nT = s.limit_per_axis_nT;
+    out.push_back(r);
+  }
+  return out;
+}
+
+}  // namespace hb::app

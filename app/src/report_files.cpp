@@ -1,0 +1,31 @@
+#include "hb/app/report_files.hpp"
+
+#include <algorithm>
+
+#include "hb/app/files.hpp"
+#include "hb/report/formats.hpp"
+
+namespace hb::app {
+
+std::string certificate_prefix(const analysis::StationProfile& station, const db::RunRecord& run) {
+  const std::string& when = run.ended_at ? *run.ended_at : run.started_at;
+  return (station.id.empty() ? std::string("HB") : station.id) + "-" + when.substr(0, 4) + "-";
+}
+
+std::string report_file_base(const report::Report& r, const std::string& dir) {
+  // serial, UTC date and a short run UUID: unique in every database, and sorted by date in
+  // a serial's folder.
+  std::string date = r.run.started.substr(0, std::min<std::size_t>(10, r.run.started.size()));
+  date.erase(std::remove(date.begin(), date.end(), '-'), date.end());
+  const std::string serial = safe_file_name(r.serial);
+  return dir + "/" + serial + "/" + serial + "_" + date + "_" + r.run.uuid.substr(0, 8);
+}
+
+std::string write_report_files(const report::Report& r, const std::string& dir) {
+  const std::string base = report_file_base(r, dir);
+  for (const auto& format : report::formats())
+    write_new_file(base + "." + std::string(format.extension), format.render(r));
+  return base;
+}
+
+}  // namespace hb::app

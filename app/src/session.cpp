@@ -1,0 +1,460 @@
+#include "hb/app/session.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <ostream>
+
+#include <fmt/format.h>
+
+#include "hb/analysis/analyse.hpp"
+#include "hb/app/central_sync.hpp"
+#include "hb/app/files.hpp"
+#include "hb/app/instrument_lease.hpp"
+#include "hb/app/recorder.hpp"
+#include "hb/app/report_files.hpp"
+#include "hb/calib/types.hpp"
+#include "hb/common/errors.hpp"
+#include "hb/common/version.hpp"
+#include "hb/instruments/sensor_catalog.hpp"
+#include "hb/report/report.hpp"
+#include "hb/sequencer/recipe.hpp"
+
+namespace hb::app {
+
+namespace {
+
+void say(std::ostream* os, const std::string& line) {
+  if (os) *os << line << "\n" << std::flush;
+}
+
+std::string format_duration(double s) {
+  const auto total = static_cast<long>(std::lround(std::max(0.0, s)));
+  if (total >= 3600)
+    return fmt::format("{}h{:02}m{:02}s", total / 3600, total / 60 % 60, total % 60);
+  if (total >= 60) return fmt::format("{}m{:02}s", total / 60, total % 60);
+  return fmt::format("{}s", total);
+}
+
+bool power_cycles(const sequencer::Plan& plan) {
+  return std::any_of(plan.steps.begin(), plan.steps.end(),
+                     [](const auto& s) { return s.kind == sequencer::StepKind::power_cycle; });
+}
+
+struct Execution {
+  db::Store& store;
+  int64_t run_id;
+  db::RunLease& lease;
+  const sequencer::Plan& plan;
+  const analysis::AnalysisInputs& analysis;
+  InstrumentSet& bench;
+  sequencer::InstrumentTiming timing;
+  std::string db_path;
+  std::string report_dir;
+  std::size_t first_step = 0;  // the resume point
+};
+
+// Runs the plan from `first_step`, then ends the run row: on completion after the analysis
+// (so a crash during it leaves the run to be resumed, not a completed run without a fit),
+// otherwise with the outcome and its reason. Releases the lease once the row is final.
+RunEnd execute(Execution& e, const RunHooks& hooks) {
+  Recorder recorder(e.store, e.run_id, *e.bench.clock, hooks.live);
+  sequencer::RunOptions options;
+  options.first_step = e.first_step;
+  options.assume_yes = hooks.assume_yes;
+  options.stop_requested = hooks.stop;
+  options.stop_reason = hooks.stop_reason;
+  options.ask = hooks.ask;
+  options.timing = e.timing;
+  sequencer::RunResult result;
+  if (e.first_step < e.plan.steps.size()) {
+    const sequencer::Instruments instruments{*e.bench.coil, *e.bench.magnetometer,
+                                             e.bench.power.get(), *e.bench.clock};
+    result = sequencer::run_plan(e.plan, instruments, recorder, options);
+  }
+  if (hooks.measured) hooks.measured();
+  // Lab time: a simulated run's times follow its virtual clock, as its samples' do.
+  const std::string ended = e.bench.clock->wall_time_iso(e.bench.clock->now_s());
+
+  RunEnd end;
+  end.run_id = e.run_id;
+  if (result.outcome != sequencer::RunOutcome::completed) {
+    end.status = to_string(result.outcome);
+    end.reason = result.reason;
+    e.store.finish_run(e.run_id, end.status, result.reason, ended);
+    e.lease.release_and_remove();
+    say(hooks.err, fmt::format("bench: run {} {}: {}", e.run_id, end.status, result.reason));
+    say(hooks.err, fmt::format("bench: {} steps completed; every sample recorded is kept in {}",
+                               e.first_step + result.steps_completed, e.db_path));
+    if (hooks.finished) hooks.finished(e.run_id);
+    return end;
+  }
+  say(hooks.out, fmt::format("run {} completed: {} valid samples stored in {}\n", e.run_id,
+                             e.store.count_samples(e.run_id, true), e.db_path));
+  const AnalysisEnd analysis = analyse_and_report(e.store, e.run_id, e.analysis, "", hooks);
+  e.store.finish_run(e.run_id, "completed", "", ended);
+  e.lease.release_and_remove();
+  if (hooks.finished) hooks.finished(e.run_id);
+  end.status = "completed";
+  end.verdict = analysis.verdict;
+  // After the row is final, so the reports say what the store says: status, end, verdict.
+  if (analysis.fitted) end.report_base = publish(e.store, e.run_id, e.report_dir, hooks);
+  return end;
+}
+
+// --- resume ---
+
+// The configuration as run_recipe stored it, read like a configuration file.
+Configuration stored_config(const db::RunRecord& r) {
+  const std::string where = "run " + std::to_string(r.id) + "'s stored configuration";
+  try {
+    return configuration_from_json(common::parse_json(r.config_json, where), where);
+  } catch (const common::JsonError& e) {
+    throw common::InputError(e.what());
+  }
+}
+
+// A fresh draw for every resumption (splitmix64 of seed and count): the same seed again would
+// replay the noise of the run's beginning in its resumed part. The simulated truth (B0, b, A)
+// comes from the configuration and stays the same.
+uint64_t resumed_seed(uint64_t seed, std::size_t resumption) {
+  uint64_t z = seed + 0x9E3779B97F4A7C15ull * (resumption + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+// The step to run again from: the first one not completed, moved back to the start of its
+// power session (the last power cycle at or before it, or the run's start). The sensor's
+// offset changes at every power-up, and a resumed sensor is in a new power session (a new
+// process, often a new power-up), so the steps of a session are redone whole: a zero-field
+// session, or a sweep, half from before the crash and half from after would mix two offsets
+// and bias the fit. A recipe without power cycles resumes at the first step not completed.
+std::size_t resume_point(const sequencer::Plan& plan, std::size_t first_not_completed,
+                         bool& backed_up_to_power_cycle) {
+  backed_up_to_power_cycle = false;
+  if (!power_cycles(plan) || first_not_completed >= plan.steps.size()) return first_not_completed;
+  for (std::size_t i = first_not_completed + 1; i-- > 0;) {
+    if (plan.steps[i].kind == sequencer::StepKind::power_cycle) {
+      backed_up_to_power_cycle = true;
+      return i;
+    }
+  }
+  return 0;
+}
+
+void check_steps_match(const sequencer::Plan& plan, const std::vector<db::StepRecord>& stored,
+                       int64_t run_id) {
+  bool same = plan.steps.size() == stored.size();
+  for (std::size_t i = 0; same && i < stored.size(); ++i) {
+    const auto& p = plan.steps[i];
+    const auto& s = stored[i];
+    same = s.idx == static_cast<int>(i) && s.kind == sequencer::to_string(p.kind) &&
+           s.samples_planned == static_cast<int64_t>(p.samples) && s.field_nT == p.field_nT;
+  }
+  if (!same)
+    throw common::InputError(fmt::format(
+        "run {}: its stored steps are not the plan of its stored recipe (a run recorded by "
+        "another version of bench?); it cannot be resumed",
+        run_id));
+}
+
+// The connected sensor must be the recipe's, on a link that carries the recipe's rate: found
+// after `identify`, before the run row exists, so a mismatch is refused with nothing stored.
+void check_sensor(const sequencer::Plan& plan, const instruments::Identity& sensor, int baud) {
+  const auto* wanted = instruments::find_sensor_model(plan.sensor.model);
+  const auto* found = instruments::find_sensor_model(sensor.model);
+  if (found != wanted)
+    throw common::InputError(
+        fmt::format("the recipe is for a {} but the magnetometer identifies as {} {}",
+                    plan.sensor.model, sensor.model, sensor.serial));
+  const int max_rate = wanted->max_rate_sps(plan.sensor.format, baud);
+  if (plan.sensor.rate_hz > max_rate)
+    throw common::InputError(fmt::format(
+        "the recipe asks for {} Hz in {}, but the sensor's link at {} baud carries at most {} Hz "
+        "in {} (a faster link: baud={} in the magnetometer URI)",
+        plan.sensor.rate_hz, instruments::to_string(plan.sensor.format), baud, max_rate,
+        instruments::to_string(plan.sensor.format), wanted->bauds.back()));
+}
+
+}  // namespace
+
+db::Store open_store(const std::string& path,
+                     const std::function<void(const std::string&)>& notice) {
+  auto store = [&] {
+    try {
+      return db::Store::open(path);
+    } catch (const db::DbError& e) {
+      throw common::InputError(path + ": cannot use it as the bench database: " + e.what());
+    }
+  }();
+  for (const auto& r : store.interrupt_dead_runs(now_iso()))
+    if (notice)
+      notice(fmt::format("run {} ({}) was interrupted: {}; `bench resume {}` continues it", r.id,
+                         r.dut_serial, r.reason.value_or("process died"), r.id));
+  return store;
+}
+
+db::Store open_existing_store(const std::string& path,
+                              const std::function<void(const std::string&)>& notice) {
+  if (!std::filesystem::exists(path)) throw common::NotFoundError(path + ": no such database");
+  return open_store(path, notice);
+}
+
+std::unique_ptr<db::RunReader> open_reader(const std::string& name,
+                                           const std::function<void(const std::string&)>& notice) {
+  if (is_central_uri(name)) return open_central_reader(name);
+  return std::make_unique<db::Store>(open_existing_store(name, notice));
+}
+
+std::unique_ptr<db::RunReader> open_store_reader(
+    const std::string& path, const std::function<void(const std::string&)>& notice) {
+  return std::make_unique<db::Store>(open_store(path, notice));
+}
+
+void set_sync_hook(RunHooks& hooks, db::Store& store, const std::string& db_path,
+                   const std::optional<std::string>& sync_to, const Configuration& config) {
+  const std::string uri = sync_to ? *sync_to : config.station.sync_to.value_or("");
+  // The station id and the URI are settled before the run, so a bad one is refused with
+  // nothing stored.
+  const std::string station = station_id(store, config);
+  if (uri.empty()) return;
+  check_central_uri(uri);
+  std::ostream* err = hooks.err;
+  hooks.finished = [&store, db_path, uri, station, err](int64_t run_id) {
+    sync_after_run(store, db_path, run_id, uri, station, err, err);
+  };
+}
+
+RunEnd run_recipe_in_database(const RecipeFile& recipe, const NewRun& run, RunHooks hooks,
+                              const std::function<void(const std::string&)>& notice) {
+  db::Store store = open_store(run.db_path, notice);
+  set_sync_hook(hooks, store, run.db_path, std::nullopt, run.config);
+  return run_recipe(store, recipe, run, hooks);
+}
+
+RecipeFile load_recipe(const std::string& path) {
+  try {
+    RecipeFile r;
+    r.path = path;
+    r.text = common::read_text_file(path);
+    r.plan = sequencer::load_recipe_text(r.text, path);
+    return r;
+  } catch (const common::JsonError& e) {
+    throw common::InputError(e.what());
+  }
+}
+
+analysis::AnalysisInputs analysis_inputs(const sequencer::Plan& plan,
+                                         const analysis::StationProfile& station) {
+  return {plan.analysis.models(), plan.analysis.estimator, station.uncertainty};
+}
+
+analysis::AnalysisInputs stored_analysis_inputs(db::Store& store, const db::RunRecord& run) {
+  if (const auto stored = store.analysis_inputs(run.id)) return analysis::from_record(*stored);
+  // A run recorded before the inputs were stored: read once from its stored recipe and
+  // configuration, then kept like a new run's.
+  const std::string recipe_where = fmt::format("run {}'s stored recipe", run.id);
+  analysis::AnalysisInputs inputs;
+  try {
+    const auto plan = sequencer::load_recipe_text(run.recipe_text, recipe_where);
+    const Configuration config = run.config_json.empty() ? Configuration{} : stored_config(run);
+    inputs = analysis_inputs(plan, config.station);
+  } catch (const common::JsonError& e) {
+    throw common::InputError(e.what());
+  }
+  store.set_analysis_inputs(analysis::to_record(run.id, inputs));
+  return inputs;
+}
+
+AnalysisEnd analyse_and_report(db::Store& store, int64_t run_id,
+                               const analysis::AnalysisInputs& inputs,
+                               const std::string& report_dir, const RunHooks& hooks) {
+  AnalysisEnd end;
+  std::vector<analysis::ModelOutcome> outcomes;
+  try {
+    outcomes = analysis::analyse_run(store, run_id, inputs, now_iso());
+  } catch (const calib::CalibError& e) {
+    say(hooks.err, fmt::format("bench: run {}: the fit failed: {}", run_id, e.what()));
+    store.add_event(run_id, "fit_failed", e.what(), now_iso());
+    return end;
+  }
+  end.fitted = true;
+  const auto& primary = outcomes.front();
+  if (hooks.out)
+    *hooks.out << report::render_text(
+        report::build_report(store, run_id, calib::to_string(primary.model)));
+  if (!report_dir.empty()) end.report_base = publish(store, run_id, report_dir, hooks);
+  end.verdict = !primary.validated || primary.passed ? Verdict::passed : Verdict::validation_failed;
+  return end;
+}
+
+std::optional<std::string> publish(db::Store& store, int64_t run_id, const std::string& report_dir,
+                                   const RunHooks& hooks) {
+  try {
+    const auto run = store.run(run_id);
+    if (run && run->status == "completed" && run->purpose == "calibration" &&
+        !store.certificate(run_id))
+      store.issue_certificate(run_id, certificate_prefix(stored_config(*run).station, *run),
+                              now_iso());
+    if (report_dir.empty()) return std::nullopt;
+    const report::Report report = report::build_report(store, run_id, "");
+    const std::string base = write_report_files(report, report_dir);
+    say(hooks.out, "\nReport for " + report.serial +
+                       (report.certificate ? ", certificate " + report.certificate->number : "") +
+                       ": " + base + ".pdf (also .html, .md, .json)");
+    return base;
+  } catch (const std::exception& e) {
+    // The run stays what it is; the report can be made again from the store.
+    const std::string why = std::string("the report could not be written: ") + e.what();
+    store.add_event(run_id, "report_failed", why, now_iso());
+    say(hooks.err,
+        fmt::format("bench: run {}: {}; `bench report --run {}` writes it", run_id, why, run_id));
+    return std::nullopt;
+  }
+}
+
+void check_new_run(const RecipeFile& recipe, const NewRun& run) {
+  check_instrument_settings(run.config, run.instruments);
+  if (!run.report_dir.empty()) check_writable_folder(run.report_dir, "--report-dir");
+  if (power_cycles(recipe.plan) && run.config.power == "none")
+    throw common::InputError(
+        recipe.path + ": the recipe power-cycles the sensor, but the DUT power switch is 'none'");
+}
+
+RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
+                  const RunHooks& hooks) {
+  const sequencer::Plan& plan = recipe.plan;
+  check_new_run(recipe, run);
+  // Declared before the instruments, so it is released only after they are closed.
+  std::optional<InstrumentLease> bench_lease;
+  if (!run.db_path.empty())
+    bench_lease.emplace(
+        InstrumentLease::take(run.db_path, "running recipe '" + plan.recipe_name + "'"));
+  const sequencer::InstrumentTiming timing = instrument_timing(run.config);
+  InstrumentSet bench = make_instruments(run.config, run.instruments);
+  const instruments::Identity coil_id = bench.coil->identify();
+  const instruments::Identity mag_id = bench.magnetometer->identify();
+  check_sensor(plan, mag_id, bench.sensor_baud);
+
+  db::RunRecord r;
+  r.uuid = new_uuid();
+  r.recipe_name = plan.recipe_name;
+  r.recipe_text = recipe.text;
+  r.recipe_sha256 = sha256_hex(recipe.text);
+  // Stored as a configuration file would say it, so a resume reads it back the same way.
+  r.config_json = run.config.to_json().dump();
+  r.coil_model = coil_id.model;
+  r.coil_serial = coil_id.serial;
+  r.coil_firmware = coil_id.firmware;
+  r.mag_model = mag_id.model;
+  r.mag_serial = mag_id.serial;
+  r.mag_firmware = mag_id.firmware;
+  r.dut_serial = run.serial ? *run.serial : mag_id.serial;
+  r.operator_name = run.operator_name;
+  r.customer = run.customer;
+  r.purpose = plan.purpose;
+  r.software_version = common::software_identity();
+  r.seed = bench.seed;
+  r.started_at = bench.clock->wall_time_iso(bench.clock->now_s());
+  r.owner_pid = static_cast<int64_t>(getpid());
+  auto started = store.start_run(r, to_step_records(plan));
+  const analysis::AnalysisInputs inputs = analysis_inputs(plan, run.config.station);
+  store.set_analysis_inputs(analysis::to_record(started.id, inputs));
+  if (hooks.started) hooks.started(started.id);
+
+  say(hooks.err,
+      fmt::format("run {} ({}): recipe '{}', sensor {} {}, {} steps, ~{} of lab time", started.id,
+                  r.uuid, plan.recipe_name, mag_id.model, r.dut_serial, plan.steps.size(),
+                  format_duration(plan.estimated_lab_time_s(timing))));
+  Execution e{store, started.id, started.lease, plan,          inputs,
+              bench, timing,     run.db_path,   run.report_dir};
+  return execute(e, hooks);
+}
+
+RunEnd resume_run(db::Store& store, const Resumption& a, const RunHooks& hooks) {
+  const auto r = store.run(a.run_id);
+  if (!r)
+    throw common::NotFoundError(fmt::format("run {}: no such run in {}", a.run_id, a.db_path));
+  if (r->status != "interrupted") {
+    std::string why =
+        fmt::format("run {} is {}: only an interrupted run can be resumed", a.run_id, r->status);
+    if (r->status == "running" && r->owner_pid)
+      why += fmt::format(" (process {} is still running it)", *r->owner_pid);
+    throw common::InputError(why);
+  }
+
+  // The recipe the run was started with, not the file on disk, which may have changed since.
+  const std::string source = fmt::format("run {}'s stored recipe", a.run_id);
+  if (sha256_hex(r->recipe_text) != r->recipe_sha256)
+    throw common::InputError(source + " does not match its stored SHA-256: refusing to resume");
+  sequencer::Plan plan;
+  try {
+    plan = sequencer::load_recipe_text(r->recipe_text, source);
+  } catch (const common::JsonError& e) {
+    throw common::InputError(e.what());
+  }
+  const auto steps = store.steps(a.run_id);
+  check_steps_match(plan, steps, a.run_id);
+  std::size_t first_not_completed = 0;
+  while (first_not_completed < steps.size() && steps[first_not_completed].status == "completed")
+    ++first_not_completed;
+  bool backed_up = false;
+  const std::size_t from = resume_point(plan, first_not_completed, backed_up);
+
+  const Configuration config = a.config ? *a.config : stored_config(*r);
+  InstrumentOptions options;
+  options.sim_speed = a.sim_speed;
+  std::size_t resumption = 1;
+  for (const auto& ev : store.events(a.run_id)) resumption += ev.kind == "resumed";
+  if (r->seed) options.seed = resumed_seed(*r->seed, resumption);
+
+  std::optional<InstrumentLease> bench_lease;
+  if (!a.db_path.empty())
+    bench_lease.emplace(InstrumentLease::take(a.db_path, fmt::format("resuming run {}", a.run_id)));
+  InstrumentSet bench = make_instruments(config, options);
+  const auto coil_id = bench.coil->identify();
+  const auto mag_id = bench.magnetometer->identify();
+  // A different sensor would mix two devices' data in one calibration.
+  if (mag_id.model != r->mag_model || mag_id.serial != r->mag_serial)
+    throw common::InputError(
+        fmt::format("the magnetometer identifies as {} {} but run {} was recorded with {} {}",
+                    mag_id.model, mag_id.serial, a.run_id, r->mag_model, r->mag_serial));
+  if (coil_id.serial != r->coil_serial)
+    throw common::InputError(fmt::format("the coil controller identifies as {} but run {} used {}",
+                                         coil_id.serial, a.run_id, r->coil_serial));
+
+  std::string message =
+      fmt::format("resumed by pid {} at step {}", static_cast<long long>(getpid()), from);
+  if (from < first_not_completed)
+    message += fmt::format(" (first step not completed: {}; its power session is redone whole)",
+                           first_not_completed);
+  else if (from < plan.steps.size() && !backed_up)
+    message +=
+        " (the recipe does not power-cycle the sensor: the steps before and after may "
+        "see different sensor offsets)";
+  if (from >= plan.steps.size()) message += " (every step was completed: analysis only)";
+  if (a.config) message += "; configuration from " + a.config->source;
+  if (bench.seed) message += fmt::format("; simulation seed {}", *bench.seed);
+
+  db::RunLease lease = [&] {
+    try {
+      // On the run's own time line, as every step and event the resumed part records.
+      return store.resume_run(a.run_id, static_cast<int64_t>(getpid()), static_cast<int>(from),
+                              message, bench.clock->wall_time_iso(bench.clock->now_s()));
+    } catch (const db::DbError& e) {
+      throw common::InputError(e.what());  // another resume got there first
+    }
+  }();
+  if (hooks.started) hooks.started(a.run_id);
+  say(hooks.err, fmt::format("run {} ({}): {}, {} of {} steps to go", a.run_id, r->uuid, message,
+                             plan.steps.size() - from, plan.steps.size()));
+  const analysis::AnalysisInputs inputs = stored_analysis_inputs(store, *r);
+  Execution e{store,     a.run_id,    lease, plan, inputs, bench, instrument_timing(config),
+              a.db_path, a.report_dir};
+  e.first_step = from;
+  return execute(e, hooks);
+}
+
+}  // namespace hb::app

@@ -1,0 +1,156 @@
+#pragma once
+// The report of one calibration (a run's latest fit of one model), as typed data built once
+// from the store; every output format renders this model, none reads another's output.
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "hb/analysis/document.hpp"
+#include "hb/analysis/station_profile.hpp"
+#include "hb/db/reader.hpp"
+
+namespace hb::report {
+
+using analysis::Decomposition;
+using analysis::Diagnostic;
+using analysis::FitSummary;
+using analysis::Mat3;
+using analysis::ParameterFigures;
+using analysis::Validation;
+using analysis::ValidationFigures;
+using analysis::ValidationRow;
+using analysis::Vec3;
+
+// The method every calibration follows, as a certificate cites it.
+inline constexpr const char* kMethodReference =
+    "Hao Dong, Sheng Tao, Chen Xiaoqian: The error correction of three-axis magnetometer "
+    "measurement. Spacecraft Environment Engineering 28(5), 2011, pp. 463-466, "
+    "doi:10.3969/j.issn.1673-1379.2011.05.012";
+
+// The run's other models beside the reported one.
+struct ModelComparison {
+  std::string model;
+  std::optional<analysis::ValidationFigures> validation;
+  std::optional<double> loo_cv_rms_nT;
+  std::optional<double> validation_rms_nT;  // per-axis RMS error over the vectors
+  bool recommended = false;
+};
+
+// A completed dwell's statistics: the points of the plots.
+struct StepPoint {
+  int index = 0;
+  std::string role;
+  Vec3 applied_nT = Vec3::Zero();
+  Vec3 mean_nT = Vec3::Zero();
+  Vec3 sem_nT = Vec3::Zero();
+  std::size_t n = 0;
+  std::size_t n_invalid = 0;
+  std::optional<int> session;
+};
+
+// One earlier (or this) calibration of the same serial and model.
+struct HistoryPoint {
+  int64_t run = 0;
+  std::string started;
+  std::string station;  // the bench it was calibrated on
+  Vec3 B0_nT = Vec3::Zero();
+  Vec3 b_nT = Vec3::Zero();
+  Mat3 A = Mat3::Identity();
+  std::optional<bool> passed;
+  std::optional<std::string> certificate;
+  // The expanded uncertainty of this calibration's parameters, where it has one, or twice
+  // its 1σ.
+  analysis::ParameterFigures U;
+  // The change from the previous calibration in units of the uncertainty of that change,
+  // √(U_prev² + U²); absent for the first.
+  std::optional<analysis::ParameterFigures> drift_in_U;
+};
+
+// The certificate of a completed calibration (its number is stored and never reused).
+struct CertificateInfo {
+  std::string number;
+  std::string issued_at;           // ISO 8601 time of the first issue
+  std::string calibration_date;    // YYYY-MM-DD: the day the run ended
+  std::string recalibration_date;  // YYYY-MM-DD: the station's interval later
+};
+
+struct InstrumentIdentity {
+  std::string model, serial, firmware;
+};
+
+struct RunInfo {
+  int64_t id = 0;
+  std::string uuid;
+  std::string recipe;
+  std::string recipe_sha256;
+  std::string status;
+  std::string started;
+  std::optional<std::string> ended;
+  std::string operator_name;
+  std::string software_version;
+  std::optional<std::uint64_t> seed;
+  // The bench the run was recorded on: its station id (docs/fleet.md).
+  std::string station;
+  InstrumentIdentity coil, magnetometer;
+  nlohmann::json config = nlohmann::json::object();
+  std::string purpose;   // calibration | check
+  std::string customer;  // may be empty
+};
+
+struct Report {
+  std::string serial;
+  std::string model;
+  analysis::FitSummary parameters;
+  int64_t fit_id = 0;
+  std::string fit_created_at;
+  std::string fit_software_version;
+  RunInfo run;
+  std::optional<analysis::Validation> validation;
+  std::vector<ModelComparison> comparison;
+  std::vector<StepPoint> steps;
+  std::vector<HistoryPoint> history;  // oldest first, at most kHistoryLength
+  // The laboratory and reference standard, from the run's stored configuration.
+  analysis::StationProfile station;
+  std::optional<CertificateInfo> certificate;
+  // The conditions of the calibration the run recorded: the ambient temperature, when a
+  // prompt of its recipe asked for it, and that prompt's log entry (who gave it, when).
+  std::optional<double> ambient_temperature_C;
+  std::string ambient_temperature_recorded;
+};
+
+// "22.5 °C (answered by A. Tech at …)" or "ambient temperature not recorded".
+std::string environment_text(const Report& r);
+
+// How many calibrations a report's history shows (the newest): a fixed length, so a report
+// costs the same however many runs a serial has.
+inline constexpr std::size_t kHistoryLength = 20;
+
+// The report of the latest fit of `model` of a run (its primary model when empty).
+// NotFoundError for an unknown run or an absent fit.
+Report build_report(db::RunReader& store, int64_t run_id, const std::string& model);
+// The completed dwells of a run with their statistics over the valid samples.
+std::vector<StepPoint> completed_dwells(db::RunReader& store, int64_t run_id);
+
+// The calibration document (`bench report --format json`, the input of `bench correct`).
+nlohmann::json render_json(const Report& r);
+// The Table-1 layout as plain text, for the terminal after a run.
+std::string render_text(const Report& r);
+// For a person, Markdown; every string from the run is escaped.
+std::string render_markdown(const Report& r);
+// Self-contained HTML with inline SVG plots; every string from the run is escaped.
+std::string render_html(const Report& r);
+// A4 PDF: the certificate of a completed calibration, or the report of any other run.
+std::string render_pdf(const Report& r);
+
+// The certificate's statement of conformity under its decision rule, and that rule, in words.
+std::string conformity_statement(const Report& r);
+std::string decision_rule_text(const Report& r);
+
+// Text from a run (serials, operator names, recipe names) is data, never markup: HTML
+// entities for <>&"'. Every report passes such strings through this.
+std::string html_escape(const std::string& s);
+
+}  // namespace hb::report

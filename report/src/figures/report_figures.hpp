@@ -1,0 +1,24 @@
+#pragma once
+// The figures of a report, as plots: the same in the HTML report and the PDF certificate.
+#include <string>
+#include <vector>
+
+#include "hb/report/report.hpp"
+#include "plot.hpp"
+
+namespace hb::report::figures {
+
+struct Figure {
+  std::string id;       // "zero-field-x", for file names and anchors
+  std::string group;    // figures of one group are shown side by side
+  std::string caption;  // for people, under the figure
+  Plot plot;
+};
+
+// Paper Fig. 1 (zero-field session means with B0 and its ±U band, one panel per axis),
+// Fig. 3 (output − B0 against input with the fitted lines), residuals per excitation axis
+// with ±2 standard errors, validation errors with ±U and the limit, and the serial's history
+// (one panel per axis, ±U bands).
+std::vector<Figure> report_figures(const Report& r);
+
+}  // namespace hb::report::figures

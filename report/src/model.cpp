@@ -1,0 +1,210 @@
+// The report model, built from the store: the run, its latest fit of the model, the
+// validation, the other models, the step statistics and the serial's history.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <map>
+
+#include <fmt/format.h>
+
+#include "hb/analysis/analyse.hpp"
+#include "hb/analysis/document_json.hpp"
+#include "hb/common/errors.hpp"
+#include "hb/report/report.hpp"
+
+namespace hb::report {
+
+namespace {
+
+analysis::ValidationFigures figures(const db::ValidationRecord& v) {
+  return {v.limit_per_axis_nT, v.passed, v.max_axis_error_nT, v.mean_modulus_nT, v.max_modulus_nT};
+}
+
+RunInfo run_info(const db::RunRecord& r) {
+  RunInfo info;
+  info.id = r.id;
+  info.uuid = r.uuid;
+  info.recipe = r.recipe_name;
+  info.recipe_sha256 = r.recipe_sha256;
+  info.status = r.status;
+  info.started = r.started_at;
+  info.ended = r.ended_at;
+  info.operator_name = r.operator_name;
+  info.software_version = r.software_version;
+  info.seed = r.seed;
+  info.station = r.station;
+  info.coil = {r.coil_model, r.coil_serial, r.coil_firmware};
+  info.magnetometer = {r.mag_model, r.mag_serial, r.mag_firmware};
+  if (!r.config_json.empty()) info.config = nlohmann::json::parse(r.config_json);
+  info.purpose = r.purpose;
+  info.customer = r.customer;
+  return info;
+}
+
+// The station of the run's stored configuration, which is what the run was made on.
+analysis::StationProfile stored_station(const db::RunRecord& r) {
+  if (r.config_json.empty()) return {};
+  const std::string where = fmt::format("run {}'s stored configuration", r.id);
+  const common::Json config = common::parse_json(r.config_json, where);
+  const common::JsonReader j(config, where);
+  if (!j.is_object() || !j.has("station")) return {};
+  return analysis::station_from_json(j.at("station"));
+}
+
+std::string date_of(const std::string& iso) {
+  return iso.substr(0, std::min<std::size_t>(10, iso.size()));
+}
+
+std::string add_days(const std::string& date, int days) {
+  int y = 0, m = 0, d = 0;
+  if (std::sscanf(date.c_str(), "%d-%d-%d", &y, &m, &d) != 3) return "";
+  const std::chrono::sys_days t =
+      std::chrono::sys_days(std::chrono::year{y} / std::chrono::month{static_cast<unsigned>(m)} /
+                            std::chrono::day{static_cast<unsigned>(d)}) +
+      std::chrono::days{days};
+  const std::chrono::year_month_day ymd{t};
+  return fmt::format("{:04}-{:02}-{:02}", static_cast<int>(ymd.year()),
+                     static_cast<unsigned>(ymd.month()), static_cast<unsigned>(ymd.day()));
+}
+
+template <class T>
+T in_units(const T& delta, const T& u_prev, const T& u) {
+  const T combined = (u_prev.array().square() + u.array().square()).sqrt().matrix();
+  return delta.binaryExpr(combined, [](double d, double c) {
+    return c > 0.0 ? d / c : std::numeric_limits<double>::quiet_NaN();
+  });
+}
+
+}  // namespace
+
+std::string environment_text(const Report& r) {
+  return r.ambient_temperature_C ? r.ambient_temperature_recorded
+                                 : "ambient temperature not recorded";
+}
+
+std::vector<StepPoint> completed_dwells(db::RunReader& store, int64_t run_id) {
+  std::vector<StepPoint> out;
+  for (const auto& d : analysis::recorded_dwells(store, run_id)) {
+    const auto& st = d.observation.stats;
+    StepPoint p;
+    p.index = d.step.idx;
+    p.role = d.step.role;
+    p.applied_nT = d.observation.applied_nT;
+    p.mean_nT = st.mean_nT;
+    p.sem_nT = st.sem_nT;
+    p.n = st.n;
+    p.n_invalid = st.n_invalid;
+    if (d.observation.session >= 0) p.session = d.observation.session;
+    out.push_back(p);
+  }
+  return out;
+}
+
+Report build_report(db::RunReader& store, int64_t run_id, const std::string& model_in) {
+  const auto run = store.run(run_id);
+  if (!run) throw common::NotFoundError(fmt::format("run {}: no such run", run_id));
+  const auto fits = store.fits(run_id);
+  if (fits.empty())
+    throw common::NotFoundError(
+        fmt::format("run {} ({}): no calibration has been fitted for it", run_id, run->status));
+  Report r;
+  r.serial = run->dut_serial;
+  r.model = model_in.empty() ? fits.front().model : model_in;
+  const auto fit = store.latest_fit(run_id, r.model);
+  if (!fit)
+    throw common::NotFoundError(fmt::format("run {}: no fit of model '{}'", run_id, r.model));
+  const std::string where = fmt::format("run {}'s fit {}", run_id, fit->id);
+  r.parameters =
+      analysis::FitSummary::from_json(nlohmann::json::parse(fit->parameters_json), where);
+  r.fit_id = fit->id;
+  r.fit_created_at = fit->created_at;
+  r.fit_software_version = fit->software_version;
+  r.run = run_info(*run);
+  if (const auto v = store.latest_validation(run_id, r.model))
+    r.validation = analysis::Validation{
+        figures(*v),
+        analysis::stored::validation_rows_from_json(nlohmann::json::parse(v->vectors_json), where)};
+  // The run's other models, side by side (latest fit of each).
+  std::map<std::string, bool> seen;
+  for (const auto& f : fits) {
+    if (seen[f.model]) continue;
+    seen[f.model] = true;
+    ModelComparison c{f.model, std::nullopt, std::nullopt, std::nullopt, false};
+    const auto latest = store.latest_fit(run_id, f.model);
+    const auto stored =
+        analysis::FitSummary::from_json(nlohmann::json::parse(latest->parameters_json),
+                                        fmt::format("run {}'s fit {}", run_id, latest->id));
+    c.loo_cv_rms_nT = stored.loo_cv_rms_nT;
+    if (const auto v = store.latest_validation(run_id, f.model)) {
+      c.validation = figures(*v);
+      const analysis::Validation rows{figures(*v),
+                                      analysis::stored::validation_rows_from_json(
+                                          nlohmann::json::parse(v->vectors_json), where)};
+      c.validation_rms_nT = std::sqrt(analysis::rms_error_nT(rows).squaredNorm() / 3.0);
+    }
+    r.comparison.push_back(c);
+  }
+  // The recommendation: the smallest leave-one-out error, what a model predicts for steps it
+  // did not see. The validation error is shown beside it but does not rank: on a few vectors
+  // a model with more parameters can win by chance. A model without a leave-one-out figure
+  // ranks by its validation. The report's own model (the recipe's) stays recommended unless
+  // another predicts clearly better, by more than kClearlyBetter: on sweeps of one sign the
+  // affine model's offset absorbs b and it ties the paper's model, which it is not for fields
+  // of the other sign.
+  constexpr double kClearlyBetter = 0.9;
+  auto score = [](const ModelComparison& c) {
+    return c.loo_cv_rms_nT ? *c.loo_cv_rms_nT : c.validation_rms_nT.value_or(HUGE_VAL);
+  };
+  if (!r.comparison.empty()) {
+    auto best = std::min_element(r.comparison.begin(), r.comparison.end(),
+                                 [&](const auto& a, const auto& b) { return score(a) < score(b); });
+    const auto own = std::find_if(r.comparison.begin(), r.comparison.end(),
+                                  [&](const auto& c) { return c.model == r.model; });
+    if (own != r.comparison.end() && score(*best) >= kClearlyBetter * score(*own)) best = own;
+    best->recommended = true;
+  }
+  r.steps = completed_dwells(store, run_id);
+  // The serial's history: this model's latest fit of its newest completed calibrations,
+  // oldest first, each with its drift from the one before in units of U.
+  const auto records = store.history(run->dut_serial, r.model, kHistoryLength);
+  for (auto it = records.rbegin(); it != records.rend(); ++it) {
+    const auto p = analysis::FitSummary::from_json(nlohmann::json::parse(it->parameters_json),
+                                                   fmt::format("run {}'s fit", it->run_id));
+    HistoryPoint h{it->run_id,  it->started_at,  it->station,
+                   p.B0_nT,     p.b_nT,          p.A,
+                   it->passed,  it->certificate, analysis::expanded_or_2sigma(p),
+                   std::nullopt};
+    if (!r.history.empty()) {
+      const HistoryPoint& prev = r.history.back();
+      analysis::ParameterFigures d;
+      d.B0_nT = in_units<Vec3>(h.B0_nT - prev.B0_nT, prev.U.B0_nT, h.U.B0_nT);
+      d.b_nT = in_units<Vec3>(h.b_nT - prev.b_nT, prev.U.b_nT, h.U.b_nT);
+      d.A = in_units<Mat3>(h.A - prev.A, prev.U.A, h.U.A);
+      h.drift_in_U = d;
+    }
+    r.history.push_back(h);
+  }
+  r.station = stored_station(*run);
+  // The last temperature the run recorded (a resumed run may have been asked again).
+  for (const auto& e : store.events(run_id)) {
+    if (e.kind != "environment") continue;
+    if (e.value) {
+      r.ambient_temperature_C = e.value;
+      r.ambient_temperature_recorded = e.message;
+    }
+  }
+  if (const auto c = store.certificate(run_id)) {
+    CertificateInfo info;
+    info.number = c->number;
+    info.issued_at = c->issued_at;
+    info.calibration_date = date_of(run->ended_at.value_or(run->started_at));
+    info.recalibration_date =
+        add_days(info.calibration_date, r.station.recalibration_interval_days);
+    r.certificate = info;
+  }
+  return r;
+}
+
+}  // namespace hb::report

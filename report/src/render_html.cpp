@@ -1,0 +1,312 @@
+// The HTML report: one self-contained file, printable (A4, no figure split across pages),
+// with the figures drawn by the same code as the PDF certificate's (Cairo, as SVG).
+#include <openssl/evp.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "figures/report_figures.hpp"
+#include "hb/report/report.hpp"
+
+namespace hb::report {
+
+std::string html_escape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '&':
+        out += "&amp;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&#39;";
+        break;
+      default:
+        out += c;
+    }
+  }
+  return out;
+}
+
+namespace {
+
+constexpr const char* kAxis[] = {"x", "y", "z"};
+
+std::string esc(const std::string& s) { return html_escape(s); }
+
+std::string base64(const std::string& data) {
+  std::string out(4 * ((data.size() + 2) / 3) + 1, '\0');
+  const int n = EVP_EncodeBlock(reinterpret_cast<unsigned char*>(out.data()),
+                                reinterpret_cast<const unsigned char*>(data.data()),
+                                static_cast<int>(data.size()));
+  out.resize(static_cast<std::size_t>(n));
+  return out;
+}
+
+std::string pass_class(bool ok) { return ok ? "pass" : "fail"; }
+std::string pass_word(bool ok) { return ok ? "PASS" : "FAIL"; }
+
+std::string v3(const Vec3& a, int digits) {
+  return fmt::format("({:.{}f}, {:.{}f}, {:.{}f})", a[0], digits, a[1], digits, a[2], digits);
+}
+
+std::string verdict(const Report& r) {
+  if (!r.validation) return "NOT VALIDATED";
+  return pass_word(r.validation->figures.passed);
+}
+
+std::string title(const Report& r) {
+  if (r.certificate) return "Calibration certificate";
+  return r.run.purpose == "check" ? "Check report" : "Calibration report";
+}
+
+const char* kStyle = R"css(
+body{font-family:"DejaVu Sans",sans-serif;max-width:190mm;margin:1em auto;color:#222;font-size:10pt}
+h1{font-size:16pt;margin:.2em 0}h2{font-size:12pt;margin:1.2em 0 .4em;border-bottom:1px solid #ccc}
+table{border-collapse:collapse;margin:.4em 0}td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}
+th{background:#f2f2f2}table.facts td,table.facts th{text-align:left}table.facts th{width:14em}
+.banner{font-size:30pt;font-weight:bold;text-align:center;padding:.15em;margin:.4em 0;color:#fff;
+  border-radius:4px;-webkit-print-color-adjust:exact;print-color-adjust:exact}
+.banner.pass{background:#1e7b34}.banner.fail{background:#b00020}.banner.none{background:#666}
+td.pass{color:#1e7b34;font-weight:bold}td.fail{color:#b00020;font-weight:bold}
+td.conditional{color:#a15c00;font-weight:bold}
+header{display:flex;justify-content:space-between;align-items:flex-start;gap:1em}
+header .lab{font-size:9pt}header .number{text-align:right}
+.figures{display:flex;flex-wrap:wrap;gap:4mm}
+figure{margin:0;width:60mm;break-inside:avoid}figure img{width:60mm;height:40mm}
+figure.wide{width:92mm}figure.wide img{width:92mm;height:55mm}
+figcaption{font-size:7.5pt;color:#444}
+.signatures{display:flex;gap:12mm;margin-top:2em}.signatures div{flex:1;border-top:1px solid #222;
+  padding-top:2px;font-size:9pt}
+.note{font-size:8pt;color:#555}
+@page{size:A4;margin:14mm}
+@media print{body{margin:0;max-width:none}h2{break-after:avoid}figure,table,.keep{break-inside:avoid}}
+)css";
+
+std::string header(const Report& r) {
+  const analysis::StationProfile& st = r.station;
+  std::string lab;
+  if (!st.lab.name.empty()) lab += "<strong>" + esc(st.lab.name) + "</strong><br>";
+  if (!st.lab.address.empty()) lab += esc(st.lab.address) + "<br>";
+  if (!st.lab.accreditation_id.empty()) lab += "Accreditation " + esc(st.lab.accreditation_id);
+  const std::string number = r.certificate ? "<div class=\"number\">Certificate No.<br><strong>" +
+                                                 esc(r.certificate->number) + "</strong></div>"
+                                           : "";
+  const std::string v = verdict(r);
+  const std::string cls = !r.validation ? "none" : pass_class(r.validation->figures.passed);
+  return fmt::format(
+      "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{} {}</title>"
+      "<style>{}</style></head><body><header><div class=\"lab\">{}</div>{}</header>"
+      "<h1>{}: sensor {}</h1><div class=\"banner {}\">{}</div>",
+      esc(title(r)), esc(r.serial), kStyle, lab, number, esc(title(r)), esc(r.serial), cls, v);
+}
+
+std::string facts(const Report& r) {
+  const RunInfo& run = r.run;
+  const analysis::StationProfile& st = r.station;
+  auto row = [](const std::string& k, const std::string& v) {
+    return "<tr><th>" + k + "</th><td>" + v + "</td></tr>";
+  };
+  std::string out = "<table class=\"facts keep\">";
+  out += row("Item", esc(run.magnetometer.model) + ", serial " + esc(r.serial) + ", firmware " +
+                         esc(run.magnetometer.firmware));
+  if (!run.customer.empty()) out += row("Customer", esc(run.customer));
+  if (r.certificate) {
+    out += row("Date of calibration", esc(r.certificate->calibration_date));
+    out += row("Date of issue", esc(r.certificate->issued_at.substr(0, 10)));
+    out += row("Recommended recalibration", esc(r.certificate->recalibration_date));
+  } else {
+    out += row("Run", fmt::format("{} ({}), {} to {}", run.id, esc(run.status), esc(run.started),
+                                  esc(run.ended.value_or("-"))));
+  }
+  out += row("Operator", esc(run.operator_name.empty() ? "-" : run.operator_name));
+  if (!st.name.empty() || !st.id.empty())
+    out += row("StationProfile", esc(st.name) + (st.id.empty() ? "" : " (" + esc(st.id) + ")"));
+  std::string ref = esc(run.coil.model) + ", serial " + esc(run.coil.serial);
+  if (!st.reference.description.empty()) ref = esc(st.reference.description) + "; " + ref;
+  if (!st.reference.certificate.empty())
+    ref += "; its certificate " + esc(st.reference.certificate) +
+           (st.reference.due.empty() ? "" : ", due " + esc(st.reference.due));
+  out += row("Reference standard", ref);
+  out += row("Environment", esc(environment_text(r)));
+  out += row("Method", esc(kMethodReference) + "; recipe " + esc(run.recipe) + " (SHA-256 " +
+                           esc(run.recipe_sha256) + "), model " + esc(r.model));
+  out += row("Software", "helmholtz-bench " + esc(run.software_version));
+  return out + "</table>";
+}
+
+std::string value_u(double v, double u, int digits) {
+  return fmt::format("{:.{}f} &plusmn; {:.{}f}", v, digits, u, digits);
+}
+
+std::string parameters(const Report& r) {
+  const analysis::FitSummary& p = r.parameters;
+  const bool expanded = p.expanded.has_value();
+  const auto U = [&](int which, int i, int j) {
+    if (expanded) {
+      const auto& e = *p.expanded;
+      return which == 0 ? e.B0_nT[i] : which == 1 ? e.b_nT[i] : e.A(i, j);
+    }
+    return which == 0 ? p.B0_sigma_nT[i] : which == 1 ? p.b_sigma_nT[i] : p.A_sigma(i, j);
+  };
+  const bool affine = r.model == "affine";
+  std::string out = fmt::format(
+      "<h2>Results</h2><p>Each value with its {}.</p><table class=\"keep\"><tr><th>axis</th><th>{} "
+      "(nT)</th>{}<th>A<sub>i1</sub></th><th>A<sub>i2</sub></th><th>A<sub>i3</sub></th></tr>",
+      expanded ? "expanded uncertainty U (95 %)" : "standard uncertainty (1σ)",
+      affine ? "offset o" : "B0", affine ? "" : "<th>b (nT)</th>");
+  for (int i = 0; i < 3; ++i) {
+    out += fmt::format("<tr><th>{}</th><td>{}</td>", kAxis[i], value_u(p.B0_nT[i], U(0, i, 0), 2));
+    if (!affine) out += "<td>" + value_u(p.b_nT[i], U(1, i, 0), 2) + "</td>";
+    for (int j = 0; j < 3; ++j) out += "<td>" + value_u(p.A(i, j), U(2, i, j), 5) + "</td>";
+    out += "</tr>";
+  }
+  out += "</table>";
+  if (p.coverage_factors)
+    out += fmt::format("<p>Coverage factors k: B0 ({:.2f}, {:.2f}, {:.2f}), A up to {:.2f}.</p>",
+                       p.coverage_factors->B0_nT[0], p.coverage_factors->B0_nT[1],
+                       p.coverage_factors->B0_nT[2], p.coverage_factors->A.maxCoeff());
+  if (p.decomposition) {
+    const auto& d = *p.decomposition;
+    out +=
+        "<table class=\"keep\"><tr><th></th><th>scale</th><th>non-orthogonality (°)</th>"
+        "<th>misalignment (°)</th></tr>";
+    for (int i = 0; i < 3; ++i)
+      out += fmt::format("<tr><th>{}</th><td>{:.5f}</td><td>{:.4f}</td><td>{:.4f}</td></tr>",
+                         kAxis[i], d.scale[i], d.non_orthogonality_deg[i], d.misalignment_deg[i]);
+    out += "</table>";
+  }
+  out += fmt::format("<p>cond(A) = {:.4f}.</p>", p.cond_A);
+  return out;
+}
+
+std::string validation(const Report& r) {
+  const analysis::Validation& v = *r.validation;
+  std::string out = fmt::format(
+      "<h2>Validation (paper Table 1), limit {:g} nT per axis</h2><table class=\"keep\"><tr>"
+      "<th>applied (nT)</th><th>corrected (nT)</th><th>error (nT)</th><th>U (nT)</th>"
+      "<th>|e| (nT)</th><th>measured (nT)</th><th></th></tr>",
+      v.figures.limit_per_axis_nT);
+  for (const auto& x : v.vectors) {
+    const std::string decision = x.decision.empty() ? (x.passed ? "pass" : "fail") : x.decision;
+    std::string word = decision == "conditional" ? "CONDITIONAL" : pass_word(decision == "pass");
+    out += fmt::format(
+        "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.1f}</td><td>{}</td><td "
+        "class=\"{}\">{}</td></tr>",
+        v3(x.true_nT, 0), v3(x.corrected_nT, 1), v3(x.error_nT, 1),
+        x.U_nT ? v3(*x.U_nT, 1) : std::string("-"), x.error_modulus_nT, v3(x.measured_nT, 1),
+        decision, word);
+  }
+  out += fmt::format(
+      "</table><p>Largest per-axis error {:.1f} nT; mean |e| {:.1f} nT; largest |e| {:.1f} "
+      "nT.</p>",
+      v.figures.max_axis_error_nT, v.figures.mean_modulus_nT, v.figures.max_modulus_nT);
+  return out + "<p><strong>" + esc(conformity_statement(r)) + "</strong></p><p class=\"note\">" +
+         esc(decision_rule_text(r)) + "</p>";
+}
+
+std::string diagnostics(const analysis::FitSummary& p) {
+  if (p.diagnostics.empty()) return "";
+  std::string out = "<h2>Diagnostics</h2><ul>";
+  for (const auto& d : p.diagnostics)
+    out += "<li><strong>" + esc(d.code) + "</strong>" +
+           (d.step ? fmt::format(" (step {})", *d.step) : std::string()) + ": " + esc(d.message) +
+           "</li>";
+  return out + "</ul>";
+}
+
+std::string comparison(const std::vector<ModelComparison>& models) {
+  std::string out =
+      "<h2>Models compared</h2><table class=\"keep\"><tr><th>model</th><th>leave-one-out "
+      "rms (nT)</th><th>largest per-axis error (nT)</th><th>mean |e| (nT)</th><th></th>"
+      "<th></th></tr>";
+  for (const auto& c : models)
+    if (c.validation)
+      out += fmt::format(
+          "<tr><td>{}</td><td>{}</td><td>{:.1f}</td><td>{:.1f}</td><td class=\"{}\">{}</td>"
+          "<td>{}</td></tr>",
+          esc(c.model), c.loo_cv_rms_nT ? fmt::format("{:.2f}", *c.loo_cv_rms_nT) : "n/d",
+          c.validation->max_axis_error_nT, c.validation->mean_modulus_nT,
+          pass_class(c.validation->passed), pass_word(c.validation->passed),
+          c.recommended ? "recommended" : "");
+  return out + "</table>";
+}
+
+std::string figures_html(const Report& r) {
+  const auto figs = figures::report_figures(r);
+  if (figs.empty()) return "";
+  std::string out = "<h2>Figures</h2><div class=\"figures\">";
+  for (const auto& f : figs) {
+    const bool wide = f.group == "validation";
+    const double w = wide ? 260.0 : 170.0, h = wide ? 156.0 : 113.0;
+    out += fmt::format(
+        "<figure class=\"{}\" id=\"{}\"><img alt=\"{}\" src=\"data:image/svg+xml;base64,{}\">"
+        "<figcaption>{}</figcaption></figure>",
+        wide ? "wide" : "", esc(f.id), esc(f.plot.title), base64(figures::to_svg(f.plot, w, h)),
+        esc(f.caption));
+  }
+  return out + "</div>";
+}
+
+std::string history(const Report& r) {
+  if (r.history.empty()) return "";
+  std::string out = fmt::format(
+      "<h2>History of this serial</h2><p>Its last {} calibrations with model {}; drift: the "
+      "change from the calibration before, in units of the uncertainty of that change "
+      "(√(U²<sub>before</sub> + U²)), largest over the axes.</p><table class=\"keep\"><tr>"
+      "<th>run</th><th>started</th><th>certificate</th><th>verdict</th><th>drift B0</th>"
+      "<th>drift b</th><th>drift A</th></tr>",
+      r.history.size(), esc(r.model));
+  for (const auto& h : r.history) {
+    auto drift = [](const auto& m) { return fmt::format("{:.2f}", m.cwiseAbs().maxCoeff()); };
+    out += fmt::format(
+        "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+        h.run, esc(h.started), esc(h.certificate.value_or("-")),
+        h.passed ? pass_word(*h.passed) : std::string("-"),
+        h.drift_in_U ? drift(h.drift_in_U->B0_nT) : "-",
+        h.drift_in_U ? drift(h.drift_in_U->b_nT) : "-",
+        h.drift_in_U ? drift(h.drift_in_U->A) : "-");
+  }
+  return out + "</table>";
+}
+
+std::string signatures(const Report& r) {
+  if (!r.certificate) return "";
+  return fmt::format(
+      "<div class=\"signatures keep\"><div>Performed by: {}<br>date, signature</div><div>"
+      "Approved by:<br>date, signature</div></div><p class=\"note\">This certificate may be "
+      "reproduced only in full. The results relate only to the item calibrated.</p>",
+      esc(r.run.operator_name));
+}
+
+std::string provenance(const Report& r) {
+  const RunInfo& run = r.run;
+  return fmt::format(
+      "<h2>Provenance</h2><ul class=\"note\"><li>run {} (uuid {}), status {}, started {}, ended "
+      "{}</li><li>fit {} at {}</li><li>configuration <code>{}</code></li></ul>",
+      run.id, esc(run.uuid), esc(run.status), esc(run.started), esc(run.ended.value_or("")),
+      r.fit_id, esc(r.fit_created_at), esc(run.config.dump()));
+}
+
+}  // namespace
+
+std::string render_html(const Report& r) {
+  std::string out = header(r) + facts(r) + parameters(r);
+  if (r.validation) out += validation(r);
+  out += diagnostics(r.parameters);
+  if (r.comparison.size() > 1) out += comparison(r.comparison);
+  out += figures_html(r) + history(r) + signatures(r) + provenance(r);
+  return out + "</body></html>\n";
+}
+
+}  // namespace hb::report

@@ -1,0 +1,430 @@
+// The report as a PDF, drawn by the program itself with Cairo and Pango: for a completed
+// calibration, the certificate a lab signs (identity, item, dates, people, method, reference
+// and conditions, results with their uncertainties, conformity, figures, signature lines,
+// "page x of y"). The figures are the HTML report's, from the same drawing code.
+#include <cairo-pdf.h>
+
+#include <functional>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "figures/report_figures.hpp"
+#include "hb/report/report.hpp"
+
+namespace hb::report {
+
+namespace {
+
+using figures::Colour;
+
+constexpr double kPageW = 595.28, kPageH = 841.89;  // A4 in points
+constexpr double kMargin = 42.0;
+constexpr double kContentW = kPageW - 2 * kMargin;
+constexpr double kFooterH = 22.0;
+constexpr const char* kBody = "DejaVu Sans 8.5";
+constexpr const char* kSmall = "DejaVu Sans 7";
+constexpr const char* kBold = "DejaVu Sans Bold 8.5";
+constexpr const char* kHeading = "DejaVu Sans Bold 11";
+constexpr const char* kTitle = "DejaVu Sans Bold 15";
+constexpr const char* kAxis[] = {"x", "y", "z"};
+constexpr Colour kPassColour{0.12, 0.48, 0.20}, kFailColour{0.69, 0.0, 0.13},
+    kNoneColour{0.4, 0.4, 0.4}, kBlack{0, 0, 0}, kDim{0.3, 0.3, 0.3};
+
+// A piece of the document that is never split across pages.
+struct Block {
+  std::function<double(cairo_t*)> height;
+  std::function<void(cairo_t*, double y)> draw;
+};
+
+Block text_block(std::string text, std::string font, Colour colour = kBlack, double after = 4.0) {
+  return {[=](cairo_t* cr) { return figures::text_height(cr, text, font, kContentW) + after; },
+          [=](cairo_t* cr, double y) {
+            figures::draw_text(cr, text, font, kMargin, y, kContentW, colour);
+          }};
+}
+
+Block heading(std::string text) { return text_block(std::move(text), kHeading, kBlack, 5.0); }
+
+Block banner(std::string word, Colour colour) {
+  return {[](cairo_t*) { return 46.0; },
+          [=](cairo_t* cr, double y) {
+            cairo_set_source_rgb(cr, colour[0], colour[1], colour[2]);
+            cairo_rectangle(cr, kMargin, y, kContentW, 38.0);
+            cairo_fill(cr);
+            figures::draw_text(cr, word, "DejaVu Sans Bold 26", kMargin, y + 2.0, kContentW,
+                               {1, 1, 1}, true);
+          }};
+}
+
+// Columns as fractions of the content width; the first row is the header (bold, shaded).
+Block table(std::vector<double> widths, std::vector<std::vector<std::string>> rows,
+            bool header = true, double after = 8.0) {
+  auto row_heights = [=](cairo_t* cr) {
+    std::vector<double> hs;
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      double h = 0.0;
+      for (std::size_t c = 0; c < rows[r].size() && c < widths.size(); ++c)
+        h = std::max(h, figures::text_height(cr, rows[r][c], header && r == 0 ? kBold : kBody,
+                                             widths[c] * kContentW - 6.0));
+      hs.push_back(h + 4.0);
+    }
+    return hs;
+  };
+  return {[=](cairo_t* cr) {
+            double h = after;
+            for (double r : row_heights(cr)) h += r;
+            return h;
+          },
+          [=](cairo_t* cr, double y) {
+            const auto hs = row_heights(cr);
+            double ty = y;
+            for (std::size_t r = 0; r < rows.size(); ++r) {
+              double tx = kMargin;
+              if (header && r == 0) {
+                cairo_set_source_rgb(cr, 0.93, 0.93, 0.93);
+                cairo_rectangle(cr, kMargin, ty, kContentW, hs[r]);
+                cairo_fill(cr);
+              }
+              for (std::size_t c = 0; c < rows[r].size() && c < widths.size(); ++c) {
+                const double cw = widths[c] * kContentW;
+                figures::draw_text(cr, rows[r][c], header && r == 0 ? kBold : kBody, tx + 3.0,
+                                   ty + 2.0, cw - 6.0);
+                cairo_set_source_rgb(cr, 0.7, 0.7, 0.7);
+                cairo_set_line_width(cr, 0.5);
+                cairo_rectangle(cr, tx, ty, cw, hs[r]);
+                cairo_stroke(cr);
+                tx += cw;
+              }
+              ty += hs[r];
+            }
+          }};
+}
+
+// Plots side by side, `per_row` to a row of the content width.
+Block figure_row(std::vector<figures::Figure> figs, std::size_t per_row, double height) {
+  return {[=](cairo_t* cr) {
+            double caption = 0.0;
+            const double w = kContentW / static_cast<double>(per_row);
+            for (const auto& f : figs)
+              caption = std::max(caption, figures::text_height(cr, f.caption, kSmall, w - 8.0));
+            return height + caption + 10.0;
+          },
+          [=](cairo_t* cr, double y) {
+            const double w = kContentW / static_cast<double>(per_row);
+            for (std::size_t k = 0; k < figs.size(); ++k) {
+              const double x = kMargin + w * static_cast<double>(k);
+              figures::draw(cr, figs[k].plot, x, y, w - 6.0, height);
+              figures::draw_text(cr, figs[k].caption, kSmall, x + 2.0, y + height + 2.0, w - 8.0,
+                                 kDim);
+            }
+          }};
+}
+
+std::string pm(double v, double u, int digits) {
+  return fmt::format("{:.{}f} ± {:.{}f}", v, digits, u, digits);
+}
+
+std::string v3(const Vec3& a, int digits) {
+  return fmt::format("({:.{}f}, {:.{}f}, {:.{}f})", a[0], digits, a[1], digits, a[2], digits);
+}
+
+std::string verdict(const Report& r) {
+  if (!r.validation) return "NOT VALIDATED";
+  return r.validation->figures.passed ? "PASS" : "FAIL";
+}
+
+std::vector<Block> header_blocks(const Report& r) {
+  std::vector<Block> out;
+  const analysis::StationProfile& st = r.station;
+  std::string lab = st.lab.name.empty() ? "Laboratory: not configured (station.lab)" : st.lab.name;
+  if (!st.lab.address.empty()) lab += "\n" + st.lab.address;
+  if (!st.lab.accreditation_id.empty()) lab += "\nAccreditation " + st.lab.accreditation_id;
+  const std::string kind = r.certificate              ? "CALIBRATION CERTIFICATE"
+                           : r.run.purpose == "check" ? "CHECK REPORT"
+                                                      : "CALIBRATION REPORT";
+  const std::string number = r.certificate ? "No. " + r.certificate->number : "no certificate";
+  out.push_back({[=](cairo_t* cr) {
+                   return std::max(figures::text_height(cr, lab, kBody, kContentW * 0.55), 34.0) +
+                          8.0;
+                 },
+                 [=](cairo_t* cr, double y) {
+                   figures::draw_text(cr, lab, kBody, kMargin, y, kContentW * 0.55);
+                   figures::draw_text(cr, kind, kTitle, kMargin + kContentW * 0.45, y,
+                                      kContentW * 0.55, kBlack, false);
+                   figures::draw_text(cr, number, kHeading, kMargin + kContentW * 0.45, y + 20.0,
+                                      kContentW * 0.55);
+                 }});
+  const Colour colour = !r.validation                  ? kNoneColour
+                        : r.validation->figures.passed ? kPassColour
+                                                       : kFailColour;
+  out.push_back(banner(verdict(r), colour));
+  return out;
+}
+
+Block facts(const Report& r) {
+  const RunInfo& run = r.run;
+  const analysis::StationProfile& st = r.station;
+  std::vector<std::vector<std::string>> rows;
+  rows.push_back({"Item", run.magnetometer.model + ", serial " + r.serial + ", firmware " +
+                              run.magnetometer.firmware});
+  rows.push_back({"Customer", run.customer.empty() ? "-" : run.customer});
+  if (r.certificate) {
+    rows.push_back({"Date of calibration", r.certificate->calibration_date});
+    rows.push_back({"Date of issue", r.certificate->issued_at.substr(0, 10)});
+    rows.push_back({"Recommended recalibration", r.certificate->recalibration_date});
+  } else {
+    rows.push_back({"Run", fmt::format("{} ({}), {} to {}", run.id, run.status, run.started,
+                                       run.ended.value_or("-"))});
+  }
+  rows.push_back({"Performed by (operator)", run.operator_name.empty() ? "-" : run.operator_name});
+  rows.push_back({"StationProfile", (st.name.empty() ? std::string("-") : st.name) +
+                                        (st.id.empty() ? "" : " (" + st.id + ")")});
+  std::string ref = (st.reference.description.empty() ? "" : st.reference.description + "; ") +
+                    "coil controller " + run.coil.model + ", serial " + run.coil.serial +
+                    ", firmware " + run.coil.firmware;
+  if (!st.reference.certificate.empty())
+    ref += "; its calibration certificate " + st.reference.certificate +
+           (st.reference.calibrated.empty() ? "" : " of " + st.reference.calibrated) +
+           (st.reference.due.empty() ? "" : ", due " + st.reference.due);
+  rows.push_back({"Reference standard and traceability", ref});
+  rows.push_back({"Environment", environment_text(r)});
+  rows.push_back({"Method", std::string(kMethodReference) + ". Recipe " + run.recipe +
+                                " (SHA-256 " + run.recipe_sha256 + "), model " + r.model + "."});
+  rows.push_back({"Software", "helmholtz-bench " + run.software_version});
+  return table({0.27, 0.73}, rows, false);
+}
+
+std::vector<Block> results(const Report& r) {
+  const analysis::FitSummary& p = r.parameters;
+  const bool expanded = p.expanded.has_value();
+  const bool affine = r.model == "affine";
+  std::vector<Block> out;
+  out.push_back(heading("Results"));
+  out.push_back(text_block(
+      expanded ? "Each value with its expanded uncertainty U at about 95 % coverage; the "
+                 "coverage factors k follow the table."
+               : "Each value with its standard uncertainty (1σ); this analysis gives no "
+                 "expanded uncertainty.",
+      kSmall, kDim));
+  const auto& u = expanded ? *p.expanded
+                           : analysis::ParameterFigures{
+                                 p.B0_sigma_nT, p.b_sigma_nT, p.b_ij_sigma_nT, p.A_sigma, {}};
+  std::vector<std::vector<std::string>> rows{{"parameter", "x", "y", "z"}};
+  rows.push_back({affine ? "offset o (nT)" : "B0 (nT)", pm(p.B0_nT[0], u.B0_nT[0], 2),
+                  pm(p.B0_nT[1], u.B0_nT[1], 2), pm(p.B0_nT[2], u.B0_nT[2], 2)});
+  if (!affine)
+    rows.push_back({"b (nT)", pm(p.b_nT[0], u.b_nT[0], 2), pm(p.b_nT[1], u.b_nT[1], 2),
+                    pm(p.b_nT[2], u.b_nT[2], 2)});
+  for (int i = 0; i < 3; ++i)
+    rows.push_back({fmt::format("A, row {}", kAxis[i]), pm(p.A(i, 0), u.A(i, 0), 5),
+                    pm(p.A(i, 1), u.A(i, 1), 5), pm(p.A(i, 2), u.A(i, 2), 5)});
+  out.push_back(table({0.22, 0.26, 0.26, 0.26}, rows));
+  if (p.coverage_factors) {
+    const auto& k = *p.coverage_factors;
+    out.push_back(text_block(
+        fmt::format("Coverage factors k: B0 ({:.2f}, {:.2f}, {:.2f}); b ({:.2f}, {:.2f}, {:.2f}); "
+                    "A from {:.2f} to {:.2f}.",
+                    k.B0_nT[0], k.B0_nT[1], k.B0_nT[2], k.b_nT[0], k.b_nT[1], k.b_nT[2],
+                    k.A.minCoeff(), k.A.maxCoeff()),
+        kSmall, kDim));
+  }
+  if (p.decomposition) {
+    const auto& d = *p.decomposition;
+    std::vector<std::vector<std::string>> drows{
+        {"axis", "scale", "non-orthogonality (°)", "misalignment (°)"}};
+    for (int i = 0; i < 3; ++i)
+      drows.push_back({kAxis[i], fmt::format("{:.5f}", d.scale[i]),
+                       fmt::format("{:.4f}", d.non_orthogonality_deg[i]),
+                       fmt::format("{:.4f}", d.misalignment_deg[i])});
+    out.push_back(table({0.16, 0.28, 0.28, 0.28}, drows));
+  }
+  return out;
+}
+
+std::vector<Block> validation(const Report& r) {
+  std::vector<Block> out;
+  if (!r.validation) return out;
+  const analysis::Validation& v = *r.validation;
+  out.push_back(heading(fmt::format("Validation (paper Table 1), limit {:g} nT per axis",
+                                    v.figures.limit_per_axis_nT)));
+  std::vector<std::vector<std::string>> rows{
+      {"applied (nT)", "corrected (nT)", "error (nT)", "U (nT)", "result"}};
+  for (const auto& x : v.vectors) {
+    const std::string d = x.decision.empty() ? (x.passed ? "pass" : "fail") : x.decision;
+    rows.push_back({v3(x.true_nT, 0), v3(x.corrected_nT, 1), v3(x.error_nT, 1),
+                    x.U_nT ? v3(*x.U_nT, 1) : "-",
+                    d == "conditional" ? "CONDITIONAL"
+                    : d == "pass"      ? "PASS"
+                                       : "FAIL"});
+  }
+  out.push_back(table({0.2, 0.24, 0.2, 0.2, 0.16}, rows));
+  out.push_back(text_block(
+      fmt::format("Largest per-axis error {:.1f} nT; mean error modulus {:.1f} nT; largest "
+                  "{:.1f} nT.",
+                  v.figures.max_axis_error_nT, v.figures.mean_modulus_nT, v.figures.max_modulus_nT),
+      kBody));
+  out.push_back(text_block("Statement of conformity: " + conformity_statement(r), kBold));
+  out.push_back(text_block(decision_rule_text(r), kSmall, kDim, 8.0));
+  return out;
+}
+
+std::vector<Block> diagnostics(const Report& r) {
+  std::vector<Block> out;
+  if (r.parameters.diagnostics.empty()) return out;
+  out.push_back(heading("Diagnostics"));
+  for (const auto& d : r.parameters.diagnostics)
+    out.push_back(text_block("• " + d.code +
+                                 (d.step ? fmt::format(" (step {})", *d.step) : std::string()) +
+                                 ": " + d.message,
+                             kBody));
+  return out;
+}
+
+std::vector<Block> figure_blocks(const Report& r) {
+  std::vector<Block> out;
+  const auto figs = figures::report_figures(r);
+  if (figs.empty()) return out;
+  out.push_back(heading("Figures"));
+  // Each group on rows of three (the validation figure alone, wider).
+  std::vector<figures::Figure> row;
+  std::string group;
+  auto flush = [&] {
+    if (row.empty()) return;
+    const bool wide = group == "validation";
+    out.push_back(figure_row(row, wide ? 1 : 3, wide ? 190.0 : 130.0));
+    row.clear();
+  };
+  for (const auto& f : figs) {
+    if (f.group != group || row.size() == 3) flush();
+    group = f.group;
+    row.push_back(f);
+  }
+  flush();
+  return out;
+}
+
+std::vector<Block> history(const Report& r) {
+  std::vector<Block> out;
+  if (r.history.empty()) return out;
+  out.push_back(heading("History of this serial"));
+  out.push_back(
+      text_block("Its latest calibrations with this model. Drift: the change from the calibration "
+                 "before, in units of the uncertainty of that change, the largest over the axes.",
+                 kSmall, kDim));
+  std::vector<std::vector<std::string>> rows{
+      {"run", "started", "certificate", "verdict", "drift B0", "drift b", "drift A"}};
+  for (const auto& h : r.history) {
+    auto drift = [&](auto get) {
+      return h.drift_in_U ? fmt::format("{:.2f}", get(*h.drift_in_U).cwiseAbs().maxCoeff()) : "-";
+    };
+    rows.push_back({std::to_string(h.run), h.started.substr(0, 19), h.certificate.value_or("-"),
+                    h.passed ? (*h.passed ? "PASS" : "FAIL") : "-",
+                    drift([](const analysis::ParameterFigures& d) { return d.B0_nT; }),
+                    drift([](const analysis::ParameterFigures& d) { return d.b_nT; }),
+                    drift([](const analysis::ParameterFigures& d) { return d.A; })});
+  }
+  out.push_back(table({0.07, 0.22, 0.21, 0.1, 0.13, 0.13, 0.14}, rows));
+  return out;
+}
+
+Block signatures(const Report& r) {
+  const std::string performed = "Performed by: " + r.run.operator_name;
+  return {[](cairo_t*) { return 70.0; },
+          [=](cairo_t* cr, double y) {
+            const double w = (kContentW - 30.0) / 2;
+            for (int k = 0; k < 2; ++k) {
+              const double x = kMargin + k * (w + 30.0);
+              cairo_set_source_rgb(cr, 0, 0, 0);
+              cairo_set_line_width(cr, 0.6);
+              cairo_move_to(cr, x, y + 36.0);
+              cairo_line_to(cr, x + w, y + 36.0);
+              cairo_stroke(cr);
+              figures::draw_text(cr, k == 0 ? performed : "Approved by:", kBody, x, y + 39.0, w);
+              figures::draw_text(cr, "date, signature", kSmall, x, y + 51.0, w, kDim);
+            }
+          }};
+}
+
+std::vector<Block> document(const Report& r) {
+  std::vector<Block> blocks = header_blocks(r);
+  blocks.push_back(facts(r));
+  for (auto& b : results(r)) blocks.push_back(std::move(b));
+  for (auto& b : validation(r)) blocks.push_back(std::move(b));
+  for (auto& b : diagnostics(r)) blocks.push_back(std::move(b));
+  if (r.certificate) {
+    blocks.push_back(signatures(r));
+    blocks.push_back(text_block(
+        "This certificate may be reproduced only in full. The results relate only to the item "
+        "calibrated, at the time of its calibration.",
+        kSmall, kDim));
+  }
+  for (auto& b : figure_blocks(r)) blocks.push_back(std::move(b));
+  for (auto& b : history(r)) blocks.push_back(std::move(b));
+  return blocks;
+}
+
+// The page each block goes on: a block that does not fit what is left starts a new page.
+std::vector<int> paginate(cairo_t* cr, const std::vector<Block>& blocks) {
+  std::vector<int> page_of;
+  int page = 0;
+  double y = kMargin;
+  const double bottom = kPageH - kMargin - kFooterH;
+  for (const auto& b : blocks) {
+    const double h = b.height(cr);
+    if (y + h > bottom && y > kMargin) {
+      ++page;
+      y = kMargin;
+    }
+    page_of.push_back(page);
+    y += h;
+  }
+  return page_of;
+}
+
+cairo_status_t append(void* closure, const unsigned char* data, unsigned int length) {
+  static_cast<std::string*>(closure)->append(reinterpret_cast<const char*>(data), length);
+  return CAIRO_STATUS_SUCCESS;
+}
+
+}  // namespace
+
+std::string render_pdf(const Report& r) {
+  const auto blocks = document(r);
+  std::string out;
+  cairo_surface_t* surface = cairo_pdf_surface_create_for_stream(append, &out, kPageW, kPageH);
+  const std::string title = (r.certificate ? "Calibration certificate " + r.certificate->number
+                                           : "Report of run " + std::to_string(r.run.id)) +
+                            ", sensor " + r.serial;
+  cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_TITLE, title.c_str());
+  cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_CREATOR,
+                                 ("helmholtz-bench " + r.run.software_version).c_str());
+  if (!r.station.lab.name.empty())
+    cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_AUTHOR, r.station.lab.name.c_str());
+  cairo_t* cr = cairo_create(surface);
+  const auto page_of = paginate(cr, blocks);
+  const int pages = page_of.empty() ? 1 : page_of.back() + 1;
+  const std::string id =
+      r.certificate ? "Certificate " + r.certificate->number : "Run " + std::to_string(r.run.id);
+  std::size_t k = 0;
+  for (int page = 0; page < pages; ++page) {
+    double y = kMargin;
+    for (; k < blocks.size() && page_of[k] == page; ++k) {
+      blocks[k].draw(cr, y);
+      y += blocks[k].height(cr);
+    }
+    figures::draw_text(cr,
+                       fmt::format("{} · sensor {} · page {} of {}", id, r.serial, page + 1, pages),
+                       kSmall, kMargin, kPageH - kMargin - 8.0, kContentW, kDim, true);
+    cairo_show_page(cr);
+  }
+  cairo_destroy(cr);
+  cairo_surface_finish(surface);
+  const cairo_status_t status = cairo_surface_status(surface);
+  cairo_surface_destroy(surface);
+  if (status != CAIRO_STATUS_SUCCESS)
+    throw std::runtime_error(std::string("PDF: ") + cairo_status_to_string(status));
+  return out;
+}
+
+}  // namespace hb::report

@@ -1,0 +1,451 @@
+// The report as text: the terminal's Table-1 layout, and Markdown.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "hb/report/report.hpp"
+
+namespace hb::report {
+
+namespace {
+
+constexpr const char* kAxis[] = {"x", "y", "z"};
+
+// HTML entities (html_escape), then a backslash before Markdown's own punctuation and no
+// line breaks, so a string from the run can neither open a tag nor start a table cell.
+std::string md_escape(const std::string& s) {
+  std::string out;
+  for (char c : html_escape(s)) {
+    switch (c) {
+      case '\n':
+      case '\r':
+        out += ' ';
+        break;
+      case '\\':
+      case '`':
+      case '*':
+      case '_':
+      case '[':
+      case ']':
+      case '|':
+      case '!':
+      case '(':
+      case ')':
+      case '{':
+      case '}':
+        out += '\\';
+        out += c;
+        break;
+      default:
+        out += c;
+    }
+  }
+  return out;
+}
+
+std::string vec1(const Vec3& v) {
+  return fmt::format("({:.1f}, {:.1f}, {:.1f})", v[0], v[1], v[2]);
+}
+std::string vec0(const Vec3& v) {
+  return fmt::format("({:.0f}, {:.0f}, {:.0f})", v[0], v[1], v[2]);
+}
+std::string pass_word(bool p) { return p ? "PASS" : "FAIL"; }
+
+// A figure that may not be determined (NaN or infinite): "n/d" rather than "nan".
+std::string num(double v, int decimals) {
+  return std::isfinite(v) ? fmt::format("{:.{}f}", v, decimals) : "n/d";
+}
+std::string vecn(const Vec3& v, int decimals) {
+  return "(" + num(v[0], decimals) + ", " + num(v[1], decimals) + ", " + num(v[2], decimals) + ")";
+}
+std::string dof_text(double v) {
+  return std::isinf(v) ? "inf" : (std::isfinite(v) ? fmt::format("{:.0f}", v) : "n/d");
+}
+std::string decision_word(const std::string& d) {
+  return d.empty() ? "" : (d == "conditional" ? "CONDITIONAL" : (d == "pass" ? "pass" : "FAIL"));
+}
+
+// The estimator, the repeatability and the noise: what every uncertainty rests on.
+std::vector<std::string> basis_lines(const analysis::FitSummary& p) {
+  std::vector<std::string> out;
+  if (!p.estimator.empty())
+    out.push_back(fmt::format("estimator {} (intercepts referenced to {})", p.estimator,
+                              p.estimator == "paper" ? "B0, as the paper does"
+                                                     : "the zero-field mean of their own power "
+                                                       "session"));
+  if (p.repeatability) {
+    const auto& r = *p.repeatability;
+    out.push_back(r.sd_nT
+                      ? fmt::format("power-up repeatability {} nT (1σ, {}, {} dof)",
+                                    vecn(*r.sd_nT, 2), r.source, r.dof ? dof_text(*r.dof) : "inf")
+                      : "power-up repeatability not determined (one zero-field session)");
+  }
+  if (p.noise)
+    out.push_back(fmt::format("sample noise {} nT (1σ, pooled over {:.0f} dof)",
+                              vecn(p.noise->sample_sd_nT, 2), p.noise->dof));
+  if (p.noise && p.noise->character && p.noise->character->sessions > 0) {
+    const auto& c = *p.noise->character;
+    std::string allan;
+    for (const auto& a : c.allan)
+      if (a.tau_s >= 0.99 && (allan.empty() || a.tau_s >= 9.9))
+        allan +=
+            fmt::format("{}{:g} s: {}", allan.empty() ? "" : "; ", a.tau_s, vecn(a.adev_nT, 2));
+    out.push_back(fmt::format(
+        "zero-field noise {} nT/√Hz (white), drift {} nT/min within a session; Allan "
+        "deviation {} nT",
+        vecn(c.white_nT_per_rtHz, 2), vecn(c.drift_nT_per_min, 2), allan.empty() ? "-" : allan));
+  }
+  return out;
+}
+
+std::string text_parameters(const Report& r) {
+  const analysis::FitSummary& p = r.parameters;
+  std::string out = fmt::format("Calibration of {} (model {}):\n", r.serial, r.model);
+  out += fmt::format("  B0 = {} nT\n", vec1(p.B0_nT));
+  out += fmt::format("  b  = ({:.4f}, {:.4f}, {:.4f}) nT\n", p.b_nT[0], p.b_nT[1], p.b_nT[2]);
+  out += "  A  =";
+  for (int i = 0; i < 3; ++i)
+    out += fmt::format("{}| {:8.4f} {:8.4f} {:8.4f} |\n", i == 0 ? " " : "       ", p.A(i, 0),
+                       p.A(i, 1), p.A(i, 2));
+  if (p.expanded) {
+    const auto& U = *p.expanded;
+    out += fmt::format("  U (95 %): B0 {} nT, b {} nT, A up to {}\n", vecn(U.B0_nT, 2),
+                       vecn(U.b_nT, 2), num(U.A.maxCoeff(), 5));
+  }
+  if (p.decomposition) {
+    const auto& d = *p.decomposition;
+    out +=
+        fmt::format("  scale {}, non-orthogonality {} deg, misalignment {} deg\n", vecn(d.scale, 5),
+                    vecn(d.non_orthogonality_deg, 3), vecn(d.misalignment_deg, 3));
+  }
+  for (const auto& line : basis_lines(p)) out += "  " + line + "\n";
+  return out;
+}
+
+std::string text_diagnostics(const std::vector<analysis::Diagnostic>& diagnostics) {
+  if (diagnostics.empty()) return "";
+  std::string out = "\nDiagnostics:\n";
+  for (const auto& d : diagnostics) out += fmt::format("  [{}] {}\n", d.code, d.message);
+  return out;
+}
+
+std::string kind_text(const analysis::Validation& v) {
+  const std::string kind = analysis::overall_kind(v);
+  return kind.empty() ? "" : ", " + kind;
+}
+
+std::string text_validation(const analysis::Validation& v) {
+  const analysis::ValidationFigures& f = v.figures;
+  std::string out = fmt::format("\nValidation (Table 1), limit {:.1f} nT per axis{}:\n",
+                                f.limit_per_axis_nT, kind_text(v));
+  out += fmt::format("  {:<22} {:<28} {:>9}  {:<28} {:<22} {}\n", "true input (nT)",
+                     "corrected (nT)", "|e| (nT)", "measured (nT)", "U95 (nT)", "");
+  for (const auto& x : v.vectors)
+    out += fmt::format("  {:<22} {:<28} {:>9.1f}  {:<28} {:<22} {} {}\n", vec0(x.true_nT),
+                       vec1(x.corrected_nT), x.error_modulus_nT, vec1(x.measured_nT),
+                       x.U_nT ? vec1(*x.U_nT) : std::string("n/d"), pass_word(x.passed),
+                       decision_word(x.decision));
+  const Vec3 rms = analysis::rms_error_nT(v);
+  out += fmt::format(
+      "  max per-axis error {:.1f} nT, mean |e| {:.1f} nT, max |e| {:.1f} nT, rms "
+      "error {} nT: {}\n",
+      f.max_axis_error_nT, f.mean_modulus_nT, f.max_modulus_nT, vec1(rms), pass_word(f.passed));
+  const std::string decision = analysis::overall_decision(v);
+  if (!decision.empty())
+    out +=
+        fmt::format("  decision {} under {}\n", decision_word(decision), analysis::kDecisionRule);
+  return out;
+}
+
+std::string text_comparison(const std::vector<ModelComparison>& models) {
+  std::string out = "\nModels compared:\n";
+  for (const auto& c : models) {
+    if (!c.validation) {
+      out += fmt::format("  {:<11} (not validated)\n", c.model);
+      continue;
+    }
+    out += fmt::format(
+        "  {:<11} max per-axis error {:6.1f} nT, mean |e| {:6.1f} nT, leave-one-out {} nT: {}{}\n",
+        c.model, c.validation->max_axis_error_nT, c.validation->mean_modulus_nT,
+        c.loo_cv_rms_nT ? num(*c.loo_cv_rms_nT, 1) : "n/d", pass_word(c.validation->passed),
+        c.recommended ? " (recommended)" : "");
+  }
+  return out;
+}
+
+std::string md_parameters(const Report& r) {
+  const analysis::FitSummary& p = r.parameters;
+  std::string out = "## Parameters\n\n| axis | B0 (nT) | b (nT) | A row |\n|---|---|---|---|\n";
+  for (int i = 0; i < 3; ++i)
+    out +=
+        fmt::format("| {} | {:.2f} ± {} | {:.4f} ± {} | {:.5f} ± {}, {:.5f} ± {}, {:.5f} ± {} |\n",
+                    kAxis[i], p.B0_nT[i], num(p.B0_sigma_nT[i], 2), p.b_nT[i],
+                    num(p.b_sigma_nT[i], 2), p.A(i, 0), num(p.A_sigma(i, 0), 5), p.A(i, 1),
+                    num(p.A_sigma(i, 1), 5), p.A(i, 2), num(p.A_sigma(i, 2), 5));
+  out += fmt::format("\ncond(A) = {:.4f}. Uncertainties are 1σ.", p.cond_A);
+  if (p.b_ij_nT) {
+    out +=
+        " b_ij (nT, row i = output axis, column j = excited axis):\n\n| | x | y | z "
+        "|\n|---|---|---|---|\n";
+    for (int i = 0; i < 3; ++i)
+      out += fmt::format("| {} | {:.3f} | {:.3f} | {:.3f} |\n", kAxis[i], (*p.b_ij_nT)(i, 0),
+                         (*p.b_ij_nT)(i, 1), (*p.b_ij_nT)(i, 2));
+  } else {
+    out += "\n";
+  }
+  if (p.expanded && p.coverage_factors) {
+    const auto& U = *p.expanded;
+    const auto& k = *p.coverage_factors;
+    out +=
+        "\nExpanded uncertainties U = k·u at 95 % coverage, k from Student's t with the "
+        "Welch–Satterthwaite degrees of freedom (n/d: not determined):\n\n| axis | U(B0) (nT) | "
+        "k | U(b) (nT) | k | U(A row) |\n|---|---|---|---|---|---|\n";
+    for (int i = 0; i < 3; ++i)
+      out += fmt::format("| {} | {} | {} | {} | {} | {}, {}, {} |\n", kAxis[i], num(U.B0_nT[i], 2),
+                         num(k.B0_nT[i], 2), num(U.b_nT[i], 2), num(k.b_nT[i], 2),
+                         num(U.A(i, 0), 5), num(U.A(i, 1), 5), num(U.A(i, 2), 5));
+  }
+  return out;
+}
+
+std::string md_decomposition(const analysis::FitSummary& p) {
+  if (!p.decomposition) return "";
+  const auto& d = *p.decomposition;
+  const auto U = p.expanded ? p.expanded->decomposition : std::nullopt;
+  auto cell = [&](const Vec3& v, const Vec3* u, int i, int decimals) {
+    return u ? fmt::format("{} ± {}", num(v[i], decimals), num((*u)[i], decimals))
+             : num(v[i], decimals);
+  };
+  std::string out =
+      "\n## A as scale, non-orthogonality and misalignment\n\n"
+      "A = diag(scale) · N, N's rows the unit sensing directions in the coil frame. "
+      "Non-orthogonality is 90° minus the angle between the sensing directions of the pair; "
+      "misalignment is the rotation (about x, y, z) from the coil frame to the sensor frame. "
+      "± is U at 95 %.\n\n| | scale | non-orthogonality (deg) | misalignment (deg) "
+      "|\n|---|---|---|---|\n";
+  static constexpr const char* kPair[] = {"x (pair yz)", "y (pair zx)", "z (pair xy)"};
+  for (int i = 0; i < 3; ++i)
+    out += fmt::format("| {} | {} | {} | {} |\n", kPair[i],
+                       cell(d.scale, U ? &U->scale : nullptr, i, 5),
+                       cell(d.non_orthogonality_deg, U ? &U->non_orthogonality_deg : nullptr, i, 4),
+                       cell(d.misalignment_deg, U ? &U->misalignment_deg : nullptr, i, 4));
+  return out;
+}
+
+// Each source's share of the 1σ: the square root of its variance on the parameter.
+std::string md_budget(const analysis::FitSummary& p) {
+  if (p.budget.empty()) return "";
+  std::string out = "\n## Uncertainty budget\n\n";
+  for (const auto& line : basis_lines(p)) out += "- " + md_escape(line) + "\n";
+  out +=
+      "\nStandard uncertainty (1σ) each source contributes, largest over the three axes "
+      "(n/d: the source bears on it but cannot be evaluated):\n\n| source | type | dof | B0 (nT) | "
+      "b (nT) | A diagonal | A off-diagonal |\n|---|---|---|---|---|---|---|\n";
+  constexpr double kNotDetermined = std::numeric_limits<double>::quiet_NaN();
+  auto undetermined = [](const analysis::BudgetSource& b, int p) {
+    return std::find(b.undetermined.begin(), b.undetermined.end(), p) != b.undetermined.end();
+  };
+  // The largest 1σ over parameters `indices` (calib/uncertainty.hpp's order).
+  auto largest = [&](const analysis::BudgetSource& b, std::initializer_list<int> indices) {
+    double m = 0.0;
+    for (int p : indices) {
+      if (undetermined(b, p)) return kNotDetermined;
+      m = std::max(m, std::sqrt(std::max(0.0, b.covariance(p, p))));
+    }
+    return m;
+  };
+  // The largest 1σ of a row sum b_i = Σ_j b_ij.
+  auto largest_b = [&](const analysis::BudgetSource& b) {
+    double m = 0.0;
+    for (int i = 0; i < 3; ++i) {
+      const int first = 3 + 3 * i;
+      if (undetermined(b, first) || undetermined(b, first + 1) || undetermined(b, first + 2))
+        return kNotDetermined;
+      m = std::max(m, std::sqrt(std::max(0.0, b.covariance.block<3, 3>(first, first).sum())));
+    }
+    return m;
+  };
+  for (const auto& b : p.budget)
+    out += fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", md_escape(b.source), b.type,
+                       b.dof ? dof_text(*b.dof) : "inf", num(largest(b, {0, 1, 2}), 3),
+                       num(largest_b(b), 3), num(largest(b, {12, 16, 20}), 6),
+                       num(largest(b, {13, 14, 15, 17, 18, 19}), 6));
+  return out;
+}
+
+std::string md_diagnostics(const std::vector<analysis::Diagnostic>& diagnostics) {
+  if (diagnostics.empty()) return "";
+  std::string out = "\n## Diagnostics\n\n";
+  for (const auto& d : diagnostics)
+    out += fmt::format("- `{}`{}: {}\n", md_escape(d.code),
+                       d.step ? fmt::format(" (step {})", *d.step) : "", md_escape(d.message));
+  return out;
+}
+
+std::string md_zero_field(const analysis::FitSummary& p) {
+  if (p.session_means_nT.empty()) return "";
+  std::string out =
+      "\n## Zero-field sessions (paper Fig. 1)\n\n| session | x (nT) | y (nT) | z (nT) "
+      "|\n|---|---|---|---|\n";
+  int k = 1;
+  for (const auto& m : p.session_means_nT)
+    out += fmt::format("| {} | {:.2f} | {:.2f} | {:.2f} |\n", k++, m[0], m[1], m[2]);
+  out += fmt::format("| spread (sd) | {:.2f} | {:.2f} | {:.2f} |\n", p.session_spread_sd_nT[0],
+                     p.session_spread_sd_nT[1], p.session_spread_sd_nT[2]);
+  return out;
+}
+
+std::string md_validation(const analysis::Validation& v) {
+  const analysis::ValidationFigures& f = v.figures;
+  std::string out = fmt::format("\n## Validation (paper Table 1), limit {:.1f} nT per axis{}\n\n",
+                                f.limit_per_axis_nT, kind_text(v));
+  const std::string kind = analysis::overall_kind(v);
+  if (kind == "after a fresh power-up")
+    out +=
+        "The vectors were measured after a power cycle the calibration did not see: their "
+        "errors are what a user meets at a new power-up.\n\n";
+  else if (kind == "in-session")
+    out +=
+        "The vectors were measured in a power session the calibration used: their errors leave "
+        "out most of the power-up repeatability a user meets (their U does not).\n\n";
+  out +=
+      "| true input (nT) | corrected (nT) | error (nT) | error modulus (nT) | measured (nT) | "
+      "U95 (nT) | result | decision |\n|---|---|---|---|---|---|---|---|\n";
+  for (const auto& x : v.vectors)
+    out += fmt::format("| {} | {} | {} | {:.1f} | {} | {} | {} | {} |\n", vec0(x.true_nT),
+                       vec1(x.corrected_nT), vec1(x.error_nT), x.error_modulus_nT,
+                       vec1(x.measured_nT), x.U_nT ? vec1(*x.U_nT) : std::string("n/d"),
+                       pass_word(x.passed), decision_word(x.decision));
+  out += fmt::format(
+      "\nLargest per-axis error {:.1f} nT; mean error modulus {:.1f} nT; largest {:.1f} nT; rms "
+      "error {} nT.\n",
+      f.max_axis_error_nT, f.mean_modulus_nT, f.max_modulus_nT, vec1(analysis::rms_error_nT(v)));
+  if (!analysis::overall_decision(v).empty())
+    out += fmt::format(
+        "\nDecision: **{}**. Rule: {}. The result column is simple acceptance "
+        "(|e_i| <= limit), which sets the exit status.\n",
+        decision_word(analysis::overall_decision(v)), analysis::kDecisionRule);
+  return out;
+}
+
+std::string md_comparison(const std::vector<ModelComparison>& models) {
+  std::string out =
+      "\n## Models compared\n\n| model | largest per-axis error (nT) | mean modulus (nT) | "
+      "leave-one-out (nT) | result |\n|---|---|---|---|---|\n";
+  for (const auto& c : models)
+    if (c.validation)
+      out += fmt::format("| {}{} | {:.1f} | {:.1f} | {} | {} |\n", md_escape(c.model),
+                         c.recommended ? " (recommended)" : "", c.validation->max_axis_error_nT,
+                         c.validation->mean_modulus_nT,
+                         c.loo_cv_rms_nT ? num(*c.loo_cv_rms_nT, 1) : "n/d",
+                         pass_word(c.validation->passed));
+  return out;
+}
+
+std::string md_certificate(const Report& r) {
+  if (!r.certificate) return "";
+  const CertificateInfo& c = *r.certificate;
+  const analysis::StationProfile& st = r.station;
+  std::string out = fmt::format("**Calibration certificate No. {}**\n\n", md_escape(c.number));
+  if (!st.lab.name.empty())
+    out += fmt::format("{}{}{}\n\n", md_escape(st.lab.name),
+                       st.lab.address.empty() ? "" : ", " + md_escape(st.lab.address),
+                       st.lab.accreditation_id.empty()
+                           ? ""
+                           : " (accreditation " + md_escape(st.lab.accreditation_id) + ")");
+  out += "| | |\n|---|---|\n";
+  out += fmt::format("| item | {} {}, firmware {} |\n", md_escape(r.run.magnetometer.model),
+                     md_escape(r.serial), md_escape(r.run.magnetometer.firmware));
+  if (!r.run.customer.empty()) out += fmt::format("| customer | {} |\n", md_escape(r.run.customer));
+  out += fmt::format("| calibrated | {} |\n| issued | {} |\n| recalibration | {} |\n",
+                     c.calibration_date, c.issued_at.substr(0, 10), c.recalibration_date);
+  out += fmt::format(
+      "| reference standard | {} {}{} |\n", md_escape(r.run.coil.model),
+      md_escape(r.run.coil.serial),
+      st.reference.certificate.empty()
+          ? ""
+          : ", certificate " + md_escape(st.reference.certificate) +
+                (st.reference.due.empty() ? "" : ", due " + md_escape(st.reference.due)));
+  out += fmt::format("| environment | {} |\n", md_escape(environment_text(r)));
+  out += fmt::format("| method | {} |\n\n", md_escape(kMethodReference));
+  return out;
+}
+
+std::string md_conformity(const Report& r) {
+  if (!r.validation) return "";
+  return "\n**" + md_escape(conformity_statement(r)) + "**\n\n" + md_escape(decision_rule_text(r)) +
+         "\n";
+}
+
+std::string md_history(const Report& r) {
+  if (r.history.empty()) return "";
+  std::string out = fmt::format(
+      "\n## History of this serial\n\nIts last {} calibrations with model `{}`. Drift: the change "
+      "from the calibration before in units of √(U²before + U²), the largest over the axes.\n\n"
+      "| run | started | certificate | verdict | drift B0 | drift b | drift A |\n"
+      "|---|---|---|---|---|---|---|\n",
+      r.history.size(), md_escape(r.model));
+  for (const auto& h : r.history) {
+    auto drift = [](const auto& m) { return fmt::format("{:.2f}", m.cwiseAbs().maxCoeff()); };
+    out +=
+        fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", h.run, md_escape(h.started),
+                    md_escape(h.certificate.value_or("-")), h.passed ? pass_word(*h.passed) : "-",
+                    h.drift_in_U ? drift(h.drift_in_U->B0_nT) : "-",
+                    h.drift_in_U ? drift(h.drift_in_U->b_nT) : "-",
+                    h.drift_in_U ? drift(h.drift_in_U->A) : "-");
+  }
+  return out;
+}
+
+std::string md_provenance(const Report& r) {
+  const RunInfo& run = r.run;
+  std::string out = "\n## Provenance\n\n";
+  out += fmt::format("- run: {} (uuid {}), status {}\n", run.id, md_escape(run.uuid),
+                     md_escape(run.status));
+  out += fmt::format("- recipe: {} (sha256 {})\n", md_escape(run.recipe),
+                     md_escape(run.recipe_sha256));
+  out += fmt::format("- started {}, ended {}\n", md_escape(run.started),
+                     md_escape(run.ended.value_or("")));
+  out += fmt::format("- operator: {}\n", md_escape(run.operator_name));
+  out += fmt::format("- bench: station {}\n", md_escape(run.station));
+  out += fmt::format("- coil controller: {} {} ({})\n", md_escape(run.coil.model),
+                     md_escape(run.coil.serial), md_escape(run.coil.firmware));
+  out += fmt::format("- magnetometer: {} {} ({})\n", md_escape(run.magnetometer.model),
+                     md_escape(run.magnetometer.serial), md_escape(run.magnetometer.firmware));
+  out += fmt::format("- software: helmholtz-bench {}; fit {} at {}\n",
+                     md_escape(run.software_version), r.fit_id, md_escape(r.fit_created_at));
+  return out;
+}
+
+}  // namespace
+
+std::string render_text(const Report& r) {
+  std::string out = text_parameters(r);
+  if (!r.validation)
+    return out + "  (no validation steps in this run)\n" +
+           text_diagnostics(r.parameters.diagnostics);
+  out += text_validation(*r.validation);
+  if (r.comparison.size() > 1) out += text_comparison(r.comparison);
+  return out + text_diagnostics(r.parameters.diagnostics);
+}
+
+std::string render_markdown(const Report& r) {
+  std::string out = fmt::format("# Calibration report: sensor {}\n\n", md_escape(r.serial));
+  out += fmt::format("**Result: {}** (model `{}`, run {} of {})\n\n",
+                     r.validation ? pass_word(r.validation->figures.passed) : "NOT VALIDATED",
+                     md_escape(r.model), r.run.id, md_escape(r.run.started));
+  out += md_certificate(r);
+  out += md_parameters(r);
+  out += md_decomposition(r.parameters);
+  out += md_budget(r.parameters);
+  out += md_zero_field(r.parameters);
+  if (r.validation) out += md_validation(*r.validation) + md_conformity(r);
+  if (r.comparison.size() > 1) out += md_comparison(r.comparison);
+  out += md_diagnostics(r.parameters.diagnostics);
+  return out + md_history(r) + md_provenance(r);
+}
+
+}  // namespace hb::report

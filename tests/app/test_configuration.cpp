@@ -1,0 +1,114 @@
+// The bench configuration and the instrument factory: what is refused, and where it says so.
+#include "hb/app/configuration.hpp"
+#include "hb/app/instrument_factory.hpp"
+#include "hb/common/errors.hpp"
+#include "run_fixture.hpp"
+
+namespace hb::test {
+namespace {
+
+std::string refusal(const std::string& text) {
+  try {
+    configuration_from_json(common::parse_json(text, "bench.json"), "bench.json");
+  } catch (const InputError& e) {
+    return e.what();
+  } catch (const common::JsonError& e) {
+    return e.what();
+  }
+  return "accepted";
+}
+
+TEST(Configuration, RefusalsNameTheFileAndTheKey) {
+  EXPECT_EQ(refusal(R"({"coil": "sim", "coils": "sim"})"),
+            "bench.json: (document): unknown key 'coils'");
+  EXPECT_EQ(refusal(R"({"power": "maybe"})"),
+            "bench.json: power: must be 'sim', 'coil-relay' or 'none', not 'maybe'");
+  EXPECT_EQ(refusal(R"({"coil": "sim", "coil": "sim"})"),
+            "bench.json: (document): duplicate key 'coil'");
+  EXPECT_EQ(refusal(R"({"sim": {"seed": "x"}})"),
+            "bench.json: sim.seed: must be an integer, not a string");
+  EXPECT_NE(refusal(R"({"coil": "modbus-tcp://h:0", "magnetometer": "hmr2300:///dev/x"})")
+                .find("bench.json: coil: modbus URI 'modbus-tcp://h:0': port 0 outside 1..65535"),
+            std::string::npos);
+  EXPECT_NE(
+      refusal(R"({"coil": "modbus-tcp://h", "magnetometer": "sim"})").find("cannot share a field"),
+      std::string::npos);
+  EXPECT_NE(refusal(R"({"coil": "modbus-tcp://h", "magnetometer": "hmr2300:///dev/x"})")
+                .find("power: 'sim' is the in-process simulated relay"),
+            std::string::npos);
+  EXPECT_EQ(refusal(R"({"coil": "modbus-tcp://h", "magnetometer": "hmr2300:///dev/x",
+                        "power": "coil-relay"})"),
+            "accepted");
+}
+
+TEST(Configuration, TheStationIsReadWholeAndRefusedByKey) {
+  const auto c = configuration_from_json(common::parse_json(R"({"station": {
+      "id": "cage-2", "name": "Cage 2",
+      "lab": {"name": "Magnetics Lab", "address": "1 Field Rd", "accreditation_id": "D-K-12345"},
+      "reference": {"description": "VMS-12 coil system", "certificate": "RC-2026-017",
+                    "calibrated": "2026-03-01", "due": "2027-03-01"},
+      "uncertainty": {"coil_constant_rel": 5e-4, "orthogonality_deg": 0.02,
+                      "residual_field_nT": 1.0, "reference_magnetometer_nT": 0.5,
+                      "sensor_repeatability_nT": 3.0},
+      "recalibration_interval_days": 730,
+      "sync_to": "postgresql://lab@db.example/fleet"}})",
+                                                            "station.json"),
+                                         "station.json");
+  EXPECT_EQ(c.station.id, "cage-2");
+  EXPECT_EQ(c.station.lab.accreditation_id, "D-K-12345");
+  EXPECT_EQ(c.station.reference.due, "2027-03-01");
+  EXPECT_DOUBLE_EQ(c.station.uncertainty.coil_constant_rel, 5e-4);
+  EXPECT_EQ(c.station.uncertainty.sensor_repeatability_nT, 3.0);
+  EXPECT_EQ(c.station.recalibration_interval_days, 730);
+  EXPECT_EQ(configuration_from_json(c.to_json(), "stored").station, c.station);
+  EXPECT_EQ(refusal(R"({"station": {"lab": {"phone": "1"}}})"),
+            "bench.json: station.lab: unknown key 'phone'");
+  EXPECT_EQ(refusal(R"({"station": {"uncertainty": {"residual_field_nT": -1}}})"),
+            "bench.json: station.uncertainty.residual_field_nT: must be >= 0");
+}
+
+TEST(Configuration, ItIsStoredAsAFileWouldSayIt) {
+  const auto c = configuration_from_json(
+      common::parse_json(R"({"power": "none", "sim": {"seed": 7}})", "f"), "f");
+  const auto back = configuration_from_json(c.to_json(), "stored");
+  EXPECT_EQ(back.power, "none");
+  EXPECT_EQ(back.sim, c.sim);
+  EXPECT_EQ(back.source, "stored");
+}
+
+TEST(InstrumentFactory, PacingIsForTheSimulatedBenchOnly) {
+  Configuration real;
+  real.coil = "modbus-tcp://127.0.0.1:1";
+  real.magnetometer = "hmr2300:///dev/null";
+  real.power = "none";
+  InstrumentOptions paced;
+  paced.sim_speed = 10;
+  EXPECT_THROW(check_instrument_settings(real, paced), InputError);
+  paced.sim_speed = -1;
+  EXPECT_THROW(check_instrument_settings(Configuration{}, paced), InputError);
+}
+
+TEST(InstrumentFactory, APacedSimulatedBenchTakesRealTime) {
+  InstrumentOptions paced;
+  paced.sim_speed = 100;  // 1 s of lab time in 10 ms
+  auto b = make_instruments(Configuration{}, paced);
+  ASSERT_TRUE(b.seed);
+  const auto start = std::chrono::steady_clock::now();
+  b.clock->sleep_for(5.0);
+  const double real_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_DOUBLE_EQ(b.clock->now_s(), 5.0);
+  EXPECT_GE(real_s, 0.05 - 1e-3);
+}
+
+TEST(InstrumentFactory, TheSeedOptionReplacesTheConfiguredOne) {
+  Configuration c =
+      configuration_from_json(common::parse_json(R"({"sim": {"seed": 7}})", "f"), "f");
+  EXPECT_EQ(*make_instruments(c).seed, 7u);
+  InstrumentOptions o;
+  o.seed = 99;
+  EXPECT_EQ(*make_instruments(c, o).seed, 99u);
+}
+
+}  // namespace
+}  // namespace hb::test

@@ -1,0 +1,129 @@
+// The report model and its renderers: one typed model, every format from it, every string
+// from the run escaped.
+#include <filesystem>
+
+#include "hb/app/report_files.hpp"
+#include "hb/common/errors.hpp"
+#include "hb/report/report.hpp"
+#include "run_fixture.hpp"
+
+namespace hb::test {
+namespace {
+
+class ReportTest : public RunFixtureTest {
+ protected:
+  void SetUp() override { store_.emplace(open_store(db_path())); }
+  std::optional<db::Store> store_;
+};
+
+TEST_F(ReportTest, TheModelCarriesTheRunTheFitAndTheValidation) {
+  const auto end = run(*store_, quick_calibration());
+  const Report r = build_report(*store_, end.run_id, "");
+  EXPECT_EQ(r.serial, "SIM-0001");
+  EXPECT_EQ(r.model, "paper") << "the primary model by default";
+  EXPECT_EQ(r.run.recipe, "quick");
+  EXPECT_EQ(r.run.status, "completed");
+  ASSERT_TRUE(r.validation);
+  EXPECT_EQ(r.validation->vectors.size(), 2u);
+  EXPECT_EQ(r.comparison.size(), 2u);
+  EXPECT_EQ(r.history.size(), 1u);
+  EXPECT_EQ(r.parameters.session_means_nT.size(), 2u);
+  EXPECT_TRUE(r.parameters.b_ij_nT);
+  EXPECT_EQ(build_report(*store_, end.run_id, "paper-no-b").model, "paper-no-b");
+  EXPECT_THROW(build_report(*store_, end.run_id, "affine"), NotFoundError);
+  EXPECT_THROW(build_report(*store_, 99, ""), NotFoundError);
+}
+
+TEST_F(ReportTest, TheJsonDocumentIsTheModelAndReadsBackTheSame) {
+  const auto end = run(*store_, "quick.json");
+  const Report r = build_report(*store_, end.run_id, "");
+  const auto doc = render_json(r);
+  EXPECT_EQ(doc.at("format"), "helmholtz-bench/calibration@1");
+  EXPECT_EQ(doc.at("serial"), "SIM-0001");
+  EXPECT_EQ(doc.at("run").at("id"), end.run_id);
+  const FitSummary back = FitSummary::from_json(doc, "doc");
+  EXPECT_EQ(back.A, r.parameters.A);
+  EXPECT_EQ(back.B0_sigma_nT, r.parameters.B0_sigma_nT);
+  EXPECT_EQ(*back.b_ij_nT, *r.parameters.b_ij_nT);
+  EXPECT_EQ(doc.at("validation").at("vectors").size(), 2u);
+  EXPECT_EQ(doc.at("steps").size(), r.steps.size());
+}
+
+TEST_F(ReportTest, EveryFormatShowsTheVerdictAndTheTable) {
+  const auto end = run(*store_, "quick.json");
+  const Report r = build_report(*store_, end.run_id, "");
+  const std::string text = render_text(r), md = render_markdown(r), html = render_html(r);
+  EXPECT_NE(text.find("Validation (Table 1), limit 50.0 nT per axis"), std::string::npos) << text;
+  EXPECT_NE(md.find("**Result: PASS**"), std::string::npos) << md;
+  EXPECT_NE(md.find("## Validation (paper Table 1)"), std::string::npos);
+  EXPECT_NE(html.find("data:image/svg+xml;base64,"), std::string::npos);
+  EXPECT_NE(html.find("class=\"pass\">PASS"), std::string::npos);
+  EXPECT_EQ(html.rfind("</html>\n"), html.size() - 8);
+}
+
+TEST_F(ReportTest, StringsFromTheRunAreTextNeverMarkup) {
+  const auto end = run(*store_, "quick.json", 1, "<script>x</script>|*");
+  const Report r = build_report(*store_, end.run_id, "");
+  const std::string md = render_markdown(r), html = render_html(r);
+  EXPECT_EQ(html.find("<script>"), std::string::npos);
+  EXPECT_NE(html.find("&lt;script&gt;x&lt;/script&gt;"), std::string::npos);
+  EXPECT_EQ(md.find("<script>"), std::string::npos);
+  EXPECT_NE(md.find("&lt;script&gt;x&lt;/script&gt;\\|\\*"), std::string::npos) << md;
+}
+
+TEST_F(ReportTest, ReportFilesGoUnderTheSerialsFolder) {
+  const auto end = run(*store_, "quick.json");
+  const std::string base =
+      write_report_files(build_report(*store_, end.run_id, ""), dir_.file("reports"));
+  for (const char* ext : {".json", ".md", ".html"})
+    EXPECT_TRUE(std::filesystem::exists(base + ext)) << base << ext;
+  EXPECT_NE(base.find("SIM-0001"), std::string::npos);
+}
+
+TEST_F(ReportTest, TheHistoryIsTheSerialsCompletedCalibrationsOldestFirst) {
+  const std::string calibration = quick_calibration();
+  run(*store_, calibration, 1);
+  run(*store_, "quick.json", 2);  // a check: measured, never part of the history
+  run(*store_, calibration, 3);
+  const auto last = run(*store_, calibration, 4);
+  const Report r = build_report(*store_, last.run_id, "");
+  ASSERT_EQ(r.history.size(), 3u);
+  EXPECT_EQ(r.history[0].run, 1);
+  EXPECT_EQ(r.history[1].run, 3);
+  EXPECT_EQ(r.history.back().run, last.run_id);
+  EXPECT_FALSE(r.history[0].drift_in_U);
+  ASSERT_TRUE(r.history[1].drift_in_U);
+  // Two calibrations of one simulated sensor differ by their noise: a drift of the order of
+  // one combined uncertainty, not many.
+  EXPECT_LT(r.history[1].drift_in_U->A.cwiseAbs().maxCoeff(), 5.0);
+}
+
+TEST_F(ReportTest, TheHistoryHasAFixedLength) {
+  const std::string calibration = quick_calibration();
+  for (std::uint64_t seed = 1; seed <= kHistoryLength + 3; ++seed) run(*store_, calibration, seed);
+  const auto r = build_report(*store_, kHistoryLength + 3, "");
+  ASSERT_EQ(r.history.size(), kHistoryLength);
+  EXPECT_EQ(r.history.front().run, 4);
+  EXPECT_EQ(r.history.back().run, static_cast<int64_t>(kHistoryLength) + 3);
+}
+
+TEST_F(ReportTest, ACompletedCalibrationHasACertificateACheckHasNone) {
+  const auto check = run(*store_, "quick.json");
+  RunHooks hooks;
+  EXPECT_FALSE(publish(*store_, check.run_id, "", hooks));
+  EXPECT_FALSE(build_report(*store_, check.run_id, "").certificate);
+  const auto cal = run(*store_, quick_calibration());
+  publish(*store_, cal.run_id, "", hooks);
+  const auto r = build_report(*store_, cal.run_id, "");
+  ASSERT_TRUE(r.certificate);
+  EXPECT_EQ(r.certificate->number.rfind("HB-20", 0), 0u) << r.certificate->number;
+  // Issued once: publishing again keeps the number.
+  publish(*store_, cal.run_id, "", hooks);
+  EXPECT_EQ(build_report(*store_, cal.run_id, "").certificate->number, r.certificate->number);
+  const auto json = render_json(r);
+  EXPECT_EQ(json.at("certificate").at("number"), r.certificate->number);
+  EXPECT_EQ(json.at("certificate").at("item").at("serial"), "SIM-0001");
+}
+
+}  // namespace
+}  // namespace hb::test
