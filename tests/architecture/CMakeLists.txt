@@ -1,4 +1,5 @@
-# The dependency rules of docs/architecture.md, checked on CMake's own target graph.
+# The rules of docs/architecture.md: one table in test_layering.py, checked on CMake's own
+# target graph and on every include of the product source; the page names every part.
 if(EXISTS /usr/bin/python3)
   set(HB_ARCH_PYTHON /usr/bin/python3)
 else()
@@ -6,4 +7,13 @@ else()
 endif()
 add_test(NAME Architecture.Layering
          COMMAND ${HB_ARCH_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_layering.py
-                 --source-dir ${PROJECT_SOURCE_DIR})
+                 --source-dir ${PROJECT_SOURCE_DIR} --cmake ${CMAKE_COMMAND})
+# The check can fail: violations planted in a copy of the tree are reported, and only those.
+add_test(NAME Architecture.LayeringFailsOnAPlantedViolation
+         COMMAND ${HB_ARCH_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_layering.py
+                 --source-dir ${PROJECT_SOURCE_DIR} --cmake ${CMAKE_COMMAND} --plant)
+add_test(NAME Architecture.DocsNameEveryPart
+         COMMAND ${HB_ARCH_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_docs.py
+                 --source-dir ${PROJECT_SOURCE_DIR} --cmake ${CMAKE_COMMAND})
+set_tests_properties(Architecture.Layering Architecture.LayeringFailsOnAPlantedViolation
+                     Architecture.DocsNameEveryPart PROPERTIES TIMEOUT 300)
