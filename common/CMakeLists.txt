@@ -12,7 +12,8 @@ add_custom_target(hb_version_info
   BYPRODUCTS ${HB_VERSION_CPP}
   COMMENT "" VERBATIM)
 
-add_library(hb_common STATIC src/json_reader.cpp src/uri.cpp src/csv.cpp ${HB_VERSION_CPP})
+add_library(hb_common STATIC src/json_reader.cpp src/uri.cpp src/csv.cpp src/run_words.cpp
+                             ${HB_VERSION_CPP})
 add_dependencies(hb_common hb_version_info)
 target_include_directories(hb_common PUBLIC include PRIVATE ${HB_LIBCSV_INCLUDE})
 target_link_libraries(hb_common PUBLIC nlohmann_json::nlohmann_json PRIVATE Boost::url ${HB_LIBCSV})

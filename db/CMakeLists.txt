@@ -1,5 +1,5 @@
 file(GLOB HB_DB_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(hb_db STATIC ${HB_DB_SOURCES})
 target_include_directories(hb_db PUBLIC include)
-target_link_libraries(hb_db PUBLIC SQLite::SQLite3)
+target_link_libraries(hb_db PUBLIC hb_common SQLite::SQLite3)
 add_subdirectory(pg)

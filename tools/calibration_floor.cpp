@@ -103,8 +103,9 @@ void run_case(const std::string& recipe_name, const Sensor& sensor, int seeds,
     RunHooks hooks;
     hooks.assume_yes = true;
     const RunEnd end = run_recipe(store, recipe, run, hooks);
-    if (end.status != "completed") {
-      std::cerr << "seed " << seed << ": " << end.status << ": " << end.reason << "\n";
+    if (end.status != hb::common::RunStatus::completed) {
+      std::cerr << "seed " << seed << ": " << hb::common::to_string(end.status) << ": "
+                << end.reason << "\n";
       std::exit(1);
     }
     const json doc = render_json(build_report(store, end.run_id, "paper"));

@@ -17,7 +17,7 @@
 
 namespace hb::analysis {
 
-using stored::to_eigen;
+using calib::to_vec3;
 
 std::vector<RecordedDwell> recorded_dwells(db::RunReader& store, int64_t run_id) {
   std::vector<RecordedDwell> out;
@@ -25,7 +25,7 @@ std::vector<RecordedDwell> recorded_dwells(db::RunReader& store, int64_t run_id)
   int counted_power_session = 0;
   for (const auto& step : store.steps(run_id)) {
     if (step.kind == "power_cycle") ++counted_power_session;
-    if (step.kind != "dwell" || step.status != "completed") continue;
+    if (step.kind != "dwell" || step.status != db::StepStatus::completed) continue;
     const auto role = calib::role_from_string(step.role);
     if (!role) continue;
     std::vector<calib::Vec3> valid;
@@ -33,7 +33,7 @@ std::vector<RecordedDwell> recorded_dwells(db::RunReader& store, int64_t run_id)
     std::size_t invalid = 0;
     for (const auto& s : store.samples(run_id, step.idx)) {
       if (s.valid) {
-        valid.push_back(to_eigen(s.field_nT));
+        valid.push_back(to_vec3(s.field_nT));
         times.push_back(s.t_s);
       } else {
         ++invalid;
@@ -42,7 +42,7 @@ std::vector<RecordedDwell> recorded_dwells(db::RunReader& store, int64_t run_id)
     RecordedDwell d{step, {}, {}};
     if (*role == calib::Role::zero_field) d.series = {times, valid};
     d.observation.role = *role;
-    d.observation.applied_nT = to_eigen(step.field_nT);
+    d.observation.applied_nT = to_vec3(step.field_nT);
     d.observation.stats = calib::step_stats(valid, invalid);
     d.observation.session = step.session ? static_cast<int>(*step.session) : -1;
     d.observation.power_session =
@@ -114,7 +114,7 @@ FitSummary summary(const calib::FitResult& r) {
   if (std::isfinite(r.loo_cv_rms_nT)) f.loo_cv_rms_nT = r.loo_cv_rms_nT;
   f.n_steps = r.n_steps_used;
 
-  f.estimator = calib::to_string(r.estimator);
+  f.estimator = r.estimator;
   const auto budget = calib::parameter_budget(c.A(), r.components);
   f.decomposition = decomposition(calib::decompose(c.A()));
   f.decomposition_sigma = decomposition(budget.decomposition.u);
@@ -320,13 +320,8 @@ std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
     f.created_at = now_iso;
     f.software_version = common::software_identity();
     f.parameters_json = fs.to_json().dump();
-    for (int i = 0; i < 3; ++i)
-      f.B0_nT[static_cast<std::size_t>(i)] = result.calibration.B0_nT()[i];
-    if (model == calib::Model::paper) {
-      db::Vec3 b{};
-      for (int i = 0; i < 3; ++i) b[static_cast<std::size_t>(i)] = result.calibration.b_nT()[i];
-      f.b_nT = b;
-    }
+    f.B0_nT = calib::to_array3(result.calibration.B0_nT());
+    if (model == calib::Model::paper) f.b_nT = calib::to_array3(result.calibration.b_nT());
     f.cond_A = result.calibration.cond_A();
     ModelOutcome o;
     o.model = model;

@@ -18,20 +18,38 @@ const char* const kDecisionRule =
     "ILAC-G8 guarded acceptance, guard band U (95 %): pass when every |e_i| + U_i <= limit, fail "
     "when some |e_i| - U_i > limit, conditional otherwise";
 
-std::string decide(const Vec3& error_nT, const std::optional<Vec3>& U_nT,
-                   double limit_per_axis_nT) {
-  const Vec3 e = error_nT.cwiseAbs();
-  const Vec3 U = U_nT ? *U_nT : Vec3::Zero();
-  if (((e - U).array() > limit_per_axis_nT).any()) return "fail";
-  if (U_nT && ((e + U).array() <= limit_per_axis_nT).all()) return "pass";
-  return "conditional";
+const char* to_string(Decision d) {
+  switch (d) {
+    case Decision::pass:
+      return "pass";
+    case Decision::fail:
+      return "fail";
+    case Decision::conditional:
+      return "conditional";
+  }
+  return "unknown";
 }
 
-std::string overall_decision(const Validation& v) {
-  std::string out = v.vectors.empty() ? "" : "pass";
+std::optional<Decision> decision_from_string(std::string_view s) {
+  for (const auto d : {Decision::pass, Decision::fail, Decision::conditional})
+    if (s == to_string(d)) return d;
+  return std::nullopt;
+}
+
+Decision decide(const Vec3& error_nT, const std::optional<Vec3>& U_nT, double limit_per_axis_nT) {
+  const Vec3 e = error_nT.cwiseAbs();
+  const Vec3 U = U_nT ? *U_nT : Vec3::Zero();
+  if (((e - U).array() > limit_per_axis_nT).any()) return Decision::fail;
+  if (U_nT && ((e + U).array() <= limit_per_axis_nT).all()) return Decision::pass;
+  return Decision::conditional;
+}
+
+std::optional<Decision> overall_decision(const Validation& v) {
+  if (v.vectors.empty()) return std::nullopt;
+  Decision out = Decision::pass;
   for (const auto& row : v.vectors) {
-    if (row.decision == "fail") return "fail";
-    if (row.decision != "pass") out = "conditional";
+    if (row.decision == Decision::fail) return Decision::fail;
+    if (row.decision != Decision::pass) out = Decision::conditional;
   }
   return out;
 }

@@ -39,8 +39,6 @@ Mat3 read_mat(const common::JsonReader& j) {
   return m;
 }
 
-Vec3 to_eigen(const std::array<double, 3>& v) { return {v[0], v[1], v[2]}; }
-
 // A figure that was not determined is NaN in memory and null in JSON (which is what
 // nlohmann writes for NaN and ±inf); read back as NaN.
 double read_number_or_nan(const common::JsonReader& j) {
@@ -77,7 +75,7 @@ json validation_rows_json(const std::vector<ValidationRow>& rows) {
   for (std::size_t k = 0; k < rows.size(); ++k) {
     // null: not determined (a single zero-field session and no station repeatability).
     out[k]["U_nT"] = rows[k].U_nT ? vec_json(*rows[k].U_nT) : json();
-    if (!rows[k].decision.empty()) out[k]["decision"] = rows[k].decision;
+    if (rows[k].decision) out[k]["decision"] = to_string(*rows[k].decision);
     if (!rows[k].kind.empty()) out[k]["kind"] = rows[k].kind;
   }
   return out;
@@ -100,7 +98,8 @@ std::vector<ValidationRow> validation_rows_from_json(const json& j, const std::s
       v.limit_per_axis_nT = x.at("limit_per_axis_nT").number();
       v.passed = x.at("passed").boolean();
       if (const auto u = x.get("U_nT"); u && !u->json().is_null()) v.U_nT = read_vec(*u);
-      if (const auto d = x.get("decision")) v.decision = d->string();
+      if (const auto d = x.get("decision"))
+        v.decision = *decision_from_string(d->choice({"pass", "fail", "conditional"}));
       if (const auto kind = x.get("kind")) v.kind = kind->string();
       rows.push_back(v);
     }
@@ -256,7 +255,7 @@ nlohmann::json FitSummary::to_json() const {
   if (expanded) out["expanded_uncertainties"] = stored::figures_json(*expanded);
   if (coverage_factors) out["coverage_factors"] = stored::figures_json(*coverage_factors);
   if (degrees_of_freedom) out["degrees_of_freedom"] = stored::figures_json(*degrees_of_freedom);
-  if (!estimator.empty()) out["fit"]["estimator"] = estimator;
+  if (estimator) out["fit"]["estimator"] = calib::to_string(*estimator);
   if (!budget.empty()) {
     Eigen::Matrix<double, 21, 21> total = Eigen::Matrix<double, 21, 21>::Zero();
     for (const auto& b : budget) total += b.covariance;
@@ -349,7 +348,11 @@ FitSummary FitSummary::from_json(const nlohmann::json& stored, const std::string
       f.session_means_nT.push_back(read_vec(means[k]));
     f.session_spread_sd_nT = read_vec(z.at("spread_sd_nT"));
     const auto fit = r.at("fit");
-    if (const auto e = fit.get("estimator")) f.estimator = e->string();
+    if (const auto e = fit.get("estimator")) {
+      std::vector<std::string> names;
+      for (const auto x : calib::all_estimators()) names.emplace_back(calib::to_string(x));
+      f.estimator = calib::estimator_from_string(e->choice(names));
+    }
     f.cond_A = fit.at("cond_A").number();
     f.residual_rms_nT = read_mat(fit.at("residual_rms_nT"));
     f.residual_rms_axis_nT = read_vec(fit.at("residual_rms_axis_nT"));

@@ -108,7 +108,7 @@ void sync_after_run(db::Store& store, const std::string& db_path, int64_t run_id
       "sync to " + target + " failed: " + failure + "; the next sync retries it";
   if (err) *err << "bench: run " << run_id << ": " << message << "\n";
   try {
-    store.add_event(run_id, "sync_failed", message, now_iso());
+    store.add_event(run_id, common::EventKind::sync_failed, message, now_iso());
   } catch (const db::DbError& e) {
     if (err)
       *err << "bench: run " << run_id << ": cannot log the failed sync: " << e.what() << "\n";

@@ -60,8 +60,7 @@ json predicted(const sequencer::Plan& plan, const Configuration& config) {
   for (const auto& s : plan.steps) {
     const auto role = sequencer::calib_role(s.role);
     if (s.kind != sequencer::StepKind::dwell || !role) continue;
-    dwells.push_back({*role, calib::Vec3(s.field_nT[0], s.field_nT[1], s.field_nT[2]), s.samples,
-                      s.session, s.power_session});
+    dwells.push_back({*role, calib::to_vec3(s.field_nT), s.samples, s.session, s.power_session});
   }
   const auto [noise, source] = noise_model(plan, config);
   const calib::FitOptions options =

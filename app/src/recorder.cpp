@@ -66,13 +66,13 @@ void Recorder::step_failed(const sequencer::PlannedStep& step, const std::string
   tell_live([&](sequencer::RunObserver& o) { o.step_failed(step, reason); });
 }
 
-void Recorder::event(const std::string& kind, const std::string& message) {
+void Recorder::event(common::EventKind kind, const std::string& message) {
   store_.add_event(run_id_, kind, message, now());
   tell_live([&](sequencer::RunObserver& o) { o.event(kind, message); });
 }
 
 void Recorder::environment(double celsius, const std::string& message) {
-  store_.add_event(run_id_, "environment", message, now(), celsius);
+  store_.add_event(run_id_, common::EventKind::environment, message, now(), celsius);
   tell_live([&](sequencer::RunObserver& o) { o.environment(celsius, message); });
 }
 
@@ -88,7 +88,7 @@ void Recorder::tell_live(const std::function<void(sequencer::RunObserver&)>& cal
     call(*live_);
   } catch (const std::exception& e) {
     live_ = nullptr;
-    store_.add_event(run_id_, "live-view",
+    store_.add_event(run_id_, common::EventKind::live_view,
                      std::string("the live view failed and was dropped: ") + e.what(), now());
   }
 }

@@ -80,11 +80,12 @@ RunEnd execute(Execution& e, const RunHooks& hooks) {
   RunEnd end;
   end.run_id = e.run_id;
   if (result.outcome != sequencer::RunOutcome::completed) {
-    end.status = to_string(result.outcome);
+    end.status = sequencer::run_status(result.outcome);
     end.reason = result.reason;
     e.store.finish_run(e.run_id, end.status, result.reason, ended);
     e.lease.release_and_remove();
-    say(hooks.err, fmt::format("bench: run {} {}: {}", e.run_id, end.status, result.reason));
+    say(hooks.err, fmt::format("bench: run {} {}: {}", e.run_id, common::to_string(end.status),
+                               result.reason));
     say(hooks.err, fmt::format("bench: {} steps completed; every sample recorded is kept in {}",
                                e.first_step + result.steps_completed, e.db_path));
     if (hooks.finished) hooks.finished(e.run_id);
@@ -93,10 +94,10 @@ RunEnd execute(Execution& e, const RunHooks& hooks) {
   say(hooks.out, fmt::format("run {} completed: {} valid samples stored in {}\n", e.run_id,
                              e.store.count_samples(e.run_id, true), e.db_path));
   const AnalysisEnd analysis = analyse_and_report(e.store, e.run_id, e.analysis, "", hooks);
-  e.store.finish_run(e.run_id, "completed", "", ended);
+  e.store.finish_run(e.run_id, common::RunStatus::completed, "", ended);
   e.lease.release_and_remove();
   if (hooks.finished) hooks.finished(e.run_id);
-  end.status = "completed";
+  end.status = common::RunStatus::completed;
   end.verdict = analysis.verdict;
   // After the row is final, so the reports say what the store says: status, end, verdict.
   if (analysis.fitted) end.report_base = publish(e.store, e.run_id, e.report_dir, hooks);
@@ -277,7 +278,7 @@ AnalysisEnd analyse_and_report(db::Store& store, int64_t run_id,
     outcomes = analysis::analyse_run(store, run_id, inputs, now_iso());
   } catch (const calib::CalibError& e) {
     say(hooks.err, fmt::format("bench: run {}: the fit failed: {}", run_id, e.what()));
-    store.add_event(run_id, "fit_failed", e.what(), now_iso());
+    store.add_event(run_id, common::EventKind::fit_failed, e.what(), now_iso());
     return end;
   }
   end.fitted = true;
@@ -294,7 +295,7 @@ std::optional<std::string> publish(db::Store& store, int64_t run_id, const std::
                                    const RunHooks& hooks) {
   try {
     const auto run = store.run(run_id);
-    if (run && run->status == "completed" && run->purpose == "calibration" &&
+    if (run && run->status == common::RunStatus::completed && run->purpose == "calibration" &&
         !store.certificate(run_id))
       store.issue_certificate(run_id, certificate_prefix(stored_config(*run).station, *run),
                               now_iso());
@@ -308,7 +309,7 @@ std::optional<std::string> publish(db::Store& store, int64_t run_id, const std::
   } catch (const std::exception& e) {
     // The run stays what it is; the report can be made again from the store.
     const std::string why = std::string("the report could not be written: ") + e.what();
-    store.add_event(run_id, "report_failed", why, now_iso());
+    store.add_event(run_id, common::EventKind::report_failed, why, now_iso());
     say(hooks.err,
         fmt::format("bench: run {}: {}; `bench report --run {}` writes it", run_id, why, run_id));
     return std::nullopt;
@@ -377,10 +378,10 @@ RunEnd resume_run(db::Store& store, const Resumption& a, const RunHooks& hooks) 
   const auto r = store.run(a.run_id);
   if (!r)
     throw common::NotFoundError(fmt::format("run {}: no such run in {}", a.run_id, a.db_path));
-  if (r->status != "interrupted") {
-    std::string why =
-        fmt::format("run {} is {}: only an interrupted run can be resumed", a.run_id, r->status);
-    if (r->status == "running" && r->owner_pid)
+  if (r->status != common::RunStatus::interrupted) {
+    std::string why = fmt::format("run {} is {}: only an interrupted run can be resumed", a.run_id,
+                                  common::to_string(r->status));
+    if (r->status == common::RunStatus::running && r->owner_pid)
       why += fmt::format(" (process {} is still running it)", *r->owner_pid);
     throw common::InputError(why);
   }
@@ -398,7 +399,8 @@ RunEnd resume_run(db::Store& store, const Resumption& a, const RunHooks& hooks) 
   const auto steps = store.steps(a.run_id);
   check_steps_match(plan, steps, a.run_id);
   std::size_t first_not_completed = 0;
-  while (first_not_completed < steps.size() && steps[first_not_completed].status == "completed")
+  while (first_not_completed < steps.size() &&
+         steps[first_not_completed].status == db::StepStatus::completed)
     ++first_not_completed;
   bool backed_up = false;
   const std::size_t from = resume_point(plan, first_not_completed, backed_up);
@@ -407,7 +409,7 @@ RunEnd resume_run(db::Store& store, const Resumption& a, const RunHooks& hooks) 
   InstrumentOptions options;
   options.sim_speed = a.sim_speed;
   std::size_t resumption = 1;
-  for (const auto& ev : store.events(a.run_id)) resumption += ev.kind == "resumed";
+  for (const auto& ev : store.events(a.run_id)) resumption += ev.kind == common::EventKind::resumed;
   if (r->seed) options.seed = resumed_seed(*r->seed, resumption);
 
   std::optional<InstrumentLease> bench_lease;

@@ -183,8 +183,9 @@ int fit(const std::string& db_path, long long run, const std::vector<std::string
   auto store = app::open_existing_store(db_path, notice);
   const auto r = store.run(run);
   if (!r) throw common::NotFoundError(fmt::format("run {}: no such run in {}", run, db_path));
-  if (r->status != "completed")
-    throw common::InputError(fmt::format("run {} is {}, not completed", run, r->status));
+  if (r->status != common::RunStatus::completed)
+    throw common::InputError(
+        fmt::format("run {} is {}, not completed", run, common::to_string(r->status)));
   // The run's own estimator and station terms, with the models asked for.
   auto inputs = app::stored_analysis_inputs(store, *r);
   inputs.models.clear();

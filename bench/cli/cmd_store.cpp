@@ -22,7 +22,7 @@ namespace {
 std::string opt(const std::optional<std::string>& s) { return s ? *s : "-"; }
 
 std::string verdict_word(const db::RunSummary& r) {
-  if (r.status != "completed") return "-";
+  if (r.status != common::RunStatus::completed) return "-";
   if (!r.passed) return r.model ? "NOT VALIDATED" : "NO FIT";
   return *r.passed ? "PASS" : "FAIL";
 }
@@ -43,7 +43,8 @@ int runs(const std::string& db_path, const std::optional<std::string>& serial, s
   for (const auto& r : rows)
     std::cout << fmt::format("{:>5}  {:<14} {:<18} {:<11} {:<10} {:<11} {:<13} {:<22} {:<24}\n",
                              r.id, r.dut_serial, r.recipe_name, r.purpose, r.model.value_or("-"),
-                             r.status, verdict_word(r), r.certificate.value_or("-"), r.started_at);
+                             common::to_string(r.status), verdict_word(r),
+                             r.certificate.value_or("-"), r.started_at);
   if (static_cast<std::size_t>(total) > rows.size())
     std::cout << fmt::format("({} older runs not shown; --limit N shows more)\n",
                              static_cast<std::size_t>(total) - rows.size());
@@ -58,7 +59,7 @@ int show(const std::string& db_path, long long run_id) {
     throw common::NotFoundError(
         fmt::format("run {}: no such run in {}", run_id, app::store_name(db_path)));
   std::cout << fmt::format("run {} ({})\n  recipe     {} (sha256 {})\n  status     {}{}\n", r->id,
-                           r->uuid, r->recipe_name, r->recipe_sha256, r->status,
+                           r->uuid, r->recipe_name, r->recipe_sha256, common::to_string(r->status),
                            r->reason && !r->reason->empty() ? ": " + *r->reason : "");
   std::cout << fmt::format("  DUT        {} ({} {}, firmware {})\n", r->dut_serial, r->mag_model,
                            r->mag_serial, r->mag_firmware);
@@ -68,7 +69,7 @@ int show(const std::string& db_path, long long run_id) {
                            r->started_at, opt(r->ended_at));
   const auto steps = store.steps(run_id);
   std::map<std::string, int> by_status;
-  for (const auto& s : steps) ++by_status[s.status];
+  for (const auto& s : steps) ++by_status[common::to_string(s.status)];
   std::cout << fmt::format("  steps      {} planned:", steps.size());
   for (const auto& [status, n] : by_status) std::cout << fmt::format(" {} {}", n, status);
   std::cout << fmt::format("\n  samples    {} valid, {} in all\n",
@@ -83,7 +84,7 @@ int show(const std::string& db_path, long long run_id) {
   const auto events = store.events(run_id);
   if (!events.empty()) std::cout << "  events\n";
   for (const auto& e : events)
-    std::cout << fmt::format("    {}  {}: {}\n", e.at, e.kind, e.message);
+    std::cout << fmt::format("    {}  {}: {}\n", e.at, common::to_string(e.kind), e.message);
   return kPassed;
 }
 

@@ -19,8 +19,8 @@ std::string format_duration(double s) {
 ProgressDisplay::ProgressDisplay(std::FILE* out, bool quiet)
     : out_(out), tty_(isatty(fileno(out)) != 0), quiet_(quiet) {}
 
-void ProgressDisplay::event(const std::string& kind, const std::string& message) {
-  note(kind + ": " + message);
+void ProgressDisplay::event(common::EventKind kind, const std::string& message) {
+  note(std::string(common::to_string(kind)) + ": " + message);
 }
 
 void ProgressDisplay::progress(const sequencer::Progress& p) {

@@ -22,7 +22,7 @@ class ProgressDisplay final : public sequencer::RunObserver {
   void step_completed(const sequencer::PlannedStep&,
                       const std::optional<sequencer::Vec3>&) override {}
   void step_failed(const sequencer::PlannedStep&, const std::string&) override {}
-  void event(const std::string& kind, const std::string& message) override;
+  void event(common::EventKind kind, const std::string& message) override;
   void progress(const sequencer::Progress& p) override;
 
   void note(const std::string& line);  // a line that must not be overwritten by the bar

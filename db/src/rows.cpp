@@ -51,7 +51,7 @@ RunRecord read_run(const Statement& s) {
   if (auto seed = r.opt_integer()) run.seed = std::bit_cast<uint64_t>(*seed);
   run.started_at = r.text();
   run.ended_at = r.opt_text();
-  run.status = r.text();
+  run.status = run_status_of(r.text());
   run.reason = r.opt_text();
   run.owner_pid = r.opt_integer();
   run.lease_until = r.opt_text();
@@ -79,7 +79,7 @@ StepRecord read_step(const Statement& s) {
   step.limit_per_axis_nT = r.opt_real();
   step.readback_start_nT = opt_vec3_or_nan(r);
   step.readback_end_nT = opt_vec3_or_nan(r);
-  step.status = r.text();
+  step.status = step_status_of(r.text());
   step.started_at = r.opt_text();
   step.ended_at = r.opt_text();
   step.n_valid = r.integer();
@@ -121,3 +121,22 @@ ValidationRecord read_validation(const Statement& s) {
 }
 
 }  // namespace hb::db::detail
+
+namespace hb::db {
+
+RunStatus run_status_of(std::string_view word) {
+  if (const auto s = common::run_status_from_string(word)) return *s;
+  throw DbError("read", "unknown run status '" + std::string(word) + "'");
+}
+
+StepStatus step_status_of(std::string_view word) {
+  if (const auto s = common::step_status_from_string(word)) return *s;
+  throw DbError("read", "unknown step status '" + std::string(word) + "'");
+}
+
+EventKind event_kind_of(std::string_view word) {
+  if (const auto k = common::event_kind_from_string(word)) return *k;
+  throw DbError("read", "unknown event kind '" + std::string(word) + "'");
+}
+
+}  // namespace hb::db

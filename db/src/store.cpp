@@ -125,8 +125,9 @@ RunLease Store::resume_run(int64_t run_id, int64_t owner_pid, int redo_from,
   Transaction tx(impl_->db, op);
   const auto r = run(run_id);
   if (!r) throw DbError(op, "there is no run " + std::to_string(run_id));
-  if (r->status != "interrupted")
-    throw DbError(op, "run " + std::to_string(run_id) + " is " + r->status + ", not interrupted");
+  if (r->status != RunStatus::interrupted)
+    throw DbError(op, "run " + std::to_string(run_id) + " is " + common::to_string(r->status) +
+                          ", not interrupted");
   auto attempt = detail::try_lock(lease_file(r->uuid), true, op);
   if (attempt.outcome != detail::LockAttempt::Outcome::taken)
     throw DbError(op, "the lease of run " + std::to_string(run_id) + " is held by another process");

@@ -81,7 +81,7 @@ std::vector<RunSummary> Store::run_summaries(const std::optional<std::string>& d
     s.dut_serial = r.text();
     s.recipe_name = r.text();
     s.purpose = r.text();
-    s.status = r.text();
+    s.status = run_status_of(r.text());
     s.started_at = r.text();
     s.ended_at = r.opt_text();
     s.model = r.opt_text();
@@ -209,7 +209,7 @@ std::vector<EventRecord> Store::events(int64_t run_id) {
     e.id = r.integer();
     e.run_id = r.integer();
     e.at = r.text();
-    e.kind = r.text();
+    e.kind = event_kind_of(r.text());
     e.message = r.text();
     e.value = r.opt_real();
     out.push_back(std::move(e));

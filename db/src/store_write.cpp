@@ -8,13 +8,13 @@ namespace hb::db {
 
 int64_t Store::create_run(const RunRecord& run) { return impl_->insert_run("create_run", run); }
 
-void Store::finish_run(int64_t run_id, const std::string& status, const std::string& reason,
+void Store::finish_run(int64_t run_id, RunStatus status, const std::string& reason,
                        const std::string& ended_at) {
   constexpr const char* op = "finish_run";
-  if (status == "running") throw DbError(op, "a run cannot finish as running");
+  if (status == RunStatus::running) throw DbError(op, "a run cannot finish as running");
   Use q(impl_->stmt(op, "UPDATE runs SET status = ?, reason = ?, ended_at = ? WHERE id = ?"), op);
   // No reason is NULL, so `WHERE reason IS NULL` finds the runs that ended cleanly.
-  q->bind(status);
+  q->bind(common::to_string(status));
   if (reason.empty()) {
     q->bind(std::nullopt);
   } else {
@@ -25,9 +25,9 @@ void Store::finish_run(int64_t run_id, const std::string& status, const std::str
   }
 }
 
-void Store::add_event(int64_t run_id, const std::string& kind, const std::string& message,
+void Store::add_event(int64_t run_id, EventKind kind, const std::string& message,
                       const std::string& at, std::optional<double> value) {
-  impl_->insert_event("add_event", run_id, kind, message, at, value);
+  impl_->insert_event("add_event", run_id, common::to_string(kind), message, at, value);
 }
 
 void Store::insert_planned_steps(int64_t run_id, const std::vector<StepRecord>& steps) {

@@ -111,8 +111,7 @@ Table steps(db::RunReader& store, int64_t run_id) {
     const auto it = stats.find(s.idx);
     auto stat = [&](auto get) -> std::optional<db::Vec3> {
       if (it == stats.end()) return std::nullopt;
-      const calib::Vec3 v = get(it->second);
-      return db::Vec3{v[0], v[1], v[2]};
+      return calib::to_array3(get(it->second));
     };
     push3(row, stat([](const calib::StepStats& st) { return st.mean_nT; }));
     push3(row, stat([](const calib::StepStats& st) { return st.sd_nT; }));
@@ -142,12 +141,11 @@ Table validation(db::RunReader& store, int64_t run_id) {
     for (const auto& x : rows) {
       std::vector<json> row{f.model, ++k};
       for (const Vec3* vec : {&x.true_nT, &x.measured_nT, &x.corrected_nT, &x.error_nT})
-        push3(row, db::Vec3{(*vec)[0], (*vec)[1], (*vec)[2]});
-      push3(row, x.U_nT
-                     ? std::optional<db::Vec3>(db::Vec3{(*x.U_nT)[0], (*x.U_nT)[1], (*x.U_nT)[2]})
-                     : std::nullopt);
-      row.insert(row.end(), {x.error_modulus_nT, x.limit_per_axis_nT,
-                             x.decision.empty() ? json() : json(x.decision), x.passed});
+        push3(row, calib::to_array3(*vec));
+      push3(row, x.U_nT ? std::optional<db::Vec3>(calib::to_array3(*x.U_nT)) : std::nullopt);
+      row.insert(row.end(),
+                 {x.error_modulus_nT, x.limit_per_axis_nT,
+                  x.decision ? json(analysis::to_string(*x.decision)) : json(), x.passed});
       t.rows.push_back(std::move(row));
     }
   }
@@ -169,7 +167,7 @@ Table fits(db::RunReader& store, int64_t run_id) {
     const auto p = analysis::FitSummary::from_json(json::parse(f.parameters_json),
                                                    fmt::format("run {}'s fit {}", run_id, f.id));
     std::vector<json> row{f.id, f.model, f.created_at, f.software_version, opt(f.cond_A)};
-    auto vec = [&](const Vec3& v) { push3(row, db::Vec3{v[0], v[1], v[2]}); };
+    auto vec = [&](const Vec3& v) { push3(row, calib::to_array3(v)); };
     auto mat = [&](const Mat3& m) {
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) row.push_back(number(m(i, j)));

@@ -107,8 +107,8 @@ Report build_report(db::RunReader& store, int64_t run_id, const std::string& mod
   if (!run) throw common::NotFoundError(fmt::format("run {}: no such run", run_id));
   const auto fits = store.fits(run_id);
   if (fits.empty())
-    throw common::NotFoundError(
-        fmt::format("run {} ({}): no calibration has been fitted for it", run_id, run->status));
+    throw common::NotFoundError(fmt::format("run {} ({}): no calibration has been fitted for it",
+                                            run_id, common::to_string(run->status)));
   Report r;
   r.serial = run->dut_serial;
   r.model = model_in.empty() ? fits.front().model : model_in;
@@ -189,7 +189,7 @@ Report build_report(db::RunReader& store, int64_t run_id, const std::string& mod
   r.station = stored_station(*run);
   // The last temperature the run recorded (a resumed run may have been asked again).
   for (const auto& e : store.events(run_id)) {
-    if (e.kind != "environment") continue;
+    if (e.kind != common::EventKind::environment) continue;
     if (e.value) {
       r.ambient_temperature_C = e.value;
       r.ambient_temperature_recorded = e.message;

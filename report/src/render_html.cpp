@@ -126,8 +126,8 @@ std::string facts(const Report& r) {
     out += row("Date of issue", esc(r.certificate->issued_at.substr(0, 10)));
     out += row("Recommended recalibration", esc(r.certificate->recalibration_date));
   } else {
-    out += row("Run", fmt::format("{} ({}), {} to {}", run.id, esc(run.status), esc(run.started),
-                                  esc(run.ended.value_or("-"))));
+    out += row("Run", fmt::format("{} ({}), {} to {}", run.id, esc(common::to_string(run.status)),
+                                  esc(run.started), esc(run.ended.value_or("-"))));
   }
   out += row("Operator", esc(run.operator_name.empty() ? "-" : run.operator_name));
   if (!st.name.empty() || !st.id.empty())
@@ -198,8 +198,12 @@ std::string validation(const Report& r) {
       "<th>|e| (nT)</th><th>measured (nT)</th><th></th></tr>",
       v.figures.limit_per_axis_nT);
   for (const auto& x : v.vectors) {
-    const std::string decision = x.decision.empty() ? (x.passed ? "pass" : "fail") : x.decision;
-    std::string word = decision == "conditional" ? "CONDITIONAL" : pass_word(decision == "pass");
+    const analysis::Decision d =
+        x.decision.value_or(x.passed ? analysis::Decision::pass : analysis::Decision::fail);
+    const std::string decision = analysis::to_string(d);
+    std::string word = d == analysis::Decision::conditional
+                           ? "CONDITIONAL"
+                           : pass_word(d == analysis::Decision::pass);
     out += fmt::format(
         "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.1f}</td><td>{}</td><td "
         "class=\"{}\">{}</td></tr>",
@@ -294,8 +298,8 @@ std::string provenance(const Report& r) {
   return fmt::format(
       "<h2>Provenance</h2><ul class=\"note\"><li>run {} (uuid {}), status {}, started {}, ended "
       "{}</li><li>fit {} at {}</li><li>configuration <code>{}</code></li></ul>",
-      run.id, esc(run.uuid), esc(run.status), esc(run.started), esc(run.ended.value_or("")),
-      r.fit_id, esc(r.fit_created_at), esc(run.config.dump()));
+      run.id, esc(run.uuid), esc(common::to_string(run.status)), esc(run.started),
+      esc(run.ended.value_or("")), r.fit_id, esc(r.fit_created_at), esc(run.config.dump()));
 }
 
 }  // namespace

@@ -32,12 +32,12 @@ std::string conformity_statement(const Report& r) {
   if (!r.validation) return "No validation was measured: no statement of conformity is made.";
   const auto& v = *r.validation;
   std::size_t conditional = 0;
-  for (const auto& x : v.vectors) conditional += x.decision == "conditional";
+  for (const auto& x : v.vectors) conditional += x.decision == analysis::Decision::conditional;
   const std::string limit = fmt::format("{:g} nT per axis", v.figures.limit_per_axis_nT);
-  const std::string decision = analysis::overall_decision(v);
-  if (decision == "fail" || (decision.empty() && !v.figures.passed))
+  const auto decision = analysis::overall_decision(v);
+  if (decision == analysis::Decision::fail || (!decision && !v.figures.passed))
     return "The corrected field does not conform to the limit of " + limit + ": FAIL.";
-  if (decision == "conditional") {
+  if (decision == analysis::Decision::conditional) {
     const std::string within =
         fmt::format("{} of {} vectors lie within their expanded uncertainty of the limit",
                     conditional, v.vectors.size());
@@ -115,7 +115,7 @@ json render_json(const Report& r) {
       {"uuid", run.uuid},
       {"recipe", run.recipe},
       {"recipe_sha256", run.recipe_sha256},
-      {"status", run.status},
+      {"status", common::to_string(run.status)},
       {"started", run.started},
       {"ended", run.ended ? json(*run.ended) : json()},
       {"operator", run.operator_name},
@@ -133,9 +133,9 @@ json render_json(const Report& r) {
     doc["validation"]["vectors"] = analysis::stored::validation_rows_json(r.validation->vectors);
     doc["validation"]["rms_error_nT"] = vec_json(analysis::rms_error_nT(*r.validation));
     doc["validation"]["decision_rule"] = analysis::kDecisionRule;
-    const std::string decision = analysis::overall_decision(*r.validation);
+    const auto decision = analysis::overall_decision(*r.validation);
     const std::string kind = analysis::overall_kind(*r.validation);
-    doc["validation"]["decision"] = decision.empty() ? json() : json(decision);
+    doc["validation"]["decision"] = decision ? json(analysis::to_string(*decision)) : json();
     doc["validation"]["kind"] = kind.empty() ? json() : json(kind);
   }
   json comparison = json::array();

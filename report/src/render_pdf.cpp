@@ -174,8 +174,8 @@ Block facts(const Report& r) {
     rows.push_back({"Date of issue", r.certificate->issued_at.substr(0, 10)});
     rows.push_back({"Recommended recalibration", r.certificate->recalibration_date});
   } else {
-    rows.push_back({"Run", fmt::format("{} ({}), {} to {}", run.id, run.status, run.started,
-                                       run.ended.value_or("-"))});
+    rows.push_back({"Run", fmt::format("{} ({}), {} to {}", run.id, common::to_string(run.status),
+                                       run.started, run.ended.value_or("-"))});
   }
   rows.push_back({"Performed by (operator)", run.operator_name.empty() ? "-" : run.operator_name});
   rows.push_back({"StationProfile", (st.name.empty() ? std::string("-") : st.name) +
@@ -251,12 +251,13 @@ std::vector<Block> validation(const Report& r) {
   std::vector<std::vector<std::string>> rows{
       {"applied (nT)", "corrected (nT)", "error (nT)", "U (nT)", "result"}};
   for (const auto& x : v.vectors) {
-    const std::string d = x.decision.empty() ? (x.passed ? "pass" : "fail") : x.decision;
+    const analysis::Decision d =
+        x.decision.value_or(x.passed ? analysis::Decision::pass : analysis::Decision::fail);
     rows.push_back({v3(x.true_nT, 0), v3(x.corrected_nT, 1), v3(x.error_nT, 1),
                     x.U_nT ? v3(*x.U_nT, 1) : "-",
-                    d == "conditional" ? "CONDITIONAL"
-                    : d == "pass"      ? "PASS"
-                                       : "FAIL"});
+                    d == analysis::Decision::conditional ? "CONDITIONAL"
+                    : d == analysis::Decision::pass      ? "PASS"
+                                                         : "FAIL"});
   }
   out.push_back(table({0.2, 0.24, 0.2, 0.2, 0.16}, rows));
   out.push_back(text_block(

@@ -64,18 +64,22 @@ std::string vecn(const Vec3& v, int decimals) {
 std::string dof_text(double v) {
   return std::isinf(v) ? "inf" : (std::isfinite(v) ? fmt::format("{:.0f}", v) : "n/d");
 }
-std::string decision_word(const std::string& d) {
-  return d.empty() ? "" : (d == "conditional" ? "CONDITIONAL" : (d == "pass" ? "pass" : "FAIL"));
+std::string decision_word(const std::optional<analysis::Decision>& d) {
+  if (!d) return "";
+  return *d == analysis::Decision::conditional ? "CONDITIONAL"
+         : *d == analysis::Decision::pass      ? "pass"
+                                               : "FAIL";
 }
 
 // The estimator, the repeatability and the noise: what every uncertainty rests on.
 std::vector<std::string> basis_lines(const analysis::FitSummary& p) {
   std::vector<std::string> out;
-  if (!p.estimator.empty())
-    out.push_back(fmt::format("estimator {} (intercepts referenced to {})", p.estimator,
-                              p.estimator == "paper" ? "B0, as the paper does"
-                                                     : "the zero-field mean of their own power "
-                                                       "session"));
+  if (p.estimator)
+    out.push_back(fmt::format(
+        "estimator {} (intercepts referenced to {})", calib::to_string(*p.estimator),
+        p.estimator == calib::Estimator::paper ? "B0, as the paper does"
+                                               : "the zero-field mean of their own power "
+                                                 "session"));
   if (p.repeatability) {
     const auto& r = *p.repeatability;
     out.push_back(r.sd_nT
@@ -153,8 +157,8 @@ std::string text_validation(const analysis::Validation& v) {
       "  max per-axis error {:.1f} nT, mean |e| {:.1f} nT, max |e| {:.1f} nT, rms "
       "error {} nT: {}\n",
       f.max_axis_error_nT, f.mean_modulus_nT, f.max_modulus_nT, vec1(rms), pass_word(f.passed));
-  const std::string decision = analysis::overall_decision(v);
-  if (!decision.empty())
+  const auto decision = analysis::overall_decision(v);
+  if (decision)
     out +=
         fmt::format("  decision {} under {}\n", decision_word(decision), analysis::kDecisionRule);
   return out;
@@ -323,7 +327,7 @@ std::string md_validation(const analysis::Validation& v) {
       "\nLargest per-axis error {:.1f} nT; mean error modulus {:.1f} nT; largest {:.1f} nT; rms "
       "error {} nT.\n",
       f.max_axis_error_nT, f.mean_modulus_nT, f.max_modulus_nT, vec1(analysis::rms_error_nT(v)));
-  if (!analysis::overall_decision(v).empty())
+  if (analysis::overall_decision(v))
     out += fmt::format(
         "\nDecision: **{}**. Rule: {}. The result column is simple acceptance "
         "(|e_i| <= limit), which sets the exit status.\n",
@@ -404,7 +408,7 @@ std::string md_provenance(const Report& r) {
   const RunInfo& run = r.run;
   std::string out = "\n## Provenance\n\n";
   out += fmt::format("- run: {} (uuid {}), status {}\n", run.id, md_escape(run.uuid),
-                     md_escape(run.status));
+                     md_escape(common::to_string(run.status)));
   out += fmt::format("- recipe: {} (sha256 {})\n", md_escape(run.recipe),
                      md_escape(run.recipe_sha256));
   out += fmt::format("- started {}, ended {}\n", md_escape(run.started),

@@ -149,8 +149,7 @@ std::optional<std::string> RecipeParser::model_shortfall(const std::string& mode
   for (const PlannedStep& s : plan_.steps) {
     if (s.kind != StepKind::dwell) continue;
     if (const auto role = calib_role(s.role))
-      points.push_back(
-          {*role, calib::Vec3(s.field_nT[0], s.field_nT[1], s.field_nT[2]), s.samples, s.source});
+      points.push_back({*role, calib::to_vec3(s.field_nT), s.samples, s.source});
   }
   if (const auto why = calib::design_shortfall(*m, points)) return "model '" + model + "' " + *why;
   if (const auto why = calib::uncertainty_shortfall(*m, points))

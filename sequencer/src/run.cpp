@@ -130,11 +130,11 @@ class Runner {
       notify(result, [&] {
         if (current) obs_.step_failed(*current, result.reason);
       });
-      notify(result, [&] { obs_.event(to_string(result.outcome), result.reason); });
+      notify(result, [&] { obs_.event(event_kind(result.outcome), result.reason); });
     }
     // Bad frames are counted by the driver, not returned: the run log keeps the tally so a
     // run that recovered from them says so.
-    notify(result, [&] { obs_.event("sensor-link", sensor_link_text()); });
+    notify(result, [&] { obs_.event(common::EventKind::sensor_link, sensor_link_text()); });
     for (const auto& [kind, message] : safe_notes)
       notify(result, [&] { obs_.event(kind, message); });
     if (result.outcome == RunOutcome::completed) {
@@ -167,7 +167,8 @@ class Runner {
       // (the controller went to zero with its output off): clearing it is part of taking the
       // bench over, and is logged. Any other latched fault stops the run.
       bench_.coil.reset_faults();
-      obs_.event("fault-reset", "cleared a watchdog fault left by an earlier host session");
+      obs_.event(common::EventKind::fault_reset,
+                 "cleared a watchdog fault left by an earlier host session");
       status = read_status();
     }
     if (status.any_fault)
@@ -306,9 +307,9 @@ class Runner {
       case StepKind::prompt: {
         obs_.step_started(s, std::nullopt);
         if (opt_.assume_yes) {
-          obs_.event("prompt", s.message + " (answered by --yes)");
+          obs_.event(common::EventKind::prompt, s.message + " (answered by --yes)");
           if (s.record == kAmbientTemperature)
-            obs_.event("warning",
+            obs_.event(common::EventKind::warning,
                        "the ambient temperature was not recorded: --yes answers "
                        "no value");
         } else {
@@ -323,7 +324,8 @@ class Runner {
           for (int attempt = 1; records && a.proceed; ++attempt) {
             celsius = parse_temperature_C(a.answer);
             if (celsius || attempt == kRecordAttempts) break;
-            obs_.event("warning", "'" + a.answer + "' is not a temperature in °C; asked again");
+            obs_.event(common::EventKind::warning,
+                       "'" + a.answer + "' is not a temperature in °C; asked again");
             a = opt_.ask(question);
             check_stop();
           }
@@ -331,13 +333,13 @@ class Runner {
             throw Stop{RunOutcome::aborted,
                        "the operator declined: " + s.message +
                            (a.by.empty() ? std::string() : " (declined by " + a.by + ")")};
-          obs_.event("prompt", answered_text(s.message, a));
+          obs_.event(common::EventKind::prompt, answered_text(s.message, a));
           if (celsius) {
             obs_.environment(*celsius, ambient_temperature_event(*celsius, a));
           } else if (records) {
             // The run goes on: the certificate then says the temperature was not recorded.
-            obs_.event("warning", "the ambient temperature was not recorded: '" + a.answer +
-                                      "' is not a temperature in °C");
+            obs_.event(common::EventKind::warning, "the ambient temperature was not recorded: '" +
+                                                       a.answer + "' is not a temperature in °C");
           }
         }
         obs_.step_completed(s, std::nullopt);
@@ -448,9 +450,10 @@ class Runner {
         throw;
       ++step_retries;
       ++retries_;
-      obs_.event("retry", "step " + std::to_string(s.index) + ": " + first.what() +
-                              "; restarting the sensor stream (retry " + std::to_string(retries_) +
-                              " of at most " + std::to_string(opt_.max_read_retries) + ")");
+      obs_.event(common::EventKind::retry, "step " + std::to_string(s.index) + ": " + first.what() +
+                                               "; restarting the sensor stream (retry " +
+                                               std::to_string(retries_) + " of at most " +
+                                               std::to_string(opt_.max_read_retries) + ")");
       try {
         configure_sensor();
         return bench_.magnetometer.read(n, opt_.read_timeout_s);
@@ -499,7 +502,7 @@ class Runner {
   // the coil driven). Returns the events to record (kind, message), the last one the state
   // the controller reports.
   struct SafeState {
-    std::vector<std::pair<std::string, std::string>> notes;
+    std::vector<std::pair<common::EventKind, std::string>> notes;
     bool confirmed = false;  // setpoint zero and output off, as commanded and as read back
   };
 
@@ -515,7 +518,7 @@ class Runner {
         } catch (const std::exception& e) {
           if (i == attempts) {
             notes.emplace_back(
-                "safe-state",
+                common::EventKind::safe_state,
                 std::string(what) + " failed" +
                     (attempts > 1 ? " " + std::to_string(attempts) + " times" : std::string()) +
                     ": " + e.what());
@@ -547,7 +550,7 @@ class Runner {
     if (armed_ && output_off)
       attempt("disarm watchdog", kSafeAttempts, [&] { bench_.coil.disarm_watchdog(); });
     else if (armed_)
-      notes.emplace_back("safe-state",
+      notes.emplace_back(common::EventKind::safe_state,
                          "watchdog left armed: the controller drops its output once this host "
                          "stops feeding it");
     // The sensor last: a dead serial link can take a second to time out, the coils first.
@@ -562,7 +565,7 @@ class Runner {
           ", output " + (status.output_on ? "ON" : "off");
       if (status.any_fault)
         state += ", latched faults: " + instruments::describe_faults(status.faults);
-      notes.emplace_back("safe-state", state);
+      notes.emplace_back(common::EventKind::safe_state, state);
     });
     result.confirmed = zeroed && output_off && output_reads_off;
     return result;
@@ -595,16 +598,28 @@ class Runner {
 
 }  // namespace
 
-const char* to_string(RunOutcome o) {
+common::RunStatus run_status(RunOutcome o) {
   switch (o) {
     case RunOutcome::completed:
-      return "completed";
+      return common::RunStatus::completed;
     case RunOutcome::aborted:
-      return "aborted";
+      return common::RunStatus::aborted;
     case RunOutcome::failed:
-      return "failed";
+      return common::RunStatus::failed;
   }
-  return "failed";
+  return common::RunStatus::failed;
+}
+
+common::EventKind event_kind(RunOutcome o) {
+  switch (o) {
+    case RunOutcome::completed:
+      return common::EventKind::completed;
+    case RunOutcome::aborted:
+      return common::EventKind::aborted;
+    case RunOutcome::failed:
+      return common::EventKind::failed;
+  }
+  return common::EventKind::failed;
 }
 
 double max_commanded_nT(const Plan& plan) {

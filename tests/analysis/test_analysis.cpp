@@ -16,7 +16,7 @@ class Analysis : public RunFixtureTest {};
 TEST_F(Analysis, ACompletedRunIsFittedValidatedAndStoredForEveryModel) {
   auto store = open_store(db_path());
   const RunEnd end = run(store, "quick.json");
-  ASSERT_EQ(end.status, "completed") << end.reason;
+  ASSERT_STREQ(common::to_string(end.status), "completed") << end.reason;
   EXPECT_EQ(end.verdict, Verdict::passed);
   const auto fits = store.fits(end.run_id);
   ASSERT_EQ(fits.size(), 2u);  // the recipe's model and the one it compares

@@ -41,7 +41,7 @@ TEST_F(BenchLeaseTest, ARunIsRefusedWhileAnotherHoldsTheBenchAndStoresNothing) {
     EXPECT_TRUE(store.runs().empty());
   }
   const RunEnd end = run(store, "quick.json");
-  EXPECT_EQ(end.status, "completed");
+  EXPECT_STREQ(common::to_string(end.status), "completed");
   // The run gave the bench back.
   EXPECT_TRUE(InstrumentLease::try_take(db_path(), "watching"));
 }

@@ -28,7 +28,8 @@ class Spy final : public sequencer::RunObserver {
   void step_failed(const PlannedStep& s, const std::string& why) override {
     calls.push_back("failed " + std::to_string(s.index) + " " + why);
   }
-  void event(const std::string& kind, const std::string&) override {
+  void event(common::EventKind event_kind, const std::string&) override {
+    const std::string kind = common::to_string(event_kind);
     if (throw_on_event) throw std::runtime_error("viewer gone");
     calls.push_back("event " + kind);
   }
@@ -78,14 +79,14 @@ TEST_F(RecorderTest, EveryCallReachesTheStoreBeforeTheLiveView) {
   rec.step_started(dwell(), sequencer::Vec3{0, 0, 0});
   rec.samples(dwell(), readings(10, 0.0, 0.1));
   rec.step_completed(dwell(), sequencer::Vec3{0, 0, 0});
-  rec.event("note", "hello");
+  rec.event(common::EventKind::warning, "hello");
   rec.progress({});
   EXPECT_EQ(spy.calls, (std::vector<std::string>{"started 1", "samples 10", "completed 1 stored 10",
-                                                 "event note", "progress"}));
+                                                 "event warning", "progress"}));
   const auto steps = store_->steps(started_->id);
-  EXPECT_EQ(steps[1].status, "completed");
+  EXPECT_STREQ(common::to_string(steps[1].status), "completed");
   EXPECT_EQ(steps[1].n_valid, 10);
-  EXPECT_EQ(store_->events(started_->id).back().kind, "note");
+  EXPECT_STREQ(common::to_string(store_->events(started_->id).back().kind), "warning");
 }
 
 TEST_F(RecorderTest, ALongDwellIsCommittedEveryTwoSecondsOfLabTime) {
@@ -96,7 +97,8 @@ TEST_F(RecorderTest, ALongDwellIsCommittedEveryTwoSecondsOfLabTime) {
   clock_->sleep_until(2.5);
   rec.samples(dwell(), readings(5, 1.0, 0.1));
   EXPECT_EQ(store_->count_samples(started_->id, false), 15);
-  EXPECT_EQ(store_->steps(started_->id)[1].status, "running") << "a step counts only when done";
+  EXPECT_STREQ(common::to_string(store_->steps(started_->id)[1].status), "running")
+      << "a step counts only when done";
 }
 
 TEST_F(RecorderTest, AFailedStepKeepsWhatItRecorded) {
@@ -105,17 +107,17 @@ TEST_F(RecorderTest, AFailedStepKeepsWhatItRecorded) {
   rec.samples(dwell(), readings(7, 0.0, 0.1));
   rec.step_failed(dwell(), "sensor silent");
   EXPECT_EQ(store_->count_samples(started_->id, false), 7);
-  EXPECT_EQ(store_->steps(started_->id)[1].status, "failed");
+  EXPECT_STREQ(common::to_string(store_->steps(started_->id)[1].status), "failed");
   // A step that failed before it started (while settling) is stored as failed too.
   rec.step_failed(plan_.steps[3], "readback out of tolerance");
-  EXPECT_EQ(store_->steps(started_->id)[3].status, "failed");
+  EXPECT_STREQ(common::to_string(store_->steps(started_->id)[3].status), "failed");
 }
 
 TEST_F(RecorderTest, ALiveViewThatFailsIsDroppedAndLogged) {
   Spy spy(*store_, started_->id);
   spy.throw_on_event = true;
   Recorder rec(*store_, started_->id, *clock_, &spy);
-  rec.event("retry", "one");
+  rec.event(common::EventKind::retry, "one");
   rec.progress({});  // not told any more
   rec.step_started(dwell(), std::nullopt);
   rec.samples(dwell(), readings(3, 0.0, 0.1));
@@ -123,10 +125,10 @@ TEST_F(RecorderTest, ALiveViewThatFailsIsDroppedAndLogged) {
   EXPECT_TRUE(spy.calls.empty());
   const auto events = store_->events(started_->id);
   ASSERT_EQ(events.size(), 2u);
-  EXPECT_EQ(events[0].kind, "retry");
-  EXPECT_EQ(events[1].kind, "live-view");
+  EXPECT_STREQ(common::to_string(events[0].kind), "retry");
+  EXPECT_STREQ(common::to_string(events[1].kind), "live-view");
   EXPECT_NE(events[1].message.find("viewer gone"), std::string::npos);
-  EXPECT_EQ(store_->steps(started_->id)[1].status, "completed");
+  EXPECT_STREQ(common::to_string(store_->steps(started_->id)[1].status), "completed");
 }
 
 }  // namespace

@@ -17,3 +17,7 @@ add_test(NAME Architecture.DocsNameEveryPart
                  --source-dir ${PROJECT_SOURCE_DIR} --cmake ${CMAKE_COMMAND})
 set_tests_properties(Architecture.Layering Architecture.LayeringFailsOnAPlantedViolation
                      Architecture.DocsNameEveryPart PROPERTIES TIMEOUT 300)
+# No part outgrows the others, no file a screenful of screens.
+add_test(NAME Architecture.PartsStaySmall
+         COMMAND ${HB_ARCH_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_sizes.py
+                 --source-dir ${PROJECT_SOURCE_DIR})

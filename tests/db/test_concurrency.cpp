@@ -51,7 +51,7 @@ TEST_F(DbConcurrency, AnOpenReadTransactionNeitherBlocksNorFailsTheWriter) {
   // A second Store on the same file reads what the first committed.
   Store second = Store::open(path_);
   EXPECT_EQ(second.count_samples(run_, false), 20);
-  EXPECT_EQ(second.steps(run_)[1].status, "running");
+  EXPECT_STREQ(common::to_string(second.steps(run_)[1].status), "running");
 }
 
 TEST_F(DbConcurrency, AWriteWaitsForABriefForeignWriteLockInsteadOfFailing) {

@@ -31,18 +31,18 @@ TEST_F(DbLease, ARunWhoseLeaseIsHeldIsLeftAloneAndOneWhoseLeaseIsFreeIsInterrupt
 
   Store other = Store::open(path_);
   EXPECT_TRUE(other.interrupt_dead_runs("2024-05-01T10:01:00Z").empty());
-  EXPECT_EQ(other.run(id)->status, "running");
+  EXPECT_STREQ(common::to_string(other.run(id)->status), "running");
 
   started.reset();  // the owner is gone without finishing: the lock is released
   const auto dead = other.interrupt_dead_runs("2024-05-01T10:02:00Z");
   ASSERT_EQ(dead.size(), 1u);
   EXPECT_EQ(dead[0].id, id);
-  EXPECT_EQ(dead[0].status, "interrupted");
+  EXPECT_STREQ(common::to_string(dead[0].status), "interrupted");
   EXPECT_EQ(dead[0].reason, "process died (pid 4242)");
   EXPECT_EQ(dead[0].ended_at, "2024-05-01T10:02:00Z");
   const auto events = other.events(id);
   ASSERT_FALSE(events.empty());
-  EXPECT_EQ(events.back().kind, "interrupted");
+  EXPECT_STREQ(common::to_string(events.back().kind), "interrupted");
   EXPECT_FALSE(std::filesystem::exists(other.lease_file("u-live")));
   EXPECT_TRUE(other.interrupt_dead_runs("2024-05-01T10:03:00Z").empty());  // only once
 }
@@ -50,21 +50,22 @@ TEST_F(DbLease, ARunWhoseLeaseIsHeldIsLeftAloneAndOneWhoseLeaseIsFreeIsInterrupt
 TEST_F(DbLease, ARunWithoutALeaseFileIsAbandonedAndFinishedRunsAreNeverTouched) {
   const int64_t bare = store_.create_run(make_run("u-bare", "SN1", "2024-05-01T10:00:00Z"));
   const int64_t done = store_.create_run(make_run("u-done", "SN1", "2024-05-01T11:00:00Z"));
-  store_.finish_run(done, "aborted", "stopped by the operator", "2024-05-01T11:05:00Z");
+  store_.finish_run(done, common::RunStatus::aborted, "stopped by the operator",
+                    "2024-05-01T11:05:00Z");
   const auto dead = store_.interrupt_dead_runs("2024-05-01T12:00:00Z");
   ASSERT_EQ(dead.size(), 1u);
   EXPECT_EQ(dead[0].id, bare);
-  EXPECT_EQ(store_.run(done)->status, "aborted");
+  EXPECT_STREQ(common::to_string(store_.run(done)->status), "aborted");
   EXPECT_EQ(store_.run(done)->reason, "stopped by the operator");
 }
 
 TEST_F(DbLease, AFinishedRunRemovesItsLeaseFile) {
   auto started = store_.start_run(make_run("u-1", "SN1", "2024-05-01T10:00:00Z"), plan());
-  store_.finish_run(started.id, "completed", "", "2024-05-01T10:30:00Z");
+  store_.finish_run(started.id, common::RunStatus::completed, "", "2024-05-01T10:30:00Z");
   started.lease.release_and_remove();
   EXPECT_FALSE(std::filesystem::exists(store_.lease_file("u-1")));
   EXPECT_TRUE(store_.interrupt_dead_runs("2024-05-01T11:00:00Z").empty());
-  EXPECT_EQ(store_.run(started.id)->status, "completed");
+  EXPECT_STREQ(common::to_string(store_.run(started.id)->status), "completed");
 }
 
 TEST_F(DbLease, TheLeaseFileIsTheSameWhateverPathNamesTheDatabase) {
@@ -103,8 +104,9 @@ TEST_F(DbLease, TheKernelFreesTheLeaseOfAKilledProcess) {
   ASSERT_TRUE(WIFSIGNALED(status));
   const auto dead = store_.interrupt_dead_runs("2024-05-01T10:00:03Z");
   ASSERT_EQ(dead.size(), 1u);
-  EXPECT_EQ(dead[0].status, "interrupted");
-  EXPECT_EQ(store_.steps(dead[0].id)[0].status, "running");  // left as the process left it
+  EXPECT_STREQ(common::to_string(dead[0].status), "interrupted");
+  EXPECT_STREQ(common::to_string(store_.steps(dead[0].id)[0].status),
+               "running");  // left as the process left it
   EXPECT_EQ(store_.integrity_check(), "ok");
 }
 
@@ -126,17 +128,17 @@ TEST_F(DbLease, ResumeTakesOverAnInterruptedRunAndResetsWhatIsRedone) {
   // Redo from step 1: step 0 keeps its samples, steps 1 and 2 start again empty.
   auto lease = store_.resume_run(id, 77, 1, "resumed by pid 77 from step 1", "t7");
   const auto r = store_.run(id);
-  EXPECT_EQ(r->status, "running");
+  EXPECT_STREQ(common::to_string(r->status), "running");
   EXPECT_EQ(r->owner_pid, 77);
   EXPECT_FALSE(r->reason.has_value());
   EXPECT_FALSE(r->ended_at.has_value());
   const auto steps = store_.steps(id);
-  EXPECT_EQ(steps[0].status, "completed");
+  EXPECT_STREQ(common::to_string(steps[0].status), "completed");
   EXPECT_EQ(steps[0].n_valid, 4);
-  EXPECT_EQ(steps[1].status, "pending");
-  EXPECT_EQ(steps[2].status, "pending");
+  EXPECT_STREQ(common::to_string(steps[1].status), "pending");
+  EXPECT_STREQ(common::to_string(steps[2].status), "pending");
   EXPECT_EQ(store_.count_samples(id, false), 4);
-  EXPECT_EQ(store_.events(id).back().kind, "resumed");
+  EXPECT_STREQ(common::to_string(store_.events(id).back().kind), "resumed");
   EXPECT_EQ(store_.events(id).back().message, "resumed by pid 77 from step 1");
 
   // The resumer is the live owner now: nobody takes the run away, nobody resumes it twice.
@@ -149,9 +151,9 @@ TEST_F(DbLease, ResumeTakesOverAnInterruptedRunAndResetsWhatIsRedone) {
 TEST_F(DbLease, AResumeThatFailsChangesNothing) {
   const int64_t done = store_.create_run(make_run("u-done", "SN1", "2024-05-01T10:00:00Z"));
   store_.insert_planned_steps(done, plan());
-  store_.finish_run(done, "completed", "", "t1");
+  store_.finish_run(done, common::RunStatus::completed, "", "t1");
   EXPECT_THROW(store_.resume_run(done, 77, 0, "resumed", "t2"), DbError);
-  EXPECT_EQ(store_.run(done)->status, "completed");
+  EXPECT_STREQ(common::to_string(store_.run(done)->status), "completed");
   EXPECT_THROW(store_.resume_run(999, 77, 0, "resumed", "t2"), DbError);
 }
 

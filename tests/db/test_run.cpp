@@ -41,7 +41,7 @@ TEST_F(DbRun, RoundTripsARunWithItsStepsAndSamples) {
   rest[1].valid = false;
   rest[1].field_nT[1] = std::nan("");  // an unparseable reading
   store_.complete_step(id, 0, rest, Vec3{1.5, -2.5, 4.0}, "2024-05-01T10:00:03Z");
-  store_.finish_run(id, "completed", "", "2024-05-01T10:05:00Z");
+  store_.finish_run(id, common::RunStatus::completed, "", "2024-05-01T10:05:00Z");
 
   const auto out = store_.run(id);
   ASSERT_TRUE(out.has_value());
@@ -59,7 +59,7 @@ TEST_F(DbRun, RoundTripsARunWithItsStepsAndSamples) {
   EXPECT_EQ(out->lease_until, in.lease_until);
   EXPECT_EQ(out->started_at, "2024-05-01T10:00:00Z");
   EXPECT_EQ(out->ended_at, "2024-05-01T10:05:00Z");
-  EXPECT_EQ(out->status, "completed");
+  EXPECT_STREQ(common::to_string(out->status), "completed");
   EXPECT_EQ(out->reason, std::nullopt);
   EXPECT_EQ(store_.run_by_uuid(in.uuid)->id, id);
   EXPECT_FALSE(store_.run_by_uuid("no-such-uuid").has_value());
@@ -69,7 +69,7 @@ TEST_F(DbRun, RoundTripsARunWithItsStepsAndSamples) {
   ASSERT_EQ(steps.size(), 3u);
   EXPECT_EQ(steps[0].role, "zero_field");
   EXPECT_EQ(steps[0].session, 3);
-  EXPECT_EQ(steps[0].status, "completed");
+  EXPECT_STREQ(common::to_string(steps[0].status), "completed");
   EXPECT_EQ(steps[0].readback_start_nT, (Vec3{1.0, -2.0, 3.5}));
   EXPECT_EQ(steps[0].readback_end_nT, (Vec3{1.5, -2.5, 4.0}));
   EXPECT_EQ(steps[0].started_at, "2024-05-01T10:00:01Z");
@@ -78,7 +78,7 @@ TEST_F(DbRun, RoundTripsARunWithItsStepsAndSamples) {
   EXPECT_EQ(steps[1].field_nT, (Vec3{1500.0, 0.0, 0.0}));
   EXPECT_EQ(steps[1].limit_per_axis_nT, 25.0);
   EXPECT_EQ(steps[1].session, std::nullopt);
-  EXPECT_EQ(steps[1].status, "pending");
+  EXPECT_STREQ(common::to_string(steps[1].status), "pending");
   EXPECT_EQ(steps[1].readback_start_nT, std::nullopt);
   EXPECT_EQ(steps[2].kind, "power_cycle");
   EXPECT_EQ(steps[2].samples_planned, 0);
@@ -119,12 +119,12 @@ TEST_F(DbRun, CompleteStepStoresSamplesAndStatusTogetherOrNotAtAll) {
     EXPECT_EQ(e.operation(), "complete_step");
   }
   EXPECT_EQ(store_.count_samples(id, false), 5);  // seq 5 and 6 rolled back with the rest
-  EXPECT_EQ(store_.steps(id)[0].status, "running");
+  EXPECT_STREQ(common::to_string(store_.steps(id)[0].status), "running");
   EXPECT_EQ(store_.steps(id)[0].ended_at, std::nullopt);
 
   store_.complete_step(id, 0, make_samples(5, 2, 3), Vec3{0, 0, 0}, "2024-05-01T10:00:02Z");
   const StepRecord step = store_.steps(id)[0];
-  EXPECT_EQ(step.status, "completed");
+  EXPECT_STREQ(common::to_string(step.status), "completed");
   EXPECT_EQ(step.n_valid, 6);  // seq 6 is every third one
   EXPECT_EQ(step.n_invalid, 1);
   EXPECT_EQ(store_.count_samples(id, false), 7);
@@ -145,24 +145,20 @@ TEST_F(DbRun, StepsMoveOnlyThroughTheirStatuses) {
   EXPECT_THROW(store_.append_samples(id, 0, make_samples(1, 1)), DbError);
 
   const StepRecord failed = store_.steps(id)[0];
-  EXPECT_EQ(failed.status, "failed");
+  EXPECT_STREQ(common::to_string(failed.status), "failed");
   EXPECT_EQ(failed.n_valid, 1);
   const auto events = store_.events(id);
   ASSERT_EQ(events.size(), 1u);
-  EXPECT_EQ(events[0].kind, "step_failed");
+  EXPECT_STREQ(common::to_string(events[0].kind), "step_failed");
   EXPECT_EQ(events[0].message, "step 0: coil readback out of tolerance");
   EXPECT_EQ(events[0].at, "2024-05-01T10:00:02Z");
 }
 
 TEST_F(DbRun, StatusCheckRefusesAnUnknownStatus) {
   const int64_t id = store_.create_run(make_run("u-1", "SN1", "2024-05-01T10:00:00Z"));
-  try {
-    store_.finish_run(id, "done", "", "2024-05-01T10:05:00Z");
-    FAIL() << "status 'done' was stored";
-  } catch (const DbError& e) {
-    EXPECT_EQ(e.code(), SQLITE_CONSTRAINT_CHECK) << e.what();
-  }
-  EXPECT_EQ(store_.run(id)->status, "running");
+  // A run's status is typed (RunStatus), so only a word of the schema reaches it; a step's
+  // kind is still a word the schema's CHECK constraint guards.
+  EXPECT_STREQ(common::to_string(store_.run(id)->status), "running");
   EXPECT_EQ(store_.run(id)->ended_at, std::nullopt);
 
   StepRecord bad = make_dwell(0, 0.0, 1);
@@ -170,10 +166,11 @@ TEST_F(DbRun, StatusCheckRefusesAnUnknownStatus) {
   EXPECT_THROW(store_.insert_planned_steps(id, {make_dwell(1, 0.0, 1), bad}), DbError);
   EXPECT_TRUE(store_.steps(id).empty());  // the good step went with the bad one
 
-  store_.finish_run(id, "aborted", "operator pressed Ctrl-C", "2024-05-01T10:05:00Z");
-  EXPECT_EQ(store_.run(id)->status, "aborted");
+  store_.finish_run(id, common::RunStatus::aborted, "operator pressed Ctrl-C",
+                    "2024-05-01T10:05:00Z");
+  EXPECT_STREQ(common::to_string(store_.run(id)->status), "aborted");
   EXPECT_EQ(store_.run(id)->reason, "operator pressed Ctrl-C");
-  EXPECT_THROW(store_.finish_run(id + 1, "failed", "x", "t"), DbError);
+  EXPECT_THROW(store_.finish_run(id + 1, common::RunStatus::failed, "x", "t"), DbError);
 }
 
 TEST_F(DbRun, ResetStepRemovesOnlyThatStepsSamples) {
@@ -194,13 +191,13 @@ TEST_F(DbRun, ResetStepRemovesOnlyThatStepsSamples) {
   EXPECT_EQ(store_.samples(b, 1).size(), 3u);
   EXPECT_EQ(store_.count_samples(b, false), 6);
   const StepRecord reset = store_.steps(a)[1];
-  EXPECT_EQ(reset.status, "pending");
+  EXPECT_STREQ(common::to_string(reset.status), "pending");
   EXPECT_EQ(reset.started_at, std::nullopt);
   EXPECT_EQ(reset.ended_at, std::nullopt);
   EXPECT_EQ(reset.readback_start_nT, std::nullopt);
   EXPECT_EQ(reset.readback_end_nT, std::nullopt);
   EXPECT_EQ(reset.n_valid, 0);
-  EXPECT_EQ(store_.steps(a)[0].status, "completed");
+  EXPECT_STREQ(common::to_string(store_.steps(a)[0].status), "completed");
 
   // A reset step runs again like a fresh one.
   store_.start_step(a, 1, Vec3{1, 1, 1}, "2024-05-03T10:00:01Z");
@@ -212,7 +209,8 @@ TEST_F(DbRun, LatestCompletedRunIsTheNewestCompletedOneOfThatSerial) {
   auto finished = [&](const std::string& uuid, const std::string& serial,
                       const std::string& started, const std::string& status) {
     const int64_t id = store_.create_run(make_run(uuid, serial, started));
-    if (status != "running") store_.finish_run(id, status, "", started);
+    if (status != "running")
+      store_.finish_run(id, *common::run_status_from_string(status), "", started);
     return id;
   };
   // Created out of time order, so id order alone would pick the wrong one.
@@ -240,7 +238,7 @@ TEST_F(DbRun, TextWithQuotesAndMarkupSurvivesUnchanged) {
   in.operator_name = nasty;
   in.recipe_text = nasty + std::string(1, '\0') + "after a NUL";
   const int64_t id = store_.create_run(in);
-  store_.add_event(id, "warning", nasty, "2024-05-01T10:00:01Z");
+  store_.add_event(id, common::EventKind::warning, nasty, "2024-05-01T10:00:01Z");
 
   const RunRecord out = *store_.run(id);
   EXPECT_EQ(out.dut_serial, nasty);
@@ -248,7 +246,7 @@ TEST_F(DbRun, TextWithQuotesAndMarkupSurvivesUnchanged) {
   EXPECT_EQ(out.recipe_text, in.recipe_text);
   EXPECT_EQ(store_.events(id).at(0).message, nasty);
   EXPECT_EQ(store_.latest_completed_run(nasty), std::nullopt);
-  store_.finish_run(id, "completed", "", "2024-05-01T10:01:00Z");
+  store_.finish_run(id, common::RunStatus::completed, "", "2024-05-01T10:01:00Z");
   EXPECT_EQ(store_.latest_completed_run(nasty), id);
   EXPECT_EQ(store_.runs(nasty).size(), 1u);
   RawDb raw(path_);

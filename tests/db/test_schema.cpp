@@ -91,7 +91,8 @@ TEST(DbSchema, VersionFiveTakesTheTemperatureOfEarlierEnvironmentEventsOnce) {
   ASSERT_EQ(events.size(), 2u);
   EXPECT_EQ(events[0].value, -3.25);
   EXPECT_FALSE(events[1].value);  // only environment events record a value
-  store.add_event(id, "environment", "ambient temperature 21 °C (answered by A)", "t", 21.0);
+  store.add_event(id, common::EventKind::environment, "ambient temperature 21 °C (answered by A)",
+                  "t", 21.0);
   EXPECT_EQ(store.events(id).back().value, 21.0);
 }
 

@@ -29,7 +29,7 @@ class Collector final : public sequencer::RunObserver {
   void step_failed(const sequencer::PlannedStep&, const std::string& reason) override {
     ADD_FAILURE() << reason;
   }
-  void event(const std::string&, const std::string&) override {}
+  void event(common::EventKind, const std::string&) override {}
   void progress(const sequencer::Progress&) override {}
 };
 

@@ -76,16 +76,16 @@ TEST_F(BudgetReport, TheDocumentCarriesTheBudgetInTheShapeOfTheParameters) {
   // It reads back as it was written.
   const FitSummary back = FitSummary::from_json(doc, "doc");
   ASSERT_EQ(back.budget.size(), build_report(*store_, end.run_id, "").parameters.budget.size());
-  EXPECT_EQ(back.estimator, "session-referenced");
+  EXPECT_EQ(back.estimator, calib::Estimator::session_referenced);
 }
 
 TEST_F(BudgetReport, TheFloorRecipeValidatesAfterAFreshPowerUpAndSaysSo) {
   const auto end = run(*store_, "hmr2300-floor.json", 3);
-  ASSERT_EQ(end.status, "completed") << end.reason;
+  ASSERT_STREQ(common::to_string(end.status), "completed") << end.reason;
   const Report r = build_report(*store_, end.run_id, "");
   ASSERT_TRUE(r.validation);
   EXPECT_EQ(overall_kind(*r.validation), "after a fresh power-up");
-  EXPECT_EQ(overall_decision(*r.validation), "pass");
+  EXPECT_EQ(overall_decision(*r.validation), Decision::pass);
   const std::string text = render_text(r), md = render_markdown(r);
   EXPECT_NE(text.find("after a fresh power-up"), std::string::npos) << text;
   EXPECT_NE(md.find("after a fresh power-up"), std::string::npos);
@@ -105,7 +105,7 @@ TEST_F(BudgetReport, ANoiselessSensorCompletesWithFiguresNotDetermined) {
   const nlohmann::json sim = {{"sensor", {{"noise_nT", 0.0}, {"session_sigma_nT", 0.0}}},
                               {"coil", {{"noise_nT", 0.0}}}};
   const auto end = run_with("quick.json", sim);
-  ASSERT_EQ(end.status, "completed") << end.reason;
+  ASSERT_STREQ(common::to_string(end.status), "completed") << end.reason;
   const Report r = build_report(*store_, end.run_id, "");
   const auto doc = render_json(r);
   EXPECT_TRUE(doc.at("expanded_uncertainties").at("A")[0][0].is_null()) << doc.dump();
@@ -116,7 +116,7 @@ TEST_F(BudgetReport, ANoiselessSensorCompletesWithFiguresNotDetermined) {
   ASSERT_TRUE(r.validation);
   for (const auto& v : r.validation->vectors) {
     EXPECT_FALSE(v.U_nT);
-    EXPECT_EQ(v.decision, "conditional");
+    EXPECT_EQ(v.decision, Decision::conditional);
   }
   EXPECT_NE(render_text(r).find("n/d"), std::string::npos);
   EXPECT_NE(render_markdown(r).find("n/d"), std::string::npos);
@@ -136,7 +136,7 @@ TEST_F(BudgetReport, OneZeroFieldSessionLeavesTheReadingsUNotDetermined) {
   RunHooks hooks;
   hooks.assume_yes = true;
   const auto end = run_recipe(*store_, load_recipe(path), r, hooks);
-  ASSERT_EQ(end.status, "completed") << end.reason;
+  ASSERT_STREQ(common::to_string(end.status), "completed") << end.reason;
   const Report rep = build_report(*store_, end.run_id, "");
   EXPECT_EQ(rep.parameters.diagnostics.front().code, "single_session");
   EXPECT_TRUE(std::isnan(rep.parameters.expanded->B0_nT(0)));
@@ -151,7 +151,7 @@ TEST_F(BudgetReport, OneZeroFieldSessionLeavesTheReadingsUNotDetermined) {
 TEST_F(BudgetReport, ASaturatedAxisIsFlaggedAndItsClippedDwellsLeftOutOfTheFit) {
   const auto end =
       run_with("hmr2300-paper.json", {{"sensor", {{"B0_nT", {197000.0, 1320.0, -444.0}}}}});
-  ASSERT_EQ(end.status, "completed") << end.reason;
+  ASSERT_STREQ(common::to_string(end.status), "completed") << end.reason;
   const Report rep = build_report(*store_, end.run_id, "");
   std::size_t left_out = 0, flagged = 0;
   for (const auto& d : rep.parameters.diagnostics)

@@ -22,7 +22,7 @@ TEST_F(ReportTest, TheModelCarriesTheRunTheFitAndTheValidation) {
   EXPECT_EQ(r.serial, "SIM-0001");
   EXPECT_EQ(r.model, "paper") << "the primary model by default";
   EXPECT_EQ(r.run.recipe, "quick");
-  EXPECT_EQ(r.run.status, "completed");
+  EXPECT_STREQ(common::to_string(r.run.status), "completed");
   ASSERT_TRUE(r.validation);
   EXPECT_EQ(r.validation->vectors.size(), 2u);
   EXPECT_EQ(r.comparison.size(), 2u);

@@ -55,12 +55,13 @@ class Watch : public RunObserver {
   void samples(const PlannedStep&, const std::vector<instruments::MagSample>&) override {}
   void step_completed(const PlannedStep&, const std::optional<Vec3>&) override {}
   void step_failed(const PlannedStep&, const std::string&) override {}
-  void event(const std::string& kind, const std::string& message) override {
+  void event(common::EventKind event_kind, const std::string& message) override {
+    const std::string kind = common::to_string(event_kind);
     events.emplace_back(kind, message);
   }
   void environment(double celsius, const std::string& message) override {
     temperatures.push_back(celsius);
-    event("environment", message);
+    event(common::EventKind::environment, message);
   }
   void progress(const Progress& p) override { seen.push_back({clock_.now_s(), p}); }
   std::vector<double> temperatures;

@@ -80,7 +80,8 @@ class TestObserver : public RunObserver {
     completed.push_back(s.index);
   }
   void step_failed(const PlannedStep& s, const std::string&) override { failed.push_back(s.index); }
-  void event(const std::string& kind, const std::string& message) override {
+  void event(common::EventKind event_kind, const std::string& message) override {
+    const std::string kind = common::to_string(event_kind);
     events.emplace_back(kind, message);
   }
   void progress(const Progress& p) override { progress_seen.push_back(p); }

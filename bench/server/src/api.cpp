@@ -33,7 +33,7 @@ struct Verdict {
 
 Verdict verdict_of(db::RunReader& store, const db::RunRecord& r) {
   Verdict v;
-  if (r.status != "completed") return v;
+  if (r.status != common::RunStatus::completed) return v;
   const auto fits = store.fits(r.id);
   if (fits.empty()) return v;
   v.model = fits.front().model;
@@ -52,7 +52,7 @@ json summary(db::RunReader& store, const db::RunRecord& r) {
   return {{"id", r.id},
           {"serial", r.dut_serial},
           {"recipe", r.recipe_name},
-          {"status", r.status},
+          {"status", common::to_string(r.status)},
           {"reason", opt(r.reason)},
           {"passed", v.passed ? json(*v.passed) : json(nullptr)},
           {"verdict", verdict_word(v)},
@@ -90,7 +90,7 @@ std::optional<json> run_detail(db::RunReader& store, int64_t run_id) {
 
   const auto steps = store.steps(run_id);
   std::size_t completed = 0;
-  for (const auto& s : steps) completed += s.status == "completed";
+  for (const auto& s : steps) completed += s.status == db::StepStatus::completed;
   j["steps"] = {{"planned", steps.size()}, {"completed", completed}};
   j["samples"] = {{"valid", store.count_samples(run_id, true)},
                   {"all", store.count_samples(run_id, false)}};
@@ -151,7 +151,7 @@ std::optional<json> run_detail(db::RunReader& store, int64_t run_id) {
 
   json events = json::array();
   for (const auto& e : store.events(run_id))
-    events.push_back({{"at", e.at}, {"kind", e.kind}, {"message", e.message}});
+    events.push_back({{"at", e.at}, {"kind", common::to_string(e.kind)}, {"message", e.message}});
   j["events"] = events;
   return j;
 }

@@ -164,8 +164,9 @@ class RunCoordinator::Observer final : public sequencer::RunObserver {
     s_.hub_.publish("step", j);
   }
 
-  void event(const std::string& kind, const std::string& message) override {
-    s_.hub_.publish("event", {{"kind", kind}, {"message", message}, {"at", app::now_iso()}});
+  void event(common::EventKind kind, const std::string& message) override {
+    s_.hub_.publish(
+        "event", {{"kind", common::to_string(kind)}, {"message", message}, {"at", app::now_iso()}});
   }
 
   void progress(const sequencer::Progress& p) override {
@@ -565,9 +566,9 @@ void RunCoordinator::finish(const std::optional<app::RunEnd>& end, const std::st
     const int64_t id = end ? end->run_id : (live_ ? live_->id : 0);
     if (id != 0) e["id"] = id;
     if (end) {
-      e["status"] = end->status;
+      e["status"] = common::to_string(end->status);
       e["reason"] = end->reason;
-      if (end->status == "completed") {
+      if (end->status == common::RunStatus::completed) {
         const bool passed = end->verdict == app::Verdict::passed;
         e["passed"] = passed;
         e["verdict"] = passed ? "pass" : "fail";
@@ -586,7 +587,7 @@ void RunCoordinator::finish(const std::optional<app::RunEnd>& end, const std::st
     on_shutdown = std::move(on_shutdown_);
   }
   if (end)
-    log_line(fmt::format("run {} {}{}{}", end->run_id, end->status,
+    log_line(fmt::format("run {} {}{}{}", end->run_id, common::to_string(end->status),
                          e["verdict"].is_string() ? ": " + e["verdict"].get<std::string>() : "",
                          end->reason.empty() ? "" : " (" + end->reason + ")"));
   else

@@ -207,7 +207,7 @@ RunRecord read_run(const Result& r, int row) {
   if (auto seed = c.opt_integer()) run.seed = std::bit_cast<uint64_t>(*seed);
   run.started_at = c.text();
   run.ended_at = c.opt_text();
-  run.status = c.text();
+  run.status = run_status_of(c.text());
   run.reason = c.opt_text();
   run.owner_pid = c.opt_integer();
   run.lease_until = c.opt_text();
@@ -236,7 +236,7 @@ StepRecord read_step(const Result& r, int row) {
   s.limit_per_axis_nT = c.opt_real();
   s.readback_start_nT = c.opt_vec3();
   s.readback_end_nT = c.opt_vec3();
-  s.status = c.text();
+  s.status = step_status_of(c.text());
   s.started_at = c.opt_text();
   s.ended_at = c.opt_text();
   s.n_valid = c.integer();
@@ -398,7 +398,7 @@ std::vector<RunSummary> CentralStore::run_summaries(const std::optional<std::str
     s.dut_serial = c.text();
     s.recipe_name = c.text();
     s.purpose = c.text();
-    s.status = c.text();
+    s.status = run_status_of(c.text());
     s.started_at = c.text();
     s.ended_at = c.opt_text();
     s.model = c.opt_text();
@@ -518,7 +518,7 @@ std::vector<EventRecord> CentralStore::events(int64_t run_id) {
     e.id = c.integer();
     e.run_id = c.integer();
     e.at = c.text();
-    e.kind = c.text();
+    e.kind = event_kind_of(c.text());
     e.message = c.text();
     e.value = c.opt_real();
     out.push_back(std::move(e));

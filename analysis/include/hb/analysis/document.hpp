@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -97,9 +98,9 @@ struct FitSummary {
   std::optional<ParameterFigures> expanded;
   std::optional<ParameterFigures> coverage_factors;
   std::vector<Diagnostic> diagnostics;
-  // How the intercepts were referenced: "session-referenced" | "paper" (empty in a fit stored
+  // How the intercepts were referenced (none in a fit stored
   // before estimators existed).
-  std::string estimator;
+  std::optional<calib::Estimator> estimator;
   std::optional<Decomposition> decomposition_sigma;  // 1σ of the decomposition
   std::optional<ParameterFigures> degrees_of_freedom;
   std::vector<BudgetSource> budget;
@@ -110,6 +111,12 @@ struct FitSummary {
   static FitSummary from_json(const nlohmann::json& stored, const std::string& where);
 };
 
+// A validation vector's (or a validation's) decision under the stated rule.
+enum class Decision { pass, fail, conditional };
+// "pass", "fail", "conditional": the words documents and the store hold.
+const char* to_string(Decision d);
+std::optional<Decision> decision_from_string(std::string_view s);
+
 struct ValidationRow {
   Vec3 true_nT = Vec3::Zero();
   Vec3 measured_nT = Vec3::Zero();
@@ -119,8 +126,9 @@ struct ValidationRow {
   double limit_per_axis_nT = 0.0;
   bool passed = false;
   std::optional<Vec3> U_nT;  // expanded uncertainty of the corrected vector, where known
-  // Under the stated decision rule: "pass", "fail" or "conditional" (the limit within U).
-  std::string decision;
+  // Under the stated decision rule (conditional: the limit lies within U); none in a
+  // validation stored before decisions existed.
+  std::optional<Decision> decision;
   // "in-session" (the vector was measured in a power session the calibration used) or
   // "after a fresh power-up"; empty in a validation stored before kinds existed.
   std::string kind;
@@ -148,9 +156,10 @@ ParameterFigures expanded_or_2sigma(const FitSummary& f);
 // |e_i| - U_i > limit; "conditional": the limit lies within e ± U (or U is not determined and
 // no axis fails). `passed` stays simple acceptance (|e_i| <= limit), which sets the exit status.
 extern const char* const kDecisionRule;
-std::string decide(const Vec3& error_nT, const std::optional<Vec3>& U_nT, double limit_per_axis_nT);
+Decision decide(const Vec3& error_nT, const std::optional<Vec3>& U_nT, double limit_per_axis_nT);
 // Over a validation's vectors: "fail" if any fails, else "conditional" if any is, else "pass".
-std::string overall_decision(const Validation& v);
+// A row without a decision counts as conditional; none for a validation without vectors.
+std::optional<Decision> overall_decision(const Validation& v);
 // "in-session", "after a fresh power-up", "mixed", or "" when the rows do not say.
 std::string overall_kind(const Validation& v);
 // RMS of the per-axis errors over the vectors, per axis.

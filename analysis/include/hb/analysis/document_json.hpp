@@ -17,7 +17,6 @@ nlohmann::json vec_json(const Vec3& v);
 nlohmann::json mat_json(const Mat3& m);
 Vec3 read_vec(const common::JsonReader& j);
 Mat3 read_mat(const common::JsonReader& j);
-Vec3 to_eigen(const std::array<double, 3>& v);
 // null (a figure not determined) reads as NaN.
 double read_number_or_nan(const common::JsonReader& j);
 Vec3 read_vec_or_nan(const common::JsonReader& j);

@@ -23,7 +23,7 @@ class Recorder final : public sequencer::RunObserver {
   void step_completed(const sequencer::PlannedStep& step,
                       const std::optional<sequencer::Vec3>& readback_nT) override;
   void step_failed(const sequencer::PlannedStep& step, const std::string& reason) override;
-  void event(const std::string& kind, const std::string& message) override;
+  void event(common::EventKind kind, const std::string& message) override;
   void environment(double celsius, const std::string& message) override;
   void progress(const sequencer::Progress& p) override;
 

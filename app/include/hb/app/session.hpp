@@ -76,7 +76,7 @@ enum class Verdict { passed, validation_failed, not_completed };
 
 struct RunEnd {
   int64_t run_id = 0;
-  std::string status;  // completed | failed | aborted
+  common::RunStatus status = common::RunStatus::running;  // completed, failed or aborted
   std::string reason;
   Verdict verdict = Verdict::not_completed;
   std::optional<std::string> report_base;  // the reports written, without the extension

@@ -10,9 +10,16 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "hb/common/run_words.hpp"
+
 namespace hb::db {
+
+using common::EventKind;
+using common::RunStatus;
+using common::StepStatus;
 
 using Vec3 = std::array<double, 3>;
 
@@ -30,6 +37,11 @@ class DbError : public std::runtime_error {
   std::string detail_;
   int code_;
 };
+
+// The words the store holds, read back: DbError for a word this version does not know.
+RunStatus run_status_of(std::string_view word);
+EventKind event_kind_of(std::string_view word);
+StepStatus step_status_of(std::string_view word);
 
 struct RunRecord {
   int64_t id = 0;  // assigned by create_run
@@ -51,7 +63,7 @@ struct RunRecord {
   std::optional<uint64_t> seed;
   std::string started_at;
   std::optional<std::string> ended_at;
-  std::string status = "running";  // running | completed | failed | aborted | interrupted
+  RunStatus status = RunStatus::running;
   std::optional<std::string> reason;
   std::optional<int64_t> owner_pid;  // the process that ran it last (for messages)
   // Unused by this code: liveness is the run's lease (lease.hpp), not a time.
@@ -82,7 +94,7 @@ struct StepRecord {
   std::optional<double> limit_per_axis_nT;
   std::optional<Vec3> readback_start_nT;
   std::optional<Vec3> readback_end_nT;
-  std::string status = "pending";  // pending | running | completed | failed | skipped
+  StepStatus status = StepStatus::pending;
   std::optional<std::string> started_at;
   std::optional<std::string> ended_at;
   int64_t n_valid = 0;  // counted from the stored samples when the step ends
@@ -101,7 +113,7 @@ struct EventRecord {
   int64_t id = 0;
   int64_t run_id = 0;
   std::string at;
-  std::string kind;  // free word: resumed, aborted, warning, step_failed, ...
+  EventKind kind = EventKind::warning;
   std::string message;
   // What the event records as a number: the ambient temperature in °C of an `environment`
   // event (schema version 5); none for every other event.
@@ -148,7 +160,7 @@ struct RunSummary {
   std::string dut_serial;
   std::string recipe_name;
   std::string purpose;
-  std::string status;
+  RunStatus status = RunStatus::running;
   std::string started_at;
   std::optional<std::string> ended_at;
   std::optional<std::string> model;  // the first model fitted (the recipe's)

@@ -64,10 +64,10 @@ class Store final : public RunReader {
   // The lease file of the run with this uuid, beside the database file.
   std::string lease_file(const std::string& uuid) const;
   // Any end status but running; an empty `reason` is stored as NULL.
-  void finish_run(int64_t run_id, const std::string& status, const std::string& reason,
+  void finish_run(int64_t run_id, RunStatus status, const std::string& reason,
                   const std::string& ended_at);
-  void add_event(int64_t run_id, const std::string& kind, const std::string& message,
-                 const std::string& at, std::optional<double> value = std::nullopt);
+  void add_event(int64_t run_id, EventKind kind, const std::string& message, const std::string& at,
+                 std::optional<double> value = std::nullopt);
 
   // Steps. The planned steps are stored pending, their id/run_id/status fields ignored.
   void insert_planned_steps(int64_t run_id, const std::vector<StepRecord>& steps);

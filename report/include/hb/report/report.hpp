@@ -86,7 +86,7 @@ struct RunInfo {
   std::string uuid;
   std::string recipe;
   std::string recipe_sha256;
-  std::string status;
+  common::RunStatus status = common::RunStatus::running;
   std::string started;
   std::optional<std::string> ended;
   std::string operator_name;

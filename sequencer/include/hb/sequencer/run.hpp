@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "hb/common/run_words.hpp"
 #include "hb/instruments/clock.hpp"
 #include "hb/instruments/coil_controller.hpp"
 #include "hb/instruments/magnetometer.hpp"
@@ -44,12 +45,12 @@ class RunObserver {
                        const std::vector<instruments::MagSample>& batch) = 0;
   virtual void step_completed(const PlannedStep& step, const std::optional<Vec3>& readback_nT) = 0;
   virtual void step_failed(const PlannedStep& step, const std::string& reason) = 0;
-  virtual void event(const std::string& kind, const std::string& message) = 0;
+  virtual void event(common::EventKind kind, const std::string& message) = 0;
   // A condition of the calibration the run recorded, as a number and its log entry: the
   // ambient temperature in °C a prompt asked for. Logged as an `environment` event unless an
   // observer keeps the number too.
   virtual void environment(double /*celsius*/, const std::string& message) {
-    event("environment", message);
+    event(common::EventKind::environment, message);
   }
   virtual void progress(const Progress& p) = 0;
 };
@@ -113,7 +114,9 @@ struct RunOptions {
 };
 
 enum class RunOutcome { completed, aborted, failed };
-const char* to_string(RunOutcome o);
+// The status the outcome leaves the run in, and the kind of the log entry that says so.
+common::RunStatus run_status(RunOutcome o);
+common::EventKind event_kind(RunOutcome o);
 
 struct RunResult {
   RunOutcome outcome = RunOutcome::completed;
