@@ -106,4 +106,6 @@ std::string safe_file_name(const std::string& s) {
 
 std::string now_iso() { return instruments::make_real_clock()->wall_time_iso(0.0); }
 
+std::string iso_utc(std::chrono::system_clock::time_point t) { return instruments::iso_utc(t); }
+
 }  // namespace hb::app

@@ -1,5 +1,6 @@
 #pragma once
 // Hashing, identifiers and files for the bench application.
+#include <chrono>
 #include <string>
 
 namespace hb::app {
@@ -20,5 +21,7 @@ void check_writable_folder(const std::string& path, const std::string& what);
 std::string safe_file_name(const std::string& s);
 // The real time now, ISO 8601 UTC with milliseconds.
 std::string now_iso();
+// A wall-clock time as ISO 8601 UTC with milliseconds, the form of every stored and served time.
+std::string iso_utc(std::chrono::system_clock::time_point t);
 
 }  // namespace hb::app

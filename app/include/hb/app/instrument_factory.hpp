@@ -24,8 +24,8 @@ struct InstrumentOptions {
   // > 0: the in-process simulated bench runs at most this many times faster than real time.
   double sim_speed = 0.0;
   // Called with the instruments once they are made, before anything talks to them. The
-  // station replaces coil and magnetometer by views that forward every call and show what
-  // the run reads; nothing else may change.
+  // station has watch_instruments() (hb/app/instrument_watch.hpp) replace them by decorators
+  // that forward every call and tell what the run reads; nothing else may change.
   std::function<void(InstrumentSet&)> wrap;
 };
 
