@@ -18,6 +18,7 @@
 #include "hb/common/errors.hpp"
 #include "hb/common/version.hpp"
 #include "hb/instruments/sensor_catalog.hpp"
+#include "hb/instruments/types.hpp"
 #include "hb/report/report.hpp"
 #include "hb/sequencer/recipe.hpp"
 
@@ -231,7 +232,11 @@ RunEnd run_recipe_in_database(const RecipeFile& recipe, const NewRun& run, RunHo
                               const std::function<void(const std::string&)>& notice) {
   db::Store store = open_store(run.db_path, notice);
   set_sync_hook(hooks, store, run.db_path, std::nullopt, run.config);
-  return run_recipe(store, recipe, run, hooks);
+  try {
+    return run_recipe(store, recipe, run, hooks);
+  } catch (const instruments::InstrumentError& e) {
+    throw InstrumentsUnreachableError(e.what());
+  }
 }
 
 RecipeFile load_recipe(const std::string& path) {

@@ -1,5 +1,5 @@
 #pragma once
-// The station's live feed (Server-Sent Events): the run thread and the bench monitor publish,
+// The station's live feed (Server-Sent Events): the run thread and the idle monitor publish,
 // each connected page has its own bounded queue, and the HTTP thread drains it at the pace
 // the page reads. Publishing never waits for a page: a page that reads slowly loses its
 // oldest samples (only its own), sees only the latest bench and progress update, and one that

@@ -1,162 +1,25 @@
 #include "instrument_view.hpp"
 
-#include <algorithm>
-#include <cmath>
-#include <cstdio>
-#include <ctime>
-#include <utility>
-
-#include "hb/app/instrument_lease.hpp"
-#include "hb/instruments/clock.hpp"
+#include "hb/app/files.hpp"
 
 namespace hb::server {
 
 namespace {
 
-using instruments::InstrumentError;
 using nlohmann::json;
 
-json vec(const instruments::Vec3& v) { return json::array({v[0], v[1], v[2]}); }
+json vec(const app::Vec3& v) { return json::array({v[0], v[1], v[2]}); }
 
 // ISO 8601 UTC with milliseconds, as every time of the API; null when never.
 json iso(const std::optional<std::chrono::system_clock::time_point>& t) {
   if (!t) return nullptr;
-  return instruments::iso_utc(*t);
+  return app::iso_utc(*t);
 }
 
-json identity_json(const std::optional<instruments::Identity>& id) {
+json identity_json(const std::optional<app::Identity>& id) {
   if (!id) return nullptr;
   return {{"model", id->model}, {"serial", id->serial}, {"firmware", id->firmware}};
 }
-
-// Notes an instrument's failure on the panel and passes it on unchanged: the run handles it.
-template <typename F>
-auto noting(InstrumentView& view, void (InstrumentView::*note)(const std::string&), F&& call)
-    -> decltype(call()) {
-  try {
-    return call();
-  } catch (const InstrumentError& e) {
-    (view.*note)(e.what());
-    throw;
-  }
-}
-
-class TapCoil final : public instruments::CoilController {
- public:
-  TapCoil(std::unique_ptr<instruments::CoilController> inner, InstrumentView& view)
-      : inner_(std::move(inner)), view_(view) {}
-  instruments::Identity identify() override {
-    auto id = tap([&] { return inner_->identify(); });
-    view_.coil_identity(id);
-    return id;
-  }
-  double field_limit_nT() override {
-    return tap([&] { return inner_->field_limit_nT(); });
-  }
-  void set_field(const instruments::Vec3& setpoint_nT) override {
-    tap([&] { inner_->set_field(setpoint_nT); });
-    view_.coil_setpoint(setpoint_nT);
-  }
-  instruments::Vec3 read_field() override {
-    const auto field = tap([&] { return inner_->read_field(); });
-    view_.coil_readback(field);
-    return field;
-  }
-  instruments::Vec3 read_current_A() override {
-    return tap([&] { return inner_->read_current_A(); });
-  }
-  void set_output(bool enabled) override {
-    tap([&] { inner_->set_output(enabled); });
-    view_.coil_output(enabled);
-  }
-  instruments::CoilStatus status() override {
-    const auto s = tap([&] { return inner_->status(); });
-    view_.coil_status(s);
-    return s;
-  }
-  void reset_faults() override {
-    tap([&] { inner_->reset_faults(); });
-  }
-  void arm_watchdog(std::chrono::milliseconds timeout) override {
-    tap([&] { inner_->arm_watchdog(timeout); });
-  }
-  void disarm_watchdog() override {
-    tap([&] { inner_->disarm_watchdog(); });
-  }
-
- private:
-  template <typename F>
-  auto tap(F&& call) -> decltype(call()) {
-    return noting(view_, &InstrumentView::coil_error, std::forward<F>(call));
-  }
-  std::unique_ptr<instruments::CoilController> inner_;
-  InstrumentView& view_;
-};
-
-class TapMagnetometer final : public instruments::Magnetometer {
- public:
-  TapMagnetometer(std::unique_ptr<instruments::Magnetometer> inner, InstrumentView& view)
-      : inner_(std::move(inner)), view_(view) {}
-  instruments::Identity identify() override {
-    auto id = tap([&] { return inner_->identify(); });
-    view_.mag_identity(id);
-    return id;
-  }
-  void configure(const instruments::MagnetometerSettings& settings) override {
-    tap([&] { inner_->configure(settings); });
-    rate_hz_ = settings.rate_hz;
-  }
-  void start_stream() override {
-    tap([&] { inner_->start_stream(); });
-  }
-  void stop_stream() override {
-    tap([&] { inner_->stop_stream(); });
-  }
-  // The run reads about a second of readings at a time; asked in quarters, the sensor hands
-  // out the same readings in the same order (a driver queues them, the simulated sensor keeps
-  // its time grid), and the panel sees them four times a second.
-  std::vector<instruments::MagSample> read(std::size_t n, double timeout_s) override {
-    const auto quarter = static_cast<std::size_t>(std::max(1.0, std::round(rate_hz_ / 4.0)));
-    std::vector<instruments::MagSample> out;
-    out.reserve(n);
-    while (out.size() < n) {
-      auto part = tap([&] { return inner_->read(std::min(quarter, n - out.size()), timeout_s); });
-      if (!part.empty()) view_.mag_reading(part.back());
-      out.insert(out.end(), part.begin(), part.end());
-    }
-    return out;
-  }
-  void power_cycled() override { inner_->power_cycled(); }
-  instruments::MagnetometerCounters counters() const override { return inner_->counters(); }
-
- private:
-  template <typename F>
-  auto tap(F&& call) -> decltype(call()) {
-    return noting(view_, &InstrumentView::mag_error, std::forward<F>(call));
-  }
-  std::unique_ptr<instruments::Magnetometer> inner_;
-  InstrumentView& view_;
-  double rate_hz_ = 10.0;
-};
-
-class TapPower final : public instruments::PowerSwitch {
- public:
-  TapPower(std::unique_ptr<instruments::PowerSwitch> inner, InstrumentView& view)
-      : inner_(std::move(inner)), view_(view) {}
-  void set_power(bool on) override {
-    noting(view_, &InstrumentView::power_error, [&] { inner_->set_power(on); });
-    view_.power(on);
-  }
-  bool power() override {
-    const bool on = noting(view_, &InstrumentView::power_error, [&] { return inner_->power(); });
-    view_.power(on);
-    return on;
-  }
-
- private:
-  std::unique_ptr<instruments::PowerSwitch> inner_;
-  InstrumentView& view_;
-};
 
 }  // namespace
 
@@ -185,7 +48,7 @@ void InstrumentView::set_source(const std::string& source, const std::string& no
   changed(lock);
 }
 
-void InstrumentView::coil_identity(const instruments::Identity& id) {
+void InstrumentView::coil_identity(const app::Identity& id) {
   std::unique_lock lock(mutex_);
   coil_.identity = id;
   coil_.connected = true;
@@ -194,7 +57,7 @@ void InstrumentView::coil_identity(const instruments::Identity& id) {
   changed(lock);
 }
 
-void InstrumentView::coil_status(const instruments::CoilStatus& s) {
+void InstrumentView::coil_status(const app::CoilStatus& s) {
   std::unique_lock lock(mutex_);
   status_ = s;
   output_ = s.output_on;
@@ -204,7 +67,7 @@ void InstrumentView::coil_status(const instruments::CoilStatus& s) {
   changed(lock);
 }
 
-void InstrumentView::coil_readback(const instruments::Vec3& field_nT) {
+void InstrumentView::coil_readback(const app::Vec3& field_nT) {
   std::unique_lock lock(mutex_);
   readback_ = field_nT;
   readback_at_ = std::chrono::system_clock::now();
@@ -214,7 +77,7 @@ void InstrumentView::coil_readback(const instruments::Vec3& field_nT) {
   changed(lock);
 }
 
-void InstrumentView::coil_setpoint(const instruments::Vec3& setpoint_nT) {
+void InstrumentView::coil_setpoint(const app::Vec3& setpoint_nT) {
   std::unique_lock lock(mutex_);
   setpoint_ = setpoint_nT;
   changed(lock);
@@ -235,7 +98,7 @@ void InstrumentView::coil_error(const std::string& error) {
   changed(lock);
 }
 
-void InstrumentView::mag_identity(const instruments::Identity& id) {
+void InstrumentView::mag_identity(const app::Identity& id) {
   std::unique_lock lock(mutex_);
   mag_.identity = id;
   mag_.connected = true;
@@ -244,7 +107,7 @@ void InstrumentView::mag_identity(const instruments::Identity& id) {
   changed(lock);
 }
 
-void InstrumentView::mag_reading(const instruments::MagSample& m) {
+void InstrumentView::mag_reading(const app::MagSample& m) {
   std::unique_lock lock(mutex_);
   reading_ = m;
   reading_at_ = std::chrono::system_clock::now();
@@ -303,18 +166,9 @@ json InstrumentView::to_json_locked() const {
     coil["ramping"] = status_->ramping;
     coil["remote"] = status_->remote;
     coil["fault_bits"] = status_->faults;
+    // The list the page shows one by one.
     json faults = json::array();
-    if (status_->faults != 0) {
-      // "watchdog, interlock open" as the list the page shows one by one.
-      const std::string text = instruments::describe_faults(status_->faults);
-      std::size_t start = 0;
-      while (start <= text.size()) {
-        const auto end = text.find(", ", start);
-        faults.push_back(text.substr(start, end - start));
-        if (end == std::string::npos) break;
-        start = end + 2;
-      }
-    }
+    for (const auto& name : app::coil_fault_names(status_->faults)) faults.push_back(name);
     coil["faults"] = faults;
   } else {
     coil["interlock_ok"] = nullptr;
@@ -336,109 +190,6 @@ json InstrumentView::to_json_locked() const {
           {"coil", coil},
           {"magnetometer", mag},
           {"power", power}};
-}
-
-void InstrumentView::wrap(app::InstrumentSet& b) {
-  b.coil = std::make_unique<TapCoil>(std::move(b.coil), *this);
-  b.magnetometer = std::make_unique<TapMagnetometer>(std::move(b.magnetometer), *this);
-  if (b.power) b.power = std::make_unique<TapPower>(std::move(b.power), *this);
-}
-
-// --- BenchMonitor ---
-
-BenchMonitor::BenchMonitor(Options options, InstrumentView& view)
-    : options_(std::move(options)), view_(view) {}
-
-BenchMonitor::~BenchMonitor() { stop(); }
-
-void BenchMonitor::start() {
-  std::lock_guard lock(mutex_);
-  if (thread_.joinable()) return;
-  stop_ = false;
-  thread_ = std::thread([this] { loop(); });
-}
-
-void BenchMonitor::stop() {
-  {
-    std::lock_guard lock(mutex_);
-    stop_ = true;
-  }
-  cv_.notify_all();
-  if (thread_.joinable()) thread_.join();
-}
-
-bool BenchMonitor::pause(std::chrono::milliseconds d) {
-  std::unique_lock lock(mutex_);
-  return !cv_.wait_for(lock, d, [&] { return stop_; });
-}
-
-void BenchMonitor::loop() {
-  const bool simulated = options_.config.coil == "sim" && options_.config.magnetometer == "sim";
-  std::optional<app::InstrumentLease> lease;
-  std::optional<app::InstrumentSet> bench;
-  bool streaming = false;
-  // Closes the instruments (the sensor's stream stopped first, so whoever comes next finds
-  // it quiet) and, with `release`, gives the bench back.
-  auto close = [&](bool release) {
-    if (bench && streaming) {
-      try {
-        bench->magnetometer->stop_stream();
-      } catch (const std::exception&) {
-        // It is being closed anyway; the next user's driver stops a stream it finds.
-      }
-    }
-    streaming = false;
-    bench.reset();
-    if (release) lease.reset();
-  };
-  while (true) {
-    {
-      std::lock_guard lock(mutex_);
-      if (stop_) break;
-    }
-    if (!lease) {
-      std::string holder;
-      lease = app::InstrumentLease::try_take(options_.db_path, "bench serve: watching the bench",
-                                             &holder);
-      if (!lease) {
-        view_.set_source("none", "in use by another process (" + holder + ")");
-        if (!pause(kRetryPeriod)) break;
-        continue;
-      }
-    }
-    try {
-      if (!bench) {
-        app::InstrumentOptions o;
-        o.seed = options_.seed;
-        // The in-process bench at real time, so an idle bench's readings come as a real one's.
-        if (simulated) o.sim_speed = 1.0;
-        o.wrap = [this](app::InstrumentSet& b) { view_.wrap(b); };
-        bench.emplace(app::make_instruments(options_.config, o));
-        view_.set_source("monitor");
-        bench->coil->identify();
-        if (bench->power) bench->power->power();
-        bench->magnetometer->identify();
-        bench->magnetometer->configure({});  // the sensor's factory rate and format
-        bench->magnetometer->start_stream();
-        streaming = true;
-      }
-      // About a quarter of a second of readings paces the loop; then the coil's state.
-      bench->magnetometer->read(static_cast<std::size_t>(std::max(
-                                    1.0, instruments::MagnetometerSettings{}.rate_hz / 4.0)),
-                                1.0);
-      bench->coil->status();
-      bench->coil->read_field();
-    } catch (const std::exception& e) {
-      // An instrument's own failure was noted by its view; one that could not even be opened,
-      // or anything else, is shown here. The bench stays ours (the lease) while we try again.
-      if (!bench || !dynamic_cast<const InstrumentError*>(&e))
-        view_.set_source("none", std::string("cannot reach the instruments: ") + e.what());
-      close(false);
-      if (!pause(kRetryPeriod)) break;
-    }
-  }
-  close(true);
-  view_.set_source("none", "");
 }
 
 }  // namespace hb::server

@@ -14,7 +14,6 @@
 #include "hb/app/session.hpp"
 #include "hb/common/errors.hpp"
 #include "hb/common/version.hpp"
-#include "hb/instruments/types.hpp"
 
 namespace hb::server {
 
@@ -23,7 +22,7 @@ using nlohmann::json;
 
 namespace {
 
-json vec(const instruments::Vec3& v) { return json::array({v[0], v[1], v[2]}); }
+json vec(const sequencer::Vec3& v) { return json::array({v[0], v[1], v[2]}); }
 
 // The pages plot a dwell's readings: ten a second of lab time, and twenty a second of real
 // time, is what a plot can show, so a faster sensor, a paced simulated bench, or the virtual
@@ -106,7 +105,7 @@ class RunCoordinator::Observer final : public sequencer::RunObserver {
   }
 
   void samples(const sequencer::PlannedStep& step,
-               const std::vector<instruments::MagSample>& batch) override {
+               const std::vector<app::MagSample>& batch) override {
     std::vector<json> shown;
     {
       std::lock_guard lock(s_.mutex_);
@@ -212,7 +211,10 @@ RunCoordinator::RunCoordinator(CoordinatorOptions options, EventHub& hub)
     : options_(std::move(options)),
       hub_(hub),
       view_(options_.config, hub),
-      monitor_({options_.config, options_.db_path, options_.seed}, view_) {}
+      monitor_({options_.config, options_.db_path, options_.seed}, view_,
+               [this](bool watching, const std::string& why_not) {
+                 view_.set_source(watching ? "monitor" : "none", why_not);
+               }) {}
 
 RunCoordinator::~RunCoordinator() { join(); }
 
@@ -400,7 +402,7 @@ void RunCoordinator::run_thread(StartRequest request, std::shared_ptr<const app:
   };
   std::optional<app::RunEnd> end;
   std::string failure;
-  // The run takes the bench over: the monitor closes the instruments and gives the lease up.
+  // The run takes the instruments over: the monitor closes them and gives the lease up.
   monitor_.stop();
   view_.set_source("run");
   try {
@@ -408,7 +410,7 @@ void RunCoordinator::run_thread(StartRequest request, std::shared_ptr<const app:
     run.config = options_.config;
     run.instruments.seed = options_.seed;
     run.instruments.sim_speed = options_.sim_speed;
-    run.instruments.wrap = [this](app::InstrumentSet& b) { view_.wrap(b); };
+    run.instruments.wrap = [this](app::InstrumentSet& set) { app::watch_instruments(set, view_); };
     run.serial = request.serial;
     run.operator_name = request.operator_name;
     run.db_path = options_.db_path;
@@ -453,7 +455,7 @@ void RunCoordinator::run_thread(StartRequest request, std::shared_ptr<const app:
   } catch (const common::InputError& e) {
     failure = e.what();
     respond(refusal(400, e.what()));
-  } catch (const instruments::InstrumentError& e) {
+  } catch (const app::InstrumentsUnreachableError& e) {
     failure = std::string("cannot reach the instruments: ") + e.what();
     respond(refusal(503, failure));
   } catch (const std::exception& e) {

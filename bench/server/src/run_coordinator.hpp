@@ -1,8 +1,8 @@
 #pragma once
 // The station's one bench: at most one run at a time, on the run engine `bench run` uses
 // (app::run_recipe: the same sequencer, store, lease, analysis and reports), in a thread of
-// its own so that nothing the HTTP side does can hold it up; the bench monitor while no run
-// is going; prompts answered from the page; a safe stop from Abort or a signal.
+// its own so that nothing the HTTP side does can hold it up; the application's idle monitor
+// while no run is going; prompts answered from the page; a safe stop from Abort or a signal.
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
@@ -19,6 +19,7 @@
 
 #include "event_hub.hpp"
 #include "hb/app/configuration.hpp"
+#include "hb/app/instrument_watch.hpp"
 #include "hb/app/session.hpp"
 #include "instrument_view.hpp"
 
@@ -44,14 +45,14 @@ class RunCoordinator {
  public:
   RunCoordinator(CoordinatorOptions options, EventHub& hub);
   ~RunCoordinator();
-  // Stops the bench monitor and waits for the run thread to end. The server calls it once its
+  // Stops the idle monitor and waits for the run thread to end. The server calls it once its
   // I/O has stopped and before the I/O context goes: the run thread's last replies and events
   // reach connections that live in that context.
   void join();
   RunCoordinator(const RunCoordinator&) = delete;
   RunCoordinator& operator=(const RunCoordinator&) = delete;
 
-  void start();  // the bench monitor
+  void start();  // the idle monitor
 
   nlohmann::json status() const;
   const CoordinatorOptions& options() const { return options_; }
@@ -97,7 +98,7 @@ class RunCoordinator {
     std::chrono::steady_clock::time_point t0{};
     std::optional<std::size_t> step;
     std::string phase = "starting";
-    std::optional<instruments::Vec3> readback;
+    std::optional<sequencer::Vec3> readback;
     std::size_t samples = 0;       // valid samples of the step in progress
     std::size_t samples_done = 0;  // valid samples of the run so far
     double fraction = 0.0;
@@ -118,7 +119,7 @@ class RunCoordinator {
   CoordinatorOptions options_;
   EventHub& hub_;
   InstrumentView view_;
-  BenchMonitor monitor_;
+  app::IdleMonitor monitor_;
 
   mutable std::mutex mutex_;
   std::condition_variable prompt_cv_;

@@ -8,6 +8,7 @@
 #include <iosfwd>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -118,9 +119,17 @@ struct Resumption {
 void set_sync_hook(RunHooks& hooks, db::Store& store, const std::string& db_path,
                    const std::optional<std::string>& sync_to, const Configuration& config);
 
+// Instruments that could not be reached when a run started: what run_recipe_in_database
+// throws for run_recipe's instruments::InstrumentError, with its message; nothing was stored.
+class InstrumentsUnreachableError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 // run_recipe on the database `run.db_path` (created when it does not exist), with the sync of
 // the configuration's station.sync_to: what a front end calls that holds no store of its own.
-// `notice` hears of the runs found interrupted when the database opens.
+// `notice` hears of the runs found interrupted when the database opens. The errors are
+// run_recipe's, but InstrumentsUnreachableError for instruments that cannot be reached.
 RunEnd run_recipe_in_database(const RecipeFile& recipe, const NewRun& run, RunHooks hooks,
                               const std::function<void(const std::string&)>& notice = {});
 
