@@ -1,0 +1,153 @@
+#include "connection.hpp"
+
+#include <boost/asio/write.hpp>
+#include <chrono>
+
+#include <nlohmann/json.hpp>
+
+namespace hb::server {
+
+using nlohmann::json;
+
+namespace {
+
+constexpr std::size_t kMaxBody = 64 * 1024;
+constexpr std::size_t kMaxHeader = 16 * 1024;
+constexpr auto kRequestTimeout = std::chrono::seconds(30);
+// A page's live feed: a comment this often keeps proxies and the browser from taking a quiet
+// bench for a dead connection, and shows a vanished one; a write that cannot finish within
+// kStalledWrite means nobody reads it.
+constexpr auto kKeepAlive = std::chrono::seconds(15);
+constexpr auto kStalledWrite = std::chrono::seconds(60);
+
+}  // namespace
+
+void Session::read_request() {
+  parser_.emplace();
+  parser_->body_limit(kMaxBody);
+  parser_->header_limit(kMaxHeader);
+  stream_.expires_after(kRequestTimeout);
+  http::async_read(
+      stream_, buffer_, *parser_,
+      [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_read(ec); });
+}
+
+void Session::on_read(beast::error_code ec) {
+  if (ec == http::error::end_of_stream || ec == beast::error::timeout ||
+      ec == asio::error::connection_reset || ec == asio::error::operation_aborted)
+    return close();
+  if (ec) {
+    // Malformed or oversized: answered, then the connection closes (its rest cannot be read
+    // as a request).
+    Request shape;
+    shape.version(11);
+    shape.keep_alive(false);
+    const bool too_big = ec == http::error::body_limit || ec == http::error::header_limit;
+    auto res = error_response(shape, too_big ? 413 : 400,
+                              too_big ? "request too large" : "malformed request: " + ec.message());
+    return send(std::move(res));
+  }
+  const Request req = parser_->release();
+  auto outcome = router_.handle(req, shared_from_this());
+  if (outcome.events) return start_events();
+  if (outcome.deferred) return;  // send_later() follows
+  send(std::move(*outcome.now));
+}
+
+void Session::send(Response res) {
+  response_ = std::make_shared<Response>(std::move(res));
+  stream_.expires_after(kRequestTimeout);
+  http::async_write(stream_, *response_,
+                    [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                      if (ec || !self->response_->keep_alive()) return self->close();
+                      self->response_.reset();
+                      self->read_request();
+                    });
+}
+
+void Session::close() {
+  if (closed_) return;
+  closed_ = true;
+  if (client_) router_.hub().unsubscribe(client_);
+  client_.reset();
+  if (keep_alive_timer_) keep_alive_timer_->cancel();
+  if (stall_timer_) stall_timer_->cancel();
+  beast::error_code ec;
+  stream_.socket().shutdown(tcp::socket::shutdown_both, ec);
+  stream_.socket().close(ec);
+}
+
+void Session::start_events() {
+  stream_.expires_never();
+  keep_alive_timer_.emplace(stream_.get_executor());
+  stall_timer_.emplace(stream_.get_executor());
+  std::weak_ptr<Session> weak = weak_from_this();
+  client_ = router_.hub().subscribe([weak] {
+    if (auto self = weak.lock()) self->wake();
+  });
+  // The page's first event is the whole state; every later one is a change to it.
+  json first = router_.station().status();
+  first["station"]["token"] = router_.security().token.has_value();
+  pending_ =
+      "HTTP/1.1 200 OK\r\nContent-Type: text/event-stream; charset=utf-8\r\n"
+      "Cache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\nConnection: close\r\n"
+      "X-Accel-Buffering: no\r\n\r\nretry: 2000\n\n" +
+      EventHub::format("status", first);
+  drain();
+  keep_alive();
+  watch_disconnect();
+}
+
+void Session::wake() {
+  // Called from the run's thread or the monitor's: only schedules the drain on ours.
+  if (drain_posted_.exchange(true)) return;
+  asio::post(stream_.get_executor(), [self = shared_from_this()] {
+    self->drain_posted_ = false;
+    self->drain();
+  });
+}
+
+void Session::drain() {
+  if (closed_ || writing_) return;
+  if (client_) {
+    if (client_->overflowed()) return close();  // it will reconnect and read the state anew
+    pending_ += client_->take();
+  }
+  if (pending_.empty()) return;
+  out_ = std::make_shared<std::string>(std::move(pending_));
+  pending_.clear();
+  writing_ = true;
+  stall_timer_->expires_after(kStalledWrite);
+  stall_timer_->async_wait([weak = weak_from_this()](beast::error_code ec) {
+    if (ec) return;
+    if (auto self = weak.lock()) self->close();
+  });
+  asio::async_write(stream_.socket(), asio::buffer(*out_),
+                    [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                      self->writing_ = false;
+                      self->stall_timer_->cancel();
+                      if (ec) return self->close();
+                      self->drain();
+                    });
+}
+
+void Session::keep_alive() {
+  keep_alive_timer_->expires_after(kKeepAlive);
+  keep_alive_timer_->async_wait([self = shared_from_this()](beast::error_code ec) {
+    if (ec || self->closed_) return;
+    self->pending_ += ": keep-alive\n\n";
+    self->drain();
+    self->keep_alive();
+  });
+}
+
+void Session::watch_disconnect() {
+  // A page sends nothing on its live feed: a read that ends is the page gone.
+  stream_.socket().async_read_some(asio::buffer(sink_),
+                                   [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                                     if (ec) return self->close();
+                                     self->watch_disconnect();
+                                   });
+}
+
+}  // namespace hb::server
