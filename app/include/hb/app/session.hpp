@@ -99,9 +99,9 @@ struct NewRun {
 void check_new_run(const RecipeFile& recipe, const NewRun& run);
 
 // Everything refusable is refused before an instrument moves or a run is stored (InputError;
-// InstrumentsBusyError while another holds the bench's lease, hb/bench/bench_lease.hpp, which the
-// run holds until its instruments are closed); instruments that cannot be reached throw
-// instruments::InstrumentError, nothing stored.
+// InstrumentsBusyError while another holds the instrument lease, hb/app/instrument_lease.hpp,
+// which the run holds until its instruments are closed); instruments that cannot be reached
+// throw instruments::InstrumentError, nothing stored.
 RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
                   const RunHooks& hooks);
 
