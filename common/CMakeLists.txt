@@ -1,6 +1,8 @@
 # What every part may use: reading JSON documents people write, addresses (URIs), CSV as
-# spreadsheets write it, the refusals of bad input, and the software's version.
+# spreadsheets write it, the refusals of bad input, the software's version and the text
+# shown to people (durations).
 # libcsv ships no pkg-config file.
+find_package(fmt REQUIRED)
 find_library(HB_LIBCSV csv REQUIRED)
 find_path(HB_LIBCSV_INCLUDE csv.h REQUIRED)
 
@@ -12,7 +14,8 @@ add_custom_target(hb_version_info
   BYPRODUCTS ${HB_VERSION_CPP}
   COMMENT "" VERBATIM)
 
-add_library(hb_common STATIC src/json_reader.cpp src/uri.cpp src/csv.cpp ${HB_VERSION_CPP})
+add_library(hb_common STATIC src/json_reader.cpp src/uri.cpp src/csv.cpp src/text.cpp
+                             ${HB_VERSION_CPP})
 add_dependencies(hb_common hb_version_info)
 target_include_directories(hb_common PUBLIC include PRIVATE ${HB_LIBCSV_INCLUDE})
-target_link_libraries(hb_common PUBLIC nlohmann_json::nlohmann_json PRIVATE Boost::url ${HB_LIBCSV})
+target_link_libraries(hb_common PUBLIC nlohmann_json::nlohmann_json PRIVATE Boost::url fmt::fmt ${HB_LIBCSV})

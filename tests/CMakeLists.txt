@@ -8,6 +8,7 @@ function(hb_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endfunction()
 
+add_subdirectory(common)
 add_subdirectory(calib)
 add_subdirectory(db)
 add_subdirectory(instruments)

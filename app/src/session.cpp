@@ -16,6 +16,7 @@
 #include "hb/app/report_files.hpp"
 #include "hb/calib/types.hpp"
 #include "hb/common/errors.hpp"
+#include "hb/common/text.hpp"
 #include "hb/common/version.hpp"
 #include "hb/instruments/sensor_catalog.hpp"
 #include "hb/report/report.hpp"
@@ -27,14 +28,6 @@ namespace {
 
 void say(std::ostream* os, const std::string& line) {
   if (os) *os << line << "\n" << std::flush;
-}
-
-std::string format_duration(double s) {
-  const auto total = static_cast<long>(std::lround(std::max(0.0, s)));
-  if (total >= 3600)
-    return fmt::format("{}h{:02}m{:02}s", total / 3600, total / 60 % 60, total % 60);
-  if (total >= 60) return fmt::format("{}m{:02}s", total / 60, total % 60);
-  return fmt::format("{}s", total);
 }
 
 bool power_cycles(const sequencer::Plan& plan) {
@@ -367,7 +360,7 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
   say(hooks.err,
       fmt::format("run {} ({}): recipe '{}', sensor {} {}, {} steps, ~{} of lab time", started.id,
                   r.uuid, plan.recipe_name, mag_id.model, r.dut_serial, plan.steps.size(),
-                  format_duration(plan.estimated_lab_time_s(timing))));
+                  common::format_duration(plan.estimated_lab_time_s(timing))));
   Execution e{store, started.id, started.lease, plan,          inputs,
               bench, timing,     run.db_path,   run.report_dir};
   return execute(e, hooks);

@@ -12,6 +12,7 @@
 #include "hb/app/plan_summary.hpp"
 #include "hb/app/session.hpp"
 #include "hb/common/errors.hpp"
+#include "hb/common/text.hpp"
 #include "progress_display.hpp"
 
 namespace hb::cli {
@@ -172,7 +173,7 @@ int check(const CheckArgs& a) {
   const double lab_time_s = plan.estimated_lab_time_s(app::instrument_timing(config));
   std::cout << fmt::format(
       "{} steps, {} samples in total, estimated lab time {:.0f} s ({}); analysis {}",
-      plan.steps.size(), plan.total_samples(), lab_time_s, format_duration(lab_time_s),
+      plan.steps.size(), plan.total_samples(), lab_time_s, common::format_duration(lab_time_s),
       calib::to_string(plan.analysis.model));
   for (const auto m : plan.analysis.compare) std::cout << ", " << calib::to_string(m);
   std::cout << "\n";

@@ -6,15 +6,9 @@
 
 #include <fmt/format.h>
 
-namespace hb::cli {
+#include "hb/common/text.hpp"
 
-std::string format_duration(double s) {
-  const auto total = static_cast<long>(std::lround(std::max(0.0, s)));
-  if (total >= 3600)
-    return fmt::format("{}h{:02}m{:02}s", total / 3600, total / 60 % 60, total % 60);
-  if (total >= 60) return fmt::format("{}m{:02}s", total / 60, total % 60);
-  return fmt::format("{}s", total);
-}
+namespace hb::cli {
 
 ProgressDisplay::ProgressDisplay(std::FILE* out, bool quiet)
     : out_(out), tty_(isatty(fileno(out)) != 0), quiet_(quiet) {}
@@ -33,13 +27,13 @@ void ProgressDisplay::progress(const sequencer::Progress& p) {
     bar.resize(kWidth, '.');
     fmt::print(out_, "\r\033[K[{}] {:3}%  step {}/{}  {}  ETA {}", bar, pct,
                std::min(p.step_index + 1, p.step_count), p.step_count, p.label,
-               format_duration(p.eta_s));
+               common::format_duration(p.eta_s));
     std::fflush(out_);
     bar_shown_ = true;
   } else if (p.step_index != last_step_) {
     fmt::print(out_, "[{:3}%] step {}/{}: {} (ETA {})\n", pct,
                std::min(p.step_index + 1, p.step_count), p.step_count, p.label,
-               format_duration(p.eta_s));
+               common::format_duration(p.eta_s));
     last_step_ = p.step_index;
   }
 }

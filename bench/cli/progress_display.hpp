@@ -36,6 +36,4 @@ class ProgressDisplay final : public sequencer::RunObserver {
   std::size_t last_step_ = static_cast<std::size_t>(-1);
 };
 
-std::string format_duration(double s);
-
 }  // namespace hb::cli
