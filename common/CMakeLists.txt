@@ -1,6 +1,6 @@
 # What every part may use: reading JSON documents people write, addresses (URIs), CSV as
-# spreadsheets write it, the refusals of bad input, the software's version and the text
-# shown to people (durations).
+# spreadsheets write it, the refusals of bad input, the software's version, the text shown
+# to people (durations) and the file lock the leases are made of.
 # libcsv ships no pkg-config file.
 find_package(fmt REQUIRED)
 find_library(HB_LIBCSV csv REQUIRED)
@@ -15,7 +15,7 @@ add_custom_target(hb_version_info
   COMMENT "" VERBATIM)
 
 add_library(hb_common STATIC src/json_reader.cpp src/uri.cpp src/csv.cpp src/text.cpp
-                             ${HB_VERSION_CPP})
+                             src/file_lock.cpp ${HB_VERSION_CPP})
 add_dependencies(hb_common hb_version_info)
 target_include_directories(hb_common PUBLIC include PRIVATE ${HB_LIBCSV_INCLUDE})
 target_link_libraries(hb_common PUBLIC nlohmann_json::nlohmann_json PRIVATE Boost::url fmt::fmt ${HB_LIBCSV})

@@ -1,5 +1,6 @@
 file(GLOB HB_DB_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(hb_db STATIC ${HB_DB_SOURCES})
 target_include_directories(hb_db PUBLIC include)
-target_link_libraries(hb_db PUBLIC SQLite::SQLite3)
+# hb_common for the file lock the run lease is made of.
+target_link_libraries(hb_db PUBLIC SQLite::SQLite3 hb_common)
 add_subdirectory(pg)

@@ -1,32 +1,13 @@
 #include "hb/app/instrument_lease.hpp"
 
-#include <fcntl.h>
-#include <sys/file.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
-#include <cerrno>
-#include <cstring>
 #include <utility>
 
 namespace hb::app {
 
 namespace {
 
-std::string read_holder(int fd) {
-  char buf[256];
-  const auto n = ::pread(fd, buf, sizeof buf - 1, 0);
-  if (n <= 0) return "";
-  std::string s(buf, static_cast<std::size_t>(n));
-  while (!s.empty() && (s.back() == '\n' || s.back() == '\0')) s.pop_back();
-  return s;
-}
-
-bool same_file(int fd, const std::string& path) {
-  struct stat a {};
-  struct stat b {};
-  return ::fstat(fd, &a) == 0 && ::stat(path.c_str(), &b) == 0 && a.st_dev == b.st_dev &&
-         a.st_ino == b.st_ino;
+[[noreturn]] void cannot_take(const std::string& file, const common::FileLockError& e) {
+  throw common::InputError(file + ": cannot take the bench's lease: " + e.what());
 }
 
 }  // namespace
@@ -37,35 +18,20 @@ std::optional<InstrumentLease> InstrumentLease::try_take(const std::string& db_p
                                                          const std::string& holder,
                                                          std::string* holder_out) {
   const std::string file = file_of(db_path);
-  // A holder removes the file while it still holds it: a lock taken on a file that is no
-  // longer the one under the name is taken again on the new one, so two holders never hold
-  // two different files of one name.
-  for (int attempt = 0; attempt < 10; ++attempt) {
-    const int fd = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd < 0)
-      throw common::InputError(file + ": cannot take the bench's lease: " + std::strerror(errno));
-    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
-      const int err = errno;
-      if (err != EWOULDBLOCK) {
-        ::close(fd);
-        throw common::InputError(file + ": cannot take the bench's lease: " + std::strerror(err));
-      }
-      if (holder_out) *holder_out = read_holder(fd);
-      ::close(fd);
+  // A holder removes the file while it still holds it; FileLock takes a lock granted on a
+  // file no longer under the name again on the new one, so two holders never hold two
+  // different files of one name.
+  try {
+    auto attempt = common::FileLock::try_lock(file);
+    if (attempt.outcome != common::FileLock::Outcome::taken) {
+      if (holder_out) *holder_out = attempt.holder;
       return std::nullopt;
     }
-    if (!same_file(fd, file)) {
-      ::close(fd);
-      continue;
-    }
-    const std::string text = "pid " + std::to_string(::getpid()) + ": " + holder + "\n";
-    // The lock is what counts; the text only helps whoever is refused, so a failed write is
-    // no error.
-    [[maybe_unused]] const bool written =
-        ::ftruncate(fd, 0) == 0 && ::pwrite(fd, text.data(), text.size(), 0) >= 0;
-    return InstrumentLease(fd, file);
+    attempt.lock->write_holder(holder);
+    return InstrumentLease(std::move(*attempt.lock));
+  } catch (const common::FileLockError& e) {
+    cannot_take(file, e);
   }
-  throw common::InputError(file + ": cannot take the bench's lease: the file keeps being replaced");
 }
 
 InstrumentLease InstrumentLease::take(const std::string& db_path, const std::string& holder) {
@@ -78,25 +44,18 @@ InstrumentLease InstrumentLease::take(const std::string& db_path, const std::str
   return std::move(*lease);
 }
 
-InstrumentLease::InstrumentLease(InstrumentLease&& other) noexcept
-    : fd_(std::exchange(other.fd_, -1)), file_(std::move(other.file_)) {}
+InstrumentLease::InstrumentLease(InstrumentLease&& other) noexcept = default;
 
 InstrumentLease& InstrumentLease::operator=(InstrumentLease&& other) noexcept {
   if (this != &other) {
     release();
-    fd_ = std::exchange(other.fd_, -1);
-    file_ = std::move(other.file_);
+    lock_ = std::move(other.lock_);
   }
   return *this;
 }
 
 InstrumentLease::~InstrumentLease() { release(); }
 
-void InstrumentLease::release() {
-  if (fd_ < 0) return;
-  ::unlink(file_.c_str());
-  ::close(fd_);
-  fd_ = -1;
-}
+void InstrumentLease::release() { lock_.release_and_remove(); }
 
 }  // namespace hb::app

@@ -67,7 +67,7 @@ Store::StartedRun Store::start_run(const RunRecord& run, const std::vector<StepR
   auto attempt = detail::try_lock(lease_file(run.uuid), true, op);
   if (attempt.outcome != detail::LockAttempt::Outcome::taken)
     throw DbError(op, "the lease of run " + run.uuid + " is held by another process");
-  StartedRun started{0, RunLease(attempt.fd, lease_file(run.uuid))};
+  StartedRun started{0, RunLease(std::move(*attempt.lock))};
   try {
     Transaction tx(impl_->db, op);
     started.id = impl_->insert_run(op, run);
@@ -93,7 +93,7 @@ std::vector<RunRecord> Store::interrupt_dead_runs(const std::string& at) {
     if (attempt.outcome == detail::LockAttempt::Outcome::held_elsewhere) continue;  // alive
     std::optional<RunLease> lease;
     if (attempt.outcome == detail::LockAttempt::Outcome::taken)
-      lease.emplace(RunLease(attempt.fd, lease_file(r.uuid)));
+      lease.emplace(RunLease(std::move(*attempt.lock)));
     Transaction tx(impl_->db, op);
     // Read again under the write lock: the owner may have finished since the list was read.
     if (impl_->run_status(op, r.id) != "running") continue;
@@ -130,7 +130,7 @@ RunLease Store::resume_run(int64_t run_id, int64_t owner_pid, int redo_from,
   auto attempt = detail::try_lock(lease_file(r->uuid), true, op);
   if (attempt.outcome != detail::LockAttempt::Outcome::taken)
     throw DbError(op, "the lease of run " + std::to_string(run_id) + " is held by another process");
-  RunLease lease(attempt.fd, lease_file(r->uuid));
+  RunLease lease(std::move(*attempt.lock));
   {
     Use q(impl_->stmt(op,
                       "UPDATE runs SET status = 'running', reason = NULL, ended_at = NULL, "

@@ -85,11 +85,14 @@ RULES = {
         files=_under("common/include/hb/common") + _under("common/src")),
     "hb_calib": Rule(
         files=_under("calib/include/hb/calib") + _under("calib/src")),
+    # hb_common for the one file lock (hb/common/file_lock.hpp) the run lease shares with the
+    # bench's lease, so both recheck the file under the name after locking.
     "hb_db": Rule(
-        files=_under("db/include/hb/db") + _under("db/src")),
+        files=_under("db/include/hb/db") + _under("db/src"),
+        uses=_set("hb_common")),
     "hb_db_pg": Rule(
         files=_under("db/pg/include/hb/db/pg") + _under("db/pg/src"),
-        uses=_set("hb_db")),
+        uses=_set("hb_db", "hb_common")),
     "hb_instruments": Rule(
         files=_under("instruments/include/hb/instruments") + _under("instruments/src")),
     "hb_modbus_protocol": Rule(

@@ -1,15 +1,17 @@
 #pragma once
 // One user of a bench at a time. The run lease (hb/db/lease.hpp) tells a live run from a dead
 // one; it is per run, so two runs of one bench would not see each other and would both drive
-// the coils and read the sensor. The bench lease is an exclusive flock(2) on `<db>.bench.lock`
-// beside the bench's database, held by whoever talks to its instruments: a run (`bench run`,
-// `bench resume`, a run of the station) from before it opens them until after they are
-// closed, and the station while it watches an idle bench. The kernel drops the lock with its
+// the coils and read the sensor. The bench lease is an exclusive flock(2) (a common::FileLock)
+// on `<db>.bench.lock` beside the bench's database, held by whoever talks to its instruments: a run
+// (`bench run`, `bench resume`, a run of the station) from before it opens them until after they
+// are closed, and the station while it watches an idle bench. The kernel drops the lock with its
 // holder, however it ends.
 #include <optional>
 #include <string>
+#include <utility>
 
 #include "hb/common/errors.hpp"
+#include "hb/common/file_lock.hpp"
 
 namespace hb::app {
 
@@ -42,10 +44,9 @@ class InstrumentLease {
   static std::string file_of(const std::string& db_path);  // <db>.bench.lock
 
  private:
-  InstrumentLease(int fd, std::string file) : fd_(fd), file_(std::move(file)) {}
+  explicit InstrumentLease(common::FileLock lock) : lock_(std::move(lock)) {}
   void release();
-  int fd_ = -1;
-  std::string file_;
+  common::FileLock lock_;
 };
 
 }  // namespace hb::app

@@ -4,8 +4,13 @@
 // kernel drops it when the holder dies, however it dies (kill -9, a crash), so a lock anyone
 // can take means the owner is gone; a pid alone could have been reused, and a time-based lease
 // would guess. flock, unlike fcntl locks, conflicts between two opens in one process too, so
-// the rule holds inside a test process. Local file systems only.
+// the rule holds inside a test process. Local file systems only. The lock is a
+// common::FileLock: one taken on a lease file that was removed and made again meanwhile is
+// taken again on the new file.
 #include <string>
+#include <utility>
+
+#include "hb/common/file_lock.hpp"
 
 namespace hb::db {
 
@@ -18,18 +23,16 @@ class RunLease {
   // Releases the lock; the file stays (a later holder takes it again).
   ~RunLease();
 
-  const std::string& file() const { return file_; }
+  const std::string& file() const { return lock_.path(); }
   // Removes the file, then releases the lock: for when the run's status no longer reads
   // `running`, so nobody needs the file again. Idempotent.
   void release_and_remove();
 
  private:
   friend class Store;
-  RunLease(int fd, std::string file) : fd_(fd), file_(std::move(file)) {}
-  void close_fd();
+  explicit RunLease(common::FileLock lock) : lock_(std::move(lock)) {}
 
-  int fd_ = -1;
-  std::string file_;
+  common::FileLock lock_;
 };
 
 }  // namespace hb::db
