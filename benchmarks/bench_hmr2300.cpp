@@ -1,5 +1,6 @@
-// HMR2300 frame parser throughput. The link's fastest stream is 154 frames/s; the goal is
-// 1000 times that (154 000 frames/s), so parsing never limits a driver thread.
+// HMR2300 frame parser throughput. The goal is 1000 times the link's fastest stream (the
+// sensor catalog's binary rate at the fastest baud, 154 frames/s: 154 000 frames/s), so
+// parsing never limits a driver thread.
 #include <benchmark/benchmark.h>
 
 #include <random>
@@ -18,7 +19,8 @@ constexpr std::size_t kFrames = 10000;
 
 std::string make_stream(FrameParser::Mode mode) {
   std::mt19937 rng(1);
-  std::uniform_int_distribution<std::int32_t> counts(-30000, 30000);
+  std::uniform_int_distribution<std::int32_t> counts(-hb::hmr2300::kMaxCounts,
+                                                     hb::hmr2300::kMaxCounts);
   std::string out;
   for (std::size_t i = 0; i < kFrames; ++i) {
     const Counts c{counts(rng), counts(rng), counts(rng)};

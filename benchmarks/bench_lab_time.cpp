@@ -26,6 +26,7 @@
 
 #include "hb/app/configuration.hpp"
 #include "hb/app/instrument_factory.hpp"
+#include "hb/instruments/sensor_catalog.hpp"
 #include "hb/sequencer/recipe.hpp"
 
 extern char** environ;
@@ -81,7 +82,9 @@ class Simulator {
   }
   std::string config() const {
     return json{{"coil", coil_},
-                {"magnetometer", "hmr2300://" + link_ + "?baud=9600&id=00"},
+                {"magnetometer",
+                 "hmr2300://" + link_ +
+                     "?baud=" + std::to_string(hb::instruments::kHmr2300.factory_baud) + "&id=00"},
                 {"power", "coil-relay"}}
         .dump();
   }

@@ -28,6 +28,8 @@
 #include <thread>
 #include <vector>
 
+#include "hb/instruments/sensor_catalog.hpp"
+
 extern char** environ;
 
 namespace {
@@ -198,9 +200,11 @@ int main(int argc, char** argv) {
     const std::string ready = sim->line();
     const auto p = ready.find("coil=");
     if (p == std::string::npos) throw std::runtime_error("bench sim: " + ready);
-    serve.insert(serve.end(), {"--coil", ready.substr(p + 5, ready.find(' ', p) - p - 5), "--mag",
-                               "hmr2300://" + (dir / "pty").string() + "?baud=9600&id=00",
-                               "--power", "coil-relay"});
+    serve.insert(serve.end(),
+                 {"--coil", ready.substr(p + 5, ready.find(' ', p) - p - 5), "--mag",
+                  "hmr2300://" + (dir / "pty").string() +
+                      "?baud=" + std::to_string(hb::instruments::kHmr2300.factory_baud) + "&id=00",
+                  "--power", "coil-relay"});
   }
   Child station(dir, serve, "serve.err");
   const std::string line = station.line();

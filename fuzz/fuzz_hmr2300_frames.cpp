@@ -1,6 +1,6 @@
 // HMR2300 stream parser on arbitrary bytes. Byte 0 picks the mode (bit 0) and the
 // chunk size (bits 1-7, 1..128 bytes); the rest is the serial stream. Besides the sanitizers
-// it checks what the driver relies on: readings within the datasheet's ±30 000 counts, text
+// it checks what the driver relies on: readings within the sensor's full scale, text
 // replies printable, statistics that match the events, bounded buffering, and the same events
 // however the stream is split into reads (buffered bytes may differ: an overlong line keeps
 // only its tail, which is all that decides the events).
@@ -31,7 +31,7 @@ void check_event(const ParserEvent& ev) {
   if (ev.kind == ParserEvent::Kind::reading) {
     for (const std::int32_t c : ev.counts) {
       if (c < -hb::hmr2300::kMaxCounts || c > hb::hmr2300::kMaxCounts) {
-        fail("reading outside ±30000 counts");
+        fail("reading outside the sensor's full scale");
       }
     }
     return;

@@ -14,6 +14,23 @@ bool SensorModelFacts::offers_rate(double rate_sps) const {
                      [&](int r) { return static_cast<double>(r) == rate_sps; });
 }
 
+bool SensorModelFacts::offers_baud(int baud) const {
+  return std::find(bauds.begin(), bauds.end(), baud) != bauds.end();
+}
+
+std::string SensorModelFacts::rates_text() const {
+  std::string out;
+  for (int r : rates_sps) out += (out.empty() ? "" : ", ") + std::to_string(r);
+  return out;
+}
+
+std::string SensorModelFacts::bauds_text() const {
+  std::string out;
+  for (std::size_t i = 0; i < bauds.size(); ++i)
+    out += (i == 0 ? "" : i + 1 == bauds.size() ? " or " : ", ") + std::to_string(bauds[i]);
+  return out;
+}
+
 int SensorModelFacts::max_rate_sps(OutputFormat format, int baud) const {
   for (const auto& l : link_limits)
     if (l.format == format && l.baud == baud) return l.max_rate_sps;

@@ -20,12 +20,6 @@ namespace {
 // Without `limits`, the simulator's and the controller's default field limit (HR 13-14).
 constexpr double kDefaultMaxField_nT = 100000.0;
 
-std::string join_numbers(const auto& values) {
-  std::string s;
-  for (auto v : values) s += (s.empty() ? "" : ", ") + format_number(static_cast<double>(v));
-  return s;
-}
-
 }  // namespace
 
 std::string format_number(double v) {
@@ -89,7 +83,7 @@ void RecipeParser::parse_sensor(const JsonReader& s) {
   const double rate = rate_j.number(Bound::positive);
   if (!facts->offers_rate(rate))
     rate_j.fail("rate " + format_number(rate) + " Hz not offered by " + plan_.sensor.model +
-                " (offers " + join_numbers(facts->rates_sps) + ")");
+                " (offers " + facts->rates_text() + ")");
   plan_.sensor.rate_hz = rate;
   const std::string format = s.at("format").choice({"ascii", "binary"});
   plan_.sensor.format =

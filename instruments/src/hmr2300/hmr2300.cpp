@@ -21,6 +21,7 @@
 
 #include "hb/hmr2300/frame_parser.hpp"
 #include "hb/hmr2300/protocol.hpp"
+#include "hb/instruments/sensor_catalog.hpp"
 
 namespace hb::hmr2300 {
 
@@ -35,9 +36,12 @@ constexpr const char* kInstrument = "HMR2300";
 constexpr int kInvalidAfterPowerUp = 3;  // datasheet: 3 readings after a set/reset pulse
 constexpr std::size_t kMaxQueuedReadings = 4096;
 constexpr std::size_t kMaxQueuedReplies = 64;
-// stop_stream(): the line is quiet for longer than one ASCII frame at 9600 baud (28 bytes,
-// 29 ms) once the stream has ended.
+// stop_stream(): the line is quiet for longer than one ASCII frame at the slowest baud (28
+// bytes of 10 bits at 9600 baud: 29 ms) once the stream has ended.
 constexpr auto kQuiet = std::chrono::milliseconds(50);
+static_assert(static_cast<long long>(kAsciiFrameBytes) * 10 * 1000 /
+                  instruments::kHmr2300.bauds.front() <
+              static_cast<long long>(kQuiet.count()));
 constexpr auto kReadRetry = std::chrono::milliseconds(100);  // after an I/O error on the port
 
 Steady::duration to_duration(double s) {
@@ -68,9 +72,10 @@ struct Hmr2300::Impl {
   Impl(const std::string& path, int baud_in, int id, instruments::Clock& clock_in,
        Hmr2300Options opts)
       : clock(clock_in), options(opts), baud(baud_in), device_id(id) {
-    if (baud != 9600 && baud != 19200) {
-      throw InstrumentError(kInstrument, "open " + path,
-                            "baud must be 9600 or 19200, got " + std::to_string(baud));
+    if (!instruments::kHmr2300.offers_baud(baud)) {
+      throw InstrumentError(
+          kInstrument, "open " + path,
+          "baud must be " + instruments::kHmr2300.bauds_text() + ", got " + std::to_string(baud));
     }
     if (device_id < 0 || device_id > 98) {
       throw InstrumentError(kInstrument, "open " + path,
@@ -323,8 +328,8 @@ void Hmr2300::configure(const instruments::MagnetometerSettings& settings) {
   if (std::abs(rate_hz - static_cast<double>(rate)) > 1e-9 ||
       !is_supported_rate(static_cast<int>(rate))) {
     throw InstrumentError(kInstrument, "configure",
-                          "rate " + std::to_string(rate_hz) +
-                              " sps is not one of 10, 20, 25, 30, 40, 50, 60, 100, 123, 154");
+                          "rate " + std::to_string(rate_hz) + " sps is not one of " +
+                              instruments::kHmr2300.rates_text());
   }
   const int max_rate = max_rate_sps(settings.format, impl_->baud);
   if (rate > max_rate) {

@@ -74,15 +74,17 @@ std::string firmware_from_reply(std::string_view reply) {
 
 Hmr2300Uri parse_uri(std::string_view text) {
   const common::Uri uri = common::parse_uri(text, "hmr2300 URI");
-  if (uri.scheme != "hmr2300") uri.fail("expected hmr2300:///dev/ttyX?baud=9600&id=00");
+  if (uri.scheme != "hmr2300")
+    uri.fail("expected hmr2300:///dev/ttyX?baud=" +
+             std::to_string(instruments::kHmr2300.factory_baud) + "&id=00");
   if (!uri.host.empty() || uri.port || uri.path.empty() || uri.path.front() != '/')
     uri.fail("the device path must be absolute, e.g. hmr2300:///dev/ttyUSB0");
   Hmr2300Uri out;
   out.path = uri.path;
   common::QueryReader q(uri);
   if (const auto baud = q.text("baud")) {
-    if (!parse_uint(*baud, out.baud) || (out.baud != 9600 && out.baud != 19200))
-      uri.fail("baud must be 9600 or 19200, got '" + *baud + "'");
+    if (!parse_uint(*baud, out.baud) || !instruments::kHmr2300.offers_baud(out.baud))
+      uri.fail("baud must be " + instruments::kHmr2300.bauds_text() + ", got '" + *baud + "'");
   }
   if (const auto id = q.text("id")) {
     if (id->size() > 2 || !parse_uint(*id, out.device_id) || out.device_id > 98)

@@ -46,8 +46,9 @@ void SensorModel::apply(const SensorSettings& s) {
   if (s.device_id < 0 || s.device_id > 98) {
     throw std::invalid_argument("device id " + std::to_string(s.device_id) + " is outside 00-98");
   }
-  if (s.baud != 9600 && s.baud != 19200) {
-    throw std::invalid_argument("baud " + std::to_string(s.baud) + " is not 9600 or 19200");
+  if (!instruments::kHmr2300.offers_baud(s.baud)) {
+    throw std::invalid_argument("baud " + std::to_string(s.baud) + " is not " +
+                                instruments::kHmr2300.bauds_text());
   }
   std::lock_guard lock(mutex_);
   settings_ = s;

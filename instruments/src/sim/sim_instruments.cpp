@@ -160,10 +160,10 @@ void SimMagnetometer::configure(const instruments::MagnetometerSettings& setting
   const double rounded = std::round(settings.rate_hz);
   const int rate = static_cast<int>(rounded);
   if (!(std::abs(settings.rate_hz - rounded) < 1e-9) || !SensorModel::is_supported_rate(rate)) {
-    throw instruments::InstrumentError(
-        kMagName, "configure",
-        "rate " + format_s(settings.rate_hz) +
-            " Hz is not one the HMR2300 offers (10, 20, 25, 30, 40, 50, 60, 100, 123, 154)");
+    throw instruments::InstrumentError(kMagName, "configure",
+                                       "rate " + format_s(settings.rate_hz) +
+                                           " Hz is not one the HMR2300 offers (" +
+                                           instruments::kHmr2300.rates_text() + ")");
   }
   require_powered("configure");
   SensorSettings s = world_.sensor.settings();

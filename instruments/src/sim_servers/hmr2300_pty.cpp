@@ -51,7 +51,12 @@ std::string two_digits(int v) {
   return std::string{static_cast<char>('0' + v / 10 % 10), static_cast<char>('0' + v % 10)};
 }
 
-std::string baud_text(int baud) { return baud == 19200 ? "BAUD= 19,200" : "BAUD= 9600"; }
+// As the sensor writes it: "BAUD= 9600", "BAUD= 19,200".
+std::string baud_text(int baud) {
+  std::string digits = std::to_string(baud);
+  if (digits.size() > 4) digits.insert(digits.size() - 3, ",");
+  return "BAUD= " + digits;
+}
 
 constexpr std::array kPtyFaults{sim::FaultKind::sensor_silent,     sim::FaultKind::sensor_stuck,
                                 sim::FaultKind::sensor_garbage,    sim::FaultKind::sensor_truncated,
@@ -295,7 +300,8 @@ struct Hmr2300Pty::State {
         reply("Re-Enter");
         return;
       }
-      st.baud = v == "F" ? 19200 : 9600;
+      const auto& bauds = instruments::kHmr2300.bauds;  // slowest first
+      st.baud = v == "F" ? bauds.back() : bauds.front();
       second = baud_text(st.baud);
     }
     try {

@@ -79,5 +79,20 @@ TEST(Hmr2300Protocol, UriErrorsNameTheProblem) {
   expect_uri_error("hmr2300:///dev/ttyS0?rate=10", "unknown key 'rate' (known: baud, id)");
 }
 
+// The driver, the simulator and the recipe check take the sensor's link facts and their
+// wording from the sensor catalog.
+TEST(Hmr2300Protocol, TheCatalogOwnsTheBaudsAndTheRates) {
+  const auto& facts = instruments::kHmr2300;
+  EXPECT_EQ(facts.factory_baud, 9600);
+  EXPECT_TRUE(facts.offers_baud(9600));
+  EXPECT_TRUE(facts.offers_baud(19200));
+  EXPECT_FALSE(facts.offers_baud(115200));
+  EXPECT_EQ(facts.bauds_text(), "9600 or 19200");
+  EXPECT_EQ(facts.rates_text(), "10, 20, 25, 30, 40, 50, 60, 100, 123, 154");
+  EXPECT_EQ(Hmr2300Uri{}.baud, 9600);
+  EXPECT_EQ(parse_uri("hmr2300:///dev/ttyS0").baud, 9600);
+  EXPECT_EQ(parse_uri("hmr2300:///dev/ttyS0?baud=19200").baud, 19200);
+}
+
 }  // namespace
 }  // namespace hb::hmr2300

@@ -12,6 +12,7 @@
 #include "hb/instruments/coil_controller.hpp"
 #include "hb/instruments/magnetometer.hpp"
 #include "hb/instruments/power_switch.hpp"
+#include "hb/instruments/sensor_catalog.hpp"
 #include "hb/sequencer/plan.hpp"
 
 namespace hb::app {
@@ -39,7 +40,7 @@ struct InstrumentSet {
   // The simulation's seed, when the bench is simulated: stored with the run.
   std::optional<std::uint64_t> seed;
   // The magnetometer's serial link, which limits the rates a recipe may ask for.
-  int sensor_baud = 9600;
+  int sensor_baud = instruments::kHmr2300.factory_baud;
 };
 
 // Checks the URIs, the power word, the simulated bench's settings and the options without

@@ -24,8 +24,8 @@ struct Hmr2300Options {
 
 class Hmr2300 final : public instruments::Magnetometer {
  public:
-  // Opens the port at `baud` (9600 or 19200), 8N1, no flow control. `device_id` is dd of
-  // `*dd…` (00-98). Throws InstrumentError when the port cannot be opened.
+  // Opens the port at `baud` (one the sensor catalog lists), 8N1, no flow control. `device_id`
+  // is dd of `*dd…` (00-98). Throws InstrumentError when the port cannot be opened.
   Hmr2300(const std::string& device_path, int baud, int device_id, instruments::Clock& clock,
           Hmr2300Options options = {});
   // `hmr2300:///dev/ttyX?baud=9600&id=00`

@@ -29,8 +29,8 @@ using Counts = std::array<std::int32_t, 3>;
 instruments::Vec3 counts_to_nT(const Counts& counts);
 
 inline bool is_supported_rate(int rate_sps) { return instruments::kHmr2300.offers_rate(rate_sps); }
-// Highest rate the link carries without wrong readings (datasheet "Rates the link can carry"):
-// ASCII 30 / 50 sps and binary 100 / 154 sps at 9600 / 19200 baud. 0 for an unknown baud.
+// Highest rate the link carries without wrong readings (datasheet "Rates the link can carry",
+// in the sensor catalog). 0 for an unknown baud.
 inline int max_rate_sps(instruments::OutputFormat format, int baud) {
   return instruments::kHmr2300.max_rate_sps(format, baud);
 }
@@ -47,7 +47,7 @@ std::string firmware_from_reply(std::string_view reply);
 // `hmr2300:///dev/ttyUSB0?baud=9600&id=00`. Throws common::UriError naming the offending part.
 struct Hmr2300Uri {
   std::string path;
-  int baud = 9600;
+  int baud = instruments::kHmr2300.factory_baud;
   int device_id = 0;
 };
 Hmr2300Uri parse_uri(std::string_view uri);

@@ -25,10 +25,15 @@ struct SensorModelFacts {
   double nT_per_count;
   std::int32_t max_counts;  // ± full scale, in counts
   std::array<LinkLimit, 4> link_limits;
-  std::array<int, 2> bauds;
+  std::array<int, 2> bauds;  // the serial link's, slowest first
+  int factory_baud;
 
   double full_scale_nT() const { return static_cast<double>(max_counts) * nT_per_count; }
   bool offers_rate(double rate_sps) const;
+  bool offers_baud(int baud) const;
+  // For messages: "10, 20, 25, 30, 40, 50, 60, 100, 123, 154" and "9600 or 19200".
+  std::string rates_text() const;
+  std::string bauds_text() const;
   // 0 for a baud the sensor does not use.
   int max_rate_sps(OutputFormat format, int baud) const;
   // Over every baud: what a recipe may ask for before the link's baud is known.
@@ -46,7 +51,8 @@ inline constexpr SensorModelFacts kHmr2300{
       {OutputFormat::ascii, 19200, 50},
       {OutputFormat::binary, 9600, 100},
       {OutputFormat::binary, 19200, 154}}},
-    {9600, 19200},
+    {9600, 19200},  // `*ddBR=S`, `*ddBR=F`
+    9600,
 };
 
 // nullptr for a model the bench does not know.

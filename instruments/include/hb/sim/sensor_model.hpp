@@ -21,11 +21,11 @@ namespace hb::sim {
 struct SensorSettings {  // factory: ASCII, polled, 20 sps, S/R on, id 00
   int device_id = 0;
   bool binary = false;
-  int rate_sps = 20;
+  int rate_sps = instruments::kHmr2300.factory_rate_sps;
   bool set_reset_auto = true;
   bool zero_on = false;
   bool average_on = false;
-  int baud = 9600;
+  int baud = instruments::kHmr2300.factory_baud;
 };
 
 struct SensorReading {
@@ -59,8 +59,8 @@ class SensorModel {
   std::uint64_t power_ups() const;
   SensorSettings settings() const;
   // Throws std::invalid_argument for a rate the sensor does not offer, an id outside 0–98 or
-  // a baud other than 9600/19200. zero_on and average_on are stored but do not change the
-  // readings (calibration leaves both off).
+  // a baud the sensor catalog does not list. zero_on and average_on are stored but do not change
+  // the readings (calibration leaves both off).
   void apply(const SensorSettings& s);
   void set_reset_pulse();  // manual ]S/]R: next 3 readings invalid
   // The reading the sensor produces at time t (advances the invalid-after-pulse counter).
