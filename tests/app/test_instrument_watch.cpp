@@ -151,8 +151,8 @@ TEST_F(WatchedRunTest, IsTheRunUnwatched) {
   };
   const RunEnd plain = run_quick(false);
   const RunEnd seen = run_quick(true);
-  ASSERT_EQ(plain.status, "completed");
-  ASSERT_EQ(seen.status, "completed");
+  ASSERT_EQ(plain.status, common::RunStatus::completed);
+  ASSERT_EQ(seen.status, common::RunStatus::completed);
   EXPECT_GT(notes.readings, 0u);
   const auto steps = store.steps(plain.run_id);
   ASSERT_EQ(steps.size(), store.steps(seen.run_id).size());

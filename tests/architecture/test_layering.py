@@ -85,7 +85,9 @@ RULES = {
         files=_under("common/include/hb/common") + _under("common/src")),
     "hb_calib": Rule(
         files=_under("calib/include/hb/calib") + _under("calib/src")),
-    # The store speaks the run's shared words (statuses, event kinds) from common.
+    # hb_common for the run's shared words (statuses, event kinds) and the one file lock
+    # (hb/common/file_lock.hpp) the run lease shares with the instrument lease, so both recheck
+    # the file under the name after locking.
     "hb_db": Rule(
         files=_under("db/include/hb/db") + _under("db/src"),
         uses=_set("hb_common")),
