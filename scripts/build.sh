@@ -10,6 +10,11 @@ launcher=()
 if command -v ccache >/dev/null 2>&1; then
   launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
   export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$(cd .. && pwd)}"
+  # With debug info ccache hashes the build folder too, so a clone in another folder (CI's)
+  # would never hit the developers' cache: paths are relative to the base folder already.
+  export CCACHE_NOHASHDIR="${CCACHE_NOHASHDIR:-1}"
+  # Both builds (plain and sanitized) of the whole tree fit.
+  export CCACHE_MAXSIZE="${CCACHE_MAXSIZE:-8G}"
 fi
 cmake -S . -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=${BUILD_TYPE:-RelWithDebInfo} -DHB_WERROR=ON \
   "${launcher[@]}" "$@" >/dev/null
