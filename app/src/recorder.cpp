@@ -5,19 +5,43 @@ namespace hb::app {
 namespace {
 // A long dwell (a 2-minute zero-field session) is committed in pieces too, so a crash loses
 // seconds of lab time, not the session's data; the step still counts only when complete.
-// Lab time on either clock: a simulated run stores what a real one would, so a kill of a
-// simulated run meets the same partly stored steps a crash of a real run leaves.
+// Lab time on a real and a paced clock alike: a paced simulated run stores what a real one
+// would, so a kill of it meets the same partly stored steps a crash of a real run leaves.
 constexpr double kFlushInterval_s = 2.0;
 }  // namespace
 
 Recorder::Recorder(db::Store& store, int64_t run_id, instruments::Clock& clock,
                    sequencer::RunObserver* live)
-    : store_(store), run_id_(run_id), clock_(clock), live_(live) {}
+    : store_(store),
+      run_id_(run_id),
+      clock_(clock),
+      live_(live),
+      batched_(!clock.waits_in_real_time()) {}
+
+Recorder::~Recorder() {
+  try {
+    finish();
+  } catch (const std::exception&) {
+    // A destructor must not throw; a caller that wants to know calls finish() itself.
+  }
+}
+
+void Recorder::finish() {
+  if (batched_) store_.end_batch();
+}
 
 std::string Recorder::now() const { return clock_.wall_time_iso(clock_.now_s()); }
 
 void Recorder::step_started(const sequencer::PlannedStep& step,
                             const std::optional<sequencer::Vec3>& readback_nT) {
+  if (batched_) {
+    // What came before is committed before a prompt waits for a person.
+    if (step.kind == sequencer::StepKind::prompt) {
+      store_.end_batch();
+    } else if (!store_.in_batch()) {
+      store_.begin_batch();
+    }
+  }
   pending_.clear();
   seq_ = 0;
   store_.start_step(run_id_, static_cast<int>(step.index), readback_nT, now());
@@ -37,7 +61,8 @@ void Recorder::samples(const sequencer::PlannedStep& step,
     r.valid = m.valid;
     pending_.push_back(r);
   }
-  if (clock_.now_s() - last_flush_s_ >= kFlushInterval_s) flush(static_cast<int>(step.index));
+  if (!batched_ && clock_.now_s() - last_flush_s_ >= kFlushInterval_s)
+    flush(static_cast<int>(step.index));
   tell_live([&](sequencer::RunObserver& o) { o.samples(step, batch); });
 }
 

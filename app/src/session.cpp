@@ -73,6 +73,7 @@ RunEnd execute(Execution& e, const RunHooks& hooks) {
                                              e.bench.power.get(), *e.bench.clock};
     result = sequencer::run_plan(e.plan, instruments, recorder, options);
   }
+  recorder.finish();
   if (hooks.measured) hooks.measured();
   // Lab time: a simulated run's times follow its virtual clock, as its samples' do.
   const std::string ended = e.bench.clock->wall_time_iso(e.bench.clock->now_s());

@@ -132,19 +132,22 @@ void exec(sqlite3* db, const char* operation, const char* sql) {
   if (rc != SQLITE_OK) throw_sqlite(db, operation, rc);
 }
 
-Transaction::Transaction(sqlite3* db, const char* operation) : db_(db), operation_(operation) {
-  exec(db_, operation_, "BEGIN IMMEDIATE");
+Transaction::Transaction(sqlite3* db, const char* operation)
+    : db_(db), operation_(operation), nested_(sqlite3_get_autocommit(db) == 0) {
+  exec(db_, operation_, nested_ ? "SAVEPOINT hb_call" : "BEGIN IMMEDIATE");
 }
 
 Transaction::~Transaction() {
   // After a failed COMMIT SQLite may already have rolled back; only roll back what is open.
+  // Some failures (a full disk, an I/O error) roll back the whole enclosing transaction too.
   if (!done_ && sqlite3_get_autocommit(db_) == 0) {
-    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    sqlite3_exec(db_, nested_ ? "ROLLBACK TO hb_call; RELEASE hb_call" : "ROLLBACK", nullptr,
+                 nullptr, nullptr);
   }
 }
 
 void Transaction::commit() {
-  exec(db_, operation_, "COMMIT");
+  exec(db_, operation_, nested_ ? "RELEASE hb_call" : "COMMIT");
   done_ = true;
 }
 

@@ -97,7 +97,9 @@ class Row {
 };
 
 // BEGIN IMMEDIATE: takes the write lock up front so the busy timeout applies to it; a
-// deferred transaction that upgrades later could fail with SQLITE_BUSY at once.
+// deferred transaction that upgrades later could fail with SQLITE_BUSY at once. Inside a
+// transaction already open (a batch, Store::begin_batch) it is a savepoint instead, so the
+// call still applies fully or not at all, and its commit is the batch's.
 class Transaction {
  public:
   Transaction(sqlite3* db, const char* operation);
@@ -109,6 +111,7 @@ class Transaction {
  private:
   sqlite3* db_;
   const char* operation_;
+  bool nested_ = false;
   bool done_ = false;
 };
 

@@ -8,6 +8,19 @@ namespace hb::db {
 
 int64_t Store::create_run(const RunRecord& run) { return impl_->insert_run("create_run", run); }
 
+void Store::begin_batch() {
+  constexpr const char* op = "begin_batch";
+  if (sqlite3_get_autocommit(impl_->db) == 0) throw DbError(op, "a transaction is already open");
+  detail::exec(impl_->db, op, "BEGIN IMMEDIATE");
+}
+
+bool Store::in_batch() const { return sqlite3_get_autocommit(impl_->db) == 0; }
+
+void Store::end_batch() {
+  if (sqlite3_get_autocommit(impl_->db) != 0) return;
+  detail::exec(impl_->db, "end_batch", "COMMIT");
+}
+
 void Store::finish_run(int64_t run_id, const std::string& status, const std::string& reason,
                        const std::string& ended_at) {
   constexpr const char* op = "finish_run";

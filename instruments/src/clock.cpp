@@ -36,6 +36,7 @@ class AnchoredClock : public Clock {
 
 class RealClock final : public AnchoredClock {
  public:
+  bool waits_in_real_time() const override { return true; }
   double now_s() const override {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   }
@@ -51,6 +52,7 @@ class RealClock final : public AnchoredClock {
 
 class VirtualClock final : public AnchoredClock {
  public:
+  bool waits_in_real_time() const override { return false; }
   double now_s() const override { return now_s_; }
   void sleep_until(double t_s) override {
     if (t_s > now_s_) now_s_ = t_s;
@@ -65,6 +67,7 @@ class VirtualClock final : public AnchoredClock {
 class PacedClock final : public AnchoredClock {
  public:
   explicit PacedClock(double speed) : speed_(speed) {}
+  bool waits_in_real_time() const override { return true; }
   double now_s() const override { return now_s_; }
   void sleep_until(double t_s) override {
     if (t_s <= now_s_) return;

@@ -1,5 +1,6 @@
 // The recorder: every step and sample reaches the store before anyone is told, long dwells
-// are committed in pieces, and a live view that fails is dropped, never the run.
+// are committed in pieces (a run on the virtual clock in one batch up to a prompt or its end),
+// and a live view that fails is dropped, never the run.
 #include <stdexcept>
 
 #include "hb/app/recorder.hpp"
@@ -89,14 +90,43 @@ TEST_F(RecorderTest, EveryCallReachesTheStoreBeforeTheLiveView) {
 }
 
 TEST_F(RecorderTest, ALongDwellIsCommittedEveryTwoSecondsOfLabTime) {
-  Recorder rec(*store_, started_->id, *clock_);
+  // A clock whose waits take real time (a paced one here, 1000× real time), as a real bench's.
+  const auto paced = instruments::make_paced_clock(1000.0);
+  Recorder rec(*store_, started_->id, *paced);
+  db::Store other = open_store(db_path());  // what another process sees
   rec.step_started(dwell(), std::nullopt);
   rec.samples(dwell(), readings(10, 0.0, 0.1));
-  EXPECT_EQ(store_->count_samples(started_->id, false), 0) << "held until 2 s have passed";
+  EXPECT_EQ(other.count_samples(started_->id, false), 0) << "held until 2 s have passed";
+  paced->sleep_until(2.5);
+  rec.samples(dwell(), readings(5, 1.0, 0.1));
+  EXPECT_EQ(other.count_samples(started_->id, false), 15);
+  EXPECT_EQ(other.steps(started_->id)[1].status, "running") << "a step counts only when done";
+}
+
+TEST_F(RecorderTest, OnTheVirtualClockARunIsCommittedBeforeAPromptAndAtItsEnd) {
+  Recorder rec(*store_, started_->id, *clock_);
+  db::Store other = open_store(db_path());
+  rec.step_started(dwell(), std::nullopt);
+  rec.samples(dwell(), readings(10, 0.0, 0.1));
   clock_->sleep_until(2.5);
   rec.samples(dwell(), readings(5, 1.0, 0.1));
-  EXPECT_EQ(store_->count_samples(started_->id, false), 15);
-  EXPECT_EQ(store_->steps(started_->id)[1].status, "running") << "a step counts only when done";
+  rec.step_completed(dwell(), std::nullopt);
+  EXPECT_EQ(store_->count_samples(started_->id, false), 15) << "the run's own view";
+  EXPECT_EQ(other.count_samples(started_->id, false), 0) << "one batch, not yet committed";
+  PlannedStep prompt = plan_.steps[3];
+  prompt.kind = sequencer::StepKind::prompt;
+  rec.step_started(prompt, std::nullopt);
+  EXPECT_EQ(other.count_samples(started_->id, false), 15) << "committed before a person is asked";
+  EXPECT_EQ(other.steps(started_->id)[1].status, "completed");
+  rec.step_completed(prompt, std::nullopt);
+  rec.step_started(plan_.steps[4], std::nullopt);
+  rec.samples(plan_.steps[4], readings(4, 3.0, 0.1));
+  rec.step_completed(plan_.steps[4], std::nullopt);
+  rec.event("note", "the end");
+  EXPECT_EQ(other.count_samples(started_->id, false), 15);
+  rec.finish();
+  EXPECT_EQ(other.count_samples(started_->id, false), 19);
+  EXPECT_EQ(other.events(started_->id).back().kind, "note");
 }
 
 TEST_F(RecorderTest, AFailedStepKeepsWhatItRecorded) {

@@ -130,6 +130,35 @@ TEST_F(DbRun, CompleteStepStoresSamplesAndStatusTogetherOrNotAtAll) {
   EXPECT_EQ(store_.count_samples(id, false), 7);
 }
 
+TEST_F(DbRun, ABatchCommitsItsCallsTogetherAndAFailedCallInsideItAlone) {
+  const int64_t id = store_.create_run(make_run("u-1", "SN1", "2024-05-01T10:00:00Z"));
+  store_.insert_planned_steps(id, {make_dwell(0, 0.0, 7)});
+  RawDb other(path_);
+  store_.begin_batch();
+  EXPECT_TRUE(store_.in_batch());
+  EXPECT_THROW(store_.begin_batch(), DbError);
+  store_.start_step(id, 0, Vec3{0, 0, 0}, "2024-05-01T10:00:01Z");
+  store_.append_samples(id, 0, make_samples(0, 5));
+  // As outside a batch, the call whose last insert fails leaves nothing behind.
+  std::vector<SampleRecord> last = make_samples(5, 2);
+  last.push_back(make_samples(2, 1)[0]);
+  EXPECT_THROW(store_.complete_step(id, 0, last, Vec3{0, 0, 0}, "t"), DbError);
+  EXPECT_TRUE(store_.in_batch()) << "the batch goes on";
+  EXPECT_EQ(store_.count_samples(id, false), 5);
+  store_.add_event(id, "note", "in the batch", "2024-05-01T10:00:02Z");
+  EXPECT_EQ(other.integer("SELECT count(*) FROM samples"), 0) << "nothing committed yet";
+  EXPECT_EQ(other.text("SELECT status FROM steps"), "pending");
+  store_.end_batch();
+  EXPECT_FALSE(store_.in_batch());
+  store_.end_batch();  // nothing open: nothing to do
+  EXPECT_EQ(other.integer("SELECT count(*) FROM samples"), 5);
+  EXPECT_EQ(other.text("SELECT status FROM steps"), "running");
+  EXPECT_EQ(other.integer("SELECT count(*) FROM events"), 1);
+  // Without a batch every call commits by itself again.
+  store_.complete_step(id, 0, make_samples(5, 2), Vec3{0, 0, 0}, "2024-05-01T10:00:03Z");
+  EXPECT_EQ(other.text("SELECT status FROM steps"), "completed");
+}
+
 TEST_F(DbRun, StepsMoveOnlyThroughTheirStatuses) {
   const int64_t id = store_.create_run(make_run("u-1", "SN1", "2024-05-01T10:00:00Z"));
   store_.insert_planned_steps(id, {make_dwell(0, 0.0, 2), make_dwell(1, 10.0, 2)});

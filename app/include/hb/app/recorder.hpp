@@ -2,6 +2,12 @@
 // The observer of a run that stores it (every step and sample, at least at every step
 // boundary), then passes each call on to a live observer (a progress display, the station's
 // event stream). The store comes first: what a person sees has been recorded.
+//
+// On a clock whose waits take real time (a real bench, a paced simulation) every call is
+// committed as it comes, and a long dwell every 2 s of lab time, so a crash or a kill -9 loses
+// seconds of lab time. On the plain virtual clock, whose whole run takes a fraction of a second
+// and which nobody watches as it happens, the calls share one store batch up to the next
+// prompt (a person may take minutes to answer) or the end of the run (finish()).
 #include <functional>
 #include <string>
 #include <vector>
@@ -27,6 +33,13 @@ class Recorder final : public sequencer::RunObserver {
   void environment(double celsius, const std::string& message) override;
   void progress(const sequencer::Progress& p) override;
 
+  // Commits what a batched run recorded; call it once the run has ended. The destructor does
+  // too, when it was not called.
+  void finish();
+  ~Recorder() override;
+  Recorder(const Recorder&) = delete;
+  Recorder& operator=(const Recorder&) = delete;
+
  private:
   std::string now() const;
   void flush(int idx);
@@ -40,6 +53,7 @@ class Recorder final : public sequencer::RunObserver {
   int64_t seq_ = 0;
   bool step_open_ = false;
   double last_flush_s_ = 0.0;
+  const bool batched_;  // the clock's waits take no real time
 };
 
 // The planned steps as store rows.

@@ -133,6 +133,17 @@ class Store final : public RunReader {
   // Adopts a configured id (a non-empty plain name); one transaction.
   void set_station_id(const std::string& id);
 
+  // A batch: the writing calls from begin_batch() to end_batch() share one transaction
+  // instead of one each, for a run on the virtual clock, which nobody watches as it happens
+  // and which stores thousands of samples in a fraction of a second. Each call still applies
+  // fully or not at all (a savepoint inside the batch); a crash loses the whole batch, never a
+  // part of a call. Other connections see the batch's writes at end_batch(), which commits.
+  // DbError when a batch or another transaction is already open.
+  void begin_batch();
+  // Commits the batch; nothing when none is open (also after a failure that rolled it back).
+  void end_batch();
+  bool in_batch() const;
+
   // SQLite's `PRAGMA integrity_check` plus `foreign_key_check`; "ok" when both are clean.
   std::string integrity_check();
 

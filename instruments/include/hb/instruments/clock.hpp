@@ -18,6 +18,10 @@ class Clock {
   void sleep_for(double dt_s) { sleep_until(now_s() + dt_s); }
   // Wall-clock time of `t_s` on this time line, as ISO-8601 UTC with milliseconds.
   virtual std::string wall_time_iso(double t_s) const = 0;
+  // Whether a wait takes real time: true for the real clock and a paced one, whose runs a
+  // person watches and may stop or kill mid-step; false for the plain virtual clock, whose
+  // waits end at once and whose whole run is over in a fraction of a second.
+  virtual bool waits_in_real_time() const = 0;
 };
 
 // A wall-clock time as ISO-8601 UTC with milliseconds ("2026-05-01T10:00:12.345Z"), the form
