@@ -40,10 +40,10 @@ std::vector<RecordedDwell> recorded_dwells(db::RunReader& store, int64_t run_id)
       }
     }
     RecordedDwell d{step, {}, {}};
-    if (*role == calib::Role::zero_field) d.series = {times, valid};
     d.observation.role = *role;
     d.observation.applied_nT = to_eigen(step.field_nT);
     d.observation.stats = calib::step_stats(valid, invalid);
+    if (*role == calib::Role::zero_field) d.series = {std::move(times), std::move(valid)};
     d.observation.session = step.session ? static_cast<int>(*step.session) : -1;
     d.observation.power_session =
         step.power_session ? static_cast<int>(*step.power_session) : counted_power_session;
@@ -282,10 +282,15 @@ ParameterFigures parameter_figures(const calib::ParameterFigureSet& f,
 
 std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
                                       const AnalysisInputs& inputs, const std::string& now_iso) {
+  return analyse_run(store, run_id, inputs, now_iso, recorded_dwells(store, run_id));
+}
+
+std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
+                                      const AnalysisInputs& inputs, const std::string& now_iso,
+                                      const std::vector<RecordedDwell>& data) {
   const auto run = store.run(run_id);
   if (!run) throw common::NotFoundError(fmt::format("run {}: no such run", run_id));
   const calib::FitOptions options = fit_options(inputs.estimator, inputs.terms);
-  const auto data = recorded_dwells(store, run_id);
   std::vector<Diagnostic> run_diagnostics;
   const std::set<int> saturated = check_saturation(data, run->mag_model, run_diagnostics);
   std::vector<calib::Observation> observations;

@@ -55,6 +55,66 @@ struct Execution {
   std::size_t first_step = 0;  // the resume point
 };
 
+Configuration stored_config(const db::RunRecord& r);
+
+struct Analysed {
+  bool fitted = false;  // false: a model could not be fitted (an event says why)
+  Verdict verdict = Verdict::validation_failed;
+  std::string model;  // the primary one, the first of the inputs
+};
+
+// Fits, validates and stores the models of a completed run on its completed dwells.
+Analysed analyse(db::Store& store, int64_t run_id, const analysis::AnalysisInputs& inputs,
+                 const std::vector<analysis::RecordedDwell>& dwells, const RunHooks& hooks) {
+  Analysed a;
+  std::vector<analysis::ModelOutcome> outcomes;
+  try {
+    outcomes = analysis::analyse_run(store, run_id, inputs, now_iso(), dwells);
+  } catch (const calib::CalibError& e) {
+    say(hooks.err, fmt::format("bench: run {}: the fit failed: {}", run_id, e.what()));
+    store.add_event(run_id, "fit_failed", e.what(), now_iso());
+    return a;
+  }
+  a.fitted = true;
+  const auto& primary = outcomes.front();
+  a.model = calib::to_string(primary.model);
+  a.verdict = !primary.validated || primary.passed ? Verdict::passed : Verdict::validation_failed;
+  return a;
+}
+
+// publish(), building the report once for the files and, with `table`, the validation table
+// on hooks.out; from the run's completed dwells when the caller has read them.
+std::optional<std::string> publish_report(db::Store& store, int64_t run_id,
+                                          const std::string& report_dir, const RunHooks& hooks,
+                                          const std::vector<analysis::RecordedDwell>* dwells,
+                                          bool table) {
+  try {
+    const auto run = store.run(run_id);
+    if (run && run->status == "completed" && run->purpose == "calibration" &&
+        !store.certificate(run_id))
+      store.issue_certificate(run_id, certificate_prefix(stored_config(*run).station, *run),
+                              now_iso());
+    table = table && hooks.out != nullptr;
+    if (report_dir.empty() && !table) return std::nullopt;
+    const report::Report report = dwells ? report::build_report(store, run_id, "", *dwells)
+                                         : report::build_report(store, run_id, "");
+    if (table) *hooks.out << report::render_text(report);
+    if (report_dir.empty()) return std::nullopt;
+    const std::string base = write_report_files(report, report_dir);
+    say(hooks.out, "\nReport for " + report.serial +
+                       (report.certificate ? ", certificate " + report.certificate->number : "") +
+                       ": " + base + ".pdf (also .html, .md, .json)");
+    return base;
+  } catch (const std::exception& e) {
+    // The run stays what it is; the report can be made again from the store.
+    const std::string why = std::string("the report could not be written: ") + e.what();
+    store.add_event(run_id, "report_failed", why, now_iso());
+    say(hooks.err,
+        fmt::format("bench: run {}: {}; `bench report --run {}` writes it", run_id, why, run_id));
+    return std::nullopt;
+  }
+}
+
 // Runs the plan from `first_step`, then ends the run row: on completion after the analysis
 // (so a crash during it leaves the run to be resumed, not a completed run without a fit),
 // otherwise with the outcome and its reason. Releases the lease once the row is final.
@@ -93,14 +153,18 @@ RunEnd execute(Execution& e, const RunHooks& hooks) {
   }
   say(hooks.out, fmt::format("run {} completed: {} valid samples stored in {}\n", e.run_id,
                              e.store.count_samples(e.run_id, true), e.db_path));
-  const AnalysisEnd analysis = analyse_and_report(e.store, e.run_id, e.analysis, "", hooks);
+  // Read once for the fits and the report.
+  const auto dwells = analysis::recorded_dwells(e.store, e.run_id);
+  const Analysed analysed = analyse(e.store, e.run_id, e.analysis, dwells, hooks);
   e.store.finish_run(e.run_id, "completed", "", ended);
   e.lease.release_and_remove();
   if (hooks.finished) hooks.finished(e.run_id);
   end.status = "completed";
-  end.verdict = analysis.verdict;
-  // After the row is final, so the reports say what the store says: status, end, verdict.
-  if (analysis.fitted) end.report_base = publish(e.store, e.run_id, e.report_dir, hooks);
+  end.verdict = analysed.verdict;
+  // After the row is final, so the reports say what the store says: status, end, verdict. One
+  // report, for the table on the terminal and every file.
+  if (analysed.fitted)
+    end.report_base = publish_report(e.store, e.run_id, e.report_dir, hooks, &dwells, true);
   return end;
 }
 
@@ -272,48 +336,22 @@ analysis::AnalysisInputs stored_analysis_inputs(db::Store& store, const db::RunR
 AnalysisEnd analyse_and_report(db::Store& store, int64_t run_id,
                                const analysis::AnalysisInputs& inputs,
                                const std::string& report_dir, const RunHooks& hooks) {
+  const auto dwells = analysis::recorded_dwells(store, run_id);
+  const Analysed analysed = analyse(store, run_id, inputs, dwells, hooks);
   AnalysisEnd end;
-  std::vector<analysis::ModelOutcome> outcomes;
-  try {
-    outcomes = analysis::analyse_run(store, run_id, inputs, now_iso());
-  } catch (const calib::CalibError& e) {
-    say(hooks.err, fmt::format("bench: run {}: the fit failed: {}", run_id, e.what()));
-    store.add_event(run_id, "fit_failed", e.what(), now_iso());
-    return end;
-  }
-  end.fitted = true;
-  const auto& primary = outcomes.front();
+  end.fitted = analysed.fitted;
+  end.verdict = analysed.verdict;
+  if (!analysed.fitted) return end;
   if (hooks.out)
-    *hooks.out << report::render_text(
-        report::build_report(store, run_id, calib::to_string(primary.model)));
-  if (!report_dir.empty()) end.report_base = publish(store, run_id, report_dir, hooks);
-  end.verdict = !primary.validated || primary.passed ? Verdict::passed : Verdict::validation_failed;
+    *hooks.out << report::render_text(report::build_report(store, run_id, analysed.model, dwells));
+  if (!report_dir.empty())
+    end.report_base = publish_report(store, run_id, report_dir, hooks, &dwells, false);
   return end;
 }
 
 std::optional<std::string> publish(db::Store& store, int64_t run_id, const std::string& report_dir,
                                    const RunHooks& hooks) {
-  try {
-    const auto run = store.run(run_id);
-    if (run && run->status == "completed" && run->purpose == "calibration" &&
-        !store.certificate(run_id))
-      store.issue_certificate(run_id, certificate_prefix(stored_config(*run).station, *run),
-                              now_iso());
-    if (report_dir.empty()) return std::nullopt;
-    const report::Report report = report::build_report(store, run_id, "");
-    const std::string base = write_report_files(report, report_dir);
-    say(hooks.out, "\nReport for " + report.serial +
-                       (report.certificate ? ", certificate " + report.certificate->number : "") +
-                       ": " + base + ".pdf (also .html, .md, .json)");
-    return base;
-  } catch (const std::exception& e) {
-    // The run stays what it is; the report can be made again from the store.
-    const std::string why = std::string("the report could not be written: ") + e.what();
-    store.add_event(run_id, "report_failed", why, now_iso());
-    say(hooks.err,
-        fmt::format("bench: run {}: {}; `bench report --run {}` writes it", run_id, why, run_id));
-    return std::nullopt;
-  }
+  return publish_report(store, run_id, report_dir, hooks, nullptr, false);
 }
 
 void check_new_run(const RecipeFile& recipe, const NewRun& run) {

@@ -85,8 +85,13 @@ std::string environment_text(const Report& r) {
 }
 
 std::vector<StepPoint> completed_dwells(db::RunReader& store, int64_t run_id) {
+  return completed_dwells(analysis::recorded_dwells(store, run_id));
+}
+
+std::vector<StepPoint> completed_dwells(const std::vector<analysis::RecordedDwell>& dwells) {
   std::vector<StepPoint> out;
-  for (const auto& d : analysis::recorded_dwells(store, run_id)) {
+  out.reserve(dwells.size());
+  for (const auto& d : dwells) {
     const auto& st = d.observation.stats;
     StepPoint p;
     p.index = d.step.idx;
@@ -102,7 +107,11 @@ std::vector<StepPoint> completed_dwells(db::RunReader& store, int64_t run_id) {
   return out;
 }
 
-Report build_report(db::RunReader& store, int64_t run_id, const std::string& model_in) {
+namespace {
+
+// `dwells`: the run's completed dwells when the caller has read them, else read here.
+Report build(db::RunReader& store, int64_t run_id, const std::string& model_in,
+             const std::vector<analysis::RecordedDwell>* dwells) {
   const auto run = store.run(run_id);
   if (!run) throw common::NotFoundError(fmt::format("run {}: no such run", run_id));
   const auto fits = store.fits(run_id);
@@ -165,7 +174,7 @@ Report build_report(db::RunReader& store, int64_t run_id, const std::string& mod
     if (own != r.comparison.end() && score(*best) >= kClearlyBetter * score(*own)) best = own;
     best->recommended = true;
   }
-  r.steps = completed_dwells(store, run_id);
+  r.steps = dwells ? completed_dwells(*dwells) : completed_dwells(store, run_id);
   // The serial's history: this model's latest fit of its newest completed calibrations,
   // oldest first, each with its drift from the one before in units of U.
   const auto records = store.history(run->dut_serial, r.model, kHistoryLength);
@@ -205,6 +214,17 @@ Report build_report(db::RunReader& store, int64_t run_id, const std::string& mod
     r.certificate = info;
   }
   return r;
+}
+
+}  // namespace
+
+Report build_report(db::RunReader& store, int64_t run_id, const std::string& model) {
+  return build(store, run_id, model, nullptr);
+}
+
+Report build_report(db::RunReader& store, int64_t run_id, const std::string& model,
+                    const std::vector<analysis::RecordedDwell>& dwells) {
+  return build(store, run_id, model, &dwells);
 }
 
 }  // namespace hb::report

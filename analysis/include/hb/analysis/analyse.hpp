@@ -56,4 +56,10 @@ struct RecordedDwell {
 };
 std::vector<RecordedDwell> recorded_dwells(db::RunReader& store, int64_t run_id);
 
+// analyse_run on the run's completed dwells as recorded_dwells() read them, for a caller that
+// also reports on them: every sample of the run is then read once.
+std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
+                                      const AnalysisInputs& inputs, const std::string& now_iso,
+                                      const std::vector<RecordedDwell>& dwells);
+
 }  // namespace hb::analysis

@@ -12,6 +12,10 @@
 #include "hb/analysis/station_profile.hpp"
 #include "hb/db/reader.hpp"
 
+namespace hb::analysis {
+struct RecordedDwell;
+}
+
 namespace hb::report {
 
 using analysis::Decomposition;
@@ -131,8 +135,13 @@ inline constexpr std::size_t kHistoryLength = 20;
 // The report of the latest fit of `model` of a run (its primary model when empty).
 // NotFoundError for an unknown run or an absent fit.
 Report build_report(db::RunReader& store, int64_t run_id, const std::string& model);
+// The same from the run's completed dwells as analysis::recorded_dwells() read them (the
+// analysis of a run that is then reported reads every sample once, not twice).
+Report build_report(db::RunReader& store, int64_t run_id, const std::string& model,
+                    const std::vector<analysis::RecordedDwell>& dwells);
 // The completed dwells of a run with their statistics over the valid samples.
 std::vector<StepPoint> completed_dwells(db::RunReader& store, int64_t run_id);
+std::vector<StepPoint> completed_dwells(const std::vector<analysis::RecordedDwell>& dwells);
 
 // The calibration document (`bench report --format json`, the input of `bench correct`).
 nlohmann::json render_json(const Report& r);
