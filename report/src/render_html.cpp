@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 
 #include <fmt/format.h>
 
@@ -44,13 +45,14 @@ constexpr const char* kAxis[] = {"x", "y", "z"};
 
 std::string esc(const std::string& s) { return html_escape(s); }
 
-std::string base64(const std::string& data) {
-  std::string out(4 * ((data.size() + 2) / 3) + 1, '\0');
-  const int n = EVP_EncodeBlock(reinterpret_cast<unsigned char*>(out.data()),
+// Appends `data` in base64: a figure's SVG is encoded straight into the page, not copied.
+void append_base64(std::string& out, const std::string& data) {
+  const std::size_t at = out.size();
+  out.resize(at + 4 * ((data.size() + 2) / 3) + 1);
+  const int n = EVP_EncodeBlock(reinterpret_cast<unsigned char*>(out.data() + at),
                                 reinterpret_cast<const unsigned char*>(data.data()),
                                 static_cast<int>(data.size()));
-  out.resize(static_cast<std::size_t>(n));
-  return out;
+  out.resize(at + static_cast<std::size_t>(n));
 }
 
 std::string pass_class(bool ok) { return ok ? "pass" : "fail"; }
@@ -242,20 +244,23 @@ std::string comparison(const std::vector<ModelComparison>& models) {
   return out + "</table>";
 }
 
-std::string figures_html(const Report& r) {
+// The figures are most of the page (their SVG in base64): appended to it in place.
+void append_figures(std::string& out, const Report& r) {
   const auto figs = figures::report_figures(r);
-  if (figs.empty()) return "";
-  std::string out = "<h2>Figures</h2><div class=\"figures\">";
+  if (figs.empty()) return;
+  out += "<h2>Figures</h2><div class=\"figures\">";
   for (const auto& f : figs) {
     const bool wide = f.group == "validation";
     const double w = wide ? 260.0 : 170.0, h = wide ? 156.0 : 113.0;
-    out += fmt::format(
-        "<figure class=\"{}\" id=\"{}\"><img alt=\"{}\" src=\"data:image/svg+xml;base64,{}\">"
-        "<figcaption>{}</figcaption></figure>",
-        wide ? "wide" : "", esc(f.id), esc(f.plot.title), base64(figures::to_svg(f.plot, w, h)),
-        esc(f.caption));
+    fmt::format_to(
+        std::back_inserter(out),
+        "<figure class=\"{}\" id=\"{}\"><img alt=\"{}\" src=\"data:image/svg+xml;base64,",
+        wide ? "wide" : "", esc(f.id), esc(f.plot.title));
+    append_base64(out, figures::to_svg(f.plot, w, h));
+    fmt::format_to(std::back_inserter(out), "\"><figcaption>{}</figcaption></figure>",
+                   esc(f.caption));
   }
-  return out + "</div>";
+  out += "</div>";
 }
 
 std::string history(const Report& r) {
@@ -301,12 +306,21 @@ std::string provenance(const Report& r) {
 }  // namespace
 
 std::string render_html(const Report& r) {
-  std::string out = header(r) + facts(r) + parameters(r);
+  std::string out;
+  // A paper run's page is about 0.8 MB: one buffer, grown rarely.
+  out.reserve(std::size_t{1} << 20);
+  out += header(r);
+  out += facts(r);
+  out += parameters(r);
   if (r.validation) out += validation(r);
   out += diagnostics(r.parameters);
   if (r.comparison.size() > 1) out += comparison(r.comparison);
-  out += figures_html(r) + history(r) + signatures(r) + provenance(r);
-  return out + "</body></html>\n";
+  append_figures(out, r);
+  out += history(r);
+  out += signatures(r);
+  out += provenance(r);
+  out += "</body></html>\n";
+  return out;
 }
 
 }  // namespace hb::report

@@ -337,6 +337,7 @@ void draw(cairo_t* cr, const Plot& plot, double x, double y, double w, double h)
 
 std::string to_svg(const Plot& plot, double w, double h) {
   std::string out;
+  out.reserve(std::size_t{64} << 10);  // a report's figure: tens of kB, written in small pieces
   cairo_surface_t* surface = cairo_svg_surface_create_for_stream(append_to_string, &out, w, h);
   cairo_svg_surface_restrict_to_version(surface, CAIRO_SVG_VERSION_1_1);
   cairo_t* cr = cairo_create(surface);
