@@ -15,7 +15,25 @@ Store::~Store() = default;
 
 int Store::latest_schema_version() { return detail::migrations().back().version; }
 
+namespace {
+
+// Once per process, before its first connection: no page cache is handed a bulk of pages up
+// front. The schema's CHECK (x IN (...)) constraints open a transient table for every row a
+// statement writes to runs or steps, each with its own page cache: SQLite's default of 20
+// pages allocated and touched for each of them cost more than the writes themselves.
+void configure_sqlite() {
+  static const bool configured = [] {
+    // SQLITE_MISUSE when SQLite was already initialised (another user in this process): the
+    // default then stays, which is only slower.
+    return sqlite3_config(SQLITE_CONFIG_PAGECACHE, nullptr, 0, 0) == SQLITE_OK;
+  }();
+  (void)configured;
+}
+
+}  // namespace
+
 Store Store::open(const std::string& path) {
+  configure_sqlite();
   auto impl = std::make_unique<Impl>();
   constexpr const char* op = "open";
   try {
