@@ -5,6 +5,8 @@
 #include <cairo-pdf.h>
 
 #include <functional>
+#include <memory>
+#include <optional>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -58,9 +60,13 @@ Block banner(std::string word, Colour colour) {
 }
 
 // Columns as fractions of the content width; the first row is the header (bold, shaded).
+// The row heights are measured once, when the table is paginated, and drawn with: every cell's
+// text is laid out twice (measured, drawn), not four times.
 Block table(std::vector<double> widths, std::vector<std::vector<std::string>> rows,
             bool header = true, double after = 8.0) {
-  auto row_heights = [=](cairo_t* cr) {
+  auto measured = std::make_shared<std::optional<std::vector<double>>>();
+  auto row_heights = [=](cairo_t* cr) -> const std::vector<double>& {
+    if (*measured) return **measured;
     std::vector<double> hs;
     for (std::size_t r = 0; r < rows.size(); ++r) {
       double h = 0.0;
@@ -69,7 +75,7 @@ Block table(std::vector<double> widths, std::vector<std::vector<std::string>> ro
                                              widths[c] * kContentW - 6.0));
       hs.push_back(h + 4.0);
     }
-    return hs;
+    return measured->emplace(std::move(hs));
   };
   return {[=](cairo_t* cr) {
             double h = after;
@@ -77,7 +83,7 @@ Block table(std::vector<double> widths, std::vector<std::vector<std::string>> ro
             return h;
           },
           [=](cairo_t* cr, double y) {
-            const auto hs = row_heights(cr);
+            const auto& hs = row_heights(cr);
             double ty = y;
             for (std::size_t r = 0; r < rows.size(); ++r) {
               double tx = kMargin;
@@ -365,13 +371,15 @@ std::vector<Block> document(const Report& r) {
 }
 
 // The page each block goes on: a block that does not fit what is left starts a new page.
-std::vector<int> paginate(cairo_t* cr, const std::vector<Block>& blocks) {
+// `heights`: each block's, measured once here for the drawing too.
+std::vector<int> paginate(cairo_t* cr, const std::vector<Block>& blocks,
+                          std::vector<double>& heights) {
   std::vector<int> page_of;
   int page = 0;
   double y = kMargin;
   const double bottom = kPageH - kMargin - kFooterH;
   for (const auto& b : blocks) {
-    const double h = b.height(cr);
+    const double h = heights.emplace_back(b.height(cr));
     if (y + h > bottom && y > kMargin) {
       ++page;
       y = kMargin;
@@ -402,7 +410,8 @@ std::string render_pdf(const Report& r) {
   if (!r.station.lab.name.empty())
     cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_AUTHOR, r.station.lab.name.c_str());
   cairo_t* cr = cairo_create(surface);
-  const auto page_of = paginate(cr, blocks);
+  std::vector<double> heights;
+  const auto page_of = paginate(cr, blocks, heights);
   const int pages = page_of.empty() ? 1 : page_of.back() + 1;
   const std::string id =
       r.certificate ? "Certificate " + r.certificate->number : "Run " + std::to_string(r.run.id);
@@ -411,7 +420,7 @@ std::string render_pdf(const Report& r) {
     double y = kMargin;
     for (; k < blocks.size() && page_of[k] == page; ++k) {
       blocks[k].draw(cr, y);
-      y += blocks[k].height(cr);
+      y += heights[k];
     }
     figures::draw_text(cr,
                        fmt::format("{} · sensor {} · page {} of {}", id, r.serial, page + 1, pages),
