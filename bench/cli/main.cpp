@@ -1,4 +1,6 @@
 // bench: the helmholtz-bench command-line program.
+#include <malloc.h>
+
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
@@ -31,6 +33,12 @@ int help(CLI::App& app, const std::string& name) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A run allocates and frees buffers of tens to hundreds of kB over and over (a report's
+  // figures and pages, SQLite's caches, a dwell's samples). glibc gives such blocks back to
+  // the kernel when they are freed and takes fresh zeroed pages for the next: every one a page
+  // fault, a third of a simulated run's time. Kept in the heap instead, up to these sizes.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 64 << 20);
   CLI::App app{"helmholtz-bench: automated magnetometer calibration on a Helmholtz-coil bench",
                "bench"};
   app.require_subcommand(1);
