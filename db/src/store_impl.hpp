@@ -118,18 +118,47 @@ struct Store::Impl {
     throw DbError(op, step_name(run_id, idx) + " is " + row.status);
   }
 
+  // A dwell's samples go kSamplesPerInsert rows to a statement (the rest one by one): a
+  // statement's own cost (its foreign-key and statement-journal bookkeeping) is then paid once
+  // for many rows. The rows are inserted in order either way.
+  static constexpr std::size_t kSamplesPerInsert = 50;
+  static constexpr std::string_view kInsertSample =
+      "INSERT INTO samples (step_id, seq, t_s, x_nT, y_nT, z_nT, raw_x, raw_y, raw_z, valid) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)";
+  static std::string_view insert_samples_sql() {
+    static const std::string sql = [] {
+      std::string s(kInsertSample);
+      for (std::size_t k = 1; k < kSamplesPerInsert; ++k) s += ", (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)";
+      return s;
+    }();
+    return sql;
+  }
+
+  static void bind_sample(Statement& q, int64_t step_id, const SampleRecord& s) {
+    q.bind(step_id).bind(s.seq).bind(s.t_s).bind(s.field_nT);
+    q.bind(static_cast<int64_t>(s.raw[0]))
+        .bind(static_cast<int64_t>(s.raw[1]))
+        .bind(static_cast<int64_t>(s.raw[2]));
+    q.bind(s.valid);
+  }
+
   void insert_samples(const char* op, int64_t step_id, const std::vector<SampleRecord>& samples) {
-    Use q(stmt(op,
-               "INSERT INTO samples (step_id, seq, t_s, x_nT, y_nT, z_nT, raw_x, raw_y, raw_z, "
-               "valid) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"),
-          op);
-    for (const SampleRecord& s : samples) {
-      q->bind(step_id).bind(s.seq).bind(s.t_s).bind(s.field_nT);
-      q->bind(static_cast<int64_t>(s.raw[0]))
-          .bind(static_cast<int64_t>(s.raw[1]))
-          .bind(static_cast<int64_t>(s.raw[2]));
-      q->bind(s.valid).run();
-      q->reset();
+    std::size_t k = 0;
+    if (samples.size() >= kSamplesPerInsert) {
+      Use many(stmt(op, insert_samples_sql()), op);
+      while (samples.size() - k >= kSamplesPerInsert) {
+        for (const std::size_t end = k + kSamplesPerInsert; k < end; ++k)
+          bind_sample(*many, step_id, samples[k]);
+        many->run();
+        many->reset();
+      }
+    }
+    if (k == samples.size()) return;
+    Use one(stmt(op, kInsertSample), op);
+    for (; k < samples.size(); ++k) {
+      bind_sample(*one, step_id, samples[k]);
+      one->run();
+      one->reset();
     }
   }
 
