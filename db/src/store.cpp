@@ -37,8 +37,11 @@ Store Store::open(const std::string& path) {
   auto impl = std::make_unique<Impl>();
   constexpr const char* op = "open";
   try {
-    int rc = sqlite3_open_v2(path.c_str(), &impl->db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE,
-                             nullptr);
+    // NOMUTEX: a Store is used by one thread at a time (store.hpp), so SQLite need not lock
+    // the connection around each of the many calls a run makes (a bind, a column).
+    int rc =
+        sqlite3_open_v2(path.c_str(), &impl->db,
+                        SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr);
     if (impl->db == nullptr) throw DbError(op, sqlite3_errstr(rc), rc);
     sqlite3_extended_result_codes(impl->db, 1);
     if (rc != SQLITE_OK) detail::throw_sqlite(impl->db, op, rc);
