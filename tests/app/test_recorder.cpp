@@ -101,7 +101,8 @@ TEST_F(RecorderTest, ALongDwellIsCommittedEveryTwoSecondsOfLabTime) {
   paced->sleep_until(2.5);
   rec.samples(dwell(), readings(5, 1.0, 0.1));
   EXPECT_EQ(other.count_samples(started_->id, false), 15);
-  EXPECT_STREQ(common::to_string(other.steps(started_->id)[1].status), "running") << "a step counts only when done";
+  EXPECT_STREQ(common::to_string(other.steps(started_->id)[1].status), "running")
+      << "a step counts only when done";
 }
 
 TEST_F(RecorderTest, OnTheVirtualClockARunIsCommittedBeforeAPromptAndAtItsEnd) {

@@ -245,10 +245,9 @@ Response Router::report(const Request& req, int64_t id, const std::string& forma
   if (!store_.run(id)) return error_response(req, 404, fmt::format("run {}: no such run", id));
   const auto r = render_report(store_, id, format);
   if (!r)
-    return error_response(
-        req, 404,
-        fmt::format("run {} has no report: it has no fit (status {})", id,
-                    common::to_string(store_.run(id)->status)));
+    return error_response(req, 404,
+                          fmt::format("run {} has no report: it has no fit (status {})", id,
+                                      common::to_string(store_.run(id)->status)));
   auto res = make_response(req, http::status::ok, r->content_type, r->body);
   // A report shows what operators typed: whatever it holds, it runs nothing.
   res.set("Content-Security-Policy",
@@ -268,12 +267,11 @@ Response Router::abort(const Request& req, int64_t id, const json& body) {
     return json_response(req, reply->status, reply->body);
   const auto r = store_.run(id);
   if (!r) return error_response(req, 404, fmt::format("run {}: no such run", id));
-  return error_response(
-      req, 409,
-      r->status == common::RunStatus::running
-          ? fmt::format("run {} is run by another process, not this station", id)
-          : fmt::format("run {} is {}: only a running run can be aborted", id,
-                        common::to_string(r->status)));
+  return error_response(req, 409,
+                        r->status == common::RunStatus::running
+                            ? fmt::format("run {} is run by another process, not this station", id)
+                            : fmt::format("run {} is {}: only a running run can be aborted", id,
+                                          common::to_string(r->status)));
 }
 
 Response Router::prompt(const Request& req, const json& body) {
