@@ -20,6 +20,7 @@
 #include "hb/common/version.hpp"
 #include "hb/instruments/sensor_catalog.hpp"
 #include "hb/instruments/types.hpp"
+#include "hb/report/fonts.hpp"
 #include "hb/report/report.hpp"
 #include "hb/sequencer/recipe.hpp"
 
@@ -365,6 +366,7 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
                   const RunHooks& hooks) {
   const sequencer::Plan& plan = recipe.plan;
   check_new_run(recipe, run);
+  if (!run.report_dir.empty()) report::start_loading_fonts();
   // Declared before the instruments, so it is released only after they are closed.
   std::optional<InstrumentLease> bench_lease;
   if (!run.db_path.empty())
