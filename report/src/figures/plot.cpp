@@ -8,6 +8,8 @@
 #include <limits>
 #include <memory>
 #include <stdexcept>
+#include <string>
+#include <unordered_map>
 
 #include <fmt/format.h>
 
@@ -19,21 +21,72 @@ constexpr const char* kTitleFont = "DejaVu Sans Bold 8.5";
 constexpr const char* kLabelFont = "DejaVu Sans 7.5";
 constexpr const char* kTickFont = "DejaVu Sans 6.5";
 
-struct LayoutDeleter {
-  void operator()(PangoLayout* l) const { g_object_unref(l); }
-};
-using Layout = std::unique_ptr<PangoLayout, LayoutDeleter>;
+// Laying text out (itemising and shaping it) is most of what a page or a figure costs, and
+// the same strings come back: a block is measured and then drawn, tick labels are measured to
+// choose the ticks and then drawn, figures repeat their legends. So every surface keeps its
+// laid-out texts, in user data that dies with the surface, together with one Pango context
+// per transformation (Pango lays text out for the device, so a scaled surface needs its own).
+// A surface is drawn by one thread, so the cache needs no lock.
+class LayoutCache {
+ public:
+  ~LayoutCache() {
+    for (auto& [k, l] : layouts_) g_object_unref(l);
+    for (auto& [k, c] : contexts_) g_object_unref(c);
+  }
 
-// A layout in points: Cairo's user units are points on every surface we draw.
-Layout make_layout(cairo_t* cr, const std::string& text, const std::string& font) {
-  Layout layout(pango_cairo_create_layout(cr));
-  pango_cairo_context_set_resolution(pango_layout_get_context(layout.get()), 72.0);
-  pango_layout_context_changed(layout.get());
-  PangoFontDescription* desc = pango_font_description_from_string(font.c_str());
-  pango_layout_set_font_description(layout.get(), desc);
-  pango_font_description_free(desc);
-  pango_layout_set_text(layout.get(), text.c_str(), -1);
-  return layout;
+  static LayoutCache& of(cairo_t* cr) {
+    static const cairo_user_data_key_t key{};
+    cairo_surface_t* surface = cairo_get_target(cr);
+    if (auto* c = static_cast<LayoutCache*>(cairo_surface_get_user_data(surface, &key))) return *c;
+    auto* c = new LayoutCache;
+    if (cairo_surface_set_user_data(surface, &key, c, [](void* p) {
+          delete static_cast<LayoutCache*>(p);
+        }) != CAIRO_STATUS_SUCCESS) {
+      delete c;
+      throw std::runtime_error("cannot attach text layouts to a drawing surface: out of memory");
+    }
+    return *c;
+  }
+
+  // In points (Cairo's user units on every surface we draw), wrapped at `width` points when
+  // width > 0. Borrowed: it lives as long as the surface.
+  PangoLayout* layout(cairo_t* cr, const std::string& text, const std::string& font, double width,
+                      bool centred) {
+    cairo_matrix_t m;
+    cairo_get_matrix(cr, &m);
+    const std::string transform = fmt::format("{} {} {} {}", m.xx, m.yx, m.xy, m.yy);
+    std::string key = fmt::format("{}|{}|{}|{}|{}", transform, font, width, centred, text);
+    if (auto it = layouts_.find(key); it != layouts_.end()) return it->second;
+    PangoLayout* layout = pango_layout_new(context(cr, transform));
+    PangoFontDescription* desc = pango_font_description_from_string(font.c_str());
+    pango_layout_set_font_description(layout, desc);
+    pango_font_description_free(desc);
+    if (width > 0.0) {
+      pango_layout_set_width(layout, static_cast<int>(width * PANGO_SCALE));
+      pango_layout_set_wrap(layout, PANGO_WRAP_WORD_CHAR);
+    }
+    if (centred) pango_layout_set_alignment(layout, PANGO_ALIGN_CENTER);
+    pango_layout_set_text(layout, text.c_str(), -1);
+    layouts_.emplace(std::move(key), layout);
+    return layout;
+  }
+
+ private:
+  PangoContext* context(cairo_t* cr, const std::string& transform) {
+    if (auto it = contexts_.find(transform); it != contexts_.end()) return it->second;
+    PangoContext* ctx = pango_cairo_create_context(cr);
+    pango_cairo_context_set_resolution(ctx, 72.0);
+    contexts_.emplace(transform, ctx);
+    return ctx;
+  }
+
+  std::unordered_map<std::string, PangoContext*> contexts_;
+  std::unordered_map<std::string, PangoLayout*> layouts_;
+};
+
+PangoLayout* make_layout(cairo_t* cr, const std::string& text, const std::string& font,
+                         double width = 0.0, bool centred = false) {
+  return LayoutCache::of(cr).layout(cr, text, font, width, centred);
 }
 
 std::pair<double, double> size_of(PangoLayout* layout) {
@@ -50,11 +103,11 @@ void set_colour(cairo_t* cr, const Colour& c, double alpha = 1.0) {
 // top/middle/bottom.
 void label(cairo_t* cr, const std::string& text, const char* font, double x, double y, double ax,
            double ay, const Colour& colour = {0, 0, 0}) {
-  auto layout = make_layout(cr, text, font);
-  const auto [w, h] = size_of(layout.get());
+  PangoLayout* layout = make_layout(cr, text, font);
+  const auto [w, h] = size_of(layout);
   set_colour(cr, colour);
   cairo_move_to(cr, x - ax * w, y - ay * h);
-  pango_cairo_show_layout(cr, layout.get());
+  pango_cairo_show_layout(cr, layout);
   cairo_new_path(cr);  // the move leaves a current point an arc would join with a line
 }
 
@@ -109,23 +162,17 @@ std::string tick_label(double value, double step) {
 }
 
 double text_height(cairo_t* cr, const std::string& text, const std::string& font, double width) {
-  auto layout = make_layout(cr, text, font);
-  pango_layout_set_width(layout.get(), static_cast<int>(width * PANGO_SCALE));
-  pango_layout_set_wrap(layout.get(), PANGO_WRAP_WORD_CHAR);
-  return size_of(layout.get()).second;
+  return size_of(make_layout(cr, text, font, width)).second;
 }
 
 double draw_text(cairo_t* cr, const std::string& text, const std::string& font, double x, double y,
                  double width, const Colour& colour, bool centred) {
-  auto layout = make_layout(cr, text, font);
-  pango_layout_set_width(layout.get(), static_cast<int>(width * PANGO_SCALE));
-  pango_layout_set_wrap(layout.get(), PANGO_WRAP_WORD_CHAR);
-  if (centred) pango_layout_set_alignment(layout.get(), PANGO_ALIGN_CENTER);
+  PangoLayout* layout = make_layout(cr, text, font, width, centred);
   set_colour(cr, colour);
   cairo_move_to(cr, x, y);
-  pango_cairo_show_layout(cr, layout.get());
+  pango_cairo_show_layout(cr, layout);
   cairo_new_path(cr);
-  return size_of(layout.get()).second;
+  return size_of(layout).second;
 }
 
 void draw(cairo_t* cr, const Plot& plot, double x, double y, double w, double h) {
@@ -162,8 +209,7 @@ void draw(cairo_t* cr, const Plot& plot, double x, double y, double w, double h)
     double widest = 0.0;
     for (double t : xticks)
       widest = std::max(
-          widest,
-          size_of(make_layout(cr, tick_label(t, tick_step(xticks)), kTickFont).get()).first);
+          widest, size_of(make_layout(cr, tick_label(t, tick_step(xticks)), kTickFont)).first);
     const double room = (w - 40.0) / static_cast<double>(std::max<std::size_t>(1, xticks.size()));
     if (widest + 6.0 <= room) break;
     xticks = nice_ticks(xr.lo, xr.hi, target, plot.x.integer);
@@ -179,8 +225,8 @@ void draw(cairo_t* cr, const Plot& plot, double x, double y, double w, double h)
   // Frame: title and legend above, y label and ticks left, x ticks and label below.
   double width_of_y_ticks = 0.0;
   for (double t : yticks)
-    width_of_y_ticks = std::max(width_of_y_ticks,
-                                size_of(make_layout(cr, tick_label(t, ys), kTickFont).get()).first);
+    width_of_y_ticks =
+        std::max(width_of_y_ticks, size_of(make_layout(cr, tick_label(t, ys), kTickFont)).first);
   const double title_h = plot.title.empty() ? 0.0 : 13.0;
   // The legend: items of one row each, wrapped to the plot's width.
   struct Item {
@@ -196,7 +242,7 @@ void draw(cairo_t* cr, const Plot& plot, double x, double y, double w, double h)
   for (const auto& l : plot.lines)
     if (!l.label.empty()) items.push_back({l.label, l.colour, true, l.dashed, 0.0});
   for (auto& it : items)
-    it.width = 15.0 + size_of(make_layout(cr, it.text, kTickFont).get()).first + 10.0;
+    it.width = 15.0 + size_of(make_layout(cr, it.text, kTickFont)).first + 10.0;
   const double left = x + 14.0 + width_of_y_ticks + 4.0, right = x + w - 12.0;
   std::vector<std::vector<const Item*>> rows;
   double used = 0.0;
