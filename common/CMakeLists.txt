@@ -19,3 +19,5 @@ add_library(hb_common STATIC src/json_reader.cpp src/uri.cpp src/csv.cpp src/run
 add_dependencies(hb_common hb_version_info)
 target_include_directories(hb_common PUBLIC include PRIVATE ${HB_LIBCSV_INCLUDE})
 target_link_libraries(hb_common PUBLIC nlohmann_json::nlohmann_json PRIVATE Boost::url fmt::fmt ${HB_LIBCSV})
+# Also linked into the central store's module (app/), a shared object.
+set_target_properties(hb_common PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -5,3 +5,5 @@ target_include_directories(hb_db PUBLIC include)
 # is made of.
 target_link_libraries(hb_db PUBLIC SQLite::SQLite3 hb_common)
 add_subdirectory(pg)
+# Also linked into the central store's module (app/), a shared object.
+set_target_properties(hb_db PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -1,6 +1,6 @@
 # Installation (`cmake --install BUILD [--prefix P]`) and the Debian package (`cpack -G DEB`
-# in BUILD). What goes where is in docs/install.md. Only the program and its data are
-# installed: no libraries, headers, tests or benchmarks.
+# in BUILD). What goes where is in docs/install.md. Only the program, its central-store
+# module and its data are installed: no libraries to link, headers, tests or benchmarks.
 set(HB_PACKAGE helmholtz-bench)
 set(HB_DATA_DIR share/${HB_PACKAGE})
 set(HB_DOC_DIR share/doc/${HB_PACKAGE})
@@ -8,6 +8,8 @@ set(HB_MAN_DIR share/man/man1)
 set(HB_COMPLETION_DIR share/bash-completion/completions)
 
 install(TARGETS bench RUNTIME DESTINATION bin)
+# Where the program looks for it: bin/../lib/helmholtz-bench (app/src/central_module.cpp).
+install(TARGETS hb_central LIBRARY DESTINATION lib/${HB_PACKAGE})
 
 file(GLOB HB_RECIPES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/recipes/*.json)
 install(FILES ${HB_RECIPES} DESTINATION ${HB_DATA_DIR}/recipes)

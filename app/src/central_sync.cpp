@@ -4,51 +4,25 @@
 
 #include <fmt/format.h>
 
+#include "central_module.hpp"
 #include "hb/app/files.hpp"
 #include "hb/common/errors.hpp"
 #include "hb/db/pg/central.hpp"
 
 namespace hb::app {
 
-namespace {
-
-namespace pg = db::pg;
-
-// The detail of a central store's DbError, which already names the (redacted) URI.
-[[noreturn]] void rethrow_central(const db::DbError& e) {
-  throw CentralStoreError("central store " + e.detail());
-}
-
-pg::CentralStore open_central(const std::string& uri, pg::CentralStore::Access access) {
-  try {
-    return pg::CentralStore::open(uri, access);
-  } catch (const pg::UriError& e) {
-    throw common::InputError(e.detail());
-  } catch (const pg::MissingStoreError& e) {
-    throw common::NotFoundError(e.detail());
-  } catch (const db::DbError& e) {
-    rethrow_central(e);
-  }
-}
-
-}  // namespace
-
-bool is_central_uri(const std::string& name) { return pg::is_central_uri(name); }
+bool is_central_uri(const std::string& name) { return db::pg::is_central_uri(name); }
 
 std::string check_central_uri(const std::string& uri) {
-  try {
-    return pg::redact_uri(uri);
-  } catch (const db::DbError& e) {
-    throw common::InputError(e.detail());
-  }
+  return central_module::functions().check_uri(uri);
 }
 
 std::string store_name(const std::string& name) {
   if (!is_central_uri(name)) return name;
   try {
-    return pg::redact_uri(name);
-  } catch (const db::DbError&) {
-    return "the central store";  // unparseable: nothing of it is shown
+    return central_module::functions().check_uri(name);
+  } catch (const std::exception&) {
+    return "the central store";  // unparseable, or no module to parse it: nothing is shown
   }
 }
 
@@ -70,20 +44,7 @@ std::string summary_line(const SyncSummary& s) {
 
 SyncSummary sync_runs(const std::string& db_path, const std::string& uri,
                       const std::string& station) {
-  auto central = open_central(uri, pg::CentralStore::Access::write);
-  SyncSummary s;
-  s.target = central.display_uri();
-  pg::SyncResult r;
-  try {
-    r = pg::sync_database(db_path, central, {station, {}});
-  } catch (const db::DbError& e) {
-    rethrow_central(e);
-  }
-  s.runs = r.runs;
-  s.samples = r.samples;
-  s.present = r.present;
-  for (const auto& x : r.refused) s.refused.push_back({x.local_id, x.uuid, x.why});
-  return s;
+  return central_module::functions().sync_runs(db_path, uri, station);
 }
 
 void sync_after_run(db::Store& store, const std::string& db_path, int64_t run_id,
@@ -116,7 +77,7 @@ void sync_after_run(db::Store& store, const std::string& db_path, int64_t run_id
 }
 
 std::unique_ptr<db::RunReader> open_central_reader(const std::string& uri) {
-  return std::make_unique<pg::CentralStore>(open_central(uri, pg::CentralStore::Access::read));
+  return central_module::functions().open_reader(uri);
 }
 
 }  // namespace hb::app

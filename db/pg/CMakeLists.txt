@@ -7,3 +7,5 @@ file(GLOB HB_DB_PG_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(hb_db_pg STATIC ${HB_DB_PG_SOURCES})
 target_include_directories(hb_db_pg PUBLIC include)
 target_link_libraries(hb_db_pg PUBLIC hb_db PRIVATE PkgConfig::PQ SQLite::SQLite3 OpenSSL::Crypto)
+# Linked into the central store's module (app/), a shared object.
+set_target_properties(hb_db_pg PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -279,10 +279,6 @@ ValidationRecord read_validation(const Result& r, int row) {
 
 }  // namespace
 
-bool is_central_uri(const std::string& name) {
-  return starts_with(name, "postgresql://") || starts_with(name, "postgres://");
-}
-
 std::string redact_uri(const std::string& uri) { return checked(uri).display; }
 
 CentralStore::CentralStore(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}

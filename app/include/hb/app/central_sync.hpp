@@ -10,18 +10,12 @@
 #include <string>
 #include <vector>
 
+#include "hb/app/central_types.hpp"
 #include "hb/app/configuration.hpp"
 #include "hb/db/reader.hpp"
 #include "hb/db/store.hpp"
 
 namespace hb::app {
-
-// The central store failed: unreachable, refused the login, broke mid-way. The command line
-// answers it with exit status 3. The message never holds a password.
-class CentralStoreError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 // postgresql:// or postgres://
 bool is_central_uri(const std::string& name);
@@ -36,20 +30,6 @@ std::string store_name(const std::string& name);
 // has one (stored into the database, so its own reports name it too), else the id the
 // database generated for itself. InputError for an id that is not a plain name.
 std::string station_id(db::Store& store, const Configuration& config);
-
-struct SyncRefused {
-  int64_t run = 0;  // the bench's run id
-  std::string uuid;
-  std::string why;
-};
-
-struct SyncSummary {
-  std::string target;  // the URI without its password
-  int64_t runs = 0;
-  int64_t samples = 0;
-  int64_t present = 0;
-  std::vector<SyncRefused> refused;
-};
 
 // "synced N runs (M samples), K already present"
 std::string summary_line(const SyncSummary& s);

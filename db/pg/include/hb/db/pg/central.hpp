@@ -30,8 +30,10 @@ class MissingStoreError : public DbError {
 };
 
 // postgresql:// or postgres://: what names the central store where a database file is asked
-// for.
-bool is_central_uri(const std::string& name);
+// for. Inline, so the application can tell without loading libpq.
+inline bool is_central_uri(const std::string& name) {
+  return name.rfind("postgresql://", 0) == 0 || name.rfind("postgres://", 0) == 0;
+}
 // The URI as it may be shown and logged: the password left out, wherever the URI held it.
 // A name libpq cannot parse is a UriError (its message redacted too).
 std::string redact_uri(const std::string& uri);
