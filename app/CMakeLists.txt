@@ -14,8 +14,8 @@ target_link_libraries(hb_app
           ${CMAKE_DL_LIBS})
 
 # The central store's support on libpq, as a module the application loads when a central
-# store is first named (src/central_module.hpp says why). It lands beside the programs, where
-# the loader looks first.
+# store is first named (include/hb/app/central_module.hpp says why). It lands beside the
+# programs, where the loader looks first.
 add_library(hb_central MODULE central/central_store_module.cpp)
 set_target_properties(hb_central PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin
@@ -26,5 +26,3 @@ if(NOT HB_SANITIZE)
   # Everything the module calls must be in it or in a library it names.
   target_link_options(hb_central PRIVATE -Wl,--no-undefined)
 endif()
-# Whatever links the application can reach a central store, so it gets the module built.
-add_dependencies(hb_app hb_central)

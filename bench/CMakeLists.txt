@@ -12,3 +12,5 @@ add_executable(bench ${HB_CLI_SOURCES})
 # which would become runtime dependencies of the package for nothing.
 target_link_options(bench PRIVATE -Wl,--as-needed)
 target_link_libraries(bench PRIVATE hb_app hb_report hb_common hb_server fmt::fmt CLI11::CLI11)
+# Not linked but loaded (a central store named): building bench builds its module too.
+add_dependencies(bench hb_central)

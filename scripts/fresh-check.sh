@@ -185,11 +185,11 @@ case $mode in
     in_root "set -e
       apt-get update -qq
       DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $deb
-      if ldd /usr/bin/bench | grep 'not found'; then exit 1; fi
+      if ldd /usr/bin/bench /usr/lib/helmholtz-bench/libhb_central.so | grep 'not found'; then exit 1; fi
       bench --version
       mkdir /tmp/run && cd /tmp/run
       bench run /usr/share/helmholtz-bench/recipes/hmr2300-paper.json
-      ls bench.db reports/SIM-0001/run-1.md reports/SIM-0001/run-1.html reports/SIM-0001/run-1.json
+      ls bench.db reports/SIM-0001/SIM-0001_*.md reports/SIM-0001/SIM-0001_*.html reports/SIM-0001/SIM-0001_*.json reports/SIM-0001/SIM-0001_*.pdf
       . /usr/share/bash-completion/completions/bench
       COMP_WORDS=(bench r) COMP_CWORD=1; _bench; echo \"completion of 'bench r': \${COMPREPLY[*]}\"
       [ \${#COMPREPLY[@]} -gt 0 ]"

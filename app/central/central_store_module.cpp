@@ -1,6 +1,6 @@
 // libhb_central.so: the central store's side of the application, on libpq (the header
-// app/src/central_module.hpp says why it is a module).
-#include "../src/central_module.hpp"  // the interface the module implements
+// hb/app/central_module.hpp says why it is a module).
+#include "hb/app/central_module.hpp"
 
 #include "hb/common/errors.hpp"
 #include "hb/db/pg/central.hpp"

@@ -7,7 +7,7 @@
 #include <system_error>
 #include <vector>
 
-#include "central_module.hpp"
+#include "hb/app/central_module.hpp"
 
 namespace hb::app::central_module {
 namespace {

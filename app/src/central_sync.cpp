@@ -4,7 +4,7 @@
 
 #include <fmt/format.h>
 
-#include "central_module.hpp"
+#include "hb/app/central_module.hpp"
 #include "hb/app/files.hpp"
 #include "hb/common/errors.hpp"
 #include "hb/db/pg/central.hpp"

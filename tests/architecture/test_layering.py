@@ -146,6 +146,12 @@ RULES = {
     "hb_app": Rule(
         files=_under("app/include/hb/app") + _under("app/src"),
         uses=_BELOW_APP),
+    # The central store's support, a module the application loads (libhb_central.so): it
+    # implements an interface of the application's and links only the storage below it.
+    "hb_central": Rule(
+        files=_under("app/central"),
+        uses=_set("hb_app", "hb_db_pg", "hb_db", "hb_common"),
+        links=_set("hb_db_pg", "hb_db", "hb_common")),
     "hb_server": Rule(
         files=_under("bench/server/include/hb/server") + _under("bench/server/src")
         + ("bench/web/*",),
@@ -153,10 +159,11 @@ RULES = {
         links=_set("hb_app", "hb_report", "hb_analysis", "hb_common"),
         includes=_APP_INTERFACES,
         role="front end"),
+    # hb_central: not linked, but built with the program that loads it.
     "bench": Rule(
         files=_under("bench/cli"),
-        uses=_BELOW_APP | _set("hb_app", "hb_server"),
-        links=_set("hb_app", "hb_report", "hb_common", "hb_server"),
+        uses=_BELOW_APP | _set("hb_app", "hb_server", "hb_central"),
+        links=_set("hb_app", "hb_report", "hb_common", "hb_server", "hb_central"),
         includes=_APP_INTERFACES + ("hb/server/*",),
         role="front end"),
 }

@@ -28,6 +28,7 @@ expected_files() {
   local src=$1 f
   {
     echo bin/bench
+    echo lib/helmholtz-bench/libhb_central.so
     for f in "$src"/recipes/*.json; do echo "share/helmholtz-bench/recipes/${f##*/}"; done
     echo share/doc/helmholtz-bench/README.md
     (cd "$src" && find docs -type f) | sed 's|^|share/doc/helmholtz-bench/|'
@@ -63,6 +64,16 @@ check_tree() {
   extra=$(comm -13 <(expected_files "$src") <(cd "$root" && find . \( -type f -o -type l \) | sed 's|^\./||' | LC_ALL=C sort))
   [ -z "$extra" ] || fail "installed but not expected: $(oneline "$extra")"
   [ -x "$root/bin/bench" ] || fail "bin/bench is not executable"
+}
+
+# check_central_module BENCH: the installed bench finds its central-store module (it loads it
+# for a postgresql:// name): asked for a central store nobody serves, it fails to connect
+# (exit 3), not to load the module.
+check_central_module() {
+  local out rc=0
+  out=$("$1" runs --db postgresql://hb@127.0.0.1:1/none 2>&1) || rc=$?
+  [ "$rc" = 3 ] || fail "bench runs --db postgresql://… exited $rc, not 3: $out"
+  grep -q "cannot connect" <<<"$out" || fail "bench did not reach libpq through its module: $out"
 }
 
 # check_version BENCH VERSION: `BENCH --version` prints VERSION and a 12-digit commit.

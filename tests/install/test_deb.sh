@@ -34,7 +34,7 @@ depends=$(field Depends)
 [ -n "$depends" ] || fail "no Depends (dpkg-shlibdeps did not run? see: $(grep -i shlibdeps "$tmp/cpack.log"))"
 # The package names in Depends, one per line.
 dep_names=$(tr ',' '\n' <<<"$depends" | sed -E 's/^ *([^ (]+).*/\1/')
-for p in libmodbus5 libsqlite3-0; do
+for p in libmodbus5 libsqlite3-0 libpq5; do
   grep -qx "$p" <<<"$dep_names" || fail "Depends lacks $p: $depends"
 done
 
@@ -52,22 +52,29 @@ dpkg-deb -x "$deb" "$tmp/root" || fail "dpkg-deb -x failed"
 check_tree "$tmp/root/usr" "$src"
 bench=$tmp/root/usr/bin/bench
 file "$bench" | grep -q ', stripped' || fail "usr/bin/bench is not stripped: $(file -b "$bench")"
+module=$tmp/root/usr/lib/helmholtz-bench/libhb_central.so
+file "$module" | grep -q ', stripped' || fail "the central-store module is not stripped: $(file -b "$module")"
 check_version "$bench" "$version"
+check_central_module "$bench"
 
-# Every library bench itself needs (its NEEDED entries; the libraries those need are their
-# packages' business) belongs to a package Depends names.
-ldd "$bench" >"$tmp/ldd" || fail "ldd $bench failed"
-while read -r soname; do
-  lib=$(awk -v so="$soname" '$1 == so && $2 == "=>" { print $3 }' "$tmp/ldd")
-  [ -n "$lib" ] || fail "bench needs $soname, which ldd does not find"
-  owner=""
-  for path in "$lib" "$(readlink -f "$lib")" "${lib#/usr}" "/usr$lib"; do
-    owner=$(dpkg-query -S "$path" 2>/dev/null | head -n 1 | cut -d: -f1) && [ -n "$owner" ] && break
-  done
-  [ -n "$owner" ] || fail "no Debian package owns $lib, which bench needs"
-  grep -qx "$owner" <<<"$dep_names" || fail "bench needs $lib of $owner, which Depends lacks: $depends"
-done < <(readelf -d "$bench" | sed -n 's/.*(NEEDED).*\[\(.*\)\]/\1/p')
-grep -q 'not found' "$tmp/ldd" && fail "bench links libraries not found: $(grep 'not found' "$tmp/ldd")"
+# Every library bench and its central-store module need (their NEEDED entries; the libraries
+# those need are their packages' business) belongs to a package Depends names.
+for elf in "$bench" "$module"; do
+  ldd "$elf" >"$tmp/ldd" || fail "ldd $elf failed"
+  while read -r soname; do
+    lib=$(awk -v so="$soname" '$1 == so && $2 == "=>" { print $3 }' "$tmp/ldd")
+    [ -n "$lib" ] || fail "$elf needs $soname, which ldd does not find"
+    owner=""
+    for path in "$lib" "$(readlink -f "$lib")" "${lib#/usr}" "/usr$lib"; do
+      owner=$(dpkg-query -S "$path" 2>/dev/null | head -n 1 | cut -d: -f1) && [ -n "$owner" ] && break
+    done
+    [ -n "$owner" ] || fail "no Debian package owns $lib, which $elf needs"
+    grep -qx "$owner" <<<"$dep_names" || fail "$elf needs $lib of $owner, which Depends lacks: $depends"
+  done < <(readelf -d "$elf" | sed -n 's/.*(NEEDED).*\[\(.*\)\]/\1/p')
+  if grep -q 'not found' "$tmp/ldd"; then
+    fail "$elf links libraries not found: $(grep 'not found' "$tmp/ldd")"
+  fi
+done
 
 check_paper_run "$bench" "$tmp/root/usr/share/helmholtz-bench/recipes/hmr2300-paper.json" "$tmp/run"
 echo "deb OK: $(basename "$deb"), $(du -k "$deb" | cut -f1) kB; Depends: $depends"

@@ -20,6 +20,7 @@ check_tree "$prefix" "$src"
 ! readelf -d "$prefix/bin/bench" | grep -Eq 'R(UN)?PATH' ||
   fail "the installed bin/bench has an RPATH: $(readelf -d "$prefix/bin/bench" | grep -E 'R(UN)?PATH')"
 check_version "$prefix/bin/bench" "$version"
+check_central_module "$prefix/bin/bench"
 
 # The man page: groff with all warnings must be silent, and the text must hold a section per
 # command with each of the command's options.
