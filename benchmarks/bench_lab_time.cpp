@@ -174,9 +174,10 @@ int main(int argc, char** argv) {
                   100.0 * (planned - taken) / taken);
       if (r == 0) {
         // Where the time went, against the plan's parts.
-        app::Configuration c = app::configuration_from_json(json::parse(config), "bench.json");
+        hb::app::Configuration c =
+            hb::app::configuration_from_json(json::parse(config), "bench.json");
         const auto plan = hb::sequencer::load_recipe_file((dir / recipe).string());
-        const auto e = hb::sequencer::estimate_lab_time(plan, app::instrument_timing(c));
+        const auto e = hb::sequencer::estimate_lab_time(plan, hb::app::instrument_timing(c));
         std::string start, end;
         const auto rows = steps(dir / "run.db", start, end);
         std::string before = start;

@@ -237,7 +237,7 @@ void BM_ReportSerialFromCentral(benchmark::State& state) {
       state.SkipWithError("no run of SN-42");
       break;
     }
-    const auto report = report::build_report(central, *run, "");
+    const auto report = hb::report::build_report(central, *run, "");
     history = report.history.size();
     benchmark::DoNotOptimize(report);
   }
@@ -265,7 +265,7 @@ void BM_ReportSerialFromSqlite(benchmark::State& state) {
   auto store = hb::db::Store::open((work_dir() / "many.db").string());
   for (auto _ : state) {
     const auto run = store.latest_completed_run("SN-42");
-    benchmark::DoNotOptimize(report::build_report(store, *run, ""));
+    benchmark::DoNotOptimize(hb::report::build_report(store, *run, ""));
   }
 }
 BENCHMARK(BM_ReportSerialFromSqlite)->Unit(benchmark::kMillisecond)->UseRealTime();
