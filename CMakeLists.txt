@@ -40,6 +40,9 @@ find_package(SQLite3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 
+# Paths that let ccache serve another folder's build.
+include(cmake/build_speed.cmake)
+include(cmake/build_paths.cmake)
 
 add_subdirectory(common)
 add_subdirectory(calib)

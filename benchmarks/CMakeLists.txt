@@ -6,8 +6,7 @@ foreach(src ${HB_BENCHMARKS})
   target_link_libraries(${name} PRIVATE benchmark::benchmark SQLite::SQLite3 hb_app hb_sim hb_sim_servers
                                         hb_modbus hb_hmr2300)
   add_dependencies(${name} bench)
-  target_compile_definitions(${name} PRIVATE HB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-                                             HB_BENCH_EXE="$<TARGET_FILE:bench>")
+  hb_build_paths(${name})
 endforeach()
 
 # The central store's benchmarks start their own PostgreSQL cluster, as the fleet tests do.

@@ -1,10 +1,9 @@
-# One GoogleTest executable per part; tests mirror the parts.
+# One GoogleTest executable per part; tests mirror the parts. HB_SOURCE_DIR and HB_BENCH_EXE
+# come from cmake/build_paths.cmake.
 function(hb_add_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main GTest::gmock)
-  target_compile_definitions(${name} PRIVATE
-    HB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    HB_BENCH_EXE="$<TARGET_FILE:bench>")
+  hb_build_paths(${name})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endfunction()
 

@@ -2,4 +2,4 @@
 find_package(fmt REQUIRED)
 add_executable(calibration_floor calibration_floor.cpp)
 target_link_libraries(calibration_floor PRIVATE hb_app hb_calib fmt::fmt nlohmann_json::nlohmann_json)
-target_compile_definitions(calibration_floor PRIVATE HB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+hb_build_paths(calibration_floor)

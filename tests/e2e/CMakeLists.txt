@@ -14,7 +14,7 @@ if(HB_MC_SOURCES)
   target_link_libraries(test_e2e_monte_carlo PRIVATE GTest::gtest GTest::gtest_main hb_calib
                                                      hb_sequencer hb_sim)
   target_include_directories(test_e2e_monte_carlo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_compile_definitions(test_e2e_monte_carlo PRIVATE HB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  hb_build_paths(test_e2e_monte_carlo)
   gtest_discover_tests(test_e2e_monte_carlo DISCOVERY_TIMEOUT 60
                        PROPERTIES TIMEOUT 600 LABELS slow)
 endif()

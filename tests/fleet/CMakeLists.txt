@@ -8,8 +8,7 @@ target_include_directories(test_fleet PRIVATE ${PROJECT_SOURCE_DIR}/tests/e2e)
 target_link_libraries(test_fleet PRIVATE hb_app hb_db_pg hb_db PkgConfig::PQ SQLite::SQLite3
                                          nlohmann_json::nlohmann_json GTest::gtest
                                          GTest::gtest_main)
-target_compile_definitions(test_fleet PRIVATE HB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-                                              HB_BENCH_EXE="$<TARGET_FILE:bench>")
+hb_build_paths(test_fleet)
 add_dependencies(test_fleet bench)
 # The kill-and-rerun tests run many syncs and kills against a server: several seconds, no
 # memory question the sanitizer pass would answer better than the first pass.
