@@ -40,7 +40,7 @@ find_package(SQLite3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 
-# Paths that let ccache serve another folder's build.
+# Unity batches; paths that let ccache serve another folder's build.
 include(cmake/build_speed.cmake)
 include(cmake/build_paths.cmake)
 

@@ -14,5 +14,10 @@ add_custom_target(hb_version_info
 
 add_library(hb_common STATIC src/json_reader.cpp src/uri.cpp src/csv.cpp ${HB_VERSION_CPP})
 add_dependencies(hb_common hb_version_info)
+# Changes with every commit: its own small object, so a commit recompiles only that.
+set_source_files_properties(${HB_VERSION_CPP} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 target_include_directories(hb_common PUBLIC include PRIVATE ${HB_LIBCSV_INCLUDE})
-target_link_libraries(hb_common PUBLIC nlohmann_json::nlohmann_json PRIVATE Boost::url ${HB_LIBCSV})
+# fmt for csv.cpp: in a unity build its code is in the one object every user of hb_common links.
+find_package(fmt REQUIRED)
+target_link_libraries(hb_common PUBLIC nlohmann_json::nlohmann_json
+                                PRIVATE Boost::url ${HB_LIBCSV} fmt::fmt)

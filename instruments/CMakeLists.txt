@@ -12,6 +12,8 @@ add_library(hb_modbus_protocol INTERFACE)
 target_link_libraries(hb_modbus_protocol INTERFACE hb_instruments)
 add_library(hb_hmr2300_protocol STATIC src/hmr2300/protocol.cpp src/hmr2300/frame_parser.cpp)
 target_link_libraries(hb_hmr2300_protocol PUBLIC hb_instruments hb_common)
+# Both files have a file-local trim(): not batched together (cmake/build_speed.cmake).
+hb_no_unity(hb_hmr2300_protocol src/hmr2300/protocol.cpp)
 
 # Real drivers.
 add_library(hb_modbus STATIC src/modbus/connection.cpp src/modbus/coil_controller.cpp
@@ -32,3 +34,5 @@ add_library(hb_sim_servers STATIC src/sim_servers/modbus_server.cpp
                                   src/sim_servers/hmr2300_pty.cpp)
 target_link_libraries(hb_sim_servers PUBLIC hb_sim PRIVATE hb_modbus_protocol hb_hmr2300_protocol
                                                            PkgConfig::MODBUS util)
+# Both Modbus files have a file-local Vec3: not batched together.
+hb_no_unity(hb_sim_servers src/sim_servers/modbus_server.cpp)

@@ -6,6 +6,11 @@ pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET GLOBAL cairo pangocairo)
 file(GLOB HB_REPORT_SOURCES CONFIGURE_DEPENDS src/*.cpp src/figures/*.cpp)
 add_library(hb_report STATIC ${HB_REPORT_SOURCES})
 target_include_directories(hb_report PUBLIC include)
+# Each renderer has its own file-local header(), verdict(), validation(), kAxis...: the ones
+# whose names meet another file's are compiled alone (cmake/build_speed.cmake); model.cpp's
+# figures() would meet the namespace hb::report::figures.
+hb_no_unity(hb_report src/render_pdf.cpp src/render_text.cpp src/export.cpp src/model.cpp
+            src/figures/report_figures.cpp)
 target_link_libraries(hb_report
   PUBLIC hb_analysis hb_db hb_common nlohmann_json::nlohmann_json
   PRIVATE hb_calib fmt::fmt PkgConfig::CAIRO)

@@ -188,6 +188,8 @@ def configure(source_dir: Path, cmake: str = "cmake") -> Build:
         dot = Path(tmp) / "deps.dot"
         run = subprocess.run([cmake, "-S", str(source_dir), "-B", tmp, "-G", "Ninja",
                               "-DHB_BUILD_TESTS=OFF", "-DHB_BUILD_BENCHMARKS=OFF",
+                              # one compile command per source file, not per unity batch
+                              "-DHB_UNITY_BUILD=OFF",
                               f"--graphviz={dot}"],
                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         if run.returncode != 0:

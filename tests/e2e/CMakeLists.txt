@@ -4,6 +4,9 @@ if(HB_TEST_SOURCES)
   target_link_libraries(test_e2e PRIVATE hb_calib hb_db hb_sequencer hb_sim hb_modbus
                                        nlohmann_json::nlohmann_json SQLite::SQLite3)
   add_dependencies(test_e2e bench)
+  # File-local helpers of the same names as test_paper_run.cpp's (kSigmas, paper_sigmas, vec):
+  # not batched with it (cmake/build_speed.cmake).
+  hb_no_unity(test_e2e test_resume.cpp test_real_protocols.cpp)
 endif()
 
 # The Monte-Carlo checks of the uncertainty budget: hundreds of simulated paper runs, so

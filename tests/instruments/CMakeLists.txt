@@ -11,3 +11,6 @@ foreach(part sim modbus hmr2300)
     endif()
   endif()
 endforeach()
+# File-local helpers of the same names (Bench, error_of) in these and coil_system_test.cpp,
+# config_test.cpp: not batched together (cmake/build_speed.cmake).
+hb_no_unity(test_instruments_sim sim/sim_instruments_test.cpp sim/faults_test.cpp)
