@@ -91,9 +91,11 @@ TEST(InstrumentFactory, PacingIsForTheSimulatedBenchOnly) {
 TEST(InstrumentFactory, APacedSimulatedBenchTakesRealTime) {
   InstrumentOptions paced;
   paced.sim_speed = 100;  // 1 s of lab time in 10 ms
+  // From before the clock exists: its lab time runs from its creation, so a sleep to 5 s of
+  // lab time ends 50 ms after that, however long the creation took on a loaded machine.
+  const auto start = std::chrono::steady_clock::now();
   auto b = make_instruments(Configuration{}, paced);
   ASSERT_TRUE(b.seed);
-  const auto start = std::chrono::steady_clock::now();
   b.clock->sleep_for(5.0);
   const double real_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -585,7 +585,10 @@ TEST_F(StationTest, TheBenchIsLeasedToOneRunAtATimeBesideTheStationOrNot) {
        ++i)
     std::this_thread::sleep_for(20ms);
   serve();
-  const json s = wait_status([](const json& s) { return s["instruments"]["source"] == "none"; });
+  // Until its first look at the instruments the station says "none" with no note yet.
+  const json s = wait_status([](const json& s) {
+    return s["instruments"]["source"] == "none" && s["instruments"]["note"].is_string();
+  });
   EXPECT_TRUE(contains(s["instruments"]["note"].get<std::string>(), "in use")) << s.dump();
   const auto r = post("/api/runs", {{"recipe", "quick"}});
   EXPECT_REFUSED(r, 409);
