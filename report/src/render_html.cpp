@@ -10,6 +10,7 @@
 
 #include "figures/report_figures.hpp"
 #include "hb/report/report.hpp"
+#include "numbers.hpp"
 
 namespace hb::report {
 
@@ -58,9 +59,8 @@ void append_base64(std::string& out, const std::string& data) {
 std::string pass_class(bool ok) { return ok ? "pass" : "fail"; }
 std::string pass_word(bool ok) { return ok ? "PASS" : "FAIL"; }
 
-std::string v3(const Vec3& a, int digits) {
-  return fmt::format("({:.{}f}, {:.{}f}, {:.{}f})", a[0], digits, a[1], digits, a[2], digits);
-}
+std::string v3(const Vec3& a, int digits) { return numbers::vec(a, digits); }
+using numbers::num;
 
 std::string verdict(const Report& r) {
   if (!r.validation) return "NOT VALIDATED";
@@ -126,7 +126,8 @@ std::string facts(const Report& r) {
   if (r.certificate) {
     out += row("Date of calibration", esc(r.certificate->calibration_date));
     out += row("Date of issue", esc(r.certificate->issued_at.substr(0, 10)));
-    out += row("Recommended recalibration", esc(r.certificate->recalibration_date));
+    if (!r.certificate->recalibration_date.empty())
+      out += row("Recommended recalibration", esc(r.certificate->recalibration_date));
   } else {
     out += row("Run", fmt::format("{} ({}), {} to {}", run.id, esc(common::to_string(run.status)),
                                   esc(run.started), esc(run.ended.value_or("-"))));
@@ -148,7 +149,7 @@ std::string facts(const Report& r) {
 }
 
 std::string value_u(double v, double u, int digits) {
-  return fmt::format("{:.{}f} &plusmn; {:.{}f}", v, digits, u, digits);
+  return numbers::plus_minus(v, u, digits, "&plusmn;");
 }
 
 std::string parameters(const Report& r) {
@@ -175,20 +176,20 @@ std::string parameters(const Report& r) {
   }
   out += "</table>";
   if (p.coverage_factors)
-    out += fmt::format("<p>Coverage factors k: B0 ({:.2f}, {:.2f}, {:.2f}), A up to {:.2f}.</p>",
-                       p.coverage_factors->B0_nT[0], p.coverage_factors->B0_nT[1],
-                       p.coverage_factors->B0_nT[2], p.coverage_factors->A.maxCoeff());
+    out += fmt::format("<p>Coverage factors k: B0 {}, A up to {}.</p>",
+                       v3(p.coverage_factors->B0_nT, 2), num(p.coverage_factors->A.maxCoeff(), 2));
   if (p.decomposition) {
     const auto& d = *p.decomposition;
     out +=
         "<table class=\"keep\"><tr><th></th><th>scale</th><th>non-orthogonality (°)</th>"
         "<th>misalignment (°)</th></tr>";
     for (int i = 0; i < 3; ++i)
-      out += fmt::format("<tr><th>{}</th><td>{:.5f}</td><td>{:.4f}</td><td>{:.4f}</td></tr>",
-                         kAxis[i], d.scale[i], d.non_orthogonality_deg[i], d.misalignment_deg[i]);
+      out += fmt::format("<tr><th>{}</th><td>{}</td><td>{}</td><td>{}</td></tr>", kAxis[i],
+                         num(d.scale[i], 5), num(d.non_orthogonality_deg[i], 4),
+                         num(d.misalignment_deg[i], 4));
     out += "</table>";
   }
-  out += fmt::format("<p>cond(A) = {:.4f}.</p>", p.cond_A);
+  out += fmt::format("<p>cond(A) = {}.</p>", num(p.cond_A, 4));
   return out;
 }
 
@@ -207,16 +208,16 @@ std::string validation(const Report& r) {
                            ? "CONDITIONAL"
                            : pass_word(d == analysis::Decision::pass);
     out += fmt::format(
-        "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.1f}</td><td>{}</td><td "
+        "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td "
         "class=\"{}\">{}</td></tr>",
         v3(x.true_nT, 0), v3(x.corrected_nT, 1), v3(x.error_nT, 1),
-        x.U_nT ? v3(*x.U_nT, 1) : std::string("-"), x.error_modulus_nT, v3(x.measured_nT, 1),
-        decision, word);
+        x.U_nT ? v3(*x.U_nT, 1) : std::string("n/d"), num(x.error_modulus_nT, 1),
+        v3(x.measured_nT, 1), decision, word);
   }
-  out += fmt::format(
-      "</table><p>Largest per-axis error {:.1f} nT; mean |e| {:.1f} nT; largest |e| {:.1f} "
-      "nT.</p>",
-      v.figures.max_axis_error_nT, v.figures.mean_modulus_nT, v.figures.max_modulus_nT);
+  out +=
+      fmt::format("</table><p>Largest per-axis error {} nT; mean |e| {} nT; largest |e| {} nT.</p>",
+                  num(v.figures.max_axis_error_nT, 1), num(v.figures.mean_modulus_nT, 1),
+                  num(v.figures.max_modulus_nT, 1));
   return out + "<p><strong>" + esc(conformity_statement(r)) + "</strong></p><p class=\"note\">" +
          esc(decision_rule_text(r)) + "</p>";
 }
@@ -239,10 +240,10 @@ std::string comparison(const std::vector<ModelComparison>& models) {
   for (const auto& c : models)
     if (c.validation)
       out += fmt::format(
-          "<tr><td>{}</td><td>{}</td><td>{:.1f}</td><td>{:.1f}</td><td class=\"{}\">{}</td>"
+          "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"{}\">{}</td>"
           "<td>{}</td></tr>",
-          esc(c.model), c.loo_cv_rms_nT ? fmt::format("{:.2f}", *c.loo_cv_rms_nT) : "n/d",
-          c.validation->max_axis_error_nT, c.validation->mean_modulus_nT,
+          esc(c.model), c.loo_cv_rms_nT ? num(*c.loo_cv_rms_nT, 2) : "n/d",
+          num(c.validation->max_axis_error_nT, 1), num(c.validation->mean_modulus_nT, 1),
           pass_class(c.validation->passed), pass_word(c.validation->passed),
           c.recommended ? "recommended" : "");
   return out + "</table>";
@@ -277,7 +278,7 @@ std::string history(const Report& r) {
       "<th>drift b</th><th>drift A</th></tr>",
       r.history.size(), esc(r.model));
   for (const auto& h : r.history) {
-    auto drift = [](const auto& m) { return fmt::format("{:.2f}", m.cwiseAbs().maxCoeff()); };
+    auto drift = [](const auto& m) { return num(m.cwiseAbs().maxCoeff(), 2); };
     out += fmt::format(
         "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
         h.run, esc(h.started), esc(h.certificate.value_or("-")),

@@ -13,6 +13,7 @@
 
 #include "figures/report_figures.hpp"
 #include "hb/report/report.hpp"
+#include "numbers.hpp"
 
 namespace hb::report {
 
@@ -127,13 +128,9 @@ Block figure_row(std::vector<figures::Figure> figs, std::size_t per_row, double 
           }};
 }
 
-std::string pm(double v, double u, int digits) {
-  return fmt::format("{:.{}f} ± {:.{}f}", v, digits, u, digits);
-}
-
-std::string v3(const Vec3& a, int digits) {
-  return fmt::format("({:.{}f}, {:.{}f}, {:.{}f})", a[0], digits, a[1], digits, a[2], digits);
-}
+std::string pm(double v, double u, int digits) { return numbers::plus_minus(v, u, digits); }
+std::string v3(const Vec3& a, int digits) { return numbers::vec(a, digits); }
+using numbers::num;
 
 std::string verdict(const Report& r) {
   if (!r.validation) return "NOT VALIDATED";
@@ -178,7 +175,8 @@ Block facts(const Report& r) {
   if (r.certificate) {
     rows.push_back({"Date of calibration", r.certificate->calibration_date});
     rows.push_back({"Date of issue", r.certificate->issued_at.substr(0, 10)});
-    rows.push_back({"Recommended recalibration", r.certificate->recalibration_date});
+    if (!r.certificate->recalibration_date.empty())
+      rows.push_back({"Recommended recalibration", r.certificate->recalibration_date});
   } else {
     rows.push_back({"Run", fmt::format("{} ({}), {} to {}", run.id, common::to_string(run.status),
                                        run.started, run.ended.value_or("-"))});
@@ -228,21 +226,18 @@ std::vector<Block> results(const Report& r) {
   out.push_back(table({0.22, 0.26, 0.26, 0.26}, rows));
   if (p.coverage_factors) {
     const auto& k = *p.coverage_factors;
-    out.push_back(text_block(
-        fmt::format("Coverage factors k: B0 ({:.2f}, {:.2f}, {:.2f}); b ({:.2f}, {:.2f}, {:.2f}); "
-                    "A from {:.2f} to {:.2f}.",
-                    k.B0_nT[0], k.B0_nT[1], k.B0_nT[2], k.b_nT[0], k.b_nT[1], k.b_nT[2],
-                    k.A.minCoeff(), k.A.maxCoeff()),
-        kSmall, kDim));
+    out.push_back(
+        text_block(fmt::format("Coverage factors k: B0 {}; b {}; A from {} to {}.", v3(k.B0_nT, 2),
+                               v3(k.b_nT, 2), num(k.A.minCoeff(), 2), num(k.A.maxCoeff(), 2)),
+                   kSmall, kDim));
   }
   if (p.decomposition) {
     const auto& d = *p.decomposition;
     std::vector<std::vector<std::string>> drows{
         {"axis", "scale", "non-orthogonality (°)", "misalignment (°)"}};
     for (int i = 0; i < 3; ++i)
-      drows.push_back({kAxis[i], fmt::format("{:.5f}", d.scale[i]),
-                       fmt::format("{:.4f}", d.non_orthogonality_deg[i]),
-                       fmt::format("{:.4f}", d.misalignment_deg[i])});
+      drows.push_back({kAxis[i], num(d.scale[i], 5), num(d.non_orthogonality_deg[i], 4),
+                       num(d.misalignment_deg[i], 4)});
     out.push_back(table({0.16, 0.28, 0.28, 0.28}, drows));
   }
   return out;
@@ -267,9 +262,9 @@ std::vector<Block> validation(const Report& r) {
   }
   out.push_back(table({0.2, 0.24, 0.2, 0.2, 0.16}, rows));
   out.push_back(text_block(
-      fmt::format("Largest per-axis error {:.1f} nT; mean error modulus {:.1f} nT; largest "
-                  "{:.1f} nT.",
-                  v.figures.max_axis_error_nT, v.figures.mean_modulus_nT, v.figures.max_modulus_nT),
+      fmt::format("Largest per-axis error {} nT; mean error modulus {} nT; largest {} nT.",
+                  num(v.figures.max_axis_error_nT, 1), num(v.figures.mean_modulus_nT, 1),
+                  num(v.figures.max_modulus_nT, 1)),
       kBody));
   out.push_back(text_block("Statement of conformity: " + conformity_statement(r), kBold));
   out.push_back(text_block(decision_rule_text(r), kSmall, kDim, 8.0));
@@ -323,7 +318,7 @@ std::vector<Block> history(const Report& r) {
       {"run", "started", "certificate", "verdict", "drift B0", "drift b", "drift A"}};
   for (const auto& h : r.history) {
     auto drift = [&](auto get) {
-      return h.drift_in_U ? fmt::format("{:.2f}", get(*h.drift_in_U).cwiseAbs().maxCoeff()) : "-";
+      return h.drift_in_U ? num(get(*h.drift_in_U).cwiseAbs().maxCoeff(), 2) : "-";
     };
     rows.push_back({std::to_string(h.run), h.started.substr(0, 19), h.certificate.value_or("-"),
                     h.passed ? (*h.passed ? "PASS" : "FAIL") : "-",

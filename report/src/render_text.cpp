@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "hb/report/report.hpp"
+#include "numbers.hpp"
 
 namespace hb::report {
 
@@ -46,23 +47,15 @@ std::string md_escape(const std::string& s) {
   return out;
 }
 
-std::string vec1(const Vec3& v) {
-  return fmt::format("({:.1f}, {:.1f}, {:.1f})", v[0], v[1], v[2]);
-}
-std::string vec0(const Vec3& v) {
-  return fmt::format("({:.0f}, {:.0f}, {:.0f})", v[0], v[1], v[2]);
-}
+using numbers::num;
+std::string vec1(const Vec3& v) { return numbers::vec(v, 1); }
+std::string vec0(const Vec3& v) { return numbers::vec(v, 0); }
+std::string vecn(const Vec3& v, int decimals) { return numbers::vec(v, decimals); }
 std::string pass_word(bool p) { return p ? "PASS" : "FAIL"; }
 
-// A figure that may not be determined (NaN or infinite): "n/d" rather than "nan".
-std::string num(double v, int decimals) {
-  return std::isfinite(v) ? fmt::format("{:.{}f}", v, decimals) : "n/d";
-}
-std::string vecn(const Vec3& v, int decimals) {
-  return "(" + num(v[0], decimals) + ", " + num(v[1], decimals) + ", " + num(v[2], decimals) + ")";
-}
 std::string dof_text(double v) {
-  return std::isinf(v) ? "inf" : (std::isfinite(v) ? fmt::format("{:.0f}", v) : "n/d");
+  // Infinite degrees of freedom (a term known exactly) are written as the GUM writes them.
+  return std::isinf(v) ? "∞" : (std::isfinite(v) ? fmt::format("{:.0f}", v) : "n/d");
 }
 std::string decision_word(const std::optional<analysis::Decision>& d) {
   if (!d) return "";
@@ -84,7 +77,7 @@ std::vector<std::string> basis_lines(const analysis::FitSummary& p) {
     const auto& r = *p.repeatability;
     out.push_back(r.sd_nT
                       ? fmt::format("power-up repeatability {} nT (1σ, {}, {} dof)",
-                                    vecn(*r.sd_nT, 2), r.source, r.dof ? dof_text(*r.dof) : "inf")
+                                    vecn(*r.sd_nT, 2), r.source, r.dof ? dof_text(*r.dof) : "∞")
                       : "power-up repeatability not determined (one zero-field session)");
   }
   if (p.noise)
@@ -189,14 +182,14 @@ std::string md_parameters(const Report& r) {
                     kAxis[i], p.B0_nT[i], num(p.B0_sigma_nT[i], 2), p.b_nT[i],
                     num(p.b_sigma_nT[i], 2), p.A(i, 0), num(p.A_sigma(i, 0), 5), p.A(i, 1),
                     num(p.A_sigma(i, 1), 5), p.A(i, 2), num(p.A_sigma(i, 2), 5));
-  out += fmt::format("\ncond(A) = {:.4f}. Uncertainties are 1σ.", p.cond_A);
+  out += fmt::format("\ncond(A) = {}. Uncertainties are 1σ.", num(p.cond_A, 4));
   if (p.b_ij_nT) {
     out +=
         " b_ij (nT, row i = output axis, column j = excited axis):\n\n| | x | y | z "
         "|\n|---|---|---|---|\n";
     for (int i = 0; i < 3; ++i)
-      out += fmt::format("| {} | {:.3f} | {:.3f} | {:.3f} |\n", kAxis[i], (*p.b_ij_nT)(i, 0),
-                         (*p.b_ij_nT)(i, 1), (*p.b_ij_nT)(i, 2));
+      out += fmt::format("| {} | {} | {} | {} |\n", kAxis[i], num((*p.b_ij_nT)(i, 0), 3),
+                         num((*p.b_ij_nT)(i, 1), 3), num((*p.b_ij_nT)(i, 2), 3));
   } else {
     out += "\n";
   }
@@ -274,7 +267,7 @@ std::string md_budget(const analysis::FitSummary& p) {
   };
   for (const auto& b : p.budget)
     out += fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", md_escape(b.source), b.type,
-                       b.dof ? dof_text(*b.dof) : "inf", num(largest(b, {0, 1, 2}), 3),
+                       b.dof ? dof_text(*b.dof) : "∞", num(largest(b, {0, 1, 2}), 3),
                        num(largest_b(b), 3), num(largest(b, {12, 16, 20}), 6),
                        num(largest(b, {13, 14, 15, 17, 18, 19}), 6));
   return out;
@@ -297,8 +290,8 @@ std::string md_zero_field(const analysis::FitSummary& p) {
   int k = 1;
   for (const auto& m : p.session_means_nT)
     out += fmt::format("| {} | {:.2f} | {:.2f} | {:.2f} |\n", k++, m[0], m[1], m[2]);
-  out += fmt::format("| spread (sd) | {:.2f} | {:.2f} | {:.2f} |\n", p.session_spread_sd_nT[0],
-                     p.session_spread_sd_nT[1], p.session_spread_sd_nT[2]);
+  out += fmt::format("| spread (sd) | {} | {} | {} |\n", num(p.session_spread_sd_nT[0], 2),
+                     num(p.session_spread_sd_nT[1], 2), num(p.session_spread_sd_nT[2], 2));
   return out;
 }
 
@@ -364,8 +357,10 @@ std::string md_certificate(const Report& r) {
   out += fmt::format("| item | {} {}, firmware {} |\n", md_escape(r.run.magnetometer.model),
                      md_escape(r.serial), md_escape(r.run.magnetometer.firmware));
   if (!r.run.customer.empty()) out += fmt::format("| customer | {} |\n", md_escape(r.run.customer));
-  out += fmt::format("| calibrated | {} |\n| issued | {} |\n| recalibration | {} |\n",
-                     c.calibration_date, c.issued_at.substr(0, 10), c.recalibration_date);
+  out += fmt::format("| calibrated | {} |\n| issued | {} |\n", c.calibration_date,
+                     c.issued_at.substr(0, 10));
+  if (!c.recalibration_date.empty())
+    out += fmt::format("| recommended recalibration | {} |\n", c.recalibration_date);
   out += fmt::format(
       "| reference standard | {} {}{} |\n", md_escape(r.run.coil.model),
       md_escape(r.run.coil.serial),
@@ -393,7 +388,7 @@ std::string md_history(const Report& r) {
       "|---|---|---|---|---|---|---|\n",
       r.history.size(), md_escape(r.model));
   for (const auto& h : r.history) {
-    auto drift = [](const auto& m) { return fmt::format("{:.2f}", m.cwiseAbs().maxCoeff()); };
+    auto drift = [](const auto& m) { return num(m.cwiseAbs().maxCoeff(), 2); };
     out +=
         fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", h.run, md_escape(h.started),
                     md_escape(h.certificate.value_or("-")), h.passed ? pass_word(*h.passed) : "-",

@@ -15,6 +15,7 @@
 #include "hb/common/errors.hpp"
 #include "hb/report/report.hpp"
 #include "hb/sequencer/recipe.hpp"
+#include "readable_text.hpp"
 #include "run_fixture.hpp"
 
 namespace hb::test {
@@ -119,8 +120,13 @@ TEST_F(BudgetReport, ANoiselessSensorCompletesWithFiguresNotDetermined) {
     EXPECT_EQ(v.decision, Decision::conditional);
   }
   EXPECT_NE(render_text(r).find("n/d"), std::string::npos);
-  EXPECT_NE(render_markdown(r).find("n/d"), std::string::npos);
-  EXPECT_FALSE(render_html(r).empty());
+  EXPECT_FALSE(says_nan(render_text(r)));
+  for (const auto& [format, text] : readable_text(r, dir_.file("readable"))) {
+    EXPECT_FALSE(says_nan(text)) << format << ":\n" << text;
+    if (format != "json") {
+      EXPECT_NE(text.find("n/d"), std::string::npos) << format;
+    }
+  }
   // And the stored document reads back, nulls and all.
   EXPECT_NO_THROW(FitSummary::from_json(doc, "doc"));
 }
@@ -143,6 +149,14 @@ TEST_F(BudgetReport, OneZeroFieldSessionLeavesTheReadingsUNotDetermined) {
   EXPECT_TRUE(std::isfinite(rep.parameters.expanded->A(0, 0)));
   for (const auto& v : rep.validation->vectors) EXPECT_FALSE(v.U_nT);
   EXPECT_NE(render_markdown(rep).find("single\\_session"), std::string::npos);
+  // On a customer's document an undetermined figure is n/d, in every format.
+  EXPECT_FALSE(says_nan(render_text(rep)));
+  for (const auto& [format, text] : readable_text(rep, dir_.file("readable"))) {
+    EXPECT_FALSE(says_nan(text)) << format << ":\n" << text;
+    if (format != "json") {
+      EXPECT_NE(text.find("n/d"), std::string::npos) << format;
+    }
+  }
 }
 
 // A sensor whose x offset sits near the HMR2300's ±200 000 nT full scale: the x sweep's top
