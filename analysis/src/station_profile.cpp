@@ -63,8 +63,9 @@ common::Json to_json(const StationProfile& s) {
                       {"certificate", s.reference.certificate},
                       {"calibrated", s.reference.calibrated},
                       {"due", s.reference.due}}},
-                    {"uncertainty", u},
-                    {"recalibration_interval_days", s.recalibration_interval_days}};
+                    {"uncertainty", u}};
+  if (s.recalibration_interval_days)
+    j["recalibration_interval_days"] = *s.recalibration_interval_days;
   if (j["id"] == "") j.erase("id");
   if (s.sync_to) j["sync_to"] = *s.sync_to;
   return j;

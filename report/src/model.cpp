@@ -209,8 +209,9 @@ Report build(db::RunReader& store, int64_t run_id, const std::string& model_in,
     info.number = c->number;
     info.issued_at = c->issued_at;
     info.calibration_date = date_of(run->ended_at.value_or(run->started_at));
-    info.recalibration_date =
-        add_days(info.calibration_date, r.station.recalibration_interval_days);
+    if (r.station.recalibration_interval_days)
+      info.recalibration_date =
+          add_days(info.calibration_date, *r.station.recalibration_interval_days);
     r.certificate = info;
   }
   return r;

@@ -1,10 +1,13 @@
 // The report model and its renderers: one typed model, every format from it, every string
 // from the run escaped.
+#include <chrono>
+#include <cstdio>
 #include <filesystem>
 
 #include "hb/app/report_files.hpp"
 #include "hb/common/errors.hpp"
 #include "hb/report/report.hpp"
+#include "readable_text.hpp"
 #include "run_fixture.hpp"
 
 namespace hb::test {
@@ -123,6 +126,47 @@ TEST_F(ReportTest, ACompletedCalibrationHasACertificateACheckHasNone) {
   const auto json = render_json(r);
   EXPECT_EQ(json.at("certificate").at("number"), r.certificate->number);
   EXPECT_EQ(json.at("certificate").at("item").at("serial"), "SIM-0001");
+}
+
+// A certificate recommends a recalibration only where the lab and its customer agreed on an
+// interval (ISO/IEC 17025, 7.8.4.3): with `station.recalibration_interval_days`, and then on
+// every format, that many days after the calibration date.
+TEST_F(ReportTest, ACertificateGivesARecalibrationDateOnlyWhenTheStationSetsAnInterval) {
+  RunHooks hooks;
+  hooks.assume_yes = true;
+  NewRun plain;
+  plain.db_path = db_path();
+  const auto a = run_recipe(*store_, load_recipe(quick_calibration()), plain, hooks);
+  publish(*store_, a.run_id, "", hooks);
+  const Report ra = build_report(*store_, a.run_id, "");
+  ASSERT_TRUE(ra.certificate);
+  EXPECT_EQ(ra.certificate->recalibration_date, "");
+  EXPECT_TRUE(render_json(ra).at("certificate").at("recalibration_date").is_null());
+  for (const auto& [format, text] : readable_text(ra, dir_.file("plain")))
+    if (format != "json") {  // whose recalibration_date is null, checked above
+      EXPECT_EQ(text.find("ecalibration"), std::string::npos) << format << ":\n" << text;
+    }
+
+  NewRun agreed = plain;
+  agreed.config.station.recalibration_interval_days = 730;
+  const auto b = run_recipe(*store_, load_recipe(quick_calibration()), agreed, hooks);
+  publish(*store_, b.run_id, "", hooks);
+  const Report rb = build_report(*store_, b.run_id, "");
+  ASSERT_TRUE(rb.certificate);
+  // The calibration date plus 730 days, by the calendar.
+  const std::string cal = rb.certificate->calibration_date;
+  const std::chrono::year_month_day day{std::chrono::year(std::stoi(cal.substr(0, 4))),
+                                        std::chrono::month(std::stoul(cal.substr(5, 2))),
+                                        std::chrono::day(std::stoul(cal.substr(8, 2)))};
+  const std::chrono::year_month_day due{std::chrono::sys_days(day) + std::chrono::days(730)};
+  char due_text[16];
+  std::snprintf(due_text, sizeof due_text, "%04d-%02u-%02u", static_cast<int>(due.year()),
+                static_cast<unsigned>(due.month()), static_cast<unsigned>(due.day()));
+  const std::string expected = due_text;
+  EXPECT_EQ(rb.certificate->recalibration_date, expected);
+  EXPECT_EQ(render_json(rb).at("certificate").at("recalibration_date"), expected);
+  for (const auto& [format, text] : readable_text(rb, dir_.file("agreed")))
+    EXPECT_NE(text.find(expected), std::string::npos) << format << ":\n" << text;
 }
 
 }  // namespace

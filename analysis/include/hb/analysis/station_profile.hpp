@@ -43,8 +43,10 @@ struct StationProfile {
 
   UncertaintyTerms uncertainty;
 
-  // The recommended recalibration date of a certificate is its calibration date plus this.
-  int recalibration_interval_days = 365;
+  // When set, certificates recommend a recalibration this many days after the calibration
+  // date. None by default: a lab states a recalibration date only where its customer agreed
+  // to one (ISO/IEC 17025, 7.8.4.3).
+  std::optional<int> recalibration_interval_days;
   // Sync each finished run to the fleet's central store (a postgresql:// URI).
   std::optional<std::string> sync_to;
 

@@ -76,9 +76,11 @@ struct HistoryPoint {
 // The certificate of a completed calibration (its number is stored and never reused).
 struct CertificateInfo {
   std::string number;
-  std::string issued_at;           // ISO 8601 time of the first issue
-  std::string calibration_date;    // YYYY-MM-DD: the day the run ended
-  std::string recalibration_date;  // YYYY-MM-DD: the station's interval later
+  std::string issued_at;         // ISO 8601 time of the first issue
+  std::string calibration_date;  // YYYY-MM-DD: the day the run ended
+  // YYYY-MM-DD, the station's interval after the calibration; empty when the station states
+  // no interval.
+  std::string recalibration_date;
 };
 
 struct InstrumentIdentity {
