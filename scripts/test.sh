@@ -6,8 +6,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build_dir=${BUILD_DIR:-build}
+# Twice as many tests at once as there are cores: most of them wait on real time (a paced
+# clock, a serial line, a server, a browser) far more than they compute; at one per core the
+# two passes used about one core of two.
+jobs=${TEST_JOBS:-$((2 * $(nproc)))}
 scripts/build.sh "$@"
-ctest --test-dir "$build_dir" --output-on-failure -j"$(nproc)" --timeout 600
+ctest --test-dir "$build_dir" --output-on-failure -j"$jobs" --timeout 600
 
 if [ "${HB_SKIP_SANITIZE:-0}" = 1 ]; then
   echo "test: sanitizer pass skipped (HB_SKIP_SANITIZE=1)"
@@ -24,4 +28,4 @@ BUILD_DIR=$asan_dir BUILD_TYPE=Debug scripts/build.sh -DHB_SANITIZE=ON -DHB_BUIL
 # memory: the first pass ran them, so the sanitizer pass, several times slower, leaves them out.
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
   LSAN_OPTIONS=suppressions=$(pwd)/scripts/lsan.supp \
-  ctest --test-dir "$asan_dir" --output-on-failure -j"$(nproc)" --timeout 600 -LE slow
+  ctest --test-dir "$asan_dir" --output-on-failure -j"$jobs" --timeout 600 -LE slow
