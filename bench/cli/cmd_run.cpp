@@ -171,10 +171,13 @@ int check(const CheckArgs& a) {
                              sequencer::to_string(s.kind), sequencer::to_string(s.role), s.label,
                              s.kind == sequencer::StepKind::dwell ? s.settle_s : 0.0, s.samples);
   const double lab_time_s = plan.estimated_lab_time_s(app::instrument_timing(config));
-  std::cout << fmt::format(
-      "{} steps, {} samples in total, estimated lab time {:.0f} s ({}); analysis {}",
-      plan.steps.size(), plan.total_samples(), lab_time_s, common::format_duration(lab_time_s),
-      calib::to_string(plan.analysis.model));
+  // Seconds for a script, and minutes and hours for a person when there are more than 60.
+  const std::string lab_time = lab_time_s < 59.5 ? fmt::format("{:.0f} s", lab_time_s)
+                                                 : fmt::format("{:.0f} s ({})", lab_time_s,
+                                                               common::format_duration(lab_time_s));
+  std::cout << fmt::format("{} steps, {} samples in total, estimated lab time {}; analysis {}",
+                           plan.steps.size(), plan.total_samples(), lab_time,
+                           calib::to_string(plan.analysis.model));
   for (const auto m : plan.analysis.compare) std::cout << ", " << calib::to_string(m);
   std::cout << "\n";
   return kPassed;

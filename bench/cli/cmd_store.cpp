@@ -1,4 +1,6 @@
 // bench runs / show / report / correct: reading the store and applying calibrations.
+#include <unistd.h>
+
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -123,10 +125,16 @@ int report(const ReportArgs& a) {
   auto reader = app::open_reader(a.db, notice);
   auto& store = *reader;
   if (a.recipe && !a.serial) throw UsageError("report: --recipe needs --serial");
+  const report::Format& format = *report::find_format(a.format);
+  // A PDF on a terminal is a screenful of control characters; `--out -` still asks for it.
+  if (format.binary && !a.out && isatty(STDOUT_FILENO))
+    throw UsageError("report: a " + std::string(format.name) +
+                     " is binary and would garble the terminal: give --out FILE, or --out - to "
+                     "write it to standard output anyway");
   const auto r =
       report::build_report(store, resolve_run(store, a.serial, a.run, a.recipe), a.model);
-  const std::string text = report::find_format(a.format)->render(r);
-  if (a.out)
+  const std::string text = format.render(r);
+  if (a.out && *a.out != "-")
     app::write_file_text(*a.out, text);
   else
     std::cout << text;
@@ -258,7 +266,9 @@ void add_store_commands(CLI::App& app, Commands& commands) {
   c_report->add_option("--format", rep->format, report::format_names())
       ->check(CLI::IsMember(formats))
       ->capture_default_str();
-  c_report->add_option("--out", rep->out, "Output file (default: stdout)");
+  c_report->add_option("--out", rep->out,
+                       "Output file (default: stdout, which refuses a PDF on a terminal; - "
+                       "writes to stdout anyway)");
   c_report->add_option("--model", rep->model, "Model (default: the run's primary model)")
       ->check(CLI::IsMember(model_names()));
   add_db_option(*c_report, rep->db)->description(kReaderDb);

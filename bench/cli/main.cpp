@@ -5,8 +5,11 @@
 #include <cstdio>
 #include <exception>
 #include <iostream>
+#include <string>
+#include <vector>
 
 #include "cli.hpp"
+#include "global_options.hpp"
 #include "hb/common/errors.hpp"
 #include "hb/common/version.hpp"
 #include "suggest.hpp"
@@ -59,6 +62,18 @@ int main(int argc, char** argv) {
   c_help->add_option("command", *help_topic, "A command");
   commands.push_back({c_help, [&app, help_topic] { return help(app, *help_topic); }});
 
+  // `bench --db x.db runs` as well as `bench runs --db x.db`.
+  std::string hoist_error;
+  std::vector<std::string> words = hoist_global_options(app, argc, argv, hoist_error);
+  if (!hoist_error.empty()) {
+    std::cerr << "bench: " << hoist_error << "\n";
+    return kBadInput;
+  }
+  std::vector<char*> args;
+  for (auto& w : words) args.push_back(w.data());
+  args.push_back(nullptr);
+  argc = static_cast<int>(words.size());
+  argv = args.data();
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -55,11 +55,16 @@ class BenchTest : public ::testing::Test {
   // `env` is prefixed as shell assignments ("BENCH_DB=x.db").
   Result bench(const std::string& args, const std::string& stdin_text = "",
                const std::string& env = "") const {
+    return shell(env + " " + quote(HB_BENCH_EXE) + " " + args, stdin_text);
+  }
+
+  // Runs the shell command `command` in the test folder, its output captured.
+  Result shell(const std::string& command, const std::string& stdin_text = "") const {
     const auto out = dir_ / "stdout.txt", err = dir_ / "stderr.txt", in = dir_ / "stdin.txt";
     spit(in, stdin_text);
-    const std::string cmd = "cd " + quote(dir_.string()) + " && " + env + " " +
-                            quote(HB_BENCH_EXE) + " " + args + " <" + quote(in.string()) + " >" +
-                            quote(out.string()) + " 2>" + quote(err.string());
+    const std::string cmd = "cd " + quote(dir_.string()) + " && " + command + " <" +
+                            quote(in.string()) + " >" + quote(out.string()) + " 2>" +
+                            quote(err.string());
     const int status = std::system(cmd.c_str());
     Result r;
     r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

@@ -134,5 +134,57 @@ TEST_F(Cli, ARecipeTheSensorOrItsLinkCannotDoIsRefusedBeforeARunIsStored) {
   EXPECT_EQ(q.text("SELECT count(*) FROM runs"), "0");
 }
 
+// Options every store-reading command shares come before the command too.
+TEST_F(Cli, TheDatabaseMayBeNamedBeforeTheCommand) {
+  ASSERT_EQ(
+      bench("run " + quote(repo("recipes/quick.json")) + " --db x.db --yes --quiet").exit_code, 0);
+  const auto after = bench("runs --db x.db");
+  ASSERT_EQ(after.exit_code, 0) << after.err;
+  for (const char* before : {"--db x.db runs", "--db=x.db runs"}) {
+    const auto r = bench(before);
+    EXPECT_EQ(r.exit_code, 0) << before << ": " << r.err;
+    EXPECT_EQ(r.out, after.out) << before;
+  }
+  EXPECT_EQ(bench("--db x.db show 1").out, bench("show 1 --db x.db").out);
+  // A command without the option says so rather than "arguments were not expected".
+  const auto sim = bench("--db x.db sim");
+  EXPECT_EQ(sim.exit_code, 2);
+  EXPECT_EQ(sim.err, "bench: sim has no --db option\n");
+}
+
+// A PDF is not poured onto a terminal (a pseudo-terminal here, through util-linux's
+// script): the command refuses and says how to get it; `--out -` and a pipe still get it.
+TEST_F(Cli, ABinaryReportIsNotWrittenToATerminalUnlessAskedFor) {
+  ASSERT_EQ(
+      bench("run " + quote(repo("recipes/quick.json")) + " --db x.db --yes --quiet").exit_code, 0);
+  auto on_terminal = [&](const std::string& args) {
+    return shell("script -qec " + quote(quote(HB_BENCH_EXE) + " " + args) + " /dev/null");
+  };
+  const auto refused = on_terminal("report --run 1 --db x.db --format pdf");
+  EXPECT_EQ(refused.exit_code, 2) << refused.out;
+  EXPECT_NE(refused.out.find("bench: report: a pdf is binary and would garble the terminal: give "
+                             "--out FILE, or --out - to write it to standard output anyway"),
+            std::string::npos)
+      << refused.out;
+  EXPECT_EQ(refused.out.find("%PDF"), std::string::npos);
+  const auto forced = on_terminal("report --run 1 --db x.db --format pdf --out -");
+  EXPECT_EQ(forced.exit_code, 0);
+  EXPECT_NE(forced.out.find("%PDF-"), std::string::npos);
+  // Markdown on a terminal, and a PDF into a pipe, as before.
+  EXPECT_EQ(on_terminal("report --run 1 --db x.db --format md").exit_code, 0);
+  const auto piped = bench("report --run 1 --db x.db --format pdf");
+  EXPECT_EQ(piped.exit_code, 0);
+  EXPECT_EQ(piped.out.rfind("%PDF-", 0), 0u);
+}
+
+// The estimated lab time in seconds, and for more than a minute also as a person reads it.
+TEST_F(Cli, CheckGivesTheLabTimeOnceForShortRecipesAndInMinutesForLongOnes) {
+  const auto quick = bench("check " + quote(repo("recipes/quick.json")));
+  EXPECT_NE(quick.out.find("estimated lab time 45 s; analysis"), std::string::npos) << quick.out;
+  const auto paper = bench("check " + quote(repo("recipes/hmr2300-paper.json")));
+  EXPECT_NE(paper.out.find("estimated lab time 1783 s (29m43s); analysis"), std::string::npos)
+      << paper.out;
+}
+
 }  // namespace
 }  // namespace hb::e2e

@@ -146,10 +146,14 @@ TEST_F(FleetKill, KilledAtSeveralMomentsThenRunAgainLeavesEveryRunOnceAndWhole) 
 TEST_F(FleetKill, AConnectionCutMidCopyFailsTheSyncWhichTheNextOneCompletes) {
   const pid_t pid = start_sync();
   ASSERT_TRUE(when([&] { return copying_samples(); }));
-  // The server ends the sync's session, as a network cut or a server restart would.
-  pg_text(
-      "SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE query LIKE 'COPY "
-      "samples%'");
+  // The server ends the sync's session, as a network cut or a server restart would: the
+  // session, whatever it is doing by then (its COPY may have ended the instant before; the
+  // runs after it are still to come), not only a session still in COPY.
+  ASSERT_NE(pg_text("SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE pid <> "
+                    "pg_backend_pid() AND datname = current_database() AND backend_type = "
+                    "'client backend'"),
+            "")
+      << "the sync's session was gone before it could be cut";
   int status = 0;
   waitpid(pid, &status, 0);
   ASSERT_TRUE(WIFEXITED(status));
