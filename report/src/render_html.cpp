@@ -134,7 +134,7 @@ std::string facts(const Report& r) {
   }
   out += row("Operator", esc(run.operator_name.empty() ? "-" : run.operator_name));
   if (!st.name.empty() || !st.id.empty())
-    out += row("StationProfile", esc(st.name) + (st.id.empty() ? "" : " (" + esc(st.id) + ")"));
+    out += row("Station", esc(st.name) + (st.id.empty() ? "" : " (" + esc(st.id) + ")"));
   std::string ref = esc(run.coil.model) + ", serial " + esc(run.coil.serial);
   if (!st.reference.description.empty()) ref = esc(st.reference.description) + "; " + ref;
   if (!st.reference.certificate.empty())

@@ -182,8 +182,8 @@ Block facts(const Report& r) {
                                        run.started, run.ended.value_or("-"))});
   }
   rows.push_back({"Performed by (operator)", run.operator_name.empty() ? "-" : run.operator_name});
-  rows.push_back({"StationProfile", (st.name.empty() ? std::string("-") : st.name) +
-                                        (st.id.empty() ? "" : " (" + st.id + ")")});
+  rows.push_back({"Station", (st.name.empty() ? std::string("-") : st.name) +
+                                 (st.id.empty() ? "" : " (" + st.id + ")")});
   std::string ref = (st.reference.description.empty() ? "" : st.reference.description + "; ") +
                     "coil controller " + run.coil.model + ", serial " + run.coil.serial +
                     ", firmware " + run.coil.firmware;

@@ -169,5 +169,20 @@ TEST_F(ReportTest, ACertificateGivesARecalibrationDateOnlyWhenTheStationSetsAnIn
     EXPECT_NE(text.find(expected), std::string::npos) << format << ":\n" << text;
 }
 
+// The certificate's rows are in words: no name of the code (a rename once turned the
+// "Station" row into "StationProfile" on every PDF and HTML page).
+TEST_F(ReportTest, TheCertificatesRowsSayStationNotTheCodesName) {
+  const auto end = run(*store_, quick_calibration());
+  RunHooks hooks;
+  publish(*store_, end.run_id, "", hooks);
+  const Report r = build_report(*store_, end.run_id, "");
+  for (const auto& [format, text] : readable_text(r, dir_.file("rows"))) {
+    EXPECT_EQ(text.find("StationProfile"), std::string::npos) << format;
+    if (format == "pdf") {  // the HTML has the row only for a named station
+      EXPECT_NE(text.find("Station"), std::string::npos) << format;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace hb::test
