@@ -30,6 +30,9 @@ class FaultInjectionTest : public testing::PtySimTest {
     driver.configure({rate_hz, format});
     driver.start_stream();
     driver.read(3, 1.0);
+    // Before the fault can fire: the driver's thread parses the port continuously, so a bad
+    // frame may be counted before the test's next line runs.
+    before_fault = driver.counters();
     f.at_s = clock->now_s() + after_s;
     auto s = std::make_shared<FaultSchedule>(std::vector<FaultSpec>{f});
     sim.set_fault_schedule(s, [this](bool on) { world->coil.set_dut_power(on); });
@@ -43,6 +46,7 @@ class FaultInjectionTest : public testing::PtySimTest {
   }
 
   Hmr2300 driver;
+  instruments::MagnetometerCounters before_fault{};  // the counters as stream_then found them
 };
 
 FaultSpec fault(FaultKind kind, std::uint64_t count = 1) {
@@ -56,7 +60,7 @@ TEST_F(FaultInjectionTest, GarbageIsOneBadFrameAndTheStreamGoesOn) {
   FaultSpec f = fault(FaultKind::sensor_garbage);
   f.bytes = std::string("\x01\x02\x03\r", 4);
   const auto s = stream_then(OutputFormat::ascii, 20.0, f);
-  const auto before = driver.counters();
+  const auto before = before_fault;
   auto samples = driver.read(10, 0.5);
   EXPECT_EQ(samples.size(), 10u);
   // On a loaded machine the simulator's garbage can come after frames it had already queued:
@@ -72,7 +76,7 @@ TEST_F(FaultInjectionTest, GarbageIsOneBadFrameAndTheStreamGoesOn) {
 
 TEST_F(FaultInjectionTest, TruncatedAsciiFramesAreEachABadFrame) {
   stream_then(OutputFormat::ascii, 20.0, fault(FaultKind::sensor_truncated, 3));
-  const auto before = driver.counters();
+  const auto before = before_fault;
   const auto samples = driver.read(10, 0.5);
   EXPECT_EQ(samples.size(), 10u);
   expect_sane(samples);
@@ -83,7 +87,7 @@ TEST_F(FaultInjectionTest, TruncatedAsciiFramesAreEachABadFrame) {
 
 TEST_F(FaultInjectionTest, TruncatedBinaryFramesLoseSyncOnceAndResynchronise) {
   stream_then(OutputFormat::binary, 50.0, fault(FaultKind::sensor_truncated, 2));
-  const auto before = driver.counters();
+  const auto before = before_fault;
   const auto samples = driver.read(20, 0.5);
   EXPECT_EQ(samples.size(), 20u);
   expect_sane(samples);
@@ -94,7 +98,7 @@ TEST_F(FaultInjectionTest, TruncatedBinaryFramesLoseSyncOnceAndResynchronise) {
 
 TEST_F(FaultInjectionTest, FlippedAsciiFramesAreEachABadFrame) {
   stream_then(OutputFormat::ascii, 20.0, fault(FaultKind::sensor_flip_bytes, 3));
-  const auto before = driver.counters();
+  const auto before = before_fault;
   const auto samples = driver.read(10, 0.5);
   EXPECT_EQ(samples.size(), 10u);
   expect_sane(samples);
@@ -103,7 +107,7 @@ TEST_F(FaultInjectionTest, FlippedAsciiFramesAreEachABadFrame) {
 
 TEST_F(FaultInjectionTest, FlippedBinaryFramesAreCaughtAtTheirTerminator) {
   stream_then(OutputFormat::binary, 50.0, fault(FaultKind::sensor_flip_bytes, 2));
-  const auto before = driver.counters();
+  const auto before = before_fault;
   const auto samples = driver.read(20, 0.5);
   EXPECT_EQ(samples.size(), 20u);
   expect_sane(samples);
