@@ -75,10 +75,9 @@ std::vector<std::string> basis_lines(const analysis::FitSummary& p) {
                                                  "session"));
   if (p.repeatability) {
     const auto& r = *p.repeatability;
-    out.push_back(r.sd_nT
-                      ? fmt::format("power-up repeatability {} nT (1σ, {}, {} dof)",
-                                    vecn(*r.sd_nT, 2), r.source, r.dof ? dof_text(*r.dof) : "∞")
-                      : "power-up repeatability not determined (one zero-field session)");
+    out.push_back(r.sd_nT ? fmt::format("power-up repeatability {} nT (1σ, {}, {} dof)",
+                                        vecn(*r.sd_nT, 2), r.source, r.dof ? dof_text(*r.dof) : "∞")
+                          : "power-up repeatability not determined (one zero-field session)");
   }
   if (p.noise)
     out.push_back(fmt::format("sample noise {} nT (1σ, pooled over {:.0f} dof)",
