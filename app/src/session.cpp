@@ -114,6 +114,8 @@ std::optional<std::string> publish_report(db::Store& store, int64_t run_id,
 // (so a crash during it leaves the run to be resumed, not a completed run without a fit),
 // otherwise with the outcome and its reason. Releases the lease once the row is final.
 RunEnd execute(Execution& e, const RunHooks& hooks) {
+  // A run and a resumed one alike: Pango loads the fonts while the run measures.
+  if (!e.report_dir.empty()) report::start_loading_fonts();
   Recorder recorder(e.store, e.run_id, *e.bench.clock, hooks.live);
   sequencer::RunOptions options;
   options.first_step = e.first_step;
@@ -366,7 +368,6 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
                   const RunHooks& hooks) {
   const sequencer::Plan& plan = recipe.plan;
   check_new_run(recipe, run);
-  if (!run.report_dir.empty()) report::start_loading_fonts();
   // Declared before the instruments, so it is released only after they are closed.
   std::optional<InstrumentLease> bench_lease;
   if (!run.db_path.empty())

@@ -59,8 +59,8 @@ void append_base64(std::string& out, const std::string& data) {
 std::string pass_class(bool ok) { return ok ? "pass" : "fail"; }
 std::string pass_word(bool ok) { return ok ? "PASS" : "FAIL"; }
 
-std::string v3(const Vec3& a, int digits) { return numbers::vec(a, digits); }
 using numbers::num;
+using numbers::vec;
 
 std::string verdict(const Report& r) {
   if (!r.validation) return "NOT VALIDATED";
@@ -177,7 +177,7 @@ std::string parameters(const Report& r) {
   out += "</table>";
   if (p.coverage_factors)
     out += fmt::format("<p>Coverage factors k: B0 {}, A up to {}.</p>",
-                       v3(p.coverage_factors->B0_nT, 2), num(p.coverage_factors->A.maxCoeff(), 2));
+                       vec(p.coverage_factors->B0_nT, 2), num(p.coverage_factors->A.maxCoeff(), 2));
   if (p.decomposition) {
     const auto& d = *p.decomposition;
     out +=
@@ -210,9 +210,9 @@ std::string validation(const Report& r) {
     out += fmt::format(
         "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td "
         "class=\"{}\">{}</td></tr>",
-        v3(x.true_nT, 0), v3(x.corrected_nT, 1), v3(x.error_nT, 1),
-        x.U_nT ? v3(*x.U_nT, 1) : std::string("n/d"), num(x.error_modulus_nT, 1),
-        v3(x.measured_nT, 1), decision, word);
+        vec(x.true_nT, 0), vec(x.corrected_nT, 1), vec(x.error_nT, 1),
+        x.U_nT ? vec(*x.U_nT, 1) : std::string("n/d"), num(x.error_modulus_nT, 1),
+        vec(x.measured_nT, 1), decision, word);
   }
   out +=
       fmt::format("</table><p>Largest per-axis error {} nT; mean |e| {} nT; largest |e| {} nT.</p>",

@@ -128,9 +128,9 @@ Block figure_row(std::vector<figures::Figure> figs, std::size_t per_row, double 
           }};
 }
 
-std::string pm(double v, double u, int digits) { return numbers::plus_minus(v, u, digits); }
-std::string v3(const Vec3& a, int digits) { return numbers::vec(a, digits); }
 using numbers::num;
+using numbers::plus_minus;
+using numbers::vec;
 
 std::string verdict(const Report& r) {
   if (!r.validation) return "NOT VALIDATED";
@@ -215,20 +215,20 @@ std::vector<Block> results(const Report& r) {
                            : analysis::ParameterFigures{
                                  p.B0_sigma_nT, p.b_sigma_nT, p.b_ij_sigma_nT, p.A_sigma, {}};
   std::vector<std::vector<std::string>> rows{{"parameter", "x", "y", "z"}};
-  rows.push_back({affine ? "offset o (nT)" : "B0 (nT)", pm(p.B0_nT[0], u.B0_nT[0], 2),
-                  pm(p.B0_nT[1], u.B0_nT[1], 2), pm(p.B0_nT[2], u.B0_nT[2], 2)});
+  rows.push_back({affine ? "offset o (nT)" : "B0 (nT)", plus_minus(p.B0_nT[0], u.B0_nT[0], 2),
+                  plus_minus(p.B0_nT[1], u.B0_nT[1], 2), plus_minus(p.B0_nT[2], u.B0_nT[2], 2)});
   if (!affine)
-    rows.push_back({"b (nT)", pm(p.b_nT[0], u.b_nT[0], 2), pm(p.b_nT[1], u.b_nT[1], 2),
-                    pm(p.b_nT[2], u.b_nT[2], 2)});
+    rows.push_back({"b (nT)", plus_minus(p.b_nT[0], u.b_nT[0], 2),
+                    plus_minus(p.b_nT[1], u.b_nT[1], 2), plus_minus(p.b_nT[2], u.b_nT[2], 2)});
   for (int i = 0; i < 3; ++i)
-    rows.push_back({fmt::format("A, row {}", kAxis[i]), pm(p.A(i, 0), u.A(i, 0), 5),
-                    pm(p.A(i, 1), u.A(i, 1), 5), pm(p.A(i, 2), u.A(i, 2), 5)});
+    rows.push_back({fmt::format("A, row {}", kAxis[i]), plus_minus(p.A(i, 0), u.A(i, 0), 5),
+                    plus_minus(p.A(i, 1), u.A(i, 1), 5), plus_minus(p.A(i, 2), u.A(i, 2), 5)});
   out.push_back(table({0.22, 0.26, 0.26, 0.26}, rows));
   if (p.coverage_factors) {
     const auto& k = *p.coverage_factors;
     out.push_back(
-        text_block(fmt::format("Coverage factors k: B0 {}; b {}; A from {} to {}.", v3(k.B0_nT, 2),
-                               v3(k.b_nT, 2), num(k.A.minCoeff(), 2), num(k.A.maxCoeff(), 2)),
+        text_block(fmt::format("Coverage factors k: B0 {}; b {}; A from {} to {}.", vec(k.B0_nT, 2),
+                               vec(k.b_nT, 2), num(k.A.minCoeff(), 2), num(k.A.maxCoeff(), 2)),
                    kSmall, kDim));
   }
   if (p.decomposition) {
@@ -254,8 +254,8 @@ std::vector<Block> validation(const Report& r) {
   for (const auto& x : v.vectors) {
     const analysis::Decision d =
         x.decision.value_or(x.passed ? analysis::Decision::pass : analysis::Decision::fail);
-    rows.push_back({v3(x.true_nT, 0), v3(x.corrected_nT, 1), v3(x.error_nT, 1),
-                    x.U_nT ? v3(*x.U_nT, 1) : "-",
+    rows.push_back({vec(x.true_nT, 0), vec(x.corrected_nT, 1), vec(x.error_nT, 1),
+                    x.U_nT ? vec(*x.U_nT, 1) : "-",
                     d == analysis::Decision::conditional ? "CONDITIONAL"
                     : d == analysis::Decision::pass      ? "PASS"
                                                          : "FAIL"});

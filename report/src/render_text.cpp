@@ -50,7 +50,7 @@ std::string md_escape(const std::string& s) {
 using numbers::num;
 std::string vec1(const Vec3& v) { return numbers::vec(v, 1); }
 std::string vec0(const Vec3& v) { return numbers::vec(v, 0); }
-std::string vecn(const Vec3& v, int decimals) { return numbers::vec(v, decimals); }
+using numbers::vec;
 std::string pass_word(bool p) { return p ? "PASS" : "FAIL"; }
 
 std::string dof_text(double v) {
@@ -76,23 +76,22 @@ std::vector<std::string> basis_lines(const analysis::FitSummary& p) {
   if (p.repeatability) {
     const auto& r = *p.repeatability;
     out.push_back(r.sd_nT ? fmt::format("power-up repeatability {} nT (1σ, {}, {} dof)",
-                                        vecn(*r.sd_nT, 2), r.source, r.dof ? dof_text(*r.dof) : "∞")
+                                        vec(*r.sd_nT, 2), r.source, r.dof ? dof_text(*r.dof) : "∞")
                           : "power-up repeatability not determined (one zero-field session)");
   }
   if (p.noise)
     out.push_back(fmt::format("sample noise {} nT (1σ, pooled over {:.0f} dof)",
-                              vecn(p.noise->sample_sd_nT, 2), p.noise->dof));
+                              vec(p.noise->sample_sd_nT, 2), p.noise->dof));
   if (p.noise && p.noise->character && p.noise->character->sessions > 0) {
     const auto& c = *p.noise->character;
     std::string allan;
     for (const auto& a : c.allan)
       if (a.tau_s >= 0.99 && (allan.empty() || a.tau_s >= 9.9))
-        allan +=
-            fmt::format("{}{:g} s: {}", allan.empty() ? "" : "; ", a.tau_s, vecn(a.adev_nT, 2));
+        allan += fmt::format("{}{:g} s: {}", allan.empty() ? "" : "; ", a.tau_s, vec(a.adev_nT, 2));
     out.push_back(fmt::format(
         "zero-field noise {} nT/√Hz (white), drift {} nT/min within a session; Allan "
         "deviation {} nT",
-        vecn(c.white_nT_per_rtHz, 2), vecn(c.drift_nT_per_min, 2), allan.empty() ? "-" : allan));
+        vec(c.white_nT_per_rtHz, 2), vec(c.drift_nT_per_min, 2), allan.empty() ? "-" : allan));
   }
   return out;
 }
@@ -108,14 +107,14 @@ std::string text_parameters(const Report& r) {
                        p.A(i, 1), p.A(i, 2));
   if (p.expanded) {
     const auto& U = *p.expanded;
-    out += fmt::format("  U (95 %): B0 {} nT, b {} nT, A up to {}\n", vecn(U.B0_nT, 2),
-                       vecn(U.b_nT, 2), num(U.A.maxCoeff(), 5));
+    out += fmt::format("  U (95 %): B0 {} nT, b {} nT, A up to {}\n", vec(U.B0_nT, 2),
+                       vec(U.b_nT, 2), num(U.A.maxCoeff(), 5));
   }
   if (p.decomposition) {
     const auto& d = *p.decomposition;
     out +=
-        fmt::format("  scale {}, non-orthogonality {} deg, misalignment {} deg\n", vecn(d.scale, 5),
-                    vecn(d.non_orthogonality_deg, 3), vecn(d.misalignment_deg, 3));
+        fmt::format("  scale {}, non-orthogonality {} deg, misalignment {} deg\n", vec(d.scale, 5),
+                    vec(d.non_orthogonality_deg, 3), vec(d.misalignment_deg, 3));
   }
   for (const auto& line : basis_lines(p)) out += "  " + line + "\n";
   return out;
