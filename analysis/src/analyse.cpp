@@ -182,7 +182,7 @@ std::optional<Vec3> vector_U(const calib::FitResult& fit, const ValidationItem& 
 
 std::vector<ValidationRow> validation_rows(const calib::ValidationResult& v,
                                            const std::vector<ValidationItem>& items,
-                                           const calib::FitResult& fit) {
+                                           const calib::FitResult& fit, calib::DecisionRule rule) {
   std::vector<ValidationRow> rows;
   for (std::size_t k = 0; k < v.vectors.size(); ++k) {
     const auto& x = v.vectors[k];
@@ -193,9 +193,9 @@ std::vector<ValidationRow> validation_rows(const calib::ValidationResult& v,
     row.error_nT = x.error_nT;
     row.error_modulus_nT = x.error_modulus_nT;
     row.limit_per_axis_nT = items[k].limit_per_axis_nT;
-    row.passed = x.passed;
     row.U_nT = vector_U(fit, items[k]);
-    row.decision = decide(row.error_nT, row.U_nT, row.limit_per_axis_nT);
+    row.decision = decide(rule, row.error_nT, row.U_nT, row.limit_per_axis_nT);
+    row.passed = row.decision == Decision::pass;
     row.kind = items[k].in_session ? "in-session" : "after a fresh power-up";
     rows.push_back(row);
   }
@@ -236,6 +236,7 @@ db::AnalysisInputsRecord to_record(int64_t run_id, const AnalysisInputs& in) {
   r.run_id = run_id;
   for (const auto m : in.models) r.models.emplace_back(calib::to_string(m));
   r.estimator = calib::to_string(in.estimator);
+  r.decision_rule = calib::to_string(in.decision_rule);
   r.coil_constant_rel = in.terms.coil_constant_rel;
   r.orthogonality_deg = in.terms.orthogonality_deg;
   r.residual_field_nT = in.terms.residual_field_nT;
@@ -262,6 +263,13 @@ AnalysisInputs from_record(const db::AnalysisInputsRecord& r) {
                     "version does not know ({})",
                     r.run_id, r.estimator, calib::known_estimators()));
   in.estimator = *e;
+  const auto rule = calib::decision_rule_from_string(r.decision_rule);
+  if (!rule)
+    throw common::InputError(
+        fmt::format("run {}: its analysis names decision rule '{}', which "
+                    "this version does not know",
+                    r.run_id, r.decision_rule));
+  in.decision_rule = *rule;
   in.terms = {r.coil_constant_rel, r.orthogonality_deg, r.residual_field_nT,
               r.reference_magnetometer_nT, r.sensor_repeatability_nT};
   return in;
@@ -333,20 +341,24 @@ std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
     o.fit_id = store.add_fit(f);
     if (!validation.empty()) {
       const auto v = validate_each(result.calibration, validation);
+      const auto rows = validation_rows(v, validation, result, inputs.decision_rule);
+      Decision decision = Decision::pass;
+      for (const auto& row : rows) decision = std::max(decision, *row.decision);
       db::ValidationRecord r;
       r.fit_id = o.fit_id;
       r.run_id = run_id;
       r.model = name;
       r.created_at = now_iso;
       r.limit_per_axis_nT = v.limit_per_axis_nT;
-      r.passed = v.passed;
+      r.decision_rule = calib::to_string(inputs.decision_rule);
+      r.decision = to_string(decision);
+      r.passed = decision == Decision::pass;
       r.max_axis_error_nT = v.max_axis_error_nT;
       r.mean_modulus_nT = v.mean_modulus_nT;
       r.max_modulus_nT = v.max_modulus_nT;
-      r.vectors_json = stored::validation_rows_json(validation_rows(v, validation, result)).dump();
+      r.vectors_json = stored::validation_rows_json(rows).dump();
       store.add_validation(r);
-      o.validated = true;
-      o.passed = v.passed;
+      o.decision = decision;
     }
     out.push_back(std::move(o));
   }

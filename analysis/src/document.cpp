@@ -2,6 +2,9 @@
 // the figures every format shows of a fit.
 #include "hb/analysis/document.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 namespace hb::analysis {
 
 ParameterFigures expanded_or_2sigma(const FitSummary& f) {
@@ -14,44 +17,92 @@ ParameterFigures expanded_or_2sigma(const FitSummary& f) {
   return u;
 }
 
-const char* const kDecisionRule =
-    "ILAC-G8 guarded acceptance, guard band U (95 %): pass when every |e_i| + U_i <= limit, fail "
-    "when some |e_i| - U_i > limit, conditional otherwise";
+std::string describe(calib::DecisionRule rule) {
+  switch (rule) {
+    case calib::DecisionRule::guarded:
+      return "guarded acceptance (ILAC-G8, binary, guard band w = U at 95 %): pass when every "
+             "|e_i| + U_i <= limit, fail otherwise";
+    case calib::DecisionRule::simple:
+      return "simple acceptance (ILAC-G8, binary, no guard band): pass when every |e_i| <= "
+             "limit, fail otherwise; U is stated but not applied";
+    case calib::DecisionRule::non_binary:
+      return "non-binary acceptance (ILAC-G8, guard band w = U at 95 %): pass when every "
+             "|e_i| + U_i <= limit, conditional pass when |e_i| <= limit, conditional fail "
+             "when |e_i| - U_i <= limit, fail otherwise";
+  }
+  return "unknown rule";
+}
 
 const char* to_string(Decision d) {
   switch (d) {
     case Decision::pass:
       return "pass";
+    case Decision::conditional_pass:
+      return "conditional_pass";
+    case Decision::conditional_fail:
+      return "conditional_fail";
     case Decision::fail:
       return "fail";
-    case Decision::conditional:
-      return "conditional";
   }
   return "unknown";
 }
 
+const char* headline(Decision d) {
+  switch (d) {
+    case Decision::pass:
+      return "PASS";
+    case Decision::conditional_pass:
+      return "CONDITIONAL PASS";
+    case Decision::conditional_fail:
+      return "CONDITIONAL FAIL";
+    case Decision::fail:
+      return "FAIL";
+  }
+  return "UNKNOWN";
+}
+
+bool conforms(Decision d) { return d == Decision::pass || d == Decision::conditional_pass; }
+
 std::optional<Decision> decision_from_string(std::string_view s) {
-  for (const auto d : {Decision::pass, Decision::fail, Decision::conditional})
+  for (const auto d :
+       {Decision::pass, Decision::conditional_pass, Decision::conditional_fail, Decision::fail})
     if (s == to_string(d)) return d;
   return std::nullopt;
 }
 
-Decision decide(const Vec3& error_nT, const std::optional<Vec3>& U_nT, double limit_per_axis_nT) {
-  const Vec3 e = error_nT.cwiseAbs();
-  const Vec3 U = U_nT ? *U_nT : Vec3::Zero();
-  if (((e - U).array() > limit_per_axis_nT).any()) return Decision::fail;
-  if (U_nT && ((e + U).array() <= limit_per_axis_nT).all()) return Decision::pass;
-  return Decision::conditional;
+namespace {
+Decision decide_axis(calib::DecisionRule rule, double e, std::optional<double> U, double limit) {
+  switch (rule) {
+    case calib::DecisionRule::simple:
+      return e <= limit ? Decision::pass : Decision::fail;
+    case calib::DecisionRule::guarded:
+      return U && e + *U <= limit ? Decision::pass : Decision::fail;
+    case calib::DecisionRule::non_binary:
+      if (!U) return e <= limit ? Decision::conditional_pass : Decision::conditional_fail;
+      if (e + *U <= limit) return Decision::pass;
+      if (e <= limit) return Decision::conditional_pass;
+      if (e - *U <= limit) return Decision::conditional_fail;
+      return Decision::fail;
+  }
+  return Decision::fail;
+}
+}  // namespace
+
+Decision decide(calib::DecisionRule rule, const Vec3& error_nT, const std::optional<Vec3>& U_nT,
+                double limit_per_axis_nT) {
+  Decision worst = Decision::pass;
+  for (int i = 0; i < 3; ++i) {
+    const std::optional<double> U = U_nT ? std::optional<double>((*U_nT)(i)) : std::nullopt;
+    worst = std::max(worst, decide_axis(rule, std::abs(error_nT(i)), U, limit_per_axis_nT));
+  }
+  return worst;
 }
 
 std::optional<Decision> overall_decision(const Validation& v) {
   if (v.vectors.empty()) return std::nullopt;
-  Decision out = Decision::pass;
-  for (const auto& row : v.vectors) {
-    if (row.decision == Decision::fail) return Decision::fail;
-    if (row.decision != Decision::pass) out = Decision::conditional;
-  }
-  return out;
+  Decision worst = Decision::pass;
+  for (const auto& row : v.vectors) worst = std::max(worst, row.decision.value_or(Decision::fail));
+  return worst;
 }
 
 std::string overall_kind(const Validation& v) {

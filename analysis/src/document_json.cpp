@@ -81,6 +81,19 @@ json validation_rows_json(const std::vector<ValidationRow>& rows) {
   return out;
 }
 
+namespace {
+// A row's stored decision. Before rules were named a row said only "conditional", under the
+// guarded rule with its non-binary middle: the side of the limit its error is on tells which.
+Decision stored_decision(const common::JsonReader& d, const ValidationRow& row) {
+  const std::string word =
+      d.choice({"pass", "conditional_pass", "conditional_fail", "fail", "conditional"});
+  if (word != "conditional") return *decision_from_string(word);
+  return (row.error_nT.cwiseAbs().array() <= row.limit_per_axis_nT).all()
+             ? Decision::conditional_pass
+             : Decision::conditional_fail;
+}
+}  // namespace
+
 std::vector<ValidationRow> validation_rows_from_json(const json& j, const std::string& where) {
   const common::Json doc = j;
   const common::JsonReader r(doc, where);
@@ -98,8 +111,7 @@ std::vector<ValidationRow> validation_rows_from_json(const json& j, const std::s
       v.limit_per_axis_nT = x.at("limit_per_axis_nT").number();
       v.passed = x.at("passed").boolean();
       if (const auto u = x.get("U_nT"); u && !u->json().is_null()) v.U_nT = read_vec(*u);
-      if (const auto d = x.get("decision"))
-        v.decision = *decision_from_string(d->choice({"pass", "fail", "conditional"}));
+      if (const auto d = x.get("decision")) v.decision = stored_decision(*d, v);
       if (const auto kind = x.get("kind")) v.kind = kind->string();
       rows.push_back(v);
     }

@@ -7,9 +7,24 @@
 
 namespace hb::app {
 
-std::string certificate_prefix(const analysis::StationProfile& station, const db::RunRecord& run) {
+bool simulated_run(const db::RunRecord& run) {
+  auto sim = [](const std::string& s) { return s.rfind("SIM-", 0) == 0; };
+  if (sim(run.coil_firmware) || sim(run.coil_serial) || sim(run.mag_firmware)) return true;
+  if (run.config_json.empty()) return false;
+  const auto config = nlohmann::json::parse(run.config_json, nullptr, false);
+  auto names_sim = [&](const char* key) {
+    return config.is_object() && config.value(key, std::string()) == "sim";
+  };
+  return names_sim("coil") || names_sim("magnetometer");
+}
+
+std::string certificate_prefix(const analysis::StationProfile& station, const db::RunRecord& run,
+                               const std::string& book) {
   const std::string& when = run.ended_at ? *run.ended_at : run.started_at;
-  return (station.id.empty() ? std::string("HB") : station.id) + "-" + when.substr(0, 4) + "-";
+  const std::string year = when.substr(0, 4);
+  const std::string number = station.id.empty() ? run.station + "-" + year + "-"
+                                                : station.id + "-" + year + "-" + book + "-";
+  return (simulated_run(run) ? "SIM-" : "") + number;
 }
 
 std::string report_file_base(const report::Report& r, const std::string& dir) {

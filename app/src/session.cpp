@@ -55,6 +55,7 @@ Configuration stored_config(const db::RunRecord& r);
 struct Analysed {
   bool fitted = false;  // false: a model could not be fitted (an event says why)
   Verdict verdict = Verdict::validation_failed;
+  std::optional<analysis::Decision> decision;
   std::string model;  // the primary one, the first of the inputs
 };
 
@@ -73,7 +74,9 @@ Analysed analyse(db::Store& store, int64_t run_id, const analysis::AnalysisInput
   a.fitted = true;
   const auto& primary = outcomes.front();
   a.model = calib::to_string(primary.model);
-  a.verdict = !primary.validated || primary.passed ? Verdict::passed : Verdict::validation_failed;
+  a.decision = primary.decision;
+  a.verdict =
+      !a.decision || analysis::conforms(*a.decision) ? Verdict::passed : Verdict::validation_failed;
   return a;
 }
 
@@ -87,7 +90,10 @@ std::optional<std::string> publish_report(db::Store& store, int64_t run_id,
     const auto run = store.run(run_id);
     if (run && run->status == common::RunStatus::completed && run->purpose == "calibration" &&
         !store.certificate(run_id))
-      store.issue_certificate(run_id, certificate_prefix(stored_config(*run).station, *run),
+      store.issue_certificate(run_id,
+                              certificate_prefix(stored_config(*run).station, *run, store.book()),
+                              simulated_run(*run) ? db::CertificateSeries::simulated
+                                                  : db::CertificateSeries::calibration,
                               now_iso());
     table = table && hooks.out != nullptr;
     if (report_dir.empty() && !table) return std::nullopt;
@@ -159,10 +165,12 @@ RunEnd execute(Execution& e, const RunHooks& hooks) {
   if (hooks.finished) hooks.finished(e.run_id);
   end.status = common::RunStatus::completed;
   end.verdict = analysed.verdict;
+  end.decision = analysed.decision;
   // After the row is final, so the reports say what the store says: status, end, verdict. One
   // report, for the table on the terminal and every file.
   if (analysed.fitted)
     end.report_base = publish_report(e.store, e.run_id, e.report_dir, hooks, &dwells, true);
+  if (const auto c = e.store.certificate(e.run_id)) end.certificate = c->number;
   return end;
 }
 
@@ -315,7 +323,8 @@ RecipeFile load_recipe(const std::string& path) {
 
 analysis::AnalysisInputs analysis_inputs(const sequencer::Plan& plan,
                                          const analysis::StationProfile& station) {
-  return {plan.analysis.models(), plan.analysis.estimator, station.uncertainty};
+  return {plan.analysis.models(), plan.analysis.estimator, station.uncertainty,
+          plan.analysis.decision_rule};
 }
 
 analysis::AnalysisInputs stored_analysis_inputs(db::Store& store, const db::RunRecord& run) {
@@ -343,11 +352,13 @@ AnalysisEnd analyse_and_report(db::Store& store, int64_t run_id,
   AnalysisEnd end;
   end.fitted = analysed.fitted;
   end.verdict = analysed.verdict;
+  end.decision = analysed.decision;
   if (!analysed.fitted) return end;
   if (hooks.out)
     *hooks.out << report::render_text(report::build_report(store, run_id, analysed.model, dwells));
   if (!report_dir.empty())
     end.report_base = publish_report(store, run_id, report_dir, hooks, &dwells, false);
+  if (const auto c = store.certificate(run_id)) end.certificate = c->number;
   return end;
 }
 

@@ -47,7 +47,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", hb::common::version_text());
   app.footer(
-      "Exit status: 0 passed, 1 validation failed, 2 bad input or usage, 3 instrument "
+      "Exit status: 0 passed (or conditional pass), 1 validation failed (or conditional fail), 2 "
+      "bad input or usage, 3 instrument "
       "fault, abort or central store failure.\nbench help COMMAND (or bench COMMAND --help) tells "
       "more.");
 

@@ -49,6 +49,28 @@ std::string known_estimators() {
   return out;
 }
 
+const char* to_string(DecisionRule rule) {
+  switch (rule) {
+    case DecisionRule::guarded:
+      return "guarded";
+    case DecisionRule::simple:
+      return "simple";
+    case DecisionRule::non_binary:
+      return "non-binary";
+  }
+  return "unknown";
+}
+
+std::optional<DecisionRule> decision_rule_from_string(std::string_view name) {
+  for (DecisionRule r : all_decision_rules())
+    if (name == to_string(r)) return r;
+  return std::nullopt;
+}
+
+std::vector<DecisionRule> all_decision_rules() {
+  return {DecisionRule::guarded, DecisionRule::simple, DecisionRule::non_binary};
+}
+
 const char* to_string(Role role) {
   switch (role) {
     case Role::zero_field:

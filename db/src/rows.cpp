@@ -117,6 +117,8 @@ ValidationRecord read_validation(const Statement& s) {
   v.mean_modulus_nT = real_or_nan(r);
   v.max_modulus_nT = real_or_nan(r);
   v.vectors_json = r.text();
+  v.decision_rule = r.text();
+  v.decision = r.text();
   return v;
 }
 

@@ -191,7 +191,26 @@ UPDATE events SET value = CAST(substr(message, 21, instr(message, ' °C') - 21) 
   WHERE kind = 'environment' AND message LIKE 'ambient temperature % °C%';
 )sql";
 
-constexpr std::array<Migration, 5> kMigrations{{{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}}};
+// Version 6: one decision per validation under a rule the recipe names. A validation stored
+// before kept only `passed`, which was simple acceptance: it reads as that decision under
+// that rule. A run's analysis inputs gain the rule; a run recorded before had none in its
+// recipe, so it is judged under the default, guarded acceptance. And the file's book: a short
+// tag generated once per file that a configured station's certificate numbers carry, so two
+// files of one station never give the same number; and the last number of each certificate
+// series, the real one going on from the sequence it used before.
+constexpr const char* kV6 = R"sql(
+ALTER TABLE analysis_inputs ADD COLUMN decision_rule TEXT NOT NULL DEFAULT 'guarded';
+ALTER TABLE validations ADD COLUMN decision_rule TEXT NOT NULL DEFAULT 'simple';
+ALTER TABLE validations ADD COLUMN decision TEXT;
+UPDATE validations SET decision = CASE passed WHEN 1 THEN 'pass' ELSE 'fail' END;
+INSERT INTO station (key, value) VALUES ('book', upper(hex(randomblob(3))));
+INSERT INTO station (key, value)
+  SELECT 'last certificate', coalesce(max(sequence), 0) FROM certificates;
+INSERT INTO station (key, value) VALUES ('last simulated certificate', 0);
+)sql";
+
+constexpr std::array<Migration, 6> kMigrations{
+    {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}}};
 
 int latest(std::span<const Migration> list) { return list.empty() ? 0 : list.back().version; }
 

@@ -55,7 +55,7 @@ std::optional<Vec3> opt_vec3_or_nan(Row& r);
   "B0_z_nT, b_x_nT, b_y_nT, b_z_nT, cond_A"
 #define HB_VALIDATION_COLUMNS                                                             \
   "id, fit_id, run_id, model, created_at, limit_per_axis_nT, passed, max_axis_error_nT, " \
-  "mean_modulus_nT, max_modulus_nT, vectors_json"
+  "mean_modulus_nT, max_modulus_nT, vectors_json, decision_rule, decision"
 
 RunRecord read_run(const Statement& s);
 StepRecord read_step(const Statement& s);

@@ -57,7 +57,7 @@ std::optional<int64_t> Store::latest_completed_run(const std::string& dut_serial
 #define HB_SUMMARY_SELECT                                                                 \
   "SELECT r.id, r.uuid, r.dut_serial, r.recipe_name, r.purpose, r.status, r.started_at, " \
   "r.ended_at, f.model, "                                                                 \
-  "(SELECT v.passed FROM validations v WHERE v.run_id = r.id AND v.model = f.model "      \
+  "(SELECT v.decision FROM validations v WHERE v.run_id = r.id AND v.model = f.model "    \
   " ORDER BY v.id DESC LIMIT 1), "                                                        \
   "(SELECT c.number FROM certificates c WHERE c.run_id = r.id) "                          \
   "FROM runs r LEFT JOIN fits f ON f.id = (SELECT min(id) FROM fits WHERE run_id = r.id) "
@@ -85,7 +85,8 @@ std::vector<RunSummary> Store::run_summaries(const std::optional<std::string>& d
     s.started_at = r.text();
     s.ended_at = r.opt_text();
     s.model = r.opt_text();
-    if (const auto passed = r.opt_integer()) s.passed = *passed != 0;
+    s.decision = r.opt_text();
+    if (s.decision) s.passed = *s.decision == "pass";
     s.certificate = r.opt_text();
     out.push_back(std::move(s));
   }
@@ -108,7 +109,7 @@ std::vector<HistoryRecord> Store::history(const std::string& dut_serial, const s
   Use q(impl_->stmt(op,
                     "SELECT r.id, r.started_at, (SELECT value FROM station WHERE key = 'id'), "
                     "r.ended_at, f.parameters_json, "
-                    "(SELECT v.passed FROM validations v WHERE v.fit_id = f.id "
+                    "(SELECT v.decision FROM validations v WHERE v.fit_id = f.id "
                     " ORDER BY v.id DESC LIMIT 1), "
                     "c.number "
                     "FROM runs r "
@@ -129,7 +130,8 @@ std::vector<HistoryRecord> Store::history(const std::string& dut_serial, const s
     h.station = r.text();
     h.ended_at = r.opt_text();
     h.parameters_json = r.text();
-    if (const auto passed = r.opt_integer()) h.passed = *passed != 0;
+    h.decision = r.opt_text();
+    if (h.decision) h.passed = *h.decision == "pass";
     h.certificate = r.opt_text();
     out.push_back(std::move(h));
   }
@@ -265,6 +267,13 @@ std::string Store::station_id() {
   return Row(*q).text();
 }
 
+std::string Store::book() {
+  constexpr const char* op = "book";
+  Use q(impl_->stmt(op, "SELECT value FROM station WHERE key = 'book'"), op);
+  if (!q->step()) throw DbError(op, "the station table has no book");
+  return Row(*q).text();
+}
+
 void Store::set_station_id(const std::string& id) {
   constexpr const char* op = "set_station_id";
   // The id keys the bench in the central store and appears in reports: a plain name.
@@ -283,8 +292,8 @@ std::optional<AnalysisInputsRecord> Store::analysis_inputs(int64_t run_id) {
   constexpr const char* op = "analysis_inputs";
   Use q(impl_->stmt(op,
                     "SELECT run_id, models, estimator, coil_constant_rel, orthogonality_deg, "
-                    "residual_field_nT, reference_magnetometer_nT, sensor_repeatability_nT "
-                    "FROM analysis_inputs WHERE run_id = ?"),
+                    "residual_field_nT, reference_magnetometer_nT, sensor_repeatability_nT, "
+                    "decision_rule FROM analysis_inputs WHERE run_id = ?"),
         op);
   q->bind(run_id);
   if (!q->step()) return std::nullopt;
@@ -303,6 +312,7 @@ std::optional<AnalysisInputsRecord> Store::analysis_inputs(int64_t run_id) {
   in.residual_field_nT = r.real();
   in.reference_magnetometer_nT = r.real();
   in.sensor_repeatability_nT = r.opt_real();
+  in.decision_rule = r.text();
   return in;
 }
 

@@ -119,22 +119,37 @@ int64_t Store::add_validation(const ValidationRecord& v) {
   Use q(impl_->stmt(op,
                     "INSERT INTO validations (fit_id, run_id, model, created_at, "
                     "limit_per_axis_nT, passed, max_axis_error_nT, mean_modulus_nT, "
-                    "max_modulus_nT, vectors_json) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"),
+                    "max_modulus_nT, vectors_json, decision_rule, decision) "
+                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"),
         op);
   q->bind(v.fit_id).bind(v.run_id).bind(v.model).bind(v.created_at).bind(v.limit_per_axis_nT);
   q->bind(v.passed).bind(v.max_axis_error_nT).bind(v.mean_modulus_nT).bind(v.max_modulus_nT);
-  q->bind(v.vectors_json).run();
+  q->bind(v.vectors_json).bind(v.decision_rule).bind(v.decision).run();
   return sqlite3_last_insert_rowid(impl_->db);
 }
 
 CertificateRecord Store::issue_certificate(int64_t run_id, const std::string& prefix,
-                                           const std::string& issued_at) {
+                                           CertificateSeries series, const std::string& issued_at) {
   constexpr const char* op = "issue_certificate";
   Transaction tx(impl_->db, op);
   if (auto existing = certificate(run_id)) return *existing;
   if (!impl_->run_status(op, run_id))
     throw DbError(op, "there is no run " + std::to_string(run_id));
-  // The sequence first, the number from it: AUTOINCREMENT never hands out a value twice.
+  // The series' counter first, the number from it; the counter only ever goes up.
+  const char* counter =
+      series == CertificateSeries::simulated ? "last simulated certificate" : "last certificate";
+  {
+    Use q(impl_->stmt(op, "UPDATE station SET value = CAST(value AS INTEGER) + 1 WHERE key = ?"),
+          op);
+    q->bind(std::string(counter)).run();
+  }
+  int64_t number = 0;
+  {
+    Use q(impl_->stmt(op, "SELECT CAST(value AS INTEGER) FROM station WHERE key = ?"), op);
+    q->bind(std::string(counter));
+    if (!q->step()) throw DbError(op, std::string("the station table has no '") + counter + "'");
+    number = Row(*q).integer();
+  }
   {
     Use q(impl_->stmt(op,
                       "INSERT INTO certificates (run_id, number, issued_at) "
@@ -144,7 +159,7 @@ CertificateRecord Store::issue_certificate(int64_t run_id, const std::string& pr
   }
   const int64_t sequence = sqlite3_last_insert_rowid(impl_->db);
   char digits[32];
-  std::snprintf(digits, sizeof digits, "%06lld", static_cast<long long>(sequence));
+  std::snprintf(digits, sizeof digits, "%06lld", static_cast<long long>(number));
   {
     Use q(impl_->stmt(op, "UPDATE certificates SET number = ? WHERE sequence = ?"), op);
     q->bind(prefix + digits).bind(sequence).run();
@@ -165,12 +180,12 @@ void Store::set_analysis_inputs(const AnalysisInputsRecord& in) {
   Use q(impl_->stmt(op,
                     "INSERT OR REPLACE INTO analysis_inputs (run_id, models, estimator, "
                     "coil_constant_rel, orthogonality_deg, residual_field_nT, "
-                    "reference_magnetometer_nT, sensor_repeatability_nT) "
-                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?)"),
+                    "reference_magnetometer_nT, sensor_repeatability_nT, decision_rule) "
+                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)"),
         op);
   q->bind(in.run_id).bind(models).bind(in.estimator).bind(in.coil_constant_rel);
   q->bind(in.orthogonality_deg).bind(in.residual_field_nT).bind(in.reference_magnetometer_nT);
-  q->bind(in.sensor_repeatability_nT).run();
+  q->bind(in.sensor_repeatability_nT).bind(in.decision_rule).run();
 }
 
 }  // namespace hb::db

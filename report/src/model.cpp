@@ -18,8 +18,29 @@ namespace hb::report {
 
 namespace {
 
-analysis::ValidationFigures figures(const db::ValidationRecord& v) {
-  return {v.limit_per_axis_nT, v.passed, v.max_axis_error_nT, v.mean_modulus_nT, v.max_modulus_nT};
+// A stored validation with its rule and decision. Each vector's decision is taken again under
+// the validation's rule, so the rows always agree with the decision they add up to, also in a
+// validation stored before rules were named (which was simple acceptance).
+analysis::Validation validation_of(const db::ValidationRecord& v, const std::string& where) {
+  const auto rule = calib::decision_rule_from_string(v.decision_rule);
+  const auto decision = analysis::decision_from_string(v.decision);
+  if (!rule || !decision)
+    throw common::InputError(
+        fmt::format("{}: validation {} has decision '{}' under rule '{}', "
+                    "which this version does not know",
+                    where, v.id, v.decision, v.decision_rule));
+  analysis::Validation out;
+  out.figures = {v.limit_per_axis_nT, *rule,
+                 *decision,           *decision == analysis::Decision::pass,
+                 v.max_axis_error_nT, v.mean_modulus_nT,
+                 v.max_modulus_nT};
+  out.vectors =
+      analysis::stored::validation_rows_from_json(nlohmann::json::parse(v.vectors_json), where);
+  for (auto& row : out.vectors) {
+    row.decision = analysis::decide(*rule, row.error_nT, row.U_nT, row.limit_per_axis_nT);
+    row.passed = row.decision == analysis::Decision::pass;
+  }
+  return out;
 }
 
 RunInfo run_info(const db::RunRecord& r) {
@@ -132,9 +153,7 @@ Report build(db::RunReader& store, int64_t run_id, const std::string& model_in,
   r.fit_software_version = fit->software_version;
   r.run = run_info(*run);
   if (const auto v = store.latest_validation(run_id, r.model))
-    r.validation = analysis::Validation{
-        figures(*v),
-        analysis::stored::validation_rows_from_json(nlohmann::json::parse(v->vectors_json), where)};
+    r.validation = validation_of(*v, where);
   // The run's other models, side by side (latest fit of each).
   std::map<std::string, bool> seen;
   for (const auto& f : fits) {
@@ -147,11 +166,10 @@ Report build(db::RunReader& store, int64_t run_id, const std::string& model_in,
                                         fmt::format("run {}'s fit {}", run_id, latest->id));
     c.loo_cv_rms_nT = stored.loo_cv_rms_nT;
     if (const auto v = store.latest_validation(run_id, f.model)) {
-      c.validation = figures(*v);
-      const analysis::Validation rows{figures(*v),
-                                      analysis::stored::validation_rows_from_json(
-                                          nlohmann::json::parse(v->vectors_json), where)};
-      c.validation_rms_nT = std::sqrt(analysis::rms_error_nT(rows).squaredNorm() / 3.0);
+      const analysis::Validation stored_validation = validation_of(*v, where);
+      c.validation = stored_validation.figures;
+      c.validation_rms_nT =
+          std::sqrt(analysis::rms_error_nT(stored_validation).squaredNorm() / 3.0);
     }
     r.comparison.push_back(c);
   }
@@ -181,9 +199,15 @@ Report build(db::RunReader& store, int64_t run_id, const std::string& model_in,
   for (auto it = records.rbegin(); it != records.rend(); ++it) {
     const auto p = analysis::FitSummary::from_json(nlohmann::json::parse(it->parameters_json),
                                                    fmt::format("run {}'s fit", it->run_id));
-    HistoryPoint h{it->run_id,  it->started_at,  it->station,
-                   p.B0_nT,     p.b_nT,          p.A,
-                   it->passed,  it->certificate, analysis::expanded_or_2sigma(p),
+    HistoryPoint h{it->run_id,
+                   it->started_at,
+                   it->station,
+                   p.B0_nT,
+                   p.b_nT,
+                   p.A,
+                   it->decision ? analysis::decision_from_string(*it->decision) : std::nullopt,
+                   it->certificate,
+                   analysis::expanded_or_2sigma(p),
                    std::nullopt};
     if (!r.history.empty()) {
       const HistoryPoint& prev = r.history.back();

@@ -56,15 +56,16 @@ void append_base64(std::string& out, const std::string& data) {
   out.resize(at + static_cast<std::size_t>(n));
 }
 
-std::string pass_class(bool ok) { return ok ? "pass" : "fail"; }
-std::string pass_word(bool ok) { return ok ? "PASS" : "FAIL"; }
+// The decision's word and its CSS class ("pass", "conditional_pass", ...).
+std::string word(analysis::Decision d) { return analysis::headline(d); }
+std::string css(analysis::Decision d) { return analysis::to_string(d); }
 
 using numbers::num;
 using numbers::vec;
 
 std::string verdict(const Report& r) {
   if (!r.validation) return "NOT VALIDATED";
-  return pass_word(r.validation->figures.passed);
+  return word(r.validation->figures.decision);
 }
 
 std::string title(const Report& r) {
@@ -81,7 +82,8 @@ th{background:#f2f2f2}table.facts td,table.facts th{text-align:left}table.facts 
   border-radius:4px;-webkit-print-color-adjust:exact;print-color-adjust:exact}
 .banner.pass{background:#1e7b34}.banner.fail{background:#b00020}.banner.none{background:#666}
 td.pass{color:#1e7b34;font-weight:bold}td.fail{color:#b00020;font-weight:bold}
-td.conditional{color:#a15c00;font-weight:bold}
+td.conditional_pass,td.conditional_fail{color:#a15c00;font-weight:bold}
+.banner.conditional_pass,.banner.conditional_fail{background:#a15c00}
 header{display:flex;justify-content:space-between;align-items:flex-start;gap:1em}
 header .lab{font-size:9pt}header .number{text-align:right}
 .figures{display:flex;flex-wrap:wrap;gap:4mm}
@@ -105,7 +107,7 @@ std::string header(const Report& r) {
                                                  esc(r.certificate->number) + "</strong></div>"
                                            : "";
   const std::string v = verdict(r);
-  const std::string cls = !r.validation ? "none" : pass_class(r.validation->figures.passed);
+  const std::string cls = !r.validation ? "none" : css(r.validation->figures.decision);
   return fmt::format(
       "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{} {}</title>"
       "<style>{}</style></head><body><header><div class=\"lab\">{}</div>{}</header>"
@@ -198,21 +200,16 @@ std::string validation(const Report& r) {
   std::string out = fmt::format(
       "<h2>Validation (paper Table 1), limit {:g} nT per axis</h2><table class=\"keep\"><tr>"
       "<th>applied (nT)</th><th>corrected (nT)</th><th>error (nT)</th><th>U (nT)</th>"
-      "<th>|e| (nT)</th><th>measured (nT)</th><th></th></tr>",
+      "<th>|e| (nT)</th><th>measured (nT)</th><th>decision</th></tr>",
       v.figures.limit_per_axis_nT);
   for (const auto& x : v.vectors) {
-    const analysis::Decision d =
-        x.decision.value_or(x.passed ? analysis::Decision::pass : analysis::Decision::fail);
-    const std::string decision = analysis::to_string(d);
-    std::string word = d == analysis::Decision::conditional
-                           ? "CONDITIONAL"
-                           : pass_word(d == analysis::Decision::pass);
+    const analysis::Decision d = x.decision.value_or(analysis::Decision::fail);
     out += fmt::format(
         "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td "
         "class=\"{}\">{}</td></tr>",
         vec(x.true_nT, 0), vec(x.corrected_nT, 1), vec(x.error_nT, 1),
         x.U_nT ? vec(*x.U_nT, 1) : std::string("n/d"), num(x.error_modulus_nT, 1),
-        vec(x.measured_nT, 1), decision, word);
+        vec(x.measured_nT, 1), css(d), word(d));
   }
   out +=
       fmt::format("</table><p>Largest per-axis error {} nT; mean |e| {} nT; largest |e| {} nT.</p>",
@@ -244,7 +241,7 @@ std::string comparison(const std::vector<ModelComparison>& models) {
           "<td>{}</td></tr>",
           esc(c.model), c.loo_cv_rms_nT ? num(*c.loo_cv_rms_nT, 2) : "n/d",
           num(c.validation->max_axis_error_nT, 1), num(c.validation->mean_modulus_nT, 1),
-          pass_class(c.validation->passed), pass_word(c.validation->passed),
+          css(c.validation->decision), word(c.validation->decision),
           c.recommended ? "recommended" : "");
   return out + "</table>";
 }
@@ -282,7 +279,7 @@ std::string history(const Report& r) {
     out += fmt::format(
         "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
         h.run, esc(h.started), esc(h.certificate.value_or("-")),
-        h.passed ? pass_word(*h.passed) : std::string("-"),
+        h.decision ? word(*h.decision) : std::string("-"),
         h.drift_in_U ? drift(h.drift_in_U->B0_nT) : "-",
         h.drift_in_U ? drift(h.drift_in_U->b_nT) : "-",
         h.drift_in_U ? drift(h.drift_in_U->A) : "-");

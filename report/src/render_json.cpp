@@ -15,11 +15,11 @@ using analysis::stored::vec_json;
 using nlohmann::json;
 
 json figures_json(const analysis::ValidationFigures& v) {
-  return {{"limit_per_axis_nT", v.limit_per_axis_nT},
-          {"passed", v.passed},
-          {"max_axis_error_nT", v.max_axis_error_nT},
-          {"mean_modulus_nT", v.mean_modulus_nT},
-          {"max_modulus_nT", v.max_modulus_nT}};
+  return {
+      {"limit_per_axis_nT", v.limit_per_axis_nT},    {"decision_rule", calib::to_string(v.rule)},
+      {"decision", analysis::to_string(v.decision)}, {"passed", v.passed},
+      {"max_axis_error_nT", v.max_axis_error_nT},    {"mean_modulus_nT", v.mean_modulus_nT},
+      {"max_modulus_nT", v.max_modulus_nT}};
 }
 
 json identity_json(const InstrumentIdentity& i) {
@@ -31,31 +31,43 @@ json identity_json(const InstrumentIdentity& i) {
 std::string conformity_statement(const Report& r) {
   if (!r.validation) return "No validation was measured: no statement of conformity is made.";
   const auto& v = *r.validation;
-  std::size_t conditional = 0;
-  for (const auto& x : v.vectors) conditional += x.decision == analysis::Decision::conditional;
   const std::string limit = fmt::format("{:g} nT per axis", v.figures.limit_per_axis_nT);
-  const auto decision = analysis::overall_decision(v);
-  if (decision == analysis::Decision::fail || (!decision && !v.figures.passed))
-    return "The corrected field does not conform to the limit of " + limit + ": FAIL.";
-  if (decision == analysis::Decision::conditional) {
-    const std::string within =
-        fmt::format("{} of {} vectors lie within their expanded uncertainty of the limit",
-                    conditional, v.vectors.size());
-    return v.figures.passed
-               ? "The corrected field is within the limit of " + limit + ", but " + within +
-                     ": PASS (conditional)."
-               : "The corrected field exceeds the limit of " + limit + " by less than its " +
-                     "expanded uncertainty (" + within + "): FAIL (conditional).";
+  std::size_t within = 0;  // vectors whose decision the uncertainty leaves open
+  for (const auto& x : v.vectors)
+    within += x.decision == analysis::Decision::conditional_pass ||
+              x.decision == analysis::Decision::conditional_fail;
+  const std::string open =
+      fmt::format("{} of {} vectors lie within their expanded uncertainty of the limit", within,
+                  v.vectors.size());
+  const std::string word = analysis::headline(v.figures.decision);
+  switch (v.figures.decision) {
+    case analysis::Decision::pass:
+      return v.figures.rule == calib::DecisionRule::simple
+                 ? "The corrected field is within the limit of " + limit +
+                       " at every validation vector: " + word + "."
+                 : "The corrected field conforms to the limit of " + limit +
+                       " at every validation vector, its expanded uncertainty included: " + word +
+                       ".";
+    case analysis::Decision::conditional_pass:
+      return "The corrected field is within the limit of " + limit + ", but " + open +
+             ", so conformity is not shown with 95 % confidence: " + word + ".";
+    case analysis::Decision::conditional_fail:
+      return "The corrected field exceeds the limit of " + limit + " by less than its " +
+             "expanded uncertainty (" + open + "): " + word + ".";
+    case analysis::Decision::fail:
+      break;
   }
-  return "The corrected field conforms to the limit of " + limit +
-         " at every validation vector, its expanded uncertainty included: PASS.";
+  return v.figures.rule == calib::DecisionRule::guarded
+             ? "Conformity with the limit of " + limit +
+                   " is not shown once the expanded uncertainty is applied as a guard band: " +
+                   word + "."
+             : "The corrected field does not conform to the limit of " + limit + ": " + word + ".";
 }
 
 std::string decision_rule_text(const Report& r) {
   if (!r.validation) return "";
-  return std::string("Decision rule: ") + analysis::kDecisionRule +
-         ". The run's PASS or FAIL, and the program's exit status, is simple acceptance: every "
-         "|e_i| <= limit.";
+  return "Decision rule: " + analysis::describe(r.validation->figures.rule) +
+         ". The decision above is the run's verdict everywhere, its exit status included.";
 }
 
 namespace {
@@ -134,16 +146,15 @@ json render_json(const Report& r) {
     doc["validation"] = figures_json(r.validation->figures);
     doc["validation"]["vectors"] = analysis::stored::validation_rows_json(r.validation->vectors);
     doc["validation"]["rms_error_nT"] = vec_json(analysis::rms_error_nT(*r.validation));
-    doc["validation"]["decision_rule"] = analysis::kDecisionRule;
-    const auto decision = analysis::overall_decision(*r.validation);
+    doc["validation"]["decision_rule_text"] = analysis::describe(r.validation->figures.rule);
     const std::string kind = analysis::overall_kind(*r.validation);
-    doc["validation"]["decision"] = decision ? json(analysis::to_string(*decision)) : json();
     doc["validation"]["kind"] = kind.empty() ? json() : json(kind);
   }
   json comparison = json::array();
   for (const auto& c : r.comparison) {
     json row = {{"model", c.model}};
     if (c.validation) {
+      row["decision"] = analysis::to_string(c.validation->decision);
       row["passed"] = c.validation->passed;
       row["max_axis_error_nT"] = c.validation->max_axis_error_nT;
       row["mean_modulus_nT"] = c.validation->mean_modulus_nT;
@@ -174,7 +185,10 @@ json render_json(const Report& r) {
                 {"B0_nT", vec_json(h.B0_nT)},
                 {"b_nT", vec_json(h.b_nT)},
                 {"A", mat_json(h.A)}};
-    if (h.passed) row["passed"] = *h.passed;
+    if (h.decision) {
+      row["decision"] = analysis::to_string(*h.decision);
+      row["passed"] = *h.decision == analysis::Decision::pass;
+    }
     if (h.certificate) row["certificate"] = *h.certificate;
     row["U"] = analysis::stored::figures_json(h.U);
     if (h.drift_in_U) row["drift_in_U"] = analysis::stored::figures_json(*h.drift_in_U);

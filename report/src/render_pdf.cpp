@@ -32,7 +32,8 @@ constexpr const char* kHeading = "DejaVu Sans Bold 11";
 constexpr const char* kTitle = "DejaVu Sans Bold 15";
 constexpr const char* kAxis[] = {"x", "y", "z"};
 constexpr Colour kPassColour{0.12, 0.48, 0.20}, kFailColour{0.69, 0.0, 0.13},
-    kNoneColour{0.4, 0.4, 0.4}, kBlack{0, 0, 0}, kDim{0.3, 0.3, 0.3};
+    kConditionalColour{0.63, 0.36, 0.0}, kNoneColour{0.4, 0.4, 0.4}, kBlack{0, 0, 0},
+    kDim{0.3, 0.3, 0.3};
 
 // A piece of the document that is never split across pages.
 struct Block {
@@ -134,7 +135,19 @@ using numbers::vec;
 
 std::string verdict(const Report& r) {
   if (!r.validation) return "NOT VALIDATED";
-  return r.validation->figures.passed ? "PASS" : "FAIL";
+  return analysis::headline(r.validation->figures.decision);
+}
+
+Colour verdict_colour(const Report& r) {
+  if (!r.validation) return kNoneColour;
+  switch (r.validation->figures.decision) {
+    case analysis::Decision::pass:
+      return kPassColour;
+    case analysis::Decision::fail:
+      return kFailColour;
+    default:
+      return kConditionalColour;
+  }
 }
 
 std::vector<Block> header_blocks(const Report& r) {
@@ -158,10 +171,7 @@ std::vector<Block> header_blocks(const Report& r) {
                    figures::draw_text(cr, number, kHeading, kMargin + kContentW * 0.45, y + 20.0,
                                       kContentW * 0.55);
                  }});
-  const Colour colour = !r.validation                  ? kNoneColour
-                        : r.validation->figures.passed ? kPassColour
-                                                       : kFailColour;
-  out.push_back(banner(verdict(r), colour));
+  out.push_back(banner(verdict(r), verdict_colour(r)));
   return out;
 }
 
@@ -250,16 +260,11 @@ std::vector<Block> validation(const Report& r) {
   out.push_back(heading(fmt::format("Validation (paper Table 1), limit {:g} nT per axis",
                                     v.figures.limit_per_axis_nT)));
   std::vector<std::vector<std::string>> rows{
-      {"applied (nT)", "corrected (nT)", "error (nT)", "U (nT)", "result"}};
-  for (const auto& x : v.vectors) {
-    const analysis::Decision d =
-        x.decision.value_or(x.passed ? analysis::Decision::pass : analysis::Decision::fail);
+      {"applied (nT)", "corrected (nT)", "error (nT)", "U (nT)", "decision"}};
+  for (const auto& x : v.vectors)
     rows.push_back({vec(x.true_nT, 0), vec(x.corrected_nT, 1), vec(x.error_nT, 1),
                     x.U_nT ? vec(*x.U_nT, 1) : "-",
-                    d == analysis::Decision::conditional ? "CONDITIONAL"
-                    : d == analysis::Decision::pass      ? "PASS"
-                                                         : "FAIL"});
-  }
+                    analysis::headline(x.decision.value_or(analysis::Decision::fail))});
   out.push_back(table({0.2, 0.24, 0.2, 0.2, 0.16}, rows));
   out.push_back(text_block(
       fmt::format("Largest per-axis error {} nT; mean error modulus {} nT; largest {} nT.",
@@ -321,7 +326,7 @@ std::vector<Block> history(const Report& r) {
       return h.drift_in_U ? num(get(*h.drift_in_U).cwiseAbs().maxCoeff(), 2) : "-";
     };
     rows.push_back({std::to_string(h.run), h.started.substr(0, 19), h.certificate.value_or("-"),
-                    h.passed ? (*h.passed ? "PASS" : "FAIL") : "-",
+                    h.decision ? analysis::headline(*h.decision) : "-",
                     drift([](const analysis::ParameterFigures& d) { return d.B0_nT; }),
                     drift([](const analysis::ParameterFigures& d) { return d.b_nT; }),
                     drift([](const analysis::ParameterFigures& d) { return d.A; })});

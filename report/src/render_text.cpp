@@ -51,17 +51,13 @@ using numbers::num;
 std::string vec1(const Vec3& v) { return numbers::vec(v, 1); }
 std::string vec0(const Vec3& v) { return numbers::vec(v, 0); }
 using numbers::vec;
-std::string pass_word(bool p) { return p ? "PASS" : "FAIL"; }
+std::string decision_word(const std::optional<analysis::Decision>& d) {
+  return d ? analysis::headline(*d) : "-";
+}
 
 std::string dof_text(double v) {
   // Infinite degrees of freedom (a term known exactly) are written as the GUM writes them.
   return std::isinf(v) ? "∞" : (std::isfinite(v) ? fmt::format("{:.0f}", v) : "n/d");
-}
-std::string decision_word(const std::optional<analysis::Decision>& d) {
-  if (!d) return "";
-  return *d == analysis::Decision::conditional ? "CONDITIONAL"
-         : *d == analysis::Decision::pass      ? "pass"
-                                               : "FAIL";
 }
 
 // The estimator, the repeatability and the noise: what every uncertainty rests on.
@@ -137,21 +133,19 @@ std::string text_validation(const analysis::Validation& v) {
   std::string out = fmt::format("\nValidation (Table 1), limit {:.1f} nT per axis{}:\n",
                                 f.limit_per_axis_nT, kind_text(v));
   out += fmt::format("  {:<22} {:<28} {:>9}  {:<28} {:<22} {}\n", "true input (nT)",
-                     "corrected (nT)", "|e| (nT)", "measured (nT)", "U95 (nT)", "");
+                     "corrected (nT)", "|e| (nT)", "measured (nT)", "U95 (nT)", "decision");
   for (const auto& x : v.vectors)
-    out += fmt::format("  {:<22} {:<28} {:>9.1f}  {:<28} {:<22} {} {}\n", vec0(x.true_nT),
+    out += fmt::format("  {:<22} {:<28} {:>9.1f}  {:<28} {:<22} {}\n", vec0(x.true_nT),
                        vec1(x.corrected_nT), x.error_modulus_nT, vec1(x.measured_nT),
-                       x.U_nT ? vec1(*x.U_nT) : std::string("n/d"), pass_word(x.passed),
-                       decision_word(x.decision));
+                       x.U_nT ? vec1(*x.U_nT) : std::string("n/d"), decision_word(x.decision));
   const Vec3 rms = analysis::rms_error_nT(v);
   out += fmt::format(
       "  max per-axis error {:.1f} nT, mean |e| {:.1f} nT, max |e| {:.1f} nT, rms "
       "error {} nT: {}\n",
-      f.max_axis_error_nT, f.mean_modulus_nT, f.max_modulus_nT, vec1(rms), pass_word(f.passed));
-  const auto decision = analysis::overall_decision(v);
-  if (decision)
-    out +=
-        fmt::format("  decision {} under {}\n", decision_word(decision), analysis::kDecisionRule);
+      f.max_axis_error_nT, f.mean_modulus_nT, f.max_modulus_nT, vec1(rms),
+      analysis::headline(f.decision));
+  out += fmt::format("  decision {} under {}\n", analysis::headline(f.decision),
+                     analysis::describe(f.rule));
   return out;
 }
 
@@ -165,8 +159,8 @@ std::string text_comparison(const std::vector<ModelComparison>& models) {
     out += fmt::format(
         "  {:<11} max per-axis error {:6.1f} nT, mean |e| {:6.1f} nT, leave-one-out {} nT: {}{}\n",
         c.model, c.validation->max_axis_error_nT, c.validation->mean_modulus_nT,
-        c.loo_cv_rms_nT ? num(*c.loo_cv_rms_nT, 1) : "n/d", pass_word(c.validation->passed),
-        c.recommended ? " (recommended)" : "");
+        c.loo_cv_rms_nT ? num(*c.loo_cv_rms_nT, 1) : "n/d",
+        analysis::headline(c.validation->decision), c.recommended ? " (recommended)" : "");
   }
   return out;
 }
@@ -308,21 +302,18 @@ std::string md_validation(const analysis::Validation& v) {
         "out most of the power-up repeatability a user meets (their U does not).\n\n";
   out +=
       "| true input (nT) | corrected (nT) | error (nT) | error modulus (nT) | measured (nT) | "
-      "U95 (nT) | result | decision |\n|---|---|---|---|---|---|---|---|\n";
+      "U95 (nT) | decision |\n|---|---|---|---|---|---|---|\n";
   for (const auto& x : v.vectors)
-    out += fmt::format("| {} | {} | {} | {:.1f} | {} | {} | {} | {} |\n", vec0(x.true_nT),
-                       vec1(x.corrected_nT), vec1(x.error_nT), x.error_modulus_nT,
-                       vec1(x.measured_nT), x.U_nT ? vec1(*x.U_nT) : std::string("n/d"),
-                       pass_word(x.passed), decision_word(x.decision));
+    out +=
+        fmt::format("| {} | {} | {} | {:.1f} | {} | {} | {} |\n", vec0(x.true_nT),
+                    vec1(x.corrected_nT), vec1(x.error_nT), x.error_modulus_nT, vec1(x.measured_nT),
+                    x.U_nT ? vec1(*x.U_nT) : std::string("n/d"), decision_word(x.decision));
   out += fmt::format(
       "\nLargest per-axis error {:.1f} nT; mean error modulus {:.1f} nT; largest {:.1f} nT; rms "
       "error {} nT.\n",
       f.max_axis_error_nT, f.mean_modulus_nT, f.max_modulus_nT, vec1(analysis::rms_error_nT(v)));
-  if (analysis::overall_decision(v))
-    out += fmt::format(
-        "\nDecision: **{}**. Rule: {}. The result column is simple acceptance "
-        "(|e_i| <= limit), which sets the exit status.\n",
-        decision_word(analysis::overall_decision(v)), analysis::kDecisionRule);
+  out += fmt::format("\nDecision: **{}**. Rule: {}.\n", analysis::headline(f.decision),
+                     analysis::describe(f.rule));
   return out;
 }
 
@@ -336,7 +327,7 @@ std::string md_comparison(const std::vector<ModelComparison>& models) {
                          c.recommended ? " (recommended)" : "", c.validation->max_axis_error_nT,
                          c.validation->mean_modulus_nT,
                          c.loo_cv_rms_nT ? num(*c.loo_cv_rms_nT, 1) : "n/d",
-                         pass_word(c.validation->passed));
+                         analysis::headline(c.validation->decision));
   return out;
 }
 
@@ -387,12 +378,11 @@ std::string md_history(const Report& r) {
       r.history.size(), md_escape(r.model));
   for (const auto& h : r.history) {
     auto drift = [](const auto& m) { return num(m.cwiseAbs().maxCoeff(), 2); };
-    out +=
-        fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", h.run, md_escape(h.started),
-                    md_escape(h.certificate.value_or("-")), h.passed ? pass_word(*h.passed) : "-",
-                    h.drift_in_U ? drift(h.drift_in_U->B0_nT) : "-",
-                    h.drift_in_U ? drift(h.drift_in_U->b_nT) : "-",
-                    h.drift_in_U ? drift(h.drift_in_U->A) : "-");
+    out += fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", h.run, md_escape(h.started),
+                       md_escape(h.certificate.value_or("-")), decision_word(h.decision),
+                       h.drift_in_U ? drift(h.drift_in_U->B0_nT) : "-",
+                       h.drift_in_U ? drift(h.drift_in_U->b_nT) : "-",
+                       h.drift_in_U ? drift(h.drift_in_U->A) : "-");
   }
   return out;
 }
@@ -431,9 +421,10 @@ std::string render_text(const Report& r) {
 
 std::string render_markdown(const Report& r) {
   std::string out = fmt::format("# Calibration report: sensor {}\n\n", md_escape(r.serial));
-  out += fmt::format("**Result: {}** (model `{}`, run {} of {})\n\n",
-                     r.validation ? pass_word(r.validation->figures.passed) : "NOT VALIDATED",
-                     md_escape(r.model), r.run.id, md_escape(r.run.started));
+  out += fmt::format(
+      "**Result: {}** (model `{}`, run {} of {})\n\n",
+      r.validation ? analysis::headline(r.validation->figures.decision) : "NOT VALIDATED",
+      md_escape(r.model), r.run.id, md_escape(r.run.started));
   out += md_certificate(r);
   out += md_parameters(r);
   out += md_decomposition(r.parameters);

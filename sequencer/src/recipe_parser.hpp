@@ -61,6 +61,9 @@ class RecipeParser {
   Plan plan_;
   DwellSettings defaults_;
   int next_session_ = 0;
+  // The validate step that named the decision rule first: one report holds one decision, so
+  // every validate step must judge under the same rule.
+  std::optional<std::string> rule_source_;
 };
 
 }  // namespace hb::sequencer::detail

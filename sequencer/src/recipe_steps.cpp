@@ -257,7 +257,19 @@ void RecipeParser::parse_field(const JsonReader& body, const std::string& source
 }
 
 void RecipeParser::parse_validate(const JsonReader& body, const std::string& source) {
-  body.object({"vectors_nT", "limit_per_axis_nT", "settle_s", "samples", "field_tolerance_nT"});
+  body.object({"vectors_nT", "limit_per_axis_nT", "decision_rule", "settle_s", "samples",
+               "field_tolerance_nT"});
+  if (const auto r = body.get("decision_rule")) {
+    std::vector<std::string> names;
+    for (const auto rule : calib::all_decision_rules()) names.emplace_back(calib::to_string(rule));
+    const auto rule = *calib::decision_rule_from_string(r->choice(names));
+    if (rule_source_ && rule != plan_.analysis.decision_rule)
+      r->fail("'" + std::string(calib::to_string(rule)) + "' differs from the rule '" +
+              calib::to_string(plan_.analysis.decision_rule) + "' of " + *rule_source_ +
+              ": a run's validation is judged under one decision rule");
+    plan_.analysis.decision_rule = rule;
+    rule_source_ = r->path();
+  }
   const JsonReader vectors = body.at("vectors_nT");
   const std::size_t n = vectors.array();
   std::vector<Vec3> fields;

@@ -57,7 +57,7 @@ TEST_F(Analysis, ReanalysisAddsRowsAndGivesTheSameParameters) {
   EXPECT_NE(again[0].fit_id, first->id);
   EXPECT_EQ(store.fits(end.run_id).size(), 4u);
   EXPECT_EQ(store.latest_fit(end.run_id, "paper")->parameters_json, first->parameters_json);
-  EXPECT_TRUE(again[1].validated);
+  EXPECT_TRUE(again[1].decision.has_value());
 }
 
 TEST_F(Analysis, ARunStoresItsTypedInputsWhenItStarts) {

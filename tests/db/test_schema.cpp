@@ -77,7 +77,10 @@ TEST(DbSchema, VersionFiveTakesTheTemperatureOfEarlierEnvironmentEventsOnce) {
     // A version-4 file: the log entry is all it has of the temperature.
     RawDb raw(path);
     ASSERT_EQ(raw.exec("DROP TABLE analysis_inputs; ALTER TABLE events DROP COLUMN value; "
-                       "DELETE FROM schema_version WHERE version = 5"),
+                       "ALTER TABLE validations DROP COLUMN decision; "
+                       "ALTER TABLE validations DROP COLUMN decision_rule; "
+                       "DELETE FROM station WHERE key <> 'id'; "
+                       "DELETE FROM schema_version WHERE version >= 5"),
               SQLITE_OK);
     ASSERT_EQ(raw.exec("INSERT INTO events (run_id, at, kind, message) VALUES "
                        "(1, 't', 'environment', 'ambient temperature -3.25 °C (answered by "
@@ -86,7 +89,7 @@ TEST(DbSchema, VersionFiveTakesTheTemperatureOfEarlierEnvironmentEventsOnce) {
               SQLITE_OK);
   }
   Store store = Store::open(path);
-  EXPECT_EQ(store.schema_version(), 5);
+  EXPECT_EQ(store.schema_version(), Store::latest_schema_version());
   const auto events = store.events(id);
   ASSERT_EQ(events.size(), 2u);
   EXPECT_EQ(events[0].value, -3.25);
@@ -94,6 +97,69 @@ TEST(DbSchema, VersionFiveTakesTheTemperatureOfEarlierEnvironmentEventsOnce) {
   store.add_event(id, common::EventKind::environment, "ambient temperature 21 °C (answered by A)",
                   "t", 21.0);
   EXPECT_EQ(store.events(id).back().value, 21.0);
+}
+
+TEST(DbSchema, VersionSixReadsEarlierValidationsAsSimpleAcceptanceAndNumbersOn) {
+  TempDir dir;
+  const std::string path = dir.file("bench.db");
+  int64_t id = 0;
+  {
+    Store store = Store::open(path);
+    RunRecord r;
+    r.uuid = "u-1";
+    r.started_at = "2026-01-01T00:00:00.000Z";
+    id = store.create_run(r);
+    FitRecord f;
+    f.run_id = id;
+    f.model = "paper";
+    f.created_at = "t";
+    f.parameters_json = "{}";
+    ValidationRecord v;
+    v.fit_id = store.add_fit(f);
+    v.run_id = id;
+    v.model = "paper";
+    v.created_at = "t";
+    v.vectors_json = "[]";
+    v.passed = true;
+    store.add_validation(v);
+    v.passed = false;
+    store.add_validation(v);
+    store.finish_run(id, common::RunStatus::completed, "", "2026-01-01T01:00:00.000Z");
+    store.issue_certificate(id, "X-", CertificateSeries::calibration, "t");
+  }
+  {
+    // What a version-5 bench wrote: `passed` alone, simple acceptance, and certificate
+    // sequence 7 as the certificates table's AUTOINCREMENT numbered it.
+    RawDb raw(path);
+    ASSERT_EQ(raw.exec("ALTER TABLE validations DROP COLUMN decision; "
+                       "ALTER TABLE validations DROP COLUMN decision_rule; "
+                       "ALTER TABLE analysis_inputs DROP COLUMN decision_rule; "
+                       "UPDATE certificates SET sequence = 7, number = 'X-000007'; "
+                       "DELETE FROM station WHERE key <> 'id'; "
+                       "DELETE FROM schema_version WHERE version = 6"),
+              SQLITE_OK);
+  }
+  Store store = Store::open(path);
+  const auto vs = store.validations(id);
+  ASSERT_EQ(vs.size(), 2u);
+  EXPECT_EQ(vs[0].decision, "pass");
+  EXPECT_EQ(vs[1].decision, "fail");
+  for (const auto& v : vs) EXPECT_EQ(v.decision_rule, "simple");
+  EXPECT_EQ(store.book().size(), 6u);
+  EXPECT_EQ(store.book().find_first_not_of("0123456789ABCDEF"), std::string::npos);
+  // The lab's series goes on from its last number; the simulated one starts at 1.
+  RunRecord r;
+  r.uuid = "u-2";
+  r.started_at = "2026-01-02T00:00:00.000Z";
+  const int64_t second = store.create_run(r);
+  r.uuid = "u-3";
+  const int64_t third = store.create_run(r);
+  EXPECT_EQ(store.issue_certificate(second, "X-", CertificateSeries::calibration, "t").number,
+            "X-000008");
+  EXPECT_EQ(store.issue_certificate(third, "SIM-X-", CertificateSeries::simulated, "t").number,
+            "SIM-X-000001");
+  // Another file has another book.
+  EXPECT_NE(Store::open(dir.file("other.db")).book(), store.book());
 }
 
 TEST(DbSchema, AnalysisInputsAreStoredOncePerRunAndReadBack) {

@@ -61,6 +61,8 @@ TEST(DbStation, AFileOfTheVersionBeforeGetsAnIdWhenOpened) {
     // (and nothing of the versions after it).
     RawDb raw(path);
     ASSERT_EQ(raw.exec("DROP TABLE analysis_inputs; ALTER TABLE events DROP COLUMN value; "
+                       "ALTER TABLE validations DROP COLUMN decision; "
+                       "ALTER TABLE validations DROP COLUMN decision_rule; "
                        "DROP TABLE station; DELETE FROM schema_version WHERE version >= 4"),
               SQLITE_OK);
     EXPECT_EQ(raw.integer("SELECT max(version) FROM schema_version"), 3);

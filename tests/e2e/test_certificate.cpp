@@ -2,6 +2,7 @@
 // another, the certificate of the serial's calibration (not of a later check), exports a
 // spreadsheet or Python reads, and corrections of what a spreadsheet writes.
 #include <algorithm>
+#include <set>
 
 #include "e2e_support.hpp"
 #include "test_resume_support.hpp"
@@ -114,11 +115,37 @@ TEST_F(Certificate, CertificateNumbersAreNeverGivenTwice) {
   ASSERT_EQ(rows.size(), 3u);
   EXPECT_LT(rows[0][0], rows[1][0]);
   EXPECT_LT(rows[1][0], rows[2][0]);
-  // A deleted run's number is not reused (AUTOINCREMENT).
+  // A deleted run's number is not reused: its series counts on.
   q.rows("PRAGMA foreign_keys = ON");
   q.rows("DELETE FROM runs WHERE id = 3");
   ASSERT_EQ(bench("run " + recipe + " --db bench.db --quiet --seed 4").exit_code, 0);
   EXPECT_EQ(q.text("SELECT max(sequence) FROM certificates"), "4");
+  const std::string fourth =
+      q.text("SELECT number FROM certificates ORDER BY sequence DESC LIMIT 1");
+  EXPECT_EQ(fourth.substr(fourth.size() - 7), "-000004") << fourth;
+}
+
+TEST_F(Certificate, TwoDatabasesOfOneStationOrTwoUnnamedBenchesNeverGiveOneNumber) {
+  const std::string recipe = quick_calibration();
+  spit(dir_ / "cage7.json", R"({"station": {"id": "CAGE7"}})");
+  for (const char* db : {"a.db", "b.db"})
+    ASSERT_EQ(bench("run " + recipe + " --db " + db + " --quiet --config cage7.json").exit_code, 0);
+  for (const char* db : {"c.db", "d.db"})
+    ASSERT_EQ(bench("run " + recipe + " --db " + db + " --quiet").exit_code, 0);
+  std::set<std::string> numbers;
+  for (const char* db : {"a.db", "b.db", "c.db", "d.db"}) {
+    Query q(dir_ / db);
+    const std::string number = q.text("SELECT number FROM certificates");
+    numbers.insert(number);
+    // Station CAGE7 numbers carry each file's book; an unnamed bench its generated id.
+    const std::string station = q.text("SELECT value FROM station WHERE key = 'id'");
+    const std::string book = q.text("SELECT value FROM station WHERE key = 'book'");
+    if (station == "CAGE7")
+      EXPECT_NE(number.find("-" + book + "-"), std::string::npos) << number;
+    else
+      EXPECT_EQ(number.rfind("SIM-" + station + "-20", 0), 0u) << number;
+  }
+  EXPECT_EQ(numbers.size(), 4u);
 }
 
 TEST_F(Certificate, RunsListsPurposeModelVerdictAndCertificate) {
@@ -126,7 +153,7 @@ TEST_F(Certificate, RunsListsPurposeModelVerdictAndCertificate) {
   const auto list = bench("runs --db bench.db");
   ASSERT_EQ(list.exit_code, 0) << list.err;
   for (const char* word :
-       {"purpose", "verdict", "certificate", "calibration", "paper", "PASS", "HB-20"})
+       {"purpose", "verdict", "certificate", "calibration", "paper", "PASS", "SIM-bench-"})
     EXPECT_NE(list.out.find(word), std::string::npos) << word << "\n" << list.out;
   const auto none = bench("runs --db bench.db --serial NOPE");
   EXPECT_EQ(none.exit_code, 0);
@@ -138,7 +165,7 @@ TEST_F(Certificate, TheMarkdownReportHasTheCertificateAndTheHistory) {
   ASSERT_EQ(bench("run " + recipe + " --db bench.db --quiet --seed 1").exit_code, 0);
   ASSERT_EQ(bench("run " + recipe + " --db bench.db --quiet --seed 2").exit_code, 0);
   const std::string md = bench("report --serial SIM-0001 --db bench.db").out;
-  EXPECT_NE(md.find("Calibration certificate No. HB-"), std::string::npos) << md;
+  EXPECT_NE(md.find("Calibration certificate No. SIM-bench-"), std::string::npos) << md;
   EXPECT_NE(md.find("## History of this serial"), std::string::npos) << md;
   EXPECT_NE(md.find("The corrected field conforms to the limit"), std::string::npos) << md;
 }
@@ -159,7 +186,12 @@ TEST_F(Certificate, ThePdfIsReadableAndSaysWhoWhatAndTheVerdict) {
       << "pdftotext (Debian package poppler-utils)";
   const std::string text = slurp(out);
   const std::string number = Query(dir_ / "bench.db").text("SELECT number FROM certificates");
-  EXPECT_EQ(number.rfind("CAGE2-20", 0), 0u) << number;
+  // A simulated run of station CAGE2: SIM-, the station, the year, the file's book, the
+  // first of its series.
+  const std::string book =
+      Query(dir_ / "bench.db").text("SELECT value FROM station WHERE key = 'book'");
+  EXPECT_EQ(number.rfind("SIM-CAGE2-20", 0), 0u) << number;
+  EXPECT_EQ(number.substr(number.size() - 14), "-" + book + "-000001") << number;
   for (const std::string& s :
        {std::string("CALIBRATION CERTIFICATE"), number, std::string("SIM-0001"),
         std::string("PASS"), std::string("Magnetics Lab"), std::string("D-K-1234"),

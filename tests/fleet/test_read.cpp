@@ -105,7 +105,7 @@ TEST_F(FleetRead, AReportOfASerialCalibratedOnBothBenchesIsTheBenchReportWithThe
   // Its certificate, as bench B numbered it.
   ASSERT_TRUE(b.contains("certificate")) << b.dump(1).substr(0, 2000);
   EXPECT_EQ(central["certificate"], b["certificate"]);
-  EXPECT_EQ(b["certificate"]["number"].get<std::string>().rfind("cage-2-", 0), 0u)
+  EXPECT_EQ(b["certificate"]["number"].get<std::string>().rfind("SIM-cage-2-", 0), 0u)
       << b["certificate"];
 
   // Everything but the run's id and the history is the bench's own report, value for value.
@@ -199,7 +199,7 @@ TEST_F(FleetRead, RunsShowAndCorrectReadTheSameFromEitherStore) {
   // The listing names each run's purpose and the calibration's certificate.
   EXPECT_NE(runs_pg.out.find(" check "), std::string::npos) << runs_pg.out;
   EXPECT_NE(runs_pg.out.find(" calibration "), std::string::npos) << runs_pg.out;
-  EXPECT_NE(runs_pg.out.find(" cage-1-"), std::string::npos) << runs_pg.out;
+  EXPECT_NE(runs_pg.out.find(" SIM-cage-1-"), std::string::npos) << runs_pg.out;
   const auto all = bench("runs --db " + pg_);
   EXPECT_EQ(std::count(all.out.begin(), all.out.end(), '\n'), 5);  // header and four runs
   // --limit cuts the listing the same way in both.

@@ -183,22 +183,41 @@ TEST_F(FleetSync, ACertificateIssuedAfterASyncIsAddedToTheRunsCentralCopy) {
   const auto s = sync("a.db");
   ASSERT_EQ(s.exit_code, 0) << s.err;
   EXPECT_EQ(s.out.rfind("synced 1 run (", 0), 0u) << s.out;
+  // A simulated run of station cage-1: SIM-, the station, the year, the file's book, the
+  // first number of its series.
+  const std::string book = db::Store::open((dir_ / "a.db").string()).book();
   EXPECT_EQ(pg_text("SELECT run_id || ' ' || number FROM certificates"),
-            id + " cage-1-" + pg_text("SELECT substr(ended_at, 1, 4) FROM runs") + "-000001");
+            id + " SIM-cage-1-" + pg_text("SELECT substr(ended_at, 1, 4) FROM runs") + "-" + book +
+                "-000001");
   const auto local = local_counts("a.db"), central = central_counts();
   for (const char* t : kRunTables) EXPECT_EQ(central.at(t), local.at(t)) << t;
   EXPECT_EQ(sync("a.db").out, synced_line(0, 0, 1));
 }
 
+TEST_F(FleetSync, TwoUnnamedBenchesNumberWithTheirOwnIdsAndSyncIntoOneStore) {
+  const std::string cal = quick_calibration();
+  ASSERT_EQ(calibrate("a.db", "SN-1", 1, "", cal).exit_code, 0);
+  ASSERT_EQ(calibrate("b.db", "SN-2", 2, "", cal).exit_code, 0);
+  ASSERT_EQ(sync("a.db").exit_code, 0);
+  const auto b = sync("b.db");
+  EXPECT_EQ(b.exit_code, 0) << b.err;
+  // Each number starts with the id its bench is filed under centrally (after SIM-: the
+  // simulated bench), and the two differ.
+  EXPECT_EQ(pg_text("SELECT count(DISTINCT number) FROM certificates"), "2");
+  EXPECT_EQ(pg_text("SELECT count(*) FROM certificates c JOIN runs r ON r.id = c.run_id "
+                    "WHERE c.number LIKE 'SIM-' || r.station || '-%'"),
+            "2");
+}
+
 TEST_F(FleetSync, ACertificateNumberAnotherRunHoldsIsRefusedAndTheOthersSynced) {
-  // Neither bench names itself, so both number their first certificate HB-<year>-000001.
   const std::string cal = quick_calibration();
   ASSERT_EQ(calibrate("a.db", "SN-1", 1, "", cal).exit_code, 0);
   ASSERT_EQ(calibrate("b.db", "SN-2", 2, "", cal).exit_code, 0);
   ASSERT_EQ(calibrate("b.db", "SN-3", 3).exit_code, 0);  // a check: no certificate
   ASSERT_EQ(sync("a.db").exit_code, 0);
   const std::string number = pg_text("SELECT number FROM certificates");
-  EXPECT_EQ(number.rfind("HB-", 0), 0u) << number;
+  // Bench B gave a number of bench A's, as a copy of A's file that went on would.
+  sqlite_exec(dir_ / "b.db", "UPDATE certificates SET number = '" + number + "'");
   const std::string a_station = db::Store::open((dir_ / "a.db").string()).station_id();
   const std::string b_uuid = db::Store::open((dir_ / "b.db").string()).run(1)->uuid;
 
@@ -350,11 +369,11 @@ TEST_F(FleetSync, TheCentralSchemaIsVersionedAndANewerOneRefused) {
 
   ASSERT_EQ(sync("a.db").exit_code, 0);
   EXPECT_EQ(pg_text("SELECT string_agg(version::text, ',' ORDER BY version) FROM schema_version"),
-            "1,2,3");
+            "1,2,3,4");
   pg().exec(db_, "INSERT INTO schema_version (version) VALUES (99)");
   const auto newer = sync("a.db");
   EXPECT_EQ(newer.exit_code, 3);
-  EXPECT_NE(newer.err.find("schema version 99 but this software knows versions up to 3"),
+  EXPECT_NE(newer.err.find("schema version 99 but this software knows versions up to 4"),
             std::string::npos)
       << newer.err;
   const auto read = bench("runs --db " + quote(uri_));

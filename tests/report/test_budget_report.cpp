@@ -115,10 +115,13 @@ TEST_F(BudgetReport, ANoiselessSensorCompletesWithFiguresNotDetermined) {
   for (const auto& d : r.parameters.diagnostics) said = said || d.code == "not_determined";
   EXPECT_TRUE(said);
   ASSERT_TRUE(r.validation);
+  // Guarded acceptance cannot show conformity without U: every vector fails, and the report
+  // says so in one word.
   for (const auto& v : r.validation->vectors) {
     EXPECT_FALSE(v.U_nT);
-    EXPECT_EQ(v.decision, Decision::conditional);
+    EXPECT_EQ(v.decision, Decision::fail);
   }
+  EXPECT_EQ(r.validation->figures.decision, Decision::fail);
   EXPECT_NE(render_text(r).find("n/d"), std::string::npos);
   EXPECT_FALSE(says_nan(render_text(r)));
   for (const auto& [format, text] : readable_text(r, dir_.file("readable"))) {

@@ -119,7 +119,9 @@ TEST_F(ReportTest, ACompletedCalibrationHasACertificateACheckHasNone) {
   publish(*store_, cal.run_id, "", hooks);
   const auto r = build_report(*store_, cal.run_id, "");
   ASSERT_TRUE(r.certificate);
-  EXPECT_EQ(r.certificate->number.rfind("HB-20", 0), 0u) << r.certificate->number;
+  // The simulated bench's series, under the id this unnamed bench generated.
+  EXPECT_EQ(r.certificate->number.rfind("SIM-" + store_->station_id() + "-20", 0), 0u)
+      << r.certificate->number;
   // Issued once: publishing again keeps the number.
   publish(*store_, cal.run_id, "", hooks);
   EXPECT_EQ(build_report(*store_, cal.run_id, "").certificate->number, r.certificate->number);

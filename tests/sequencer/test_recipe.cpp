@@ -518,6 +518,31 @@ TEST(Plan, KindAndRoleNamesRoundTrip) {
   EXPECT_FALSE(step_role_from_string("").has_value());
 }
 
+TEST(Recipe, TheDecisionRuleIsGuardedUnlessAValidateStepNamesAnother) {
+  Json r = base_recipe();
+  EXPECT_EQ(load(r).analysis.decision_rule, calib::DecisionRule::guarded);
+  r["steps"][2]["validate"]["decision_rule"] = "non-binary";
+  EXPECT_EQ(load(r).analysis.decision_rule, calib::DecisionRule::non_binary);
+  r["steps"][2]["validate"]["decision_rule"] = "simple";
+  EXPECT_EQ(load(r).analysis.decision_rule, calib::DecisionRule::simple);
+  r["steps"][2]["validate"]["decision_rule"] = "ILAC";
+  EXPECT_REFUSED(r.dump(), "steps[2].validate.decision_rule",
+                 "must be 'guarded', 'simple' or 'non-binary', not 'ILAC'");
+}
+
+TEST(Recipe, EveryValidateStepJudgesUnderOneRule) {
+  Json r = base_recipe();
+  r["steps"][2]["validate"]["decision_rule"] = "simple";
+  r["steps"].push_back(r["steps"][2]);
+  EXPECT_EQ(load(r).analysis.decision_rule, calib::DecisionRule::simple);
+  r["steps"][3]["validate"].erase("decision_rule");  // silent: the rule stays
+  EXPECT_EQ(load(r).analysis.decision_rule, calib::DecisionRule::simple);
+  r["steps"][3]["validate"]["decision_rule"] = "guarded";
+  EXPECT_REFUSED(r.dump(), "steps[3].validate.decision_rule",
+                 "'guarded' differs from the rule 'simple' of steps[2].validate.decision_rule: "
+                 "a run's validation is judged under one decision rule");
+}
+
 }  // namespace
 }  // namespace hb::sequencer
 

@@ -24,9 +24,10 @@ std::string lower(std::string s) {
 }
 
 // The verdict of a run: its primary model's latest validation (the recipe's model is fitted
-// first). A completed run whose recipe validates nothing passes, as `bench run` says.
+// first), the decision under the recipe's rule. A completed, fitted run whose recipe
+// validates nothing is "not_validated".
 struct Verdict {
-  std::optional<bool> passed;
+  std::optional<std::string> word;
   std::optional<std::string> model;
   std::optional<db::ValidationRecord> validation;
 };
@@ -38,13 +39,14 @@ Verdict verdict_of(db::RunReader& store, const db::RunRecord& r) {
   if (fits.empty()) return v;
   v.model = fits.front().model;
   v.validation = store.latest_validation(r.id, *v.model);
-  v.passed = v.validation ? v.validation->passed : true;
+  v.word = v.validation ? v.validation->decision : "not_validated";
   return v;
 }
 
-json verdict_word(const Verdict& v) {
-  if (!v.passed) return nullptr;
-  return *v.passed ? "pass" : "fail";
+json verdict_word(const Verdict& v) { return v.word ? json(*v.word) : json(nullptr); }
+
+json passed_of(const Verdict& v) {
+  return v.validation ? json(v.validation->decision == "pass") : json(nullptr);
 }
 
 json summary(db::RunReader& store, const db::RunRecord& r) {
@@ -54,7 +56,7 @@ json summary(db::RunReader& store, const db::RunRecord& r) {
           {"recipe", r.recipe_name},
           {"status", common::to_string(r.status)},
           {"reason", opt(r.reason)},
-          {"passed", v.passed ? json(*v.passed) : json(nullptr)},
+          {"passed", passed_of(v)},
           {"verdict", verdict_word(v)},
           {"model", opt(v.model)},
           {"operator", r.operator_name},
@@ -102,7 +104,9 @@ std::optional<json> run_detail(db::RunReader& store, int64_t run_id) {
     seen.push_back(f.model);
     json m = {{"model", f.model}, {"validation", nullptr}};
     if (const auto v = store.latest_validation(run_id, f.model))
-      m["validation"] = {{"passed", v->passed},
+      m["validation"] = {{"decision", v->decision},
+                         {"decision_rule", v->decision_rule},
+                         {"passed", v->passed},
                          {"limit_per_axis_nT", v->limit_per_axis_nT},
                          {"max_axis_error_nT", v->max_axis_error_nT},
                          {"mean_modulus_nT", v->mean_modulus_nT},
@@ -122,14 +126,18 @@ std::optional<json> run_detail(db::RunReader& store, int64_t run_id) {
         const auto& f = report.validation->figures;
         json vectors = json::array();
         for (const auto& x : report.validation->vectors)
-          vectors.push_back({{"true_nT", vec(x.true_nT)},
-                             {"measured_nT", vec(x.measured_nT)},
-                             {"corrected_nT", vec(x.corrected_nT)},
-                             {"error_nT", vec(x.error_nT)},
-                             {"error_modulus_nT", x.error_modulus_nT},
-                             {"limit_per_axis_nT", x.limit_per_axis_nT},
-                             {"passed", x.passed}});
+          vectors.push_back(
+              {{"true_nT", vec(x.true_nT)},
+               {"measured_nT", vec(x.measured_nT)},
+               {"corrected_nT", vec(x.corrected_nT)},
+               {"error_nT", vec(x.error_nT)},
+               {"error_modulus_nT", x.error_modulus_nT},
+               {"limit_per_axis_nT", x.limit_per_axis_nT},
+               {"decision", x.decision ? json(analysis::to_string(*x.decision)) : json(nullptr)},
+               {"passed", x.passed}});
         j["validation"] = {{"model", report.model},
+                           {"decision", analysis::to_string(f.decision)},
+                           {"decision_rule", calib::to_string(f.rule)},
                            {"passed", f.passed},
                            {"limit_per_axis_nT", f.limit_per_axis_nT},
                            {"max_axis_error_nT", f.max_axis_error_nT},

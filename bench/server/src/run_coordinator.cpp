@@ -571,9 +571,10 @@ void RunCoordinator::finish(const std::optional<app::RunEnd>& end, const std::st
       e["status"] = common::to_string(end->status);
       e["reason"] = end->reason;
       if (end->status == common::RunStatus::completed) {
-        const bool passed = end->verdict == app::Verdict::passed;
-        e["passed"] = passed;
-        e["verdict"] = passed ? "pass" : "fail";
+        // As GET /api/runs/{id} says it: the decision, or not_validated without one.
+        e["passed"] = end->decision ? json(*end->decision == analysis::Decision::pass) : json();
+        e["verdict"] = end->decision ? analysis::to_string(*end->decision) : "not_validated";
+        e["certificate"] = end->certificate ? json(*end->certificate) : json();
       }
     } else if (id != 0) {
       // Stored, then something outside the run itself failed (the analysis' store, say).

@@ -145,7 +145,7 @@ constexpr const char* kRunColumns =
   "B0_z_nT, b_x_nT, b_y_nT, b_z_nT, cond_A"
 #define HB_PG_VALIDATION_COLUMNS                                                          \
   "id, fit_id, run_id, model, created_at, limit_per_axis_nT, passed, max_axis_error_nT, " \
-  "mean_modulus_nT, max_modulus_nT, vectors_json"
+  "mean_modulus_nT, max_modulus_nT, vectors_json, decision_rule, decision"
 
 // Reads the columns of one row in order.
 class Cols {
@@ -274,6 +274,8 @@ ValidationRecord read_validation(const Result& r, int row) {
   v.mean_modulus_nT = c.real();
   v.max_modulus_nT = c.real();
   v.vectors_json = c.text();
+  v.decision_rule = c.text();
+  v.decision = c.opt_text().value_or(v.passed ? "pass" : "fail");
   return v;
 }
 
@@ -364,7 +366,7 @@ std::optional<int64_t> CentralStore::latest_completed_run(
 #define HB_PG_SUMMARY_SELECT                                                              \
   "SELECT r.id, r.uuid, r.dut_serial, r.recipe_name, r.purpose, r.status, r.started_at, " \
   "r.ended_at, f.model, "                                                                 \
-  "(SELECT v.passed FROM validations v WHERE v.run_id = r.id AND v.model = f.model "      \
+  "(SELECT v.decision FROM validations v WHERE v.run_id = r.id AND v.model = f.model "    \
   " ORDER BY v.id DESC LIMIT 1), "                                                        \
   "(SELECT c.number FROM certificates c WHERE c.run_id = r.id) "                          \
   "FROM runs r LEFT JOIN fits f ON f.run_id = r.id "                                      \
@@ -398,7 +400,8 @@ std::vector<RunSummary> CentralStore::run_summaries(const std::optional<std::str
     s.started_at = c.text();
     s.ended_at = c.opt_text();
     s.model = c.opt_text();
-    s.passed = c.opt_boolean();
+    s.decision = c.opt_text();
+    if (s.decision) s.passed = *s.decision == "pass";
     s.certificate = c.opt_text();
     out.push_back(std::move(s));
   }
@@ -420,7 +423,7 @@ std::vector<HistoryRecord> CentralStore::history(const std::string& dut_serial,
   const Result r = impl_->conn->prepared(
       "history", "history",
       "SELECT r.id, r.started_at, r.station, r.ended_at, f.parameters_json, "
-      "(SELECT v.passed FROM validations v WHERE v.run_id = r.id AND v.fit_id = f.id "
+      "(SELECT v.decision FROM validations v WHERE v.run_id = r.id AND v.fit_id = f.id "
       " ORDER BY v.id DESC LIMIT 1), "
       "c.number "
       "FROM runs r "
@@ -439,7 +442,8 @@ std::vector<HistoryRecord> CentralStore::history(const std::string& dut_serial,
     h.station = c.text();
     h.ended_at = c.opt_text();
     h.parameters_json = c.text();
-    h.passed = c.opt_boolean();
+    h.decision = c.opt_text();
+    if (h.decision) h.passed = *h.decision == "pass";
     h.certificate = c.opt_text();
     out.push_back(std::move(h));
   }

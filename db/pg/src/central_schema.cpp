@@ -193,7 +193,15 @@ CREATE TABLE certificates (
 // inputs stay on its bench, where its analysis runs.
 constexpr const char* kV3 = "ALTER TABLE events ADD COLUMN value double precision;";
 
-constexpr std::array<Migration, 3> kMigrations{{{1, kV1}, {2, kV2}, {3, kV3}}};
+// Version 4: what the benches' schema version 6 added to a validation: its decision rule and
+// its one decision. A validation synced before kept only `passed`, simple acceptance.
+constexpr const char* kV4 = R"sql(
+ALTER TABLE validations ADD COLUMN decision_rule text NOT NULL DEFAULT 'simple';
+ALTER TABLE validations ADD COLUMN decision text;
+UPDATE validations SET decision = CASE WHEN passed THEN 'pass' ELSE 'fail' END;
+)sql";
+
+constexpr std::array<Migration, 4> kMigrations{{{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}}};
 
 // Any constant, the same in every bench: migrations of one database never run side by side.
 constexpr const char* kMigrationLock = "SELECT pg_advisory_xact_lock(7239001)";

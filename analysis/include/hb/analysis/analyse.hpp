@@ -21,18 +21,21 @@ struct AnalysisInputs {
   std::vector<calib::Model> models;
   calib::Estimator estimator = calib::Estimator::session_referenced;
   UncertaintyTerms terms;
+  // The rule the validation's decision is taken under.
+  calib::DecisionRule decision_rule = calib::DecisionRule::guarded;
   bool operator==(const AnalysisInputs&) const = default;
 };
-// As the store holds them, and back: InputError for a model or estimator this version does
-// not know (a run recorded by a newer bench).
+// As the store holds them, and back: InputError for a model, estimator or decision rule this
+// version does not know (a run recorded by a newer bench).
 db::AnalysisInputsRecord to_record(int64_t run_id, const AnalysisInputs& inputs);
 AnalysisInputs from_record(const db::AnalysisInputsRecord& record);
 
 struct ModelOutcome {
   calib::Model model = calib::Model::paper;
   int64_t fit_id = 0;
-  bool validated = false;  // the run had validation steps
-  bool passed = false;
+  // The validation's one decision under the inputs' rule; none when the run had no
+  // validation steps.
+  std::optional<Decision> decision;
 };
 
 // Fits and validates the inputs' models on run `run_id` and adds their rows. Throws

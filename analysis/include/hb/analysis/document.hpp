@@ -111,11 +111,18 @@ struct FitSummary {
   static FitSummary from_json(const nlohmann::json& stored, const std::string& where);
 };
 
-// A validation vector's (or a validation's) decision under the stated rule.
-enum class Decision { pass, fail, conditional };
-// "pass", "fail", "conditional": the words documents and the store hold.
+// A validation vector's (or a validation's) decision under its rule, best first. The binary
+// rules give pass or fail only; the non-binary rule also says on which side of the limit a
+// decision within the uncertainty falls.
+enum class Decision { pass, conditional_pass, conditional_fail, fail };
+// "pass", "conditional_pass", "conditional_fail", "fail": the words JSON and the store hold.
 const char* to_string(Decision d);
 std::optional<Decision> decision_from_string(std::string_view s);
+// "PASS", "CONDITIONAL PASS", "CONDITIONAL FAIL", "FAIL": the words a person reads.
+const char* headline(Decision d);
+// Whether a decision is on the conforming side (pass, conditional pass): what the exit
+// status and `passed` follow.
+bool conforms(Decision d);
 
 struct ValidationRow {
   Vec3 true_nT = Vec3::Zero();
@@ -126,8 +133,7 @@ struct ValidationRow {
   double limit_per_axis_nT = 0.0;
   bool passed = false;
   std::optional<Vec3> U_nT;  // expanded uncertainty of the corrected vector, where known
-  // Under the stated decision rule (conditional: the limit lies within U); none in a
-  // validation stored before decisions existed.
+  // Under the validation's rule; none in a validation stored before decisions existed.
   std::optional<Decision> decision;
   // "in-session" (the vector was measured in a power session the calibration used) or
   // "after a fresh power-up"; empty in a validation stored before kinds existed.
@@ -136,6 +142,10 @@ struct ValidationRow {
 
 struct ValidationFigures {
   double limit_per_axis_nT = 0.0;  // the strictest of the vectors' limits
+  // The validation's one decision, the worst of its vectors', under `rule`; `passed` is
+  // decision == pass.
+  calib::DecisionRule rule = calib::DecisionRule::guarded;
+  Decision decision = Decision::fail;
   bool passed = false;
   double max_axis_error_nT = 0.0;
   double mean_modulus_nT = 0.0;
@@ -151,14 +161,18 @@ struct Validation {
 // drifts keep a coverage near 95 % either way.
 ParameterFigures expanded_or_2sigma(const FitSummary& f);
 
-// The decision rule of every validation vector's `decision` (docs/calibration.md): ILAC-G8
-// guarded acceptance with a guard band of U. "pass": every |e_i| + U_i <= limit; "fail": some
-// |e_i| - U_i > limit; "conditional": the limit lies within e ± U (or U is not determined and
-// no axis fails). `passed` stays simple acceptance (|e_i| <= limit), which sets the exit status.
-extern const char* const kDecisionRule;
-Decision decide(const Vec3& error_nT, const std::optional<Vec3>& U_nT, double limit_per_axis_nT);
-// Over a validation's vectors: "fail" if any fails, else "conditional" if any is, else "pass".
-// A row without a decision counts as conditional; none for a validation without vectors.
+// The rule in words, as a certificate's statement of conformity names it.
+std::string describe(calib::DecisionRule rule);
+// A vector's decision (docs/calibration.md "Decision rules"), per axis and then the worst axis:
+//   guarded:    pass when |e_i| + U_i <= limit, else fail; fail when U is not determined,
+//               since conformity cannot then be shown;
+//   simple:     pass when |e_i| <= limit, else fail; U plays no part;
+//   non-binary: pass when |e_i| + U_i <= limit, conditional pass when |e_i| <= limit,
+//               conditional fail when |e_i| - U_i <= limit, fail beyond; without U,
+//               conditional pass or conditional fail as |e_i| is within the limit or not.
+Decision decide(calib::DecisionRule rule, const Vec3& error_nT, const std::optional<Vec3>& U_nT,
+                double limit_per_axis_nT);
+// The worst of the vectors' decisions; none for a validation without vectors.
 std::optional<Decision> overall_decision(const Validation& v);
 // "in-session", "after a fresh power-up", "mixed", or "" when the rows do not say.
 std::string overall_kind(const Validation& v);

@@ -9,8 +9,16 @@
 
 namespace hb::app {
 
-// The prefix of a run's certificate number: the station's id (or "HB") and the year.
-std::string certificate_prefix(const analysis::StationProfile& station, const db::RunRecord& run);
+// Whether the run was made on a simulated instrument: its configuration names the in-process
+// simulator, or an instrument identifies as `bench sim`'s (firmware or serial "SIM-…").
+bool simulated_run(const db::RunRecord& run);
+
+// The prefix of a run's certificate number (docs/reports.md "Certificate numbers"): a
+// configured station's id, the year and the file's book; an unnamed bench's generated
+// station id and the year, which is already unique to its file. "SIM-" first for a simulated
+// run, whose numbers count in a series of their own.
+std::string certificate_prefix(const analysis::StationProfile& station, const db::RunRecord& run,
+                               const std::string& book);
 
 // <dir>/<serial>/<serial>_<YYYYMMDD>_<first 8 of the run's UUID>: the reports' path without
 // the extension.

@@ -73,6 +73,8 @@ struct RunHooks {
   std::function<void(int64_t run_id)> finished;
 };
 
+// What the exit status follows: passed is a run without validation steps or one whose
+// decision is pass or conditional pass; validation_failed a fail or conditional fail.
 enum class Verdict { passed, validation_failed, not_completed };
 
 struct RunEnd {
@@ -80,6 +82,10 @@ struct RunEnd {
   common::RunStatus status = common::RunStatus::running;  // completed, failed or aborted
   std::string reason;
   Verdict verdict = Verdict::not_completed;
+  // The recipe model's validation decision (none: not completed, not fitted or no
+  // validation steps) and the certificate the run earned.
+  std::optional<analysis::Decision> decision;
+  std::optional<std::string> certificate;
   std::optional<std::string> report_base;  // the reports written, without the extension
 };
 
@@ -140,6 +146,8 @@ RunEnd resume_run(db::Store& store, const Resumption& resumption, const RunHooks
 struct AnalysisEnd {
   bool fitted = false;  // false: a model could not be fitted (an event says why)
   Verdict verdict = Verdict::validation_failed;
+  std::optional<analysis::Decision> decision;  // as RunEnd's
+  std::optional<std::string> certificate;
   std::optional<std::string> report_base;
 };
 

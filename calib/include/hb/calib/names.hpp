@@ -38,6 +38,18 @@ std::optional<Estimator> estimator_from_string(std::string_view name);
 std::vector<Estimator> all_estimators();
 std::string known_estimators();
 
+// How a validation vector's error is compared with its limit, given the expanded uncertainty
+// U of the corrected vector (docs/calibration.md "Decision rules"; the rules of ILAC-G8:2019).
+enum class DecisionRule {
+  guarded,     // binary, guard band w = U: pass only when every |e_i| + U_i <= limit
+  simple,      // binary, no guard band: pass when every |e_i| <= limit (U is only reported)
+  non_binary,  // pass, conditional pass, conditional fail, fail as e ± U lies against the limit
+};
+// "guarded", "simple", "non-binary": the names recipes and documents use.
+const char* to_string(DecisionRule rule);
+std::optional<DecisionRule> decision_rule_from_string(std::string_view name);
+std::vector<DecisionRule> all_decision_rules();
+
 enum class Role {
   zero_field,  // (0,0,0) dwell of one power session: B0 (paper eq. 1–3)
   fit,         // a dwell the fits use

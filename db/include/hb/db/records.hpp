@@ -144,7 +144,12 @@ struct AnalysisInputsRecord {
   double residual_field_nT = 0.0;
   double reference_magnetometer_nT = 0.0;
   std::optional<double> sensor_repeatability_nT;
+  std::string decision_rule = "guarded";  // "guarded" | "simple" | "non-binary"
 };
+
+// Certificates of runs on simulated instruments are counted apart, so the lab's own series
+// has no gaps for them and a simulated number can never pass for a real one.
+enum class CertificateSeries { calibration, simulated };
 
 struct CertificateRecord {
   int64_t sequence = 0;  // assigned by issue_certificate: monotonic, never reused
@@ -164,7 +169,10 @@ struct RunSummary {
   std::string started_at;
   std::optional<std::string> ended_at;
   std::optional<std::string> model;  // the first model fitted (the recipe's)
-  std::optional<bool> passed;        // its latest validation
+  // Its latest validation: the decision ("pass", "conditional_pass", "conditional_fail",
+  // "fail") and whether that is a pass.
+  std::optional<std::string> decision;
+  std::optional<bool> passed;
   std::optional<std::string> certificate;
 };
 
@@ -176,6 +184,7 @@ struct HistoryRecord {
   std::string station;  // the bench it was calibrated on, as RunRecord::station
   std::optional<std::string> ended_at;
   std::string parameters_json;
+  std::optional<std::string> decision;  // as RunSummary's
   std::optional<bool> passed;
   std::optional<std::string> certificate;
 };
@@ -187,11 +196,13 @@ struct ValidationRecord {
   std::string model;   // must be the fit's model
   std::string created_at;
   double limit_per_axis_nT = 0.0;
-  bool passed = false;
+  bool passed = false;  // decision == "pass"
   double max_axis_error_nT = 0.0;
   double mean_modulus_nT = 0.0;
   double max_modulus_nT = 0.0;
   std::string vectors_json;
+  std::string decision_rule = "guarded";  // "guarded" | "simple" | "non-binary"
+  std::string decision = "fail";  // "pass" | "conditional_pass" | "conditional_fail" | "fail"
 };
 
 }  // namespace hb::db

@@ -90,10 +90,14 @@ class Store final : public RunReader {
   void set_analysis_inputs(const AnalysisInputsRecord& inputs);
   std::optional<AnalysisInputsRecord> analysis_inputs(int64_t run_id);
 
-  // The run's certificate: the one it has, or a new one numbered `prefix` + its sequence
-  // (zero-padded to 6 digits), in one transaction. A number is never given twice.
+  // The run's certificate: the one it has, or a new one numbered `prefix` + the next number of
+  // `series` (zero-padded to 6 digits), in one transaction. A number is never given twice:
+  // each series counts on from its last number even when certificates are deleted.
   CertificateRecord issue_certificate(int64_t run_id, const std::string& prefix,
-                                      const std::string& issued_at);
+                                      CertificateSeries series, const std::string& issued_at);
+  // The file's book: six hex digits drawn once, when the file got schema version 6, which
+  // a configured station's certificate numbers carry so that two files never share one.
+  std::string book();
 
   // Fits and validations: every call adds a row; nothing is overwritten.
   int64_t add_fit(const FitRecord& fit);

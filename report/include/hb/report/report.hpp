@@ -63,7 +63,7 @@ struct HistoryPoint {
   Vec3 B0_nT = Vec3::Zero();
   Vec3 b_nT = Vec3::Zero();
   Mat3 A = Mat3::Identity();
-  std::optional<bool> passed;
+  std::optional<analysis::Decision> decision;  // none when it was not validated
   std::optional<std::string> certificate;
   // The expanded uncertainty of this calibration's parameters, where it has one, or twice
   // its 1σ.

@@ -71,6 +71,9 @@ struct Analysis {
   // How intercepts are referenced: to the zero-field mean of the sweep's own power session,
   // or to B0 (the paper's eq. 8–10, to reproduce it).
   calib::Estimator estimator = calib::Estimator::session_referenced;
+  // How the validate steps decide pass or fail against their limits: guarded acceptance
+  // unless a validate step names another rule.
+  calib::DecisionRule decision_rule = calib::DecisionRule::guarded;
   // The recipe's model, then the ones it compares: what a completed run fits.
   std::vector<calib::Model> models() const;
 };
