@@ -23,7 +23,7 @@ constexpr std::array<std::pair<StepStatus, const char*>, 5> kStepStatuses{{
     {StepStatus::skipped, "skipped"},
 }};
 
-constexpr std::array<std::pair<EventKind, const char*>, 17> kEventKinds{{
+constexpr std::array<std::pair<EventKind, const char*>, 18> kEventKinds{{
     {EventKind::completed, "completed"},
     {EventKind::failed, "failed"},
     {EventKind::aborted, "aborted"},
@@ -31,6 +31,7 @@ constexpr std::array<std::pair<EventKind, const char*>, 17> kEventKinds{{
     {EventKind::resumed, "resumed"},
     {EventKind::step_failed, "step_failed"},
     {EventKind::retry, "retry"},
+    {EventKind::power_cycle, "power-cycle"},
     {EventKind::sensor_link, "sensor-link"},
     {EventKind::safe_state, "safe-state"},
     {EventKind::fault_reset, "fault-reset"},

@@ -182,6 +182,9 @@ class Runner {
       bench_.power->set_power(true);
       bench_.clock.sleep_for(1.0);
       bench_.magnetometer.power_cycled();
+      // A power-up redraws the sensor's offset, as a power cycle does: the log says so.
+      obs_.event(common::EventKind::power_cycle,
+                 "the DUT power was off: switched on before the first step");
     }
     configure_sensor();
   }
@@ -480,6 +483,12 @@ class Runner {
     // Its first readings are invalid; they arrive before the next dwell starts and are dropped.
     bench_.magnetometer.power_cycled();
     configure_sensor();
+    // The run log shows each power-up of the sensor: its offset is redrawn at every one, which
+    // is what the zero-field sessions and the session-referenced intercepts account for.
+    std::ostringstream os;
+    os << "step " << s.index << ": DUT power off for " << s.off_s << " s, on for " << s.on_s
+       << " s, the sensor configured again (power session " << s.power_session << ")";
+    obs_.event(common::EventKind::power_cycle, os.str());
     obs_.step_completed(s, std::nullopt);
   }
 

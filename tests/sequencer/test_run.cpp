@@ -209,6 +209,29 @@ TEST_F(RunPlan, CompletesEveryStepAndLeavesTheBenchSafe) {
   expect_safe(b_, obs_);
 }
 
+TEST_F(RunPlan, EveryPowerCycleIsInTheRunLog) {
+  // A DUT relay left open: the power-up before the first step is logged, then each of
+  // quick.json's two power cycles with its times and the power session it starts.
+  b_.world.coil.set_dut_power(false);
+  const auto r = run_plan(plan_, b_.instruments(), obs_, options());
+  EXPECT_EQ(r.outcome, RunOutcome::completed) << r.reason;
+  std::vector<std::string> cycles;
+  for (const auto& [kind, message] : obs_.events)
+    if (kind == "power-cycle") cycles.push_back(message);
+  ASSERT_EQ(cycles.size(), 3u);
+  EXPECT_TRUE(contains(cycles[0], "switched on before the first step")) << cycles[0];
+  std::size_t n = 1;
+  for (const auto& s : plan_.steps) {
+    if (s.kind != StepKind::power_cycle) continue;
+    ASSERT_LT(n, cycles.size());
+    EXPECT_EQ(cycles[n], "step " + std::to_string(s.index) +
+                             ": DUT power off for 0.5 s, on for 1 s, the sensor configured again "
+                             "(power session " +
+                             std::to_string(s.power_session) + ")");
+    ++n;
+  }
+}
+
 TEST_F(RunPlan, AStopMidDwellAbortsSafelyAndKeepsTheReadingsSoFar) {
   const std::size_t k = first_step_of(plan_, StepRole::fit);
   obs_.on_samples = [&](const PlannedStep& s, std::size_t batch) {

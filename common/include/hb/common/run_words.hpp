@@ -25,6 +25,7 @@ enum class EventKind {
   resumed,        // `bench resume` continued the run
   step_failed,    // a step failed
   retry,          // a failed read was retried after restarting the sensor stream
+  power_cycle,    // the DUT's power was switched off and on (or on, when it was off)
   sensor_link,    // at every end: frames, bad frames and resyncs of the sensor link
   safe_state,     // at every end: what was done to make the bench safe
   fault_reset,    // a watchdog fault left by an earlier host was cleared
