@@ -6,8 +6,8 @@ using common::Bound;
 using common::JsonReader;
 
 StationProfile station_from_json(const JsonReader& j) {
-  j.object(
-      {"id", "name", "lab", "reference", "uncertainty", "recalibration_interval_days", "sync_to"});
+  j.object({"id", "name", "lab", "reference", "uncertainty", "recalibration_interval_days",
+            "sync_to", "default_recipe"});
   StationProfile s;
   if (const auto v = j.get("id")) s.id = v->string(true);
   if (const auto v = j.get("name")) s.name = v->string();
@@ -42,6 +42,7 @@ StationProfile station_from_json(const JsonReader& j) {
   if (const auto v = j.get("recalibration_interval_days"))
     s.recalibration_interval_days = static_cast<int>(v->integer(1, 100000));
   if (const auto v = j.get("sync_to")) s.sync_to = v->string(true);
+  if (const auto v = j.get("default_recipe")) s.default_recipe = v->string(true);
   return s;
 }
 
@@ -68,6 +69,7 @@ common::Json to_json(const StationProfile& s) {
     j["recalibration_interval_days"] = *s.recalibration_interval_days;
   if (j["id"] == "") j.erase("id");
   if (s.sync_to) j["sync_to"] = *s.sync_to;
+  if (s.default_recipe) j["default_recipe"] = *s.default_recipe;
   return j;
 }
 

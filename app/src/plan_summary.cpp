@@ -127,6 +127,7 @@ nlohmann::json plan_summary(const RecipeFile& recipe, const Configuration& confi
   return {{"recipe", plan.recipe_name},
           {"file", recipe.path},
           {"description", plan.description},
+          {"purpose", plan.purpose},
           {"sensor",
            {{"model", plan.sensor.model},
             {"rate_hz", plan.sensor.rate_hz},

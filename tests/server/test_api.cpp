@@ -32,6 +32,29 @@ long long count(const fs::path& db, const std::string& sql) {
   return v;
 }
 
+std::string text(const fs::path& db, const std::string& sql) {
+  sqlite3* h = nullptr;
+  std::string v = "(none)";
+  if (sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
+    sqlite3_busy_timeout(h, 2000);
+    sqlite3_stmt* st = nullptr;
+    if (sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr) == SQLITE_OK &&
+        sqlite3_step(st) == SQLITE_ROW)
+      v = reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
+    sqlite3_finalize(st);
+  }
+  sqlite3_close(h);
+  return v;
+}
+
+// The shipped quick recipe as a calibration: a completed run of it earns a certificate.
+void write_quick_calibration(const fs::path& recipes) {
+  auto quick = json::parse(slurp(repo("recipes/quick.json")));
+  quick["recipe"] = "quick-cal";
+  quick["purpose"] = "calibration";
+  spit(recipes / "quick-cal.json", quick.dump(2));
+}
+
 // The run a POST /api/runs started; fails the test otherwise.
 int64_t started(const Reply& r) {
   EXPECT_EQ(r.status, 201u) << r.body;
@@ -226,6 +249,136 @@ TEST_F(StationTest, ARunFromStartToItsReports) {
   const auto d = call(del);
   EXPECT_REFUSED(d, 405);
   EXPECT_EQ(d.header("allow"), "GET, POST");
+}
+
+TEST_F(StationTest, ARunCarriesItsCertificateNumberAsStored) {
+  write_quick_calibration(dir_ / "recipes");
+  serve();
+  const int64_t cal = started(post("/api/runs", {{"recipe", "quick-cal"}, {"operator", "Ada"}}));
+  const json run = wait_run_end(cal);
+  ASSERT_EQ(run["status"], "completed") << run.dump();
+  const std::string stored = text(
+      dir_ / "bench.db", "SELECT number FROM certificates WHERE run_id = " + std::to_string(cal));
+  ASSERT_NE(stored, "(none)");
+  EXPECT_EQ(run["certificate"], stored);
+  EXPECT_EQ(run["purpose"], "calibration");
+  // A check measures and validates, and is never certified.
+  const int64_t check = started(post("/api/runs", {{"recipe", "quick"}, {"operator", "Ada"}}));
+  const json checked = wait_run_end(check);
+  EXPECT_EQ(checked["status"], "completed");
+  EXPECT_TRUE(checked["certificate"].is_null()) << checked["certificate"];
+  EXPECT_EQ(checked["purpose"], "check");
+  // The run list says the same.
+  const json runs = get("/api/runs").j()["runs"];
+  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_TRUE(runs[0]["certificate"].is_null());
+  EXPECT_EQ(runs[1]["certificate"], stored);
+}
+
+TEST_F(StationTest, PowerCyclesRetriesAndFaultsReachTheFeedAsTheyAreStored) {
+  // A sensor that falls silent mid-run: the read times out, the stream is restarted (a retry),
+  // the silent sensor does not answer that either and the run fails. Then, on another bench, a
+  // controller that latches a fault.
+  spit(dir_ / "silent.json",
+       json{{"sim", {{"faults", {{{"fault", "sensor_silent"}, {"at_s", 8.0}}}}}}}.dump());
+  serve({"--config", "silent.json"});
+  Feed feed(port_);
+  const int64_t id = started(post("/api/runs", {{"recipe", "quick"}, {"operator", "Ada"}}));
+  ASSERT_TRUE(feed.wait_event("end")) << names(feed.events());
+  const json run = wait_run_end(id);
+  std::map<std::string, int> fed, stored;
+  for (const auto& e : feed.events())
+    if (e.name == "event") ++fed[e.data["kind"].get<std::string>()];
+  for (const auto& e : run["events"]) ++stored[e["kind"].get<std::string>()];
+  // quick.json power-cycles before each of its two zero-field sessions.
+  EXPECT_EQ(fed["power-cycle"], 2) << run["events"].dump();
+  EXPECT_EQ(stored["power-cycle"], 2);
+  EXPECT_EQ(fed["retry"], 1) << run["events"].dump();
+  EXPECT_EQ(stored["retry"], 1);
+  EXPECT_EQ(fed["failed"], 1);
+  EXPECT_EQ(stored["failed"], 1);
+  EXPECT_EQ(run["status"], "failed");
+  EXPECT_TRUE(contains(run["reason"].get<std::string>(), "no reading")) << run["reason"];
+  server_->signal(SIGTERM);
+  EXPECT_EQ(server_->wait(), 0) << server_->err();
+
+  spit(
+      dir_ / "latch.json",
+      json{{"sim", {{"faults", {{{"fault", "latch_fault"}, {"at_s", 8.0}, {"bits", 8}}}}}}}.dump());
+  serve({"--config", "latch.json"});
+  Feed faulted(port_);
+  const int64_t second = started(post("/api/runs", {{"recipe", "quick"}, {"operator", "Ada"}}));
+  ASSERT_TRUE(faulted.wait_event("end")) << names(faulted.events());
+  const json failed = wait_run_end(second);
+  EXPECT_EQ(failed["status"], "failed");
+  bool fault_seen = false;
+  for (const auto& e : faulted.events())
+    fault_seen = fault_seen || (e.name == "event" && e.data["kind"] == "failed" &&
+                                contains(e.data["message"].get<std::string>(), "over-temperature"));
+  EXPECT_TRUE(fault_seen) << names(faulted.events());
+}
+
+TEST_F(StationTest, TheStepListShowsEachStepsMeasurementAgainstItsLimit) {
+  serve();
+  const int64_t id = started(post("/api/runs", {{"recipe", "quick"}, {"operator", "Ada"}}));
+  const json run = wait_run_end(id);
+  ASSERT_EQ(run["status"], "completed");
+  const json& steps = run["step_list"];
+  ASSERT_EQ(steps.size(), 12u) << run.dump();
+  std::vector<json> validation;
+  for (const auto& s : steps) {
+    EXPECT_EQ(s["status"], "completed") << s.dump();
+    if (s["kind"] != "dwell") continue;
+    EXPECT_EQ(s["samples_valid"], s["samples_planned"]) << s.dump();
+    // The coil's readback at the dwell's end, within the dwell's tolerance.
+    EXPECT_LE(s["readback_error_nT"].get<double>(), s["field_tolerance_nT"].get<double>());
+    ASSERT_TRUE(s["noise_nT"].is_array()) << s.dump();
+    for (int i = 0; i < 3; ++i) {
+      // The simulated sensor's noise is 5 nT per axis (docs/simulation.md), quantised to its
+      // 6.7 nT counts: a standard deviation of a few nT, neither zero nor tens.
+      EXPECT_GT(s["noise_nT"][i].get<double>(), 1.0) << s.dump();
+      EXPECT_LT(s["noise_nT"][i].get<double>(), 15.0) << s.dump();
+    }
+    if (s["role"] == "validation") validation.push_back(s);
+  }
+  // Each validation dwell carries its vector's error from the validation table.
+  const json& vectors = run["validation"]["vectors"];
+  ASSERT_EQ(validation.size(), vectors.size());
+  for (std::size_t k = 0; k < validation.size(); ++k) {
+    double worst = 0.0;
+    for (int i = 0; i < 3; ++i)
+      worst = std::max(worst, std::abs(vectors[k]["error_nT"][i].get<double>()));
+    EXPECT_DOUBLE_EQ(validation[k]["max_axis_error_nT"].get<double>(), worst);
+    EXPECT_EQ(validation[k]["limit_per_axis_nT"], 50.0);
+    EXPECT_EQ(validation[k]["passed"], vectors[k]["passed"]);
+  }
+}
+
+TEST_F(StationTest, ThePickerOpensOnACalibrationOrTheConfigurationsChoice) {
+  write_quick_calibration(dir_ / "recipes");
+  spit(dir_ / "recipes/fault-matrix.json", slurp(repo("recipes/fault-matrix.json")));
+  serve();
+  json r = get("/api/recipes").j();
+  // Not the folder's first by name (broken, escape, fault-matrix): its one calibration.
+  EXPECT_EQ(r["default"], "quick-cal") << r.dump();
+  for (const auto& item : r["recipes"]) {
+    if (!item["plan"].is_object()) continue;
+    EXPECT_EQ(item["plan"]["purpose"], item["name"] == "quick-cal" ? "calibration" : "check")
+        << item["name"];
+  }
+  server_->signal(SIGTERM);
+  EXPECT_EQ(server_->wait(), 0) << server_->err();
+
+  spit(dir_ / "station.json", json{{"station", {{"default_recipe", "quick-prompt"}}}}.dump());
+  serve({"--config", "station.json"});
+  EXPECT_EQ(get("/api/recipes").j()["default"], "quick-prompt");
+  server_->signal(SIGTERM);
+  EXPECT_EQ(server_->wait(), 0) << server_->err();
+
+  // A choice that does not load is passed over.
+  spit(dir_ / "station.json", json{{"station", {{"default_recipe", "broken"}}}}.dump());
+  serve({"--config", "station.json"});
+  EXPECT_EQ(get("/api/recipes").j()["default"], "quick-cal");
 }
 
 TEST_F(StationTest, ARunFromThePageIsTheRunBenchRunMakes) {

@@ -1,9 +1,12 @@
 #include "api.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cctype>
+#include <cmath>
 
 #include "hb/app/report_files.hpp"
+#include "hb/calib/types.hpp"
 #include "hb/common/errors.hpp"
 #include "hb/report/formats.hpp"
 #include "hb/report/report.hpp"
@@ -49,9 +52,12 @@ json verdict_word(const Verdict& v) {
 
 json summary(db::RunReader& store, const db::RunRecord& r) {
   const Verdict v = verdict_of(store, r);
+  const auto certificate = store.certificate(r.id);
   return {{"id", r.id},
           {"serial", r.dut_serial},
           {"recipe", r.recipe_name},
+          {"purpose", r.purpose},
+          {"certificate", certificate ? json(certificate->number) : json(nullptr)},
           {"status", common::to_string(r.status)},
           {"reason", opt(r.reason)},
           {"passed", v.passed ? json(*v.passed) : json(nullptr)},
@@ -60,6 +66,91 @@ json summary(db::RunReader& store, const db::RunRecord& r) {
           {"operator", r.operator_name},
           {"started_at", r.started_at},
           {"ended_at", opt(r.ended_at)}};
+}
+
+// One validation vector of the reported model, as its dwell's row of the step list shows it.
+struct ValidatedVector {
+  calib::Vec3 true_nT;
+  double max_axis_error_nT;
+  double limit_per_axis_nT;
+  bool passed;
+  bool used = false;
+};
+
+json dwell_figures(db::RunReader& store, int64_t run_id, const db::StepRecord& s) {
+  json j = {{"setpoint_nT", json::array({s.field_nT[0], s.field_nT[1], s.field_nT[2]})},
+            {"samples_planned", s.samples_planned},
+            {"samples_valid", s.n_valid},
+            {"field_tolerance_nT", s.tolerance_nT},
+            {"mean_nT", nullptr},
+            {"noise_nT", nullptr},
+            {"readback_error_nT", nullptr}};
+  if (s.readback_end_nT) {
+    double worst = 0.0;
+    for (std::size_t i = 0; i < 3; ++i)
+      worst = std::max(worst, std::abs((*s.readback_end_nT)[i] - s.field_nT[i]));
+    j["readback_error_nT"] = worst;
+  }
+  if (s.status == db::StepStatus::pending) return j;
+  // The mean and the sample standard deviation of the step's valid readings, per axis: the
+  // field the sensor read and its noise (what a zero-field session is recorded for).
+  std::array<double, 3> sum{}, sum2{};
+  std::size_t n = 0;
+  const auto samples = store.samples(run_id, s.idx);
+  for (const auto& m : samples) {
+    if (!m.valid) continue;
+    ++n;
+    for (std::size_t i = 0; i < 3; ++i) sum[i] += m.field_nT[i];
+  }
+  if (n == 0) return j;
+  std::array<double, 3> mean{};
+  for (std::size_t i = 0; i < 3; ++i) mean[i] = sum[i] / static_cast<double>(n);
+  for (const auto& m : samples) {
+    if (!m.valid) continue;
+    for (std::size_t i = 0; i < 3; ++i)
+      sum2[i] += (m.field_nT[i] - mean[i]) * (m.field_nT[i] - mean[i]);
+  }
+  j["mean_nT"] = json::array({mean[0], mean[1], mean[2]});
+  if (n > 1) {
+    json sd = json::array();
+    for (std::size_t i = 0; i < 3; ++i)
+      sd.push_back(std::sqrt(sum2[i] / static_cast<double>(n - 1)));
+    j["noise_nT"] = sd;
+  }
+  return j;
+}
+
+// Every planned step of the run, in order, with its state and, for a dwell, what it measured
+// against the limits it has: the coil's readback against the dwell's tolerance, and for a
+// validation dwell the calibrated error against its limit once the fit has validated it.
+json step_list(db::RunReader& store, int64_t run_id, const std::vector<db::StepRecord>& steps,
+               std::vector<ValidatedVector> validated) {
+  json out = json::array();
+  for (const auto& s : steps) {
+    json j = {{"index", s.idx},
+              {"kind", s.kind},
+              {"role", s.role},
+              {"label", s.label},
+              {"status", common::to_string(s.status)}};
+    if (s.kind == "dwell") j.update(dwell_figures(store, run_id, s));
+    if (s.role == "validation") {
+      j["limit_per_axis_nT"] = s.limit_per_axis_nT ? json(*s.limit_per_axis_nT) : json(nullptr);
+      j["max_axis_error_nT"] = nullptr;
+      j["passed"] = nullptr;
+      // The analysis validates the completed validation dwells in order, one vector each.
+      for (auto& v : validated) {
+        if (v.used || s.status != db::StepStatus::completed) continue;
+        if ((v.true_nT - calib::to_vec3(s.field_nT)).cwiseAbs().maxCoeff() > 1e-6) continue;
+        v.used = true;
+        j["max_axis_error_nT"] = v.max_axis_error_nT;
+        j["limit_per_axis_nT"] = v.limit_per_axis_nT;
+        j["passed"] = v.passed;
+        break;
+      }
+    }
+    out.push_back(j);
+  }
+  return out;
 }
 
 }  // namespace
@@ -113,6 +204,7 @@ std::optional<json> run_detail(db::RunReader& store, int64_t run_id) {
 
   // The validation table of the reported model, as the report shows it.
   j["validation"] = nullptr;
+  std::vector<ValidatedVector> validated;
   bool fitted = false;
   if (!seen.empty()) {
     try {
@@ -121,7 +213,9 @@ std::optional<json> run_detail(db::RunReader& store, int64_t run_id) {
       if (report.validation) {
         const auto& f = report.validation->figures;
         json vectors = json::array();
-        for (const auto& x : report.validation->vectors)
+        for (const auto& x : report.validation->vectors) {
+          validated.push_back(
+              {x.true_nT, x.error_nT.cwiseAbs().maxCoeff(), x.limit_per_axis_nT, x.passed});
           vectors.push_back({{"true_nT", vec(x.true_nT)},
                              {"measured_nT", vec(x.measured_nT)},
                              {"corrected_nT", vec(x.corrected_nT)},
@@ -129,6 +223,7 @@ std::optional<json> run_detail(db::RunReader& store, int64_t run_id) {
                              {"error_modulus_nT", x.error_modulus_nT},
                              {"limit_per_axis_nT", x.limit_per_axis_nT},
                              {"passed", x.passed}});
+        }
         j["validation"] = {{"model", report.model},
                            {"passed", f.passed},
                            {"limit_per_axis_nT", f.limit_per_axis_nT},
@@ -148,6 +243,8 @@ std::optional<json> run_detail(db::RunReader& store, int64_t run_id) {
       reports[std::string(f.name)] = base + std::string(f.name);
   }
   j["reports"] = reports;
+
+  j["step_list"] = step_list(store, run_id, steps, std::move(validated));
 
   json events = json::array();
   for (const auto& e : store.events(run_id))

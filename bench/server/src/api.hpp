@@ -17,8 +17,10 @@ nlohmann::json run_list(db::RunReader& store, const std::optional<std::string>& 
                         const std::optional<std::string>& search, std::size_t limit);
 
 // The run with `status`, `passed` (null unless completed and fitted), `reason`, its
-// validation, the models compared, its events and the links to its reports in every format
-// (rendered from the store on request, so a run made by `bench run` has them too).
+// certificate number (null without one), its validation, the models compared, its step list
+// (every planned step with its state and what it measured against its limits), its events and
+// the links to its reports in every format (rendered from the store on request, so a run made
+// by `bench run` has them too).
 std::optional<nlohmann::json> run_detail(db::RunReader& store, int64_t run_id);
 
 struct RenderedReport {

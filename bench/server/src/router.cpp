@@ -133,8 +133,11 @@ Outcome Router::api(const Request& req, const std::vector<std::string>& seg,
   }
   if (n == 2 && seg[1] == "recipes") {
     if (!get) return not_allowed("GET");
-    return {json_response(
-        req, 200, {{"folder", station_.options().recipes_dir}, {"recipes", station_.recipes()}})};
+    const json recipes = station_.recipes();
+    return {json_response(req, 200,
+                          {{"folder", station_.options().recipes_dir},
+                           {"recipes", recipes},
+                           {"default", station_.default_recipe(recipes)}})};
   }
   if (n == 2 && seg[1] == "events") {
     if (!get) return not_allowed("GET");

@@ -347,6 +347,18 @@ json RunCoordinator::recipes() const {
   return out;
 }
 
+json RunCoordinator::default_recipe(const json& recipes) const {
+  const auto loads = [](const json& r) { return r["plan"].is_object(); };
+  if (const auto& wanted = options_.config.station.default_recipe)
+    for (const auto& r : recipes)
+      if (r["name"] == *wanted && loads(r)) return r["name"];
+  for (const auto& r : recipes)
+    if (loads(r) && r["plan"].value("purpose", "") == "calibration") return r["name"];
+  for (const auto& r : recipes)
+    if (loads(r)) return r["name"];
+  return nullptr;
+}
+
 std::optional<Reply> RunCoordinator::start_run(const StartRequest& request,
                                                std::function<void(Reply)> done) {
   const auto path = recipe_path(request.recipe);

@@ -60,6 +60,11 @@ class RunCoordinator {
   // The recipes folder: every `*.json` but schemas, by file stem, with its plan (or why it
   // does not load).
   nlohmann::json recipes() const;
+  // The one of `recipes` the page's picker opens on: the configuration's station.default_recipe
+  // when it is one of them and loads, else the first calibration that loads, else the first
+  // recipe that loads; null when none does. Never a check by accident: the folder's first
+  // recipe by name may well be a fault-injection check.
+  nlohmann::json default_recipe(const nlohmann::json& recipes) const;
   // The file of the recipe called `name`, only ever inside the recipes folder: a plain name
   // ([A-Za-z0-9._-], not starting with a dot) whose file, links resolved, lies in the folder.
   std::optional<std::filesystem::path> recipe_path(const std::string& name) const;

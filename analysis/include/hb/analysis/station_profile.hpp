@@ -49,6 +49,9 @@ struct StationProfile {
   std::optional<int> recalibration_interval_days;
   // Sync each finished run to the fleet's central store (a postgresql:// URI).
   std::optional<std::string> sync_to;
+  // The recipe (its file stem) the operator station's picker opens on; without it, the first
+  // calibration recipe of the folder.
+  std::optional<std::string> default_recipe;
 
   bool operator==(const StationProfile&) const = default;
 };
