@@ -13,6 +13,10 @@ const station = {
   lastStep: null,
   serialEdited: false,
   shownResult: null,
+  defaultRecipe: null,
+  steps: [], // the live run's step list (GET /api/runs/{id} step_list), or []
+  stepsRun: null,
+  stepsTimer: null,
   plot: null,
   feedAbort: null,
 };
@@ -52,10 +56,30 @@ function duration(s) {
   return h > 0 ? `${h}:${two(m)}:${two(sec)}` : `${m}:${two(sec)}`;
 }
 
-function localTime(iso) {
+// Every time on the page as ISO 8601, 24 h, in UTC: what the run log, the reports and the
+// certificate write, so the same run shows the same time everywhere.
+function isoTime(iso) {
   if (!iso) return "—";
   const d = new Date(iso);
-  return isNaN(d) ? iso : d.toLocaleString();
+  return isNaN(d) ? iso : d.toISOString().slice(0, 19).replace("T", " ");
+}
+
+function clockTime(iso) {
+  const t = isoTime(iso);
+  return t.length === 19 ? t.slice(11) : t;
+}
+
+// The verdict of a run as the API words it ("pass", "fail", "conditional_fail", …): the word
+// upper-cased with spaces, and its colour. A run without one says what became of it instead.
+function verdictOf(run) {
+  const word = run.decision || run.verdict;
+  if (word) {
+    const w = String(word).toLowerCase();
+    const tone = w.includes("conditional") ? "conditional" : w.startsWith("pass") ? "pass" : w.startsWith("fail") ? "fail" : "none";
+    return { text: w.replace(/_/g, " ").toUpperCase(), tone };
+  }
+  if (run.status === "completed") return { text: "NO FIT", tone: "none" };
+  return { text: String(run.status || "unknown").replace(/_/g, " ").toUpperCase(), tone: "failed" };
 }
 
 function age(iso) {
@@ -230,11 +254,30 @@ function selectedRecipe() {
   return station.recipes.find((r) => r.name === $("recipe").value);
 }
 
+const PURPOSES = {
+  calibration: { group: "Calibrations", word: "calibration", note: "Calibration: a completed run is certified for the serial." },
+  check: { group: "Checks (never a calibration, no certificate)", word: "check", note: "Check, not a calibration: it measures and validates, but never stands as the serial's calibration and gets no certificate." },
+};
+
+// The recipes by purpose, calibrations first; the picker opens on the station's default (a
+// calibration, or the configuration's choice), never on whichever recipe sorts first.
 function renderRecipes() {
   const select = $("recipe");
-  const keep = select.value || localStorage.getItem("bench-recipe") || "";
+  const keep = select.value || station.defaultRecipe || "";
   select.replaceChildren();
-  for (const r of station.recipes) select.append(el("option", { value: r.name, text: r.error ? `${r.name} (cannot be run)` : r.name }));
+  const groups = new Map();
+  for (const r of station.recipes) {
+    const purpose = r.plan ? r.plan.purpose : null;
+    const label = PURPOSES[purpose] ? PURPOSES[purpose].group : "Cannot be run";
+    if (!groups.has(label)) groups.set(label, []);
+    const text = r.error ? `${r.name} (cannot be run)` : `${r.name} — ${PURPOSES[purpose] ? PURPOSES[purpose].word : purpose}`;
+    groups.get(label).push(el("option", { value: r.name, text }));
+  }
+  for (const label of [PURPOSES.calibration.group, PURPOSES.check.group, ...groups.keys()]) {
+    if (!groups.has(label)) continue;
+    select.append(el("optgroup", { label }, ...groups.get(label)));
+    groups.delete(label);
+  }
   if (station.recipes.some((r) => r.name === keep)) select.value = keep;
   renderPlan();
 }
@@ -248,9 +291,13 @@ function renderPlan() {
   if (!r || !r.plan) {
     setText("plan-description", "");
     $("plan-summary").textContent = "";
+    $("plan-purpose").textContent = "";
     return;
   }
   const p = r.plan;
+  const purpose = PURPOSES[p.purpose];
+  $("plan-purpose").textContent = purpose ? purpose.note : `Purpose: ${p.purpose}`;
+  $("plan-purpose").className = `purpose ${p.purpose}`;
   $("plan-description").textContent = p.description || "";
   $("plan-summary").textContent =
     `${p.steps.length} steps, ${p.total_samples} samples, lab time about ${duration(p.lab_time_s)} ` +
@@ -288,7 +335,6 @@ async function startClicked(ev) {
   await new Promise((resolve) => dialog.addEventListener("close", resolve, { once: true }));
   if (dialog.returnValue !== "start") return;
   localStorage.setItem("bench-operator", operator);
-  localStorage.setItem("bench-recipe", r.name);
   $("start-button").disabled = true;
   try {
     const started = await api("POST", "/api/runs", { recipe: r.name, serial, operator });
@@ -324,6 +370,8 @@ function setState(state) {
   badge.textContent = state;
   badge.className = `badge state-${state}`;
   show("start", state === "idle");
+  // Abort sits in the top bar, which stays in view however far the page scrolls.
+  show("abort-button", ["starting", "running", "prompt", "stopping", "analysing"].includes(state));
 }
 
 function setRun(run) {
@@ -335,9 +383,14 @@ function setRun(run) {
     return;
   }
   if (!was || was.id !== run.id) {
+    // A new run: nothing of the one before stays on screen, its verdict least of all.
+    clearResult();
     $("events").replaceChildren();
     station.plot.reset("");
     station.lastStep = null;
+    station.steps = [];
+    station.stepsRun = null;
+    renderSteps();
     if (run.id) loadEventsOf(run.id);
   }
 }
@@ -350,7 +403,7 @@ function applyProgress(p) {
   }
   setRun(p);
   $("live-title").textContent = p.id ? `Run ${p.id}: ${p.recipe}` : `Starting ${p.recipe}…`;
-  $("live-who").textContent = `DUT ${p.serial || "(from the sensor)"} · operator ${p.operator || "—"} · started ${localTime(p.started_at)}`;
+  $("live-who").textContent = `DUT ${p.serial || "(from the sensor)"} · operator ${p.operator || "—"} · started ${isoTime(p.started_at)} UTC`;
   const count = p.step === null || p.step === undefined ? "–" : Math.min(p.step + 1, p.steps);
   $("live-step-count").textContent = `step ${count}/${p.steps}`;
   $("live-step-label").textContent = p.label || "";
@@ -372,6 +425,7 @@ function applyProgress(p) {
     station.lastStep = p.step;
     station.plot.reset(p.kind === "dwell" ? p.label : "");
   }
+  renderSteps();
 }
 
 function tick() {
@@ -385,22 +439,144 @@ function applyStep(s) {
     station.lastStep = s.index;
     station.plot.reset(s.label);
   }
+  const row = station.steps.find((x) => x.index === s.index);
+  if (row) {
+    row.status = s.state === "started" ? "running" : s.state;
+    renderSteps();
+  }
+  // What the step measured comes from the store, once it has the step's readings.
+  if (s.state !== "started" && station.run && station.run.id) refreshSteps(station.run.id);
+}
+
+// --- the step list: every planned step, done, current or next, with what it measured ---
+
+function fmtVec(v, digits) {
+  return v ? v.map((c) => c.toFixed(digits)).join(", ") : "—";
+}
+
+// What a step measured against its limits: text, or {text, over} for a figure against a
+// limit (over: beyond it). Nothing for a step that measures nothing.
+function stepFigures(s, state) {
+  if (s.kind !== "dwell") return [];
+  const parts = [];
+  if (state === "next" || state === "not-run") {
+    parts.push(`${s.samples_planned} samples`);
+    if (s.role === "validation" && s.limit_per_axis_nT !== null) parts.push(`limit ${s.limit_per_axis_nT.toFixed(0)} nT per axis`);
+    return parts;
+  }
+  if (s.role === "zero_field" && s.noise_nT) parts.push(`noise σ (${fmtVec(s.noise_nT, 1)}) nT`);
+  else if (s.mean_nT) parts.push(`mean (${fmtVec(s.mean_nT, 1)}) nT`);
+  if (s.role === "validation") {
+    const limit = s.limit_per_axis_nT === null ? "—" : s.limit_per_axis_nT.toFixed(0);
+    if (s.max_axis_error_nT !== null && s.max_axis_error_nT !== undefined)
+      parts.push({ text: `max axis error ${s.max_axis_error_nT.toFixed(1)} nT / limit ${limit} nT`, over: s.passed === false });
+    else if (state === "done") parts.push(`error against the ${limit} nT limit: after the fit`);
+  }
+  if (s.readback_error_nT !== null && s.readback_error_nT !== undefined)
+    parts.push({ text: `readback off by ${s.readback_error_nT.toFixed(1)} nT / tolerance ${s.field_tolerance_nT.toFixed(1)} nT`, over: s.readback_error_nT > s.field_tolerance_nT });
+  return parts;
+}
+
+// live: the run is going and `current` is the step in progress; otherwise the run has ended
+// and a step it never reached is "not run", not next.
+function stepState(s, current, live) {
+  if (s.status === "completed") return "done";
+  if (s.status === "failed") return "failed";
+  if (s.status === "skipped") return "skipped";
+  if (!live) return "not-run";
+  if (current !== null && s.index === current) return "current";
+  if (s.status === "running") return "current";
+  return "next";
+}
+
+const STEP_MARKS = { done: "done", current: "now", next: "next", failed: "failed", skipped: "skipped", "not-run": "not run" };
+
+function stepItem(s, state) {
+  const li = el("li", { class: state, "data-index": s.index, "data-state": state },
+    el("span", { class: "mark", text: STEP_MARKS[state] || state }),
+    el("span", { class: "name", text: `${s.index + 1}. ${s.label}` }));
+  const figures = stepFigures(s, state);
+  if (state === "current" && station.run && station.run.samples_planned)
+    figures.unshift(`${station.run.phase} · ${station.run.samples} / ${station.run.samples_planned} samples`);
+  else if (state === "current" && station.run && station.run.phase) figures.unshift(station.run.phase);
+  if (figures.length) {
+    const f = el("span", { class: "figures" });
+    figures.forEach((x, i) => {
+      if (i) f.append(" · ");
+      f.append(typeof x === "string" ? x : el("span", { class: x.over ? "over" : "", text: x.text }));
+    });
+    li.append(f);
+  }
+  return li;
+}
+
+function renderStepList(list, steps, current, live) {
+  list.replaceChildren();
+  let currentItem = null;
+  for (const s of steps) {
+    const state = stepState(s, current, live);
+    const li = stepItem(s, state);
+    if (state === "current") currentItem = li;
+    list.append(li);
+  }
+  return currentItem;
+}
+
+function renderSteps() {
+  const list = $("step-list");
+  const steps = station.steps;
+  const current = station.run && station.run.step !== null && station.run.step !== undefined ? station.run.step : null;
+  const keep = list.scrollTop;
+  const item = renderStepList(list, steps, current, true);
+  const done = steps.filter((s) => s.status === "completed").length;
+  $("step-tally").textContent = steps.length ? `(${done} of ${steps.length} done)` : "";
+  // A new current step is brought into view within the list, without moving the page; else
+  // the list stays where the operator scrolled it.
+  const at = item ? Number(item.dataset.index) : null;
+  if (item && station.stepsScrolledTo !== at) {
+    station.stepsScrolledTo = at;
+    list.scrollTop = Math.max(0, item.offsetTop - list.clientHeight / 3);
+  } else {
+    list.scrollTop = keep;
+  }
+}
+
+function refreshSteps(id) {
+  if (station.stepsTimer) return;
+  station.stepsTimer = setTimeout(async () => {
+    station.stepsTimer = null;
+    try {
+      const run = await api("GET", `/api/runs/${id}`);
+      if (!station.run || station.run.id !== id) return;
+      station.steps = run.step_list || [];
+      station.stepsRun = id;
+      renderSteps();
+    } catch (e) {
+      // The next step brings it again.
+    }
+  }, 250);
 }
 
 function addEvent(e) {
   const list = $("events");
-  list.append(el("li", {}, el("span", { class: "muted small", text: new Date(e.at).toLocaleTimeString() }), " ",
+  list.append(el("li", { "data-kind": e.kind }, el("span", { class: "muted small", text: clockTime(e.at) }), " ",
     el("strong", { text: e.kind }), " ", el("span", { text: e.message })));
   while (list.children.length > 500) list.firstChild.remove();
   list.scrollTop = list.scrollHeight;
 }
 
+// The run's events and steps so far, from the store; the feed brings what follows.
 async function loadEventsOf(id) {
   try {
     const run = await api("GET", `/api/runs/${id}`);
     if (!station.run || station.run.id !== id) return;
     const list = $("events");
     if (list.children.length === 0) for (const e of run.events) addEvent(e);
+    if (station.stepsRun !== id) {
+      station.steps = run.step_list || [];
+      station.stepsRun = id;
+      renderSteps();
+    }
   } catch (e) {
     // The feed brings the events from now on.
   }
@@ -433,7 +609,7 @@ function renderPrompt(p) {
     return;
   }
   $("prompt-message").textContent = p.message;
-  $("prompt-since").textContent = `asked at ${localTime(p.since)}`;
+  $("prompt-since").textContent = `asked at ${isoTime(p.since)} UTC`;
   if (!$("prompt-operator").value) $("prompt-operator").value = (station.run && station.run.operator) || $("operator").value;
   show("prompt-error", false);
   if (!dialog.open) {
@@ -465,6 +641,7 @@ async function applyEnd(e) {
   setRun(null);
   if (e.id) await showResult(e.id);
   else {
+    clearResult();
     show("result", true);
     $("verdict").textContent = "The run did not start";
     $("verdict").className = "verdict failed";
@@ -473,24 +650,38 @@ async function applyEnd(e) {
   loadHistory();
 }
 
-async function showResult(id) {
+function clearResult() {
+  station.shownResult = null;
+  station.resultWanted = null;
+  show("result", false);
+  for (const id of ["verdict", "result-who", "result-certificate", "result-reason", "result-models"]) $(id).textContent = "";
+  $("verdict").className = "verdict";
+  $("result-validation").replaceChildren();
+  $("result-steps").replaceChildren();
+  $("report-links").replaceChildren();
+}
+
+// `chosen`: the operator asked for this run (a click in the history), which may be shown
+// beside a run in progress; the result of a run that just ended is not, once another started.
+async function showResult(id, chosen) {
+  station.resultWanted = id;
   let run;
   try {
     run = await api("GET", `/api/runs/${id}`);
   } catch (e) {
     return;
   }
+  if (station.resultWanted !== id || (!chosen && station.run)) return;
   station.shownResult = id;
   show("result", true);
   const v = $("verdict");
-  if (run.status === "completed" && run.passed !== null) {
-    v.textContent = run.passed ? "PASS" : "FAIL";
-    v.className = `verdict ${run.passed ? "pass" : "fail"}`;
-  } else {
-    v.textContent = run.status.toUpperCase();
-    v.className = "verdict failed";
-  }
-  $("result-who").textContent = `Run ${run.id}: ${run.recipe} · DUT ${run.serial} · operator ${run.operator || "—"} · ${localTime(run.started_at)}`;
+  const verdict = verdictOf(run);
+  v.textContent = verdict.text;
+  v.className = `verdict ${verdict.tone}`;
+  $("result-who").textContent = `Run ${run.id}: ${run.recipe} · DUT ${run.serial} · operator ${run.operator || "—"} · started ${isoTime(run.started_at)} UTC`;
+  $("result-certificate").textContent = run.certificate ? `Certificate ${run.certificate}`
+    : run.purpose === "check" ? "No certificate: a check is never certified" : "No certificate";
+  renderStepList($("result-steps"), run.step_list || [], null, false);
   $("result-reason").textContent = run.reason || "";
   const box = $("result-validation");
   box.replaceChildren();
@@ -544,11 +735,11 @@ async function loadHistory(serial) {
   const rows = $("history-rows");
   rows.replaceChildren();
   for (const r of data.runs) {
-    const verdict = r.verdict ? r.verdict.toUpperCase() : "—";
-    const tr = el("tr", { class: "clickable", "data-run": r.id }, el("td", { text: r.id }), el("td", { text: localTime(r.started_at) }),
+    const verdict = r.decision || r.verdict ? verdictOf(r) : { text: "—", tone: "none" };
+    const tr = el("tr", { class: "clickable", "data-run": r.id }, el("td", { text: r.id }), el("td", { text: isoTime(r.started_at) }),
       el("td", { text: r.serial }), el("td", { text: r.recipe }), el("td", { text: r.status }),
-      el("td", { class: `v-${r.verdict || "none"}`, text: verdict }), el("td", { text: r.operator || "—" }));
-    tr.addEventListener("click", () => showResult(r.id));
+      el("td", { class: `v-${verdict.tone}`, text: verdict.text }), el("td", { text: r.operator || "—" }));
+    tr.addEventListener("click", () => showResult(r.id, true));
     rows.append(tr);
   }
   if (!data.runs.length) rows.append(el("tr", {}, el("td", { colspan: "7", class: "muted", text: serial ? `no runs of ${serial}` : "no runs yet" })));
@@ -599,7 +790,9 @@ async function init() {
   }, 1000);
   await refreshStatus();
   try {
-    station.recipes = (await api("GET", "/api/recipes")).recipes;
+    const data = await api("GET", "/api/recipes");
+    station.recipes = data.recipes;
+    station.defaultRecipe = data.default;
   } catch (e) {
     station.recipes = [];
   }

@@ -5,7 +5,7 @@ if(EXISTS /usr/bin/python3)
 else()
   set(HB_BROWSER_PYTHON python3)
 endif()
-foreach(test run abort)
+foreach(test run abort story)
   add_test(NAME Browser.Station.${test}
            COMMAND ${HB_BROWSER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_station.py
                    --bench $<TARGET_FILE:bench> --source-dir ${PROJECT_SOURCE_DIR}

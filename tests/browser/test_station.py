@@ -8,6 +8,11 @@ run:   the simulated bench in process at --sim-speed: the page shows the bench's
        watches the progress, sees PASS and opens the report.
 abort: the real drivers against `bench sim` in real time: Abort in the page during the
        sweep, then the simulator itself, read over Modbus, holds zero field, output off.
+story: one truthful story at 1280 and at 390 px: the picker opens on a calibration and says
+       which recipes are checks; a calibration's result card gives its certificate number;
+       a second run shows no verdict of the first, keeps Abort in view, fits a phone's width,
+       lists its steps done, current and next with their figures, and logs its power cycles;
+       every date is ISO 8601.
 
 Screenshots go to --artifacts. Exit status 77 (skipped) when the browser is not installed.
 """
@@ -118,6 +123,25 @@ class Page:
         regex = re.compile(pattern)
         return self.wait(lambda d: regex.search(d.find_element(By.ID, element_id).text),
                          timeout, f"#{element_id} never matched {pattern!r}")
+
+    def viewport(self, width, height):
+        """The page at `width` × `height` CSS pixels, as a phone shows it (None: the window)."""
+        if width is None:
+            self.driver.execute_cdp_cmd("Emulation.clearDeviceMetricsOverride", {})
+        else:
+            self.driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
+                                        {"width": width, "height": height, "deviceScaleFactor": 1,
+                                         "mobile": width < 640})
+
+    def in_view(self, element_id):
+        """Whether the element is displayed and wholly inside the viewport."""
+        return self.driver.execute_script(
+            "const e = document.getElementById(arguments[0]);"
+            "if (!e || e.offsetParent === null) return false;"
+            "const r = e.getBoundingClientRect();"
+            "const w = document.documentElement.clientWidth, h = document.documentElement.clientHeight;"
+            "return r.width > 0 && r.height > 0 && r.left >= 0 && r.top >= 0 && r.right <= w && r.bottom <= h;",
+            element_id)
 
     def close(self):
         try:
@@ -271,6 +295,115 @@ class StationPage(unittest.TestCase):
         self.assertEqual(len(prompts), 1, run["events"])
         self.assertRegex(prompts[0], r"answered by Ada Lovelace at \d{4}-\d\d-\d\dT.*: sensor mounted")
         self.assertEqual(run["operator"], "Ada Lovelace")
+
+    def test_story(self):
+        recipes = self.dir / "recipes"
+        shutil.copy(Path(ARGS.source_dir) / "recipes/fault-matrix.json", recipes / "fault-matrix.json")
+        # The quick recipe as a calibration, which earns a certificate when it completes.
+        cal = json.loads((Path(ARGS.source_dir) / "recipes/quick.json").read_text())
+        cal["recipe"] = "quick-cal"
+        cal["purpose"] = "calibration"
+        (recipes / "quick-cal.json").write_text(json.dumps(cal, indent=2))
+        url = self.serve("--sim-speed", "3")
+        self.page = page = Page(ARGS.artifacts, "story")
+        d = page.driver
+        d.get(url)
+        page.wait_text("mag-identity", r"SIM-0001")
+
+        # The picker opens on the calibration, not on the fault-injection check that sorts first,
+        # and says what each recipe is for.
+        page.wait(lambda d: d.find_elements(By.CSS_SELECTOR, "#recipe option"))
+        self.assertEqual(Select(d.find_element(By.ID, "recipe")).first_selected_option.get_attribute("value"),
+                         "quick-cal")
+        page.wait_text("plan-purpose", r"^Calibration")
+        options = {o.get_attribute("value"): o.text for o in d.find_elements(By.CSS_SELECTOR, "#recipe option")}
+        self.assertRegex(options["quick"], r"check")
+        self.assertRegex(options["fault-matrix"], r"check")
+        Select(d.find_element(By.ID, "recipe")).select_by_value("quick")
+        page.wait_text("plan-purpose", r"Check, not a calibration")
+        page.shot("picker")
+
+        # A first run, to its end: the result card gives the certificate number as stored.
+        self.start_run("quick-cal", "Ada Lovelace")
+        page.wait_text("verdict", r"^PASS$", 60)
+        first = api(url, "/api/runs/1")
+        self.assertTrue(first["certificate"], first)
+        page.wait_text("result-certificate", re.escape(first["certificate"]))
+        self.assertRegex(page.text("result-who"), r"started \d{4}-\d\d-\d\d \d\d:\d\d:\d\d UTC")
+        page.wait(lambda d: d.find_elements(By.CSS_SELECTOR, "#history-rows tr[data-run='1']"), 10)
+        date = d.find_element(By.CSS_SELECTOR, "#history-rows tr[data-run='1'] td:nth-child(2)").text
+        self.assertRegex(date, r"^\d{4}-\d\d-\d\d \d\d:\d\d:\d\d$")
+        page.shot("first-result", whole=True)
+        d.set_window_size(1280, 1400)
+
+        # The verdict words of the coming decision model, as the API will give them.
+        words = d.execute_script(
+            "return ['pass', 'fail', 'conditional_pass', 'conditional_fail', 'not_validated']"
+            ".map((w) => { const v = verdictOf({verdict: w, status: 'completed'}); return [v.text, v.tone]; });")
+        self.assertEqual(words, [["PASS", "pass"], ["FAIL", "fail"], ["CONDITIONAL PASS", "conditional"],
+                                 ["CONDITIONAL FAIL", "conditional"], ["NOT VALIDATED", "none"]])
+
+        # A second run, measuring.
+        self.start_run("quick-cal", "Ada Lovelace")
+        page.wait(lambda d: d.find_elements(By.CSS_SELECTOR, "#step-list li[data-state='done']")
+                  and d.find_elements(By.CSS_SELECTOR, "#step-list li[data-state='current']")
+                  and d.find_elements(By.CSS_SELECTOR, "#step-list li[data-state='next']"),
+                  40, "the step list never showed done, current and next steps")
+        page.wait(lambda d: "power-cycle" in page.text("events"), 20, "no power cycle in the events")
+        for width, height in ((1280, 900), (390, 844)):
+            page.viewport(width, height)
+            for where in ("top", "bottom"):
+                d.execute_script("window.scrollTo(0, arguments[0] === 'top' ? 0 : document.documentElement.scrollHeight);",
+                                 where)
+                time.sleep(0.2)
+                state = d.execute_script(
+                    "return {scroll: document.documentElement.scrollWidth, client: document.documentElement.clientWidth,"
+                    " result: document.getElementById('result').offsetParent !== null,"
+                    " verdict: document.getElementById('verdict').textContent,"
+                    " live: document.getElementById('live').offsetParent !== null};")
+                self.assertTrue(state["live"], state)
+                self.assertFalse(state["result"], f"{width} px, {where}: the first run's result is on screen: {state}")
+                self.assertNotRegex(state["verdict"], r"PASS|FAIL", state)
+                if width == 390:
+                    self.assertEqual(state["client"], 390, state)
+                    self.assertLessEqual(state["scroll"], 390, f"the page is wider than the phone: {state}")
+                self.assertTrue(page.in_view("abort-button"), f"{width} px, {where}: Abort is out of view")
+            d.execute_script("window.scrollTo(0, 0);")
+            time.sleep(0.2)
+            page.shot(f"running-{width}")
+            # The steps, scrolled to, for a look at the figures.
+            d.execute_script("document.getElementById('step-list').scrollIntoView({block: 'center'});")
+            time.sleep(0.2)
+            page.shot(f"steps-{width}")
+        page.viewport(None, None)
+
+        # Done steps carry what they measured against their limits; the events, ISO times.
+        # (Read in one script: the list is drawn again with every progress update.)
+        figures = d.execute_script(
+            "return [...document.querySelectorAll(\"#step-list li[data-state='done']\")]"
+            ".map((li) => li.textContent).join(' | ');")
+        self.assertIn("noise σ", figures)
+        self.assertRegex(figures, r"readback off by \d+\.\d nT / tolerance 5\.0 nT")
+        events = d.execute_script(
+            "return [...document.querySelectorAll('#events li')].map((li) => li.textContent);")
+        cycles = [e for e in events if "power-cycle" in e]
+        self.assertTrue(cycles)
+        self.assertRegex(cycles[0], r"^\d\d:\d\d:\d\d power-cycle step 0: DUT power off for 0.5 s")
+
+        # Its own result at the end, with its own certificate and the validation in the steps.
+        page.wait_text("verdict", r"^PASS$", 90)
+        second = api(url, "/api/runs/2")
+        self.assertNotEqual(second["certificate"], first["certificate"])
+        page.wait_text("result-certificate", re.escape(second["certificate"]))
+        d.find_element(By.CSS_SELECTOR, "#result-steps-box summary").click()
+        page.wait_text("result-steps", r"max axis error \d+\.\d nT / limit 50 nT")
+        page.shot("second-result", whole=True)
+        page.viewport(390, 844)
+        time.sleep(0.3)
+        self.assertLessEqual(d.execute_script("return document.documentElement.scrollWidth"), 390)
+        d.execute_script("document.getElementById('result').scrollIntoView();")
+        time.sleep(0.2)
+        page.shot("second-result-390")
 
     def test_abort(self):
         # `bench sim` in its own process: the real Modbus and HMR2300 drivers, in real time.
