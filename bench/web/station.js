@@ -1,9 +1,7 @@
 // The station page: reads the bench's state from the JSON API (docs/api.md), follows the live
 // feed, and acts through the API. Everything from the bench or typed by an operator is put on
-// the page as text (textContent), never as markup.
+// the page as text (textContent, text.js), never as markup.
 "use strict";
-
-const $ = (id) => document.getElementById(id);
 
 const station = {
   token: sessionStorage.getItem("bench-token") || "",
@@ -20,73 +18,6 @@ const station = {
   plot: null,
   feedAbort: null,
 };
-
-// --- small helpers ---
-
-function el(tag, attrs, ...children) {
-  const e = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs || {})) {
-    if (k === "class") e.className = v;
-    else if (k === "text") e.textContent = v;
-    else e.setAttribute(k, v);
-  }
-  for (const c of children) e.append(c instanceof Node ? c : document.createTextNode(String(c)));
-  return e;
-}
-
-function setText(id, text) {
-  $(id).textContent = text === null || text === undefined || text === "" ? "—" : String(text);
-}
-
-function show(id, visible) {
-  $(id).classList.toggle("hidden", !visible);
-}
-
-function nT(v) {
-  return v === null || v === undefined ? "—" : Number(v).toFixed(1);
-}
-
-function duration(s) {
-  if (s === null || s === undefined || !isFinite(s)) return "—";
-  const t = Math.max(0, Math.round(s));
-  const h = Math.floor(t / 3600);
-  const m = Math.floor((t % 3600) / 60);
-  const sec = t % 60;
-  const two = (n) => String(n).padStart(2, "0");
-  return h > 0 ? `${h}:${two(m)}:${two(sec)}` : `${m}:${two(sec)}`;
-}
-
-// Every time on the page as ISO 8601, 24 h, in UTC: what the run log, the reports and the
-// certificate write, so the same run shows the same time everywhere.
-function isoTime(iso) {
-  if (!iso) return "—";
-  const d = new Date(iso);
-  return isNaN(d) ? iso : d.toISOString().slice(0, 19).replace("T", " ");
-}
-
-function clockTime(iso) {
-  const t = isoTime(iso);
-  return t.length === 19 ? t.slice(11) : t;
-}
-
-// The verdict of a run as the API words it ("pass", "fail", "conditional_fail", …): the word
-// upper-cased with spaces, and its colour. A run without one says what became of it instead.
-function verdictOf(run) {
-  const word = run.decision || run.verdict;
-  if (word) {
-    const w = String(word).toLowerCase();
-    const tone = w.includes("conditional") ? "conditional" : w.startsWith("pass") ? "pass" : w.startsWith("fail") ? "fail" : "none";
-    return { text: w.replace(/_/g, " ").toUpperCase(), tone };
-  }
-  if (run.status === "completed") return { text: "NO FIT", tone: "none" };
-  return { text: String(run.status || "unknown").replace(/_/g, " ").toUpperCase(), tone: "failed" };
-}
-
-function age(iso) {
-  if (!iso) return "";
-  const s = (Date.now() - new Date(iso).getTime()) / 1000;
-  return s < 1.5 ? "now" : `${Math.round(s)} s ago`;
-}
 
 // --- the API ---
 
@@ -448,86 +379,14 @@ function applyStep(s) {
   if (s.state !== "started" && station.run && station.run.id) refreshSteps(station.run.id);
 }
 
-// --- the step list: every planned step, done, current or next, with what it measured ---
-
-function fmtVec(v, digits) {
-  return v ? v.map((c) => c.toFixed(digits)).join(", ") : "—";
-}
-
-// What a step measured against its limits: text, or {text, over} for a figure against a
-// limit (over: beyond it). Nothing for a step that measures nothing.
-function stepFigures(s, state) {
-  if (s.kind !== "dwell") return [];
-  const parts = [];
-  if (state === "next" || state === "not-run") {
-    parts.push(`${s.samples_planned} samples`);
-    if (s.role === "validation" && s.limit_per_axis_nT !== null) parts.push(`limit ${s.limit_per_axis_nT.toFixed(0)} nT per axis`);
-    return parts;
-  }
-  if (s.role === "zero_field" && s.noise_nT) parts.push(`noise σ (${fmtVec(s.noise_nT, 1)}) nT`);
-  else if (s.mean_nT) parts.push(`mean (${fmtVec(s.mean_nT, 1)}) nT`);
-  if (s.role === "validation") {
-    const limit = s.limit_per_axis_nT === null ? "—" : s.limit_per_axis_nT.toFixed(0);
-    if (s.max_axis_error_nT !== null && s.max_axis_error_nT !== undefined)
-      parts.push({ text: `max axis error ${s.max_axis_error_nT.toFixed(1)} nT / limit ${limit} nT`, over: s.passed === false });
-    else if (state === "done") parts.push(`error against the ${limit} nT limit: after the fit`);
-  }
-  if (s.readback_error_nT !== null && s.readback_error_nT !== undefined)
-    parts.push({ text: `readback off by ${s.readback_error_nT.toFixed(1)} nT / tolerance ${s.field_tolerance_nT.toFixed(1)} nT`, over: s.readback_error_nT > s.field_tolerance_nT });
-  return parts;
-}
-
-// live: the run is going and `current` is the step in progress; otherwise the run has ended
-// and a step it never reached is "not run", not next.
-function stepState(s, current, live) {
-  if (s.status === "completed") return "done";
-  if (s.status === "failed") return "failed";
-  if (s.status === "skipped") return "skipped";
-  if (!live) return "not-run";
-  if (current !== null && s.index === current) return "current";
-  if (s.status === "running") return "current";
-  return "next";
-}
-
-const STEP_MARKS = { done: "done", current: "now", next: "next", failed: "failed", skipped: "skipped", "not-run": "not run" };
-
-function stepItem(s, state) {
-  const li = el("li", { class: state, "data-index": s.index, "data-state": state },
-    el("span", { class: "mark", text: STEP_MARKS[state] || state }),
-    el("span", { class: "name", text: `${s.index + 1}. ${s.label}` }));
-  const figures = stepFigures(s, state);
-  if (state === "current" && station.run && station.run.samples_planned)
-    figures.unshift(`${station.run.phase} · ${station.run.samples} / ${station.run.samples_planned} samples`);
-  else if (state === "current" && station.run && station.run.phase) figures.unshift(station.run.phase);
-  if (figures.length) {
-    const f = el("span", { class: "figures" });
-    figures.forEach((x, i) => {
-      if (i) f.append(" · ");
-      f.append(typeof x === "string" ? x : el("span", { class: x.over ? "over" : "", text: x.text }));
-    });
-    li.append(f);
-  }
-  return li;
-}
-
-function renderStepList(list, steps, current, live) {
-  list.replaceChildren();
-  let currentItem = null;
-  for (const s of steps) {
-    const state = stepState(s, current, live);
-    const li = stepItem(s, state);
-    if (state === "current") currentItem = li;
-    list.append(li);
-  }
-  return currentItem;
-}
+// --- the step list (steps.js draws it): every planned step, done, current or next ---
 
 function renderSteps() {
   const list = $("step-list");
   const steps = station.steps;
   const current = station.run && station.run.step !== null && station.run.step !== undefined ? station.run.step : null;
   const keep = list.scrollTop;
-  const item = renderStepList(list, steps, current, true);
+  const item = window.StepList.render(list, steps, { current, live: true, run: station.run });
   const done = steps.filter((s) => s.status === "completed").length;
   $("step-tally").textContent = steps.length ? `(${done} of ${steps.length} done)` : "";
   // A new current step is brought into view within the list, without moving the page; else
@@ -681,7 +540,7 @@ async function showResult(id, chosen) {
   $("result-who").textContent = `Run ${run.id}: ${run.recipe} · DUT ${run.serial} · operator ${run.operator || "—"} · started ${isoTime(run.started_at)} UTC`;
   $("result-certificate").textContent = run.certificate ? `Certificate ${run.certificate}`
     : run.purpose === "check" ? "No certificate: a check is never certified" : "No certificate";
-  renderStepList($("result-steps"), run.step_list || [], null, false);
+  window.StepList.render($("result-steps"), run.step_list || [], { current: null, live: false, run: null });
   $("result-reason").textContent = run.reason || "";
   const box = $("result-validation");
   box.replaceChildren();
