@@ -539,7 +539,8 @@ async function showResult(id, chosen) {
   v.className = `verdict ${verdict.tone}`;
   $("result-who").textContent = `Run ${run.id}: ${run.recipe} · DUT ${run.serial} · operator ${run.operator || "—"} · started ${isoTime(run.started_at)} UTC`;
   $("result-certificate").textContent = run.certificate ? `Certificate ${run.certificate}`
-    : run.purpose === "check" ? "No certificate: a check is never certified" : "No certificate";
+    : run.purpose === "check" ? "No certificate: a check is never certified"
+    : run.status !== "completed" ? "No certificate: only a completed calibration is certified" : "No certificate";
   window.StepList.render($("result-steps"), run.step_list || [], { current: null, live: false, run: null });
   $("result-reason").textContent = run.reason || "";
   const box = $("result-validation");
