@@ -1,9 +1,7 @@
 // The station page: reads the bench's state from the JSON API (docs/api.md), follows the live
 // feed, and acts through the API. Everything from the bench or typed by an operator is put on
-// the page as text (textContent), never as markup.
+// the page as text (textContent, text.js), never as markup.
 "use strict";
-
-const $ = (id) => document.getElementById(id);
 
 const station = {
   token: sessionStorage.getItem("bench-token") || "",
@@ -13,56 +11,13 @@ const station = {
   lastStep: null,
   serialEdited: false,
   shownResult: null,
+  defaultRecipe: null,
+  steps: [], // the live run's step list (GET /api/runs/{id} step_list), or []
+  stepsRun: null,
+  stepsTimer: null,
   plot: null,
   feedAbort: null,
 };
-
-// --- small helpers ---
-
-function el(tag, attrs, ...children) {
-  const e = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs || {})) {
-    if (k === "class") e.className = v;
-    else if (k === "text") e.textContent = v;
-    else e.setAttribute(k, v);
-  }
-  for (const c of children) e.append(c instanceof Node ? c : document.createTextNode(String(c)));
-  return e;
-}
-
-function setText(id, text) {
-  $(id).textContent = text === null || text === undefined || text === "" ? "—" : String(text);
-}
-
-function show(id, visible) {
-  $(id).classList.toggle("hidden", !visible);
-}
-
-function nT(v) {
-  return v === null || v === undefined ? "—" : Number(v).toFixed(1);
-}
-
-function duration(s) {
-  if (s === null || s === undefined || !isFinite(s)) return "—";
-  const t = Math.max(0, Math.round(s));
-  const h = Math.floor(t / 3600);
-  const m = Math.floor((t % 3600) / 60);
-  const sec = t % 60;
-  const two = (n) => String(n).padStart(2, "0");
-  return h > 0 ? `${h}:${two(m)}:${two(sec)}` : `${m}:${two(sec)}`;
-}
-
-function localTime(iso) {
-  if (!iso) return "—";
-  const d = new Date(iso);
-  return isNaN(d) ? iso : d.toLocaleString();
-}
-
-function age(iso) {
-  if (!iso) return "";
-  const s = (Date.now() - new Date(iso).getTime()) / 1000;
-  return s < 1.5 ? "now" : `${Math.round(s)} s ago`;
-}
 
 // --- the API ---
 
@@ -230,11 +185,30 @@ function selectedRecipe() {
   return station.recipes.find((r) => r.name === $("recipe").value);
 }
 
+const PURPOSES = {
+  calibration: { group: "Calibrations", word: "calibration", note: "Calibration: a completed run is certified for the serial." },
+  check: { group: "Checks (never a calibration, no certificate)", word: "check", note: "Check, not a calibration: it measures and validates, but never stands as the serial's calibration and gets no certificate." },
+};
+
+// The recipes by purpose, calibrations first; the picker opens on the station's default (a
+// calibration, or the configuration's choice), never on whichever recipe sorts first.
 function renderRecipes() {
   const select = $("recipe");
-  const keep = select.value || localStorage.getItem("bench-recipe") || "";
+  const keep = select.value || station.defaultRecipe || "";
   select.replaceChildren();
-  for (const r of station.recipes) select.append(el("option", { value: r.name, text: r.error ? `${r.name} (cannot be run)` : r.name }));
+  const groups = new Map();
+  for (const r of station.recipes) {
+    const purpose = r.plan ? r.plan.purpose : null;
+    const label = PURPOSES[purpose] ? PURPOSES[purpose].group : "Cannot be run";
+    if (!groups.has(label)) groups.set(label, []);
+    const text = r.error ? `${r.name} (cannot be run)` : `${r.name} — ${PURPOSES[purpose] ? PURPOSES[purpose].word : purpose}`;
+    groups.get(label).push(el("option", { value: r.name, text }));
+  }
+  for (const label of [PURPOSES.calibration.group, PURPOSES.check.group, ...groups.keys()]) {
+    if (!groups.has(label)) continue;
+    select.append(el("optgroup", { label }, ...groups.get(label)));
+    groups.delete(label);
+  }
   if (station.recipes.some((r) => r.name === keep)) select.value = keep;
   renderPlan();
 }
@@ -248,9 +222,13 @@ function renderPlan() {
   if (!r || !r.plan) {
     setText("plan-description", "");
     $("plan-summary").textContent = "";
+    $("plan-purpose").textContent = "";
     return;
   }
   const p = r.plan;
+  const purpose = PURPOSES[p.purpose];
+  $("plan-purpose").textContent = purpose ? purpose.note : `Purpose: ${p.purpose}`;
+  $("plan-purpose").className = `purpose ${p.purpose}`;
   $("plan-description").textContent = p.description || "";
   $("plan-summary").textContent =
     `${p.steps.length} steps, ${p.total_samples} samples, lab time about ${duration(p.lab_time_s)} ` +
@@ -288,7 +266,6 @@ async function startClicked(ev) {
   await new Promise((resolve) => dialog.addEventListener("close", resolve, { once: true }));
   if (dialog.returnValue !== "start") return;
   localStorage.setItem("bench-operator", operator);
-  localStorage.setItem("bench-recipe", r.name);
   $("start-button").disabled = true;
   try {
     const started = await api("POST", "/api/runs", { recipe: r.name, serial, operator });
@@ -324,6 +301,8 @@ function setState(state) {
   badge.textContent = state;
   badge.className = `badge state-${state}`;
   show("start", state === "idle");
+  // Abort sits in the top bar, which stays in view however far the page scrolls.
+  show("abort-button", ["starting", "running", "prompt", "stopping", "analysing"].includes(state));
 }
 
 function setRun(run) {
@@ -335,9 +314,14 @@ function setRun(run) {
     return;
   }
   if (!was || was.id !== run.id) {
+    // A new run: nothing of the one before stays on screen, its verdict least of all.
+    clearResult();
     $("events").replaceChildren();
     station.plot.reset("");
     station.lastStep = null;
+    station.steps = [];
+    station.stepsRun = null;
+    renderSteps();
     if (run.id) loadEventsOf(run.id);
   }
 }
@@ -350,7 +334,7 @@ function applyProgress(p) {
   }
   setRun(p);
   $("live-title").textContent = p.id ? `Run ${p.id}: ${p.recipe}` : `Starting ${p.recipe}…`;
-  $("live-who").textContent = `DUT ${p.serial || "(from the sensor)"} · operator ${p.operator || "—"} · started ${localTime(p.started_at)}`;
+  $("live-who").textContent = `DUT ${p.serial || "(from the sensor)"} · operator ${p.operator || "—"} · started ${isoTime(p.started_at)} UTC`;
   const count = p.step === null || p.step === undefined ? "–" : Math.min(p.step + 1, p.steps);
   $("live-step-count").textContent = `step ${count}/${p.steps}`;
   $("live-step-label").textContent = p.label || "";
@@ -372,6 +356,7 @@ function applyProgress(p) {
     station.lastStep = p.step;
     station.plot.reset(p.kind === "dwell" ? p.label : "");
   }
+  renderSteps();
 }
 
 function tick() {
@@ -385,22 +370,72 @@ function applyStep(s) {
     station.lastStep = s.index;
     station.plot.reset(s.label);
   }
+  const row = station.steps.find((x) => x.index === s.index);
+  if (row) {
+    row.status = s.state === "started" ? "running" : s.state;
+    renderSteps();
+  }
+  // What the step measured comes from the store, once it has the step's readings.
+  if (s.state !== "started" && station.run && station.run.id) refreshSteps(station.run.id);
+}
+
+// --- the step list (steps.js draws it): every planned step, done, current or next ---
+
+function renderSteps() {
+  const list = $("step-list");
+  const steps = station.steps;
+  const current = station.run && station.run.step !== null && station.run.step !== undefined ? station.run.step : null;
+  const keep = list.scrollTop;
+  const item = window.StepList.render(list, steps, { current, live: true, run: station.run });
+  const done = steps.filter((s) => s.status === "completed").length;
+  $("step-tally").textContent = steps.length ? `(${done} of ${steps.length} done)` : "";
+  // A new current step is brought into view within the list, without moving the page; else
+  // the list stays where the operator scrolled it.
+  const at = item ? Number(item.dataset.index) : null;
+  if (item && station.stepsScrolledTo !== at) {
+    station.stepsScrolledTo = at;
+    list.scrollTop = Math.max(0, item.offsetTop - list.clientHeight / 3);
+  } else {
+    list.scrollTop = keep;
+  }
+}
+
+function refreshSteps(id) {
+  if (station.stepsTimer) return;
+  station.stepsTimer = setTimeout(async () => {
+    station.stepsTimer = null;
+    try {
+      const run = await api("GET", `/api/runs/${id}`);
+      if (!station.run || station.run.id !== id) return;
+      station.steps = run.step_list || [];
+      station.stepsRun = id;
+      renderSteps();
+    } catch (e) {
+      // The next step brings it again.
+    }
+  }, 250);
 }
 
 function addEvent(e) {
   const list = $("events");
-  list.append(el("li", {}, el("span", { class: "muted small", text: new Date(e.at).toLocaleTimeString() }), " ",
+  list.append(el("li", { "data-kind": e.kind }, el("span", { class: "muted small", text: clockTime(e.at) }), " ",
     el("strong", { text: e.kind }), " ", el("span", { text: e.message })));
   while (list.children.length > 500) list.firstChild.remove();
   list.scrollTop = list.scrollHeight;
 }
 
+// The run's events and steps so far, from the store; the feed brings what follows.
 async function loadEventsOf(id) {
   try {
     const run = await api("GET", `/api/runs/${id}`);
     if (!station.run || station.run.id !== id) return;
     const list = $("events");
     if (list.children.length === 0) for (const e of run.events) addEvent(e);
+    if (station.stepsRun !== id) {
+      station.steps = run.step_list || [];
+      station.stepsRun = id;
+      renderSteps();
+    }
   } catch (e) {
     // The feed brings the events from now on.
   }
@@ -433,7 +468,7 @@ function renderPrompt(p) {
     return;
   }
   $("prompt-message").textContent = p.message;
-  $("prompt-since").textContent = `asked at ${localTime(p.since)}`;
+  $("prompt-since").textContent = `asked at ${isoTime(p.since)} UTC`;
   if (!$("prompt-operator").value) $("prompt-operator").value = (station.run && station.run.operator) || $("operator").value;
   show("prompt-error", false);
   if (!dialog.open) {
@@ -465,6 +500,7 @@ async function applyEnd(e) {
   setRun(null);
   if (e.id) await showResult(e.id);
   else {
+    clearResult();
     show("result", true);
     $("verdict").textContent = "The run did not start";
     $("verdict").className = "verdict failed";
@@ -473,24 +509,39 @@ async function applyEnd(e) {
   loadHistory();
 }
 
-async function showResult(id) {
+function clearResult() {
+  station.shownResult = null;
+  station.resultWanted = null;
+  show("result", false);
+  for (const id of ["verdict", "result-who", "result-certificate", "result-reason", "result-models"]) $(id).textContent = "";
+  $("verdict").className = "verdict";
+  $("result-validation").replaceChildren();
+  $("result-steps").replaceChildren();
+  $("report-links").replaceChildren();
+}
+
+// `chosen`: the operator asked for this run (a click in the history), which may be shown
+// beside a run in progress; the result of a run that just ended is not, once another started.
+async function showResult(id, chosen) {
+  station.resultWanted = id;
   let run;
   try {
     run = await api("GET", `/api/runs/${id}`);
   } catch (e) {
     return;
   }
+  if (station.resultWanted !== id || (!chosen && station.run)) return;
   station.shownResult = id;
   show("result", true);
   const v = $("verdict");
-  if (run.status === "completed" && run.passed !== null) {
-    v.textContent = run.passed ? "PASS" : "FAIL";
-    v.className = `verdict ${run.passed ? "pass" : "fail"}`;
-  } else {
-    v.textContent = run.status.toUpperCase();
-    v.className = "verdict failed";
-  }
-  $("result-who").textContent = `Run ${run.id}: ${run.recipe} · DUT ${run.serial} · operator ${run.operator || "—"} · ${localTime(run.started_at)}`;
+  const verdict = verdictOf(run);
+  v.textContent = verdict.text;
+  v.className = `verdict ${verdict.tone}`;
+  $("result-who").textContent = `Run ${run.id}: ${run.recipe} · DUT ${run.serial} · operator ${run.operator || "—"} · started ${isoTime(run.started_at)} UTC`;
+  $("result-certificate").textContent = run.certificate ? `Certificate ${run.certificate}`
+    : run.purpose === "check" ? "No certificate: a check is never certified"
+    : run.status !== "completed" ? "No certificate: only a completed calibration is certified" : "No certificate";
+  window.StepList.render($("result-steps"), run.step_list || [], { current: null, live: false, run: null });
   $("result-reason").textContent = run.reason || "";
   const box = $("result-validation");
   box.replaceChildren();
@@ -500,9 +551,10 @@ async function showResult(id) {
     const tbody = el("tbody");
     for (const x of val.vectors) {
       const f = (a) => `(${a.map((c) => c.toFixed(1)).join(", ")})`;
-      tbody.append(el("tr", { class: x.passed ? "" : "failrow" }, el("td", { text: `(${x.true_nT.map((c) => c.toFixed(0)).join(", ")})` }),
+      const d = verdictOf({ decision: x.decision || (x.passed ? "pass" : "fail") });
+      tbody.append(el("tr", { class: d.tone === "pass" ? "" : "failrow" }, el("td", { text: `(${x.true_nT.map((c) => c.toFixed(0)).join(", ")})` }),
         el("td", { text: f(x.measured_nT) }), el("td", { text: f(x.corrected_nT) }), el("td", { text: f(x.error_nT) }),
-        el("td", { text: x.error_modulus_nT.toFixed(1) }), el("td", { text: x.passed ? "PASS" : "FAIL" })));
+        el("td", { text: x.error_modulus_nT.toFixed(1) }), el("td", { text: d.text })));
     }
     box.append(el("table", { class: "validation" },
       el("thead", {}, el("tr", {}, ...["true (nT)", "measured (nT)", "corrected (nT)", "error (nT)", "|e| (nT)", ""].map((h) => el("th", { text: h })))),
@@ -511,7 +563,7 @@ async function showResult(id) {
   }
   const others = (run.models || []).filter((m) => m.validation && (!run.validation || m.model !== run.validation.model));
   $("result-models").textContent = others.length
-    ? "Compared: " + others.map((m) => `${m.model} ${m.validation.passed ? "PASS" : "FAIL"} (max ${m.validation.max_axis_error_nT.toFixed(1)} nT)`).join(", ")
+    ? "Compared: " + others.map((m) => `${m.model} ${verdictOf({ decision: m.validation.decision }).text} (max ${m.validation.max_axis_error_nT.toFixed(1)} nT)`).join(", ")
     : "";
   const links = $("report-links");
   links.replaceChildren();
@@ -544,11 +596,11 @@ async function loadHistory(serial) {
   const rows = $("history-rows");
   rows.replaceChildren();
   for (const r of data.runs) {
-    const verdict = r.verdict ? r.verdict.toUpperCase() : "—";
-    const tr = el("tr", { class: "clickable", "data-run": r.id }, el("td", { text: r.id }), el("td", { text: localTime(r.started_at) }),
+    const verdict = r.decision || r.verdict ? verdictOf(r) : { text: "—", tone: "none" };
+    const tr = el("tr", { class: "clickable", "data-run": r.id }, el("td", { text: r.id }), el("td", { text: isoTime(r.started_at) }),
       el("td", { text: r.serial }), el("td", { text: r.recipe }), el("td", { text: r.status }),
-      el("td", { class: `v-${r.verdict || "none"}`, text: verdict }), el("td", { text: r.operator || "—" }));
-    tr.addEventListener("click", () => showResult(r.id));
+      el("td", { class: `v-${verdict.tone}`, text: verdict.text }), el("td", { text: r.operator || "—" }));
+    tr.addEventListener("click", () => showResult(r.id, true));
     rows.append(tr);
   }
   if (!data.runs.length) rows.append(el("tr", {}, el("td", { colspan: "7", class: "muted", text: serial ? `no runs of ${serial}` : "no runs yet" })));
@@ -599,7 +651,9 @@ async function init() {
   }, 1000);
   await refreshStatus();
   try {
-    station.recipes = (await api("GET", "/api/recipes")).recipes;
+    const data = await api("GET", "/api/recipes");
+    station.recipes = data.recipes;
+    station.defaultRecipe = data.default;
   } catch (e) {
     station.recipes = [];
   }
