@@ -2,24 +2,13 @@
 
 #include <algorithm>
 
+#include "hb/common/text.hpp"
+
 namespace hb::cli {
 
-namespace {
+using common::nearest;
 
-// Edits between two words, an adjacent swap ("rnu" for "run") counting as one.
-std::size_t edit_distance(const std::string& a, const std::string& b) {
-  std::vector<std::vector<std::size_t>> d(a.size() + 1, std::vector<std::size_t>(b.size() + 1));
-  for (std::size_t i = 0; i <= a.size(); ++i) d[i][0] = i;
-  for (std::size_t j = 0; j <= b.size(); ++j) d[0][j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i)
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      d[i][j] = std::min(
-          {d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1])
-        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
-    }
-  return d[a.size()][b.size()];
-}
+namespace {
 
 std::vector<std::string> command_names(CLI::App& app) {
   std::vector<std::string> names;
@@ -50,18 +39,6 @@ CLI::App* context(CLI::App& app) {
 }
 
 }  // namespace
-
-std::string nearest(const std::string& word, const std::vector<std::string>& candidates) {
-  std::string best;
-  std::size_t best_d = std::string::npos;
-  for (const auto& c : candidates) {
-    const std::size_t d = edit_distance(word, c);
-    if (d < best_d) best = c, best_d = d;
-  }
-  // A typo is a slip of a character or two, not another word.
-  const std::size_t allowed = std::max<std::size_t>(1, std::min<std::size_t>(3, word.size() / 3));
-  return best_d <= allowed ? best : "";
-}
 
 std::string unknown_command_message(CLI::App& app, const std::string& name) {
   const auto names = command_names(app);

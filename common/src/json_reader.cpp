@@ -11,6 +11,8 @@
 #include <sstream>
 #include <vector>
 
+#include "hb/common/text.hpp"
+
 namespace hb::common {
 
 namespace {
@@ -136,8 +138,12 @@ std::string JsonReader::index_path(const std::string& parent, std::size_t index)
 const JsonReader& JsonReader::object(std::initializer_list<std::string_view> allowed) const {
   if (!value_->is_object()) fail(std::string("must be an object, not ") + json_type_name(*value_));
   for (const auto& [key, v] : value_->items())
-    if (std::find(allowed.begin(), allowed.end(), key) == allowed.end())
-      fail("unknown key '" + key + "'");
+    if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
+      // A misspelt key is the common case: name the one that was probably meant.
+      const std::string guess =
+          nearest(key, std::vector<std::string>(allowed.begin(), allowed.end()));
+      fail("unknown key '" + key + "'" + (guess.empty() ? "" : " (did you mean " + guess + "?)"));
+    }
   return *this;
 }
 

@@ -7,12 +7,188 @@
 
 namespace hb::common {
 
+namespace {
+
+bool continuation_byte(char c) { return (static_cast<unsigned char>(c) & 0xC0) == 0x80; }
+
+// Edits between two words, an adjacent swap ("rnu" for "run") counting as one.
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::vector<std::size_t>> d(a.size() + 1, std::vector<std::size_t>(b.size() + 1));
+  for (std::size_t i = 0; i <= a.size(); ++i) d[i][0] = i;
+  for (std::size_t j = 0; j <= b.size(); ++j) d[0][j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i)
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      d[i][j] = std::min(
+          {d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1])
+        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+    }
+  return d[a.size()][b.size()];
+}
+
+std::string pad(const std::string& cell, std::size_t width, bool right) {
+  const std::size_t w = display_width(cell);
+  const std::string fill(width > w ? width - w : 0, ' ');
+  return right ? fill + cell : cell + fill;
+}
+
+std::string without_trailing_spaces(std::string line) {
+  line.erase(line.find_last_not_of(' ') + 1);
+  return line;
+}
+
+}  // namespace
+
 std::string format_duration(double seconds) {
   const auto total = static_cast<long>(std::lround(std::max(0.0, seconds)));
   if (total >= 3600)
     return fmt::format("{}h{:02}m{:02}s", total / 3600, total / 60 % 60, total % 60);
   if (total >= 60) return fmt::format("{}m{:02}s", total / 60, total % 60);
   return fmt::format("{}s", total);
+}
+
+std::size_t display_width(std::string_view text) {
+  std::size_t w = 0;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    if (text[i] == '\033' && i + 1 < text.size() && text[i + 1] == '[') {
+      i += 2;
+      while (i < text.size() && !(text[i] >= '@' && text[i] <= '~')) ++i;
+      continue;
+    }
+    if (text[i] == '\r' || continuation_byte(text[i])) continue;
+    ++w;
+  }
+  return w;
+}
+
+std::string truncate_to_width(std::string_view text, std::size_t width) {
+  if (display_width(text) <= width) return std::string(text);
+  if (width == 0) return "";
+  std::string out;
+  std::size_t w = 0;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    if (!continuation_byte(text[i]) && ++w > width - 1) break;
+    out += text[i];
+  }
+  return out + "…";
+}
+
+std::string wrap_text(std::string_view text, std::size_t width, std::string_view first_indent,
+                      std::string_view indent) {
+  std::string out;
+  std::string line(first_indent);
+  bool line_has_word = false;
+  auto end_line = [&] {
+    out += without_trailing_spaces(line) + "\n";
+    line = std::string(indent);
+    line_has_word = false;
+  };
+  std::size_t pos = 0;
+  while (pos < text.size()) {
+    const std::size_t next = text.find(' ', pos);
+    std::string word(text.substr(pos, next == std::string_view::npos ? text.npos : next - pos));
+    pos = next == std::string_view::npos ? text.size() : next + 1;
+    if (word.empty()) continue;
+    if (line_has_word && display_width(line) + 1 + display_width(word) > width) end_line();
+    // A word no line can hold (a long path) is cut at the line's end, never left to overflow.
+    while (display_width(line) + display_width(word) > width) {
+      const std::size_t used = display_width(line);
+      const std::size_t fits = width > used ? width - used : 1;
+      std::size_t w = 0, i = 0;
+      for (; i < word.size(); ++i)
+        if (!continuation_byte(word[i]) && ++w > fits) break;
+      line += word.substr(0, i);
+      word.erase(0, i);
+      line_has_word = true;
+      end_line();
+    }
+    if (word.empty()) continue;
+    line += (line_has_word ? " " : "") + word;
+    line_has_word = true;
+  }
+  if (line_has_word || out.empty()) end_line();
+  return out;
+}
+
+std::string format_table(const std::vector<TextColumn>& columns,
+                         const std::vector<std::vector<std::string>>& rows, std::size_t width,
+                         std::string_view indent) {
+  const std::size_t n = columns.size();
+  if (n == 0) return "";
+  constexpr std::size_t kGap = 2;
+  std::vector<std::size_t> w(n);
+  for (std::size_t c = 0; c < n; ++c) {
+    w[c] = display_width(columns[c].header);
+    for (const auto& row : rows)
+      if (c < row.size()) w[c] = std::max(w[c], display_width(row[c]));
+  }
+  const std::size_t margin = display_width(indent);
+  auto total = [&](const std::vector<std::size_t>& cols) {
+    std::size_t t = margin + kGap * (cols.size() - 1);
+    for (std::size_t c : cols) t += w[c];
+    return t;
+  };
+  std::vector<std::size_t> all(n);
+  for (std::size_t c = 0; c < n; ++c) all[c] = c;
+  // Free text gives way first, the widest cut first, never below its header.
+  while (total(all) > width) {
+    std::size_t widest = n;
+    for (std::size_t c = 0; c < n; ++c)
+      if (columns[c].may_shorten &&
+          w[c] > std::max<std::size_t>(display_width(columns[c].header), 4) &&
+          (widest == n || w[c] > w[widest]))
+        widest = c;
+    if (widest == n) break;
+    --w[widest];
+  }
+  // Then the columns go on in blocks below, each after the first column again.
+  std::vector<std::vector<std::size_t>> blocks;
+  std::vector<std::size_t> block = {0};
+  for (std::size_t c = 1; c < n; ++c) {
+    block.push_back(c);
+    if (block.size() > 2 && total(block) > width) {
+      block.pop_back();
+      blocks.push_back(block);
+      block = {0, c};
+    }
+  }
+  blocks.push_back(block);
+  // A column too wide for a block of its own is cut to fit.
+  for (const auto& b : blocks)
+    if (total(b) > width) {
+      const std::size_t others = total(b) - w[b.back()];
+      w[b.back()] = width > others ? std::max<std::size_t>(1, width - others) : 1;
+    }
+
+  std::string out;
+  for (std::size_t k = 0; k < blocks.size(); ++k) {
+    if (k > 0) out += "\n";
+    auto line = [&](auto cell_of) {
+      std::string s(indent);
+      for (std::size_t i = 0; i < blocks[k].size(); ++i) {
+        const std::size_t c = blocks[k][i];
+        if (i > 0) s += std::string(kGap, ' ');
+        s += pad(truncate_to_width(cell_of(c), w[c]), w[c], columns[c].right_aligned);
+      }
+      out += without_trailing_spaces(s) + "\n";
+    };
+    line([&](std::size_t c) { return columns[c].header; });
+    for (const auto& row : rows)
+      line([&](std::size_t c) { return c < row.size() ? row[c] : std::string(); });
+  }
+  return out;
+}
+
+std::string nearest(const std::string& word, const std::vector<std::string>& candidates) {
+  std::string best;
+  std::size_t best_d = std::string::npos;
+  for (const auto& c : candidates) {
+    const std::size_t d = edit_distance(word, c);
+    if (d < best_d) best = c, best_d = d;
+  }
+  // A typo is a slip of a character or two, not another word.
+  const std::size_t allowed = std::max<std::size_t>(1, std::min<std::size_t>(3, word.size() / 3));
+  return best_d <= allowed ? best : "";
 }
 
 }  // namespace hb::common

@@ -58,6 +58,31 @@ TEST_F(RecipeErrors, EveryKindOfBrokenRecipeIsRefusedWithFileAndPath) {
   }
 }
 
+// A misspelt key is named with the key that was probably meant; a key like no other is not.
+TEST_F(RecipeErrors, AMisspeltKeyGetsTheNearestKnownOne) {
+  json j = json::parse(slurp(repo("recipes/quick.json")));
+  auto& validate = j["steps"][2]["validate"];
+  validate["limit_per_axis_n"] = validate["limit_per_axis_nT"];
+  validate.erase("limit_per_axis_nT");
+  spit(dir_ / "typo.json", j.dump(2));
+  for (const char* command : {"check typo.json", "run typo.json --db bench.db --quiet"}) {
+    const auto r = bench(command);
+    EXPECT_EQ(r.exit_code, 2) << command;
+    EXPECT_EQ(r.err,
+              "bench: typo.json: steps[2].validate: unknown key 'limit_per_axis_n' (did you mean "
+              "limit_per_axis_nT?)\n")
+        << command;
+  }
+  j = json::parse(slurp(repo("recipes/quick.json")));
+  j["colour"] = "blue";
+  spit(dir_ / "far.json", j.dump(2));
+  const auto far = bench("check far.json");
+  EXPECT_EQ(far.exit_code, 2);
+  EXPECT_NE(far.err.find("far.json: (document): unknown key 'colour'"), std::string::npos)
+      << far.err;
+  EXPECT_EQ(far.err.find("did you mean"), std::string::npos) << far.err;
+}
+
 TEST_F(RecipeErrors, CheckPrintsThePlanWithoutTouchingAnything) {
   const auto r = bench("check " + quote(repo("recipes/hmr2300-paper.json")));
   ASSERT_EQ(r.exit_code, 0) << r.err;
