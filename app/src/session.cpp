@@ -93,7 +93,7 @@ std::optional<std::string> publish_report(db::Store& store, int64_t run_id,
     if (report_dir.empty() && !table) return std::nullopt;
     const report::Report report = dwells ? report::build_report(store, run_id, "", *dwells)
                                          : report::build_report(store, run_id, "");
-    if (table) *hooks.out << report::render_text(report);
+    if (table) *hooks.out << report::render_text(report, hooks.text_width);
     if (report_dir.empty()) return std::nullopt;
     const std::string base = write_report_files(report, report_dir);
     say(hooks.out, "\nReport for " + report.serial +
@@ -345,7 +345,8 @@ AnalysisEnd analyse_and_report(db::Store& store, int64_t run_id,
   end.verdict = analysed.verdict;
   if (!analysed.fitted) return end;
   if (hooks.out)
-    *hooks.out << report::render_text(report::build_report(store, run_id, analysed.model, dwells));
+    *hooks.out << report::render_text(report::build_report(store, run_id, analysed.model, dwells),
+                                      hooks.text_width);
   if (!report_dir.empty())
     end.report_base = publish_report(store, run_id, report_dir, hooks, &dwells, false);
   return end;

@@ -1,5 +1,7 @@
 // bench run / resume / check / fit: a recipe from file to stored, fitted, validated and
 // reported run.
+#include <unistd.h>
+
 #include <cstdlib>
 #include <iostream>
 #include <memory>
@@ -13,7 +15,9 @@
 #include "hb/app/session.hpp"
 #include "hb/common/errors.hpp"
 #include "hb/common/text.hpp"
+#include "hb/report/verdict.hpp"
 #include "progress_display.hpp"
+#include "terminal.hpp"
 
 namespace hb::cli {
 
@@ -26,18 +30,24 @@ std::string terminal_operator(const std::string& operator_name) {
   return user ? user : "";
 }
 
-// What the technician at a terminal sees and answers during a run.
+// What the technician at a terminal sees and answers during a run: every line within the
+// terminal's width, results on stdout and the run's course on stderr.
 struct TerminalRun {
+  WrappedLines out_lines{std::cout, terminal_width(STDOUT_FILENO)};
+  WrappedLines err_lines{std::cerr, terminal_width(STDERR_FILENO)};
+  std::ostream out{&out_lines};
+  std::ostream err{&err_lines};
   ProgressDisplay display;
   app::RunHooks hooks;
 
   TerminalRun(bool quiet, bool yes, const std::string& operator_name = "")
-      : display(stderr, quiet) {
+      : display(stderr, quiet, terminal_width(STDERR_FILENO)) {
     hooks.live = &display;
     hooks.assume_yes = yes;
     hooks.stop = &stop_requested();
-    hooks.out = &std::cout;
-    hooks.err = &std::cerr;
+    hooks.out = &out;
+    hooks.err = &err;
+    hooks.text_width = terminal_width(STDOUT_FILENO);
     hooks.measured = [this] { display.finish(); };
     hooks.ask = [this, who = terminal_operator(operator_name)](const std::string& message) {
       display.note("operator: " + message + " [Enter to continue, q to abort]");
@@ -53,8 +63,28 @@ struct TerminalRun {
   }
 };
 
-int run_end(TerminalRun& terminal, const app::RunEnd& end) {
+// The run's last line, the one a technician looks for: its verdict, then what to find it by
+// (the certificate of a calibration, else the run), then the PDF, the report a person hands
+// on, when the line has room for it (the report line above names it in any case).
+std::string verdict_line(db::Store& store, const app::RunEnd& end, std::size_t width) {
+  const report::Verdict verdict = report::run_verdict(store, end.run_id);
+  std::string line = "RESULT: " + std::string(report::verdict_word(verdict));
+  if (end.status != common::RunStatus::completed)
+    return line + fmt::format("  run {} {}", end.run_id, common::to_string(end.status));
+  const auto certificate = store.certificate(end.run_id);
+  line +=
+      certificate ? "  certificate " + certificate->number : fmt::format("  run {}", end.run_id);
+  if (end.report_base) {
+    const std::string pdf = *end.report_base + ".pdf";
+    if (common::display_width(line) + 2 + common::display_width(pdf) <= width) line += "  " + pdf;
+  }
+  return line;
+}
+
+int run_end(TerminalRun& terminal, db::Store& store, const app::RunEnd& end) {
   terminal.display.finish();
+  terminal.err.flush();
+  terminal.out << verdict_line(store, end, terminal.hooks.text_width) << "\n" << std::flush;
   return exit_status(end.verdict);
 }
 
@@ -108,7 +138,7 @@ int run(const RunArgs& a) {
   TerminalRun terminal(a.quiet, a.yes, a.operator_name);
   app::set_sync_hook(terminal.hooks, store, a.db, a.sync_to, run.config);
   try {
-    return run_end(terminal, app::run_recipe(store, recipe, run, terminal.hooks));
+    return run_end(terminal, store, app::run_recipe(store, recipe, run, terminal.hooks));
   } catch (const instruments::InstrumentError& e) {
     std::cerr << "bench: cannot reach the instruments: " << e.what() << "\n";
     return kFault;
@@ -139,7 +169,7 @@ int resume(const ResumeArgs& a) {
   app::set_sync_hook(terminal.hooks, store, a.db, a.sync_to,
                      r.config ? *r.config : app::load_configuration(std::nullopt));
   try {
-    return run_end(terminal, app::resume_run(store, r, terminal.hooks));
+    return run_end(terminal, store, app::resume_run(store, r, terminal.hooks));
   } catch (const instruments::InstrumentError& e) {
     std::cerr << "bench: cannot reach the instruments: " << e.what() << "\n";
     return kFault;

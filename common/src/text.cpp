@@ -75,6 +75,9 @@ std::string truncate_to_width(std::string_view text, std::size_t width) {
 
 std::string wrap_text(std::string_view text, std::size_t width, std::string_view first_indent,
                       std::string_view indent) {
+  // A line that fits keeps its spacing (aligned columns, "[  0%]").
+  if (display_width(first_indent) + display_width(text) <= width)
+    return std::string(first_indent) + std::string(text) + "\n";
   std::string out;
   std::string line(first_indent);
   bool line_has_word = false;
@@ -118,7 +121,7 @@ std::string format_table(const std::vector<TextColumn>& columns,
   constexpr std::size_t kGap = 2;
   std::vector<std::size_t> w(n);
   for (std::size_t c = 0; c < n; ++c) {
-    w[c] = display_width(columns[c].header);
+    w[c] = std::max(columns[c].min_width, display_width(columns[c].header));
     for (const auto& row : rows)
       if (c < row.size()) w[c] = std::max(w[c], display_width(row[c]));
   }

@@ -6,7 +6,9 @@
 
 #include <fmt/format.h>
 
+#include "hb/common/text.hpp"
 #include "hb/report/report.hpp"
+#include "hb/report/verdict.hpp"
 #include "numbers.hpp"
 
 namespace hb::report {
@@ -51,17 +53,19 @@ using numbers::num;
 std::string vec1(const Vec3& v) { return numbers::vec(v, 1); }
 std::string vec0(const Vec3& v) { return numbers::vec(v, 0); }
 using numbers::vec;
-std::string pass_word(bool p) { return p ? "PASS" : "FAIL"; }
+std::string pass_word(bool p) { return std::string(verdict_word(acceptance_verdict(p))); }
 
 std::string dof_text(double v) {
   // Infinite degrees of freedom (a term known exactly) are written as the GUM writes them.
   return std::isinf(v) ? "∞" : (std::isfinite(v) ? fmt::format("{:.0f}", v) : "n/d");
 }
-std::string decision_word(const std::optional<analysis::Decision>& d) {
-  if (!d) return "";
-  return *d == analysis::Decision::conditional ? "CONDITIONAL"
-         : *d == analysis::Decision::pass      ? "pass"
-                                               : "FAIL";
+std::string decision_word(const std::optional<analysis::Decision>& d, bool passed) {
+  return d ? std::string(verdict_word(decision_verdict(*d, passed))) : "";
+}
+
+// A paragraph of the terminal's layout: two spaces in, its continuation lines four.
+std::string para(const std::string& text, std::size_t width) {
+  return common::wrap_text(text, width, "  ", "    ");
 }
 
 // The estimator, the repeatability and the noise: what every uncertainty rests on.
@@ -96,7 +100,7 @@ std::vector<std::string> basis_lines(const analysis::FitSummary& p) {
   return out;
 }
 
-std::string text_parameters(const Report& r) {
+std::string text_parameters(const Report& r, std::size_t width) {
   const analysis::FitSummary& p = r.parameters;
   std::string out = fmt::format("Calibration of {} (model {}):\n", r.serial, r.model);
   out += fmt::format("  B0 = {} nT\n", vec1(p.B0_nT));
@@ -107,23 +111,26 @@ std::string text_parameters(const Report& r) {
                        p.A(i, 1), p.A(i, 2));
   if (p.expanded) {
     const auto& U = *p.expanded;
-    out += fmt::format("  U (95 %): B0 {} nT, b {} nT, A up to {}\n", vec(U.B0_nT, 2),
-                       vec(U.b_nT, 2), num(U.A.maxCoeff(), 5));
+    out += para(fmt::format("U (95 %): B0 {} nT, b {} nT, A up to {}", vec(U.B0_nT, 2),
+                            vec(U.b_nT, 2), num(U.A.maxCoeff(), 5)),
+                width);
   }
   if (p.decomposition) {
     const auto& d = *p.decomposition;
     out +=
-        fmt::format("  scale {}, non-orthogonality {} deg, misalignment {} deg\n", vec(d.scale, 5),
-                    vec(d.non_orthogonality_deg, 3), vec(d.misalignment_deg, 3));
+        para(fmt::format("scale {}, non-orthogonality {} deg, misalignment {} deg", vec(d.scale, 5),
+                         vec(d.non_orthogonality_deg, 3), vec(d.misalignment_deg, 3)),
+             width);
   }
-  for (const auto& line : basis_lines(p)) out += "  " + line + "\n";
+  for (const auto& line : basis_lines(p)) out += para(line, width);
   return out;
 }
 
-std::string text_diagnostics(const std::vector<analysis::Diagnostic>& diagnostics) {
+std::string text_diagnostics(const std::vector<analysis::Diagnostic>& diagnostics,
+                             std::size_t width) {
   if (diagnostics.empty()) return "";
   std::string out = "\nDiagnostics:\n";
-  for (const auto& d : diagnostics) out += fmt::format("  [{}] {}\n", d.code, d.message);
+  for (const auto& d : diagnostics) out += para(fmt::format("[{}] {}", d.code, d.message), width);
   return out;
 }
 
@@ -132,43 +139,68 @@ std::string kind_text(const analysis::Validation& v) {
   return kind.empty() ? "" : ", " + kind;
 }
 
-std::string text_validation(const analysis::Validation& v) {
+// The vectors of paper Table 1, numbered in the order measured. At 80 columns the errors and
+// verdicts come first and the vectors they are made of in a second block below.
+std::string text_validation(const analysis::Validation& v, std::size_t width) {
   const analysis::ValidationFigures& f = v.figures;
-  std::string out = fmt::format("\nValidation (Table 1), limit {:.1f} nT per axis{}:\n",
-                                f.limit_per_axis_nT, kind_text(v));
-  out += fmt::format("  {:<22} {:<28} {:>9}  {:<28} {:<22} {}\n", "true input (nT)",
-                     "corrected (nT)", "|e| (nT)", "measured (nT)", "U95 (nT)", "");
-  for (const auto& x : v.vectors)
-    out += fmt::format("  {:<22} {:<28} {:>9.1f}  {:<28} {:<22} {} {}\n", vec0(x.true_nT),
-                       vec1(x.corrected_nT), x.error_modulus_nT, vec1(x.measured_nT),
-                       x.U_nT ? vec1(*x.U_nT) : std::string("n/d"), pass_word(x.passed),
-                       decision_word(x.decision));
+  std::string out = "\n" + common::wrap_text(fmt::format("Validation (Table 1), limit {:.1f} nT "
+                                                         "per axis{}:",
+                                                         f.limit_per_axis_nT, kind_text(v)),
+                                             width, "", "  ");
+  const std::vector<common::TextColumn> columns = {
+      {"#", true},
+      {"true input (nT)"},
+      {"|e| (nT)", true},
+      {"result"},
+      // Room for the longest verdict, so the layout is the same whatever the vectors' verdicts.
+      {"decision", false, false, kVerdictWidth},
+      {"corrected (nT)"},
+      {"U95 (nT)"},
+      {"measured (nT)"},
+  };
+  std::vector<std::vector<std::string>> rows;
+  for (std::size_t i = 0; i < v.vectors.size(); ++i) {
+    const auto& x = v.vectors[i];
+    rows.push_back({std::to_string(i + 1), vec0(x.true_nT),
+                    fmt::format("{:.1f}", x.error_modulus_nT), pass_word(x.passed),
+                    decision_word(x.decision, x.passed), vec1(x.corrected_nT),
+                    x.U_nT ? vec1(*x.U_nT) : std::string("n/d"), vec1(x.measured_nT)});
+  }
+  out += common::format_table(columns, rows, width, "  ");
   const Vec3 rms = analysis::rms_error_nT(v);
-  out += fmt::format(
-      "  max per-axis error {:.1f} nT, mean |e| {:.1f} nT, max |e| {:.1f} nT, rms "
-      "error {} nT: {}\n",
-      f.max_axis_error_nT, f.mean_modulus_nT, f.max_modulus_nT, vec1(rms), pass_word(f.passed));
+  out += para(fmt::format("max per-axis error {:.1f} nT, mean |e| {:.1f} nT, max |e| {:.1f} nT, "
+                          "rms error {} nT: {}",
+                          f.max_axis_error_nT, f.mean_modulus_nT, f.max_modulus_nT, vec1(rms),
+                          pass_word(f.passed)),
+              width);
   const auto decision = analysis::overall_decision(v);
   if (decision)
-    out +=
-        fmt::format("  decision {} under {}\n", decision_word(decision), analysis::kDecisionRule);
+    out += para(fmt::format("decision {} under {}", decision_word(decision, f.passed),
+                            analysis::kDecisionRule),
+                width);
   return out;
 }
 
-std::string text_comparison(const std::vector<ModelComparison>& models) {
-  std::string out = "\nModels compared:\n";
+std::string text_comparison(const std::vector<ModelComparison>& models, std::size_t width) {
+  // Room for the longest verdict here too: at 80 columns with a model name of 10.
+  const std::vector<common::TextColumn> columns = {{"model", false, true},
+                                                   {"max |e_i|", true},
+                                                   {"mean |e|", true},
+                                                   {"leave-one-out", true},
+                                                   {"result", false, false, kVerdictWidth},
+                                                   {"choice"}};
+  std::vector<std::vector<std::string>> rows;
   for (const auto& c : models) {
     if (!c.validation) {
-      out += fmt::format("  {:<11} (not validated)\n", c.model);
+      rows.push_back({c.model, "", "", "", std::string(verdict_word(Verdict::not_validated))});
       continue;
     }
-    out += fmt::format(
-        "  {:<11} max per-axis error {:6.1f} nT, mean |e| {:6.1f} nT, leave-one-out {} nT: {}{}\n",
-        c.model, c.validation->max_axis_error_nT, c.validation->mean_modulus_nT,
-        c.loo_cv_rms_nT ? num(*c.loo_cv_rms_nT, 1) : "n/d", pass_word(c.validation->passed),
-        c.recommended ? " (recommended)" : "");
+    rows.push_back({c.model, fmt::format("{:.1f}", c.validation->max_axis_error_nT),
+                    fmt::format("{:.1f}", c.validation->mean_modulus_nT),
+                    c.loo_cv_rms_nT ? num(*c.loo_cv_rms_nT, 1) : "n/d",
+                    pass_word(c.validation->passed), c.recommended ? "recommended" : ""});
   }
-  return out;
+  return "\nModels compared (errors in nT):\n" + common::format_table(columns, rows, width, "  ");
 }
 
 std::string md_parameters(const Report& r) {
@@ -313,7 +345,7 @@ std::string md_validation(const analysis::Validation& v) {
     out += fmt::format("| {} | {} | {} | {:.1f} | {} | {} | {} | {} |\n", vec0(x.true_nT),
                        vec1(x.corrected_nT), vec1(x.error_nT), x.error_modulus_nT,
                        vec1(x.measured_nT), x.U_nT ? vec1(*x.U_nT) : std::string("n/d"),
-                       pass_word(x.passed), decision_word(x.decision));
+                       pass_word(x.passed), decision_word(x.decision, x.passed));
   out += fmt::format(
       "\nLargest per-axis error {:.1f} nT; mean error modulus {:.1f} nT; largest {:.1f} nT; rms "
       "error {} nT.\n",
@@ -322,7 +354,7 @@ std::string md_validation(const analysis::Validation& v) {
     out += fmt::format(
         "\nDecision: **{}**. Rule: {}. The result column is simple acceptance "
         "(|e_i| <= limit), which sets the exit status.\n",
-        decision_word(analysis::overall_decision(v)), analysis::kDecisionRule);
+        decision_word(analysis::overall_decision(v), f.passed), analysis::kDecisionRule);
   return out;
 }
 
@@ -419,20 +451,21 @@ std::string md_provenance(const Report& r) {
 
 }  // namespace
 
-std::string render_text(const Report& r) {
-  std::string out = text_parameters(r);
+std::string render_text(const Report& r, std::size_t width) {
+  std::string out = text_parameters(r, width);
   if (!r.validation)
     return out + "  (no validation steps in this run)\n" +
-           text_diagnostics(r.parameters.diagnostics);
-  out += text_validation(*r.validation);
-  if (r.comparison.size() > 1) out += text_comparison(r.comparison);
-  return out + text_diagnostics(r.parameters.diagnostics);
+           text_diagnostics(r.parameters.diagnostics, width);
+  out += text_validation(*r.validation, width);
+  if (r.comparison.size() > 1) out += text_comparison(r.comparison, width);
+  return out + text_diagnostics(r.parameters.diagnostics, width);
 }
 
 std::string render_markdown(const Report& r) {
   std::string out = fmt::format("# Calibration report: sensor {}\n\n", md_escape(r.serial));
   out += fmt::format("**Result: {}** (model `{}`, run {} of {})\n\n",
-                     r.validation ? pass_word(r.validation->figures.passed) : "NOT VALIDATED",
+                     r.validation ? pass_word(r.validation->figures.passed)
+                                  : std::string(verdict_word(Verdict::not_validated)),
                      md_escape(r.model), r.run.id, md_escape(r.run.started));
   out += md_certificate(r);
   out += md_parameters(r);

@@ -65,6 +65,7 @@ struct RunHooks {
   const std::atomic<bool>* stop = nullptr;      // a safe stop was asked for
   std::function<std::string()> stop_reason;     // why, for the run's reason (default: a signal)
   std::ostream* out = nullptr;                  // results: the table, the reports
+  std::size_t text_width = 80;                  // columns no line of the table is wider than
   std::ostream* err = nullptr;                  // what happened: start, end, faults
   std::function<void(int64_t run_id)> started;  // the run row exists
   std::function<void()> measured;  // the instruments are done (and safe); analysis follows

@@ -29,6 +29,7 @@ struct TextColumn {
   std::string header;
   bool right_aligned = false;  // numbers
   bool may_shorten = false;    // free text that may be cut ("…") when the table is too wide
+  std::size_t min_width = 0;   // columns kept for it whatever its cells
 };
 
 // Rows under their headers, each column as wide as its widest cell, two spaces apart, each

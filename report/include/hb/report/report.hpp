@@ -147,8 +147,9 @@ std::vector<StepPoint> completed_dwells(const std::vector<analysis::RecordedDwel
 
 // The calibration document (`bench report --format json`, the input of `bench correct`).
 nlohmann::json render_json(const Report& r);
-// The Table-1 layout as plain text, for the terminal after a run.
-std::string render_text(const Report& r);
+// The Table-1 layout as plain text, for the terminal after a run: no line wider than `width`
+// columns (tables go on in blocks below, paragraphs wrap).
+std::string render_text(const Report& r, std::size_t width = 80);
 // For a person, Markdown; every string from the run is escaped.
 std::string render_markdown(const Report& r);
 // Self-contained HTML with inline SVG plots; every string from the run is escaped.
