@@ -13,9 +13,12 @@
 #include "hb/app/central_sync.hpp"
 #include "hb/app/files.hpp"
 #include "hb/common/errors.hpp"
+#include "hb/common/text.hpp"
 #include "hb/report/export.hpp"
 #include "hb/report/formats.hpp"
 #include "hb/report/report.hpp"
+#include "hb/report/verdict.hpp"
+#include "terminal.hpp"
 
 namespace hb::cli {
 
@@ -23,10 +26,14 @@ namespace {
 
 std::string opt(const std::optional<std::string>& s) { return s ? *s : "-"; }
 
-std::string verdict_word(const db::RunSummary& r) {
-  if (r.status != common::RunStatus::completed) return "-";
-  if (!r.passed) return r.model ? "NOT VALIDATED" : "NO FIT";
-  return *r.passed ? "PASS" : "FAIL";
+// The listing is laid out for 100 columns wherever it goes: a terminal, a file or a pipe to
+// grep get the same lines, one run each, and 100 is room for every column of a usual run.
+constexpr std::size_t kListingWidth = 100;
+
+// "2026-12-18T13:55:07.397Z" to the minute: "2026-12-18 13:55".
+std::string to_the_minute(std::string iso) {
+  if (iso.size() > 16 && iso[10] == 'T') iso = iso.substr(0, 10) + " " + iso.substr(11, 5);
+  return iso;
 }
 
 int runs(const std::string& db_path, const std::optional<std::string>& serial, std::size_t limit) {
@@ -38,15 +45,26 @@ int runs(const std::string& db_path, const std::optional<std::string>& serial, s
               << "\n";
     return kPassed;
   }
-  std::cout << fmt::format("{:>5}  {:<14} {:<18} {:<11} {:<10} {:<11} {:<13} {:<22} {:<24}\n", "id",
-                           "serial", "recipe", "purpose", "model", "status", "verdict",
-                           "certificate", "started");
+  // Serial and recipe are what may be long; they give way before any column moves.
+  const std::vector<common::TextColumn> columns = {{"id", true},
+                                                   {"started (UTC)"},
+                                                   {"serial", false, true},
+                                                   {"recipe", false, true},
+                                                   {"purpose"},
+                                                   {"model"},
+                                                   {"status"},
+                                                   {"verdict"},
+                                                   {"certificate"}};
+  std::vector<std::vector<std::string>> table;
   const auto rows = store.run_summaries(serial, limit);
   for (const auto& r : rows)
-    std::cout << fmt::format("{:>5}  {:<14} {:<18} {:<11} {:<10} {:<11} {:<13} {:<22} {:<24}\n",
-                             r.id, r.dut_serial, r.recipe_name, r.purpose, r.model.value_or("-"),
-                             common::to_string(r.status), verdict_word(r),
-                             r.certificate.value_or("-"), r.started_at);
+    table.push_back({std::to_string(r.id), to_the_minute(r.started_at), r.dut_serial, r.recipe_name,
+                     r.purpose, r.model.value_or("-"), common::to_string(r.status),
+                     r.status == common::RunStatus::completed
+                         ? std::string(report::verdict_word(report::run_verdict(r)))
+                         : "-",
+                     r.certificate.value_or("-")});
+  std::cout << common::format_table(columns, table, kListingWidth, "", 1);
   if (static_cast<std::size_t>(total) > rows.size())
     std::cout << fmt::format("({} older runs not shown; --limit N shows more)\n",
                              static_cast<std::size_t>(total) - rows.size());
@@ -60,33 +78,49 @@ int show(const std::string& db_path, long long run_id) {
   if (!r)
     throw common::NotFoundError(
         fmt::format("run {}: no such run in {}", run_id, app::store_name(db_path)));
-  std::cout << fmt::format("run {} ({})\n  recipe     {} (sha256 {})\n  status     {}{}\n", r->id,
-                           r->uuid, r->recipe_name, r->recipe_sha256, common::to_string(r->status),
-                           r->reason && !r->reason->empty() ? ": " + *r->reason : "");
-  std::cout << fmt::format("  DUT        {} ({} {}, firmware {})\n", r->dut_serial, r->mag_model,
-                           r->mag_serial, r->mag_firmware);
-  std::cout << fmt::format("  controller {} {} ({})\n", r->coil_model, r->coil_serial,
-                           r->coil_firmware);
-  std::cout << fmt::format("  operator   {}\n  started    {}\n  ended      {}\n", r->operator_name,
-                           r->started_at, opt(r->ended_at));
+  WrappedLines lines(std::cout, terminal_width(STDOUT_FILENO));
+  std::ostream out(&lines);
+  auto row = [&](const std::string& label, const std::string& value) {
+    out << (value.empty() ? "  " + label : fmt::format("  {:<12}{}", label, value)) << "\n";
+  };
+  out << fmt::format("run {} ({})\n", r->id, r->uuid);
+  row("recipe", fmt::format("{} (sha256 {})", r->recipe_name, r->recipe_sha256));
+  row("status", std::string(common::to_string(r->status)) +
+                    (r->reason && !r->reason->empty() ? ": " + *r->reason : ""));
+  // What the run came to and what it is known by, before how it got there.
+  const auto fits = store.fits(run_id);
+  row("verdict", std::string(report::verdict_word(report::run_verdict(store, run_id))) +
+                     (fits.empty() ? "" : " (model " + fits.front().model + ")"));
+  const auto certificate = store.certificate(run_id);
+  row("certificate", certificate ? fmt::format("{}, issued {}", certificate->number,
+                                               certificate->issued_at.substr(0, 10))
+                                 : std::string("-"));
+  row("DUT", fmt::format("{} ({} {}, firmware {})", r->dut_serial, r->mag_model, r->mag_serial,
+                         r->mag_firmware));
+  row("controller", fmt::format("{} {} ({})", r->coil_model, r->coil_serial, r->coil_firmware));
+  row("operator", r->operator_name);
+  row("started", r->started_at);
+  row("ended", opt(r->ended_at));
   const auto steps = store.steps(run_id);
   std::map<std::string, int> by_status;
   for (const auto& s : steps) ++by_status[common::to_string(s.status)];
-  std::cout << fmt::format("  steps      {} planned:", steps.size());
-  for (const auto& [status, n] : by_status) std::cout << fmt::format(" {} {}", n, status);
-  std::cout << fmt::format("\n  samples    {} valid, {} in all\n",
-                           store.count_samples(run_id, true), store.count_samples(run_id, false));
-  for (const auto& f : store.fits(run_id)) {
-    std::cout << fmt::format("  fit {:<4}   model {:<11} at {}", f.id, f.model, f.created_at);
+  std::string planned = fmt::format("{} planned:", steps.size());
+  for (const auto& [status, n] : by_status) planned += fmt::format(" {} {}", n, status);
+  row("steps", planned);
+  row("samples", fmt::format("{} valid, {} in all", store.count_samples(run_id, true),
+                             store.count_samples(run_id, false)));
+  for (const auto& f : fits) {
+    std::string fit = fmt::format("model {:<11} at {}", f.model, f.created_at);
     if (const auto v = store.latest_validation(run_id, f.model))
-      std::cout << fmt::format("  validation {} (max per-axis error {:.1f} nT)",
-                               v->passed ? "PASS" : "FAIL", v->max_axis_error_nT);
-    std::cout << "\n";
+      fit += fmt::format("  validation {} (max per-axis error {:.1f} nT)",
+                         report::verdict_word(report::acceptance_verdict(v->passed)),
+                         v->max_axis_error_nT);
+    row(fmt::format("fit {}", f.id), fit);
   }
   const auto events = store.events(run_id);
-  if (!events.empty()) std::cout << "  events\n";
+  if (!events.empty()) out << "  events\n";
   for (const auto& e : events)
-    std::cout << fmt::format("    {}  {}: {}\n", e.at, common::to_string(e.kind), e.message);
+    out << fmt::format("    {}  {}: {}\n", e.at, common::to_string(e.kind), e.message);
   return kPassed;
 }
 

@@ -88,11 +88,15 @@ std::string wrap_text(std::string_view text, std::size_t width, std::string_view
   };
   std::size_t pos = 0;
   while (pos < text.size()) {
-    const std::size_t next = text.find(' ', pos);
-    std::string word(text.substr(pos, next == std::string_view::npos ? text.npos : next - pos));
-    pos = next == std::string_view::npos ? text.size() : next + 1;
+    // A word and the spaces before it, which it keeps unless it starts a line.
+    const std::size_t start = std::min(text.find_first_not_of(' ', pos), text.size());
+    const std::string spaces(start - pos, ' ');
+    const std::size_t next = std::min(text.find(' ', start), text.size());
+    std::string word(text.substr(start, next - start));
+    pos = next;
     if (word.empty()) continue;
-    if (line_has_word && display_width(line) + 1 + display_width(word) > width) end_line();
+    const std::string sep = line_has_word ? spaces : "";
+    if (line_has_word && display_width(line) + sep.size() + display_width(word) > width) end_line();
     // A word no line can hold (a long path) is cut at the line's end, never left to overflow.
     while (display_width(line) + display_width(word) > width) {
       const std::size_t used = display_width(line);
@@ -106,7 +110,7 @@ std::string wrap_text(std::string_view text, std::size_t width, std::string_view
       end_line();
     }
     if (word.empty()) continue;
-    line += (line_has_word ? " " : "") + word;
+    line += (line_has_word ? spaces : "") + word;
     line_has_word = true;
   }
   if (line_has_word || out.empty()) end_line();
@@ -115,10 +119,9 @@ std::string wrap_text(std::string_view text, std::size_t width, std::string_view
 
 std::string format_table(const std::vector<TextColumn>& columns,
                          const std::vector<std::vector<std::string>>& rows, std::size_t width,
-                         std::string_view indent) {
+                         std::string_view indent, std::size_t gap) {
   const std::size_t n = columns.size();
   if (n == 0) return "";
-  constexpr std::size_t kGap = 2;
   std::vector<std::size_t> w(n);
   for (std::size_t c = 0; c < n; ++c) {
     w[c] = std::max(columns[c].min_width, display_width(columns[c].header));
@@ -127,7 +130,7 @@ std::string format_table(const std::vector<TextColumn>& columns,
   }
   const std::size_t margin = display_width(indent);
   auto total = [&](const std::vector<std::size_t>& cols) {
-    std::size_t t = margin + kGap * (cols.size() - 1);
+    std::size_t t = margin + gap * (cols.size() - 1);
     for (std::size_t c : cols) t += w[c];
     return t;
   };
@@ -170,7 +173,7 @@ std::string format_table(const std::vector<TextColumn>& columns,
       std::string s(indent);
       for (std::size_t i = 0; i < blocks[k].size(); ++i) {
         const std::size_t c = blocks[k][i];
-        if (i > 0) s += std::string(kGap, ' ');
+        if (i > 0) s += std::string(gap, ' ');
         s += pad(truncate_to_width(cell_of(c), w[c]), w[c], columns[c].right_aligned);
       }
       out += without_trailing_spaces(s) + "\n";

@@ -32,13 +32,13 @@ struct TextColumn {
   std::size_t min_width = 0;   // columns kept for it whatever its cells
 };
 
-// Rows under their headers, each column as wide as its widest cell, two spaces apart, each
+// Rows under their headers, each column as wide as its widest cell, `gap` spaces apart, each
 // line after `indent`. When the table is wider than `width`, the columns that may shorten are
 // cut first (down to their header), then the columns go on in further blocks below, each
 // block repeating the first column so its rows can still be told apart.
 std::string format_table(const std::vector<TextColumn>& columns,
                          const std::vector<std::vector<std::string>>& rows, std::size_t width,
-                         std::string_view indent = "");
+                         std::string_view indent = "", std::size_t gap = 2);
 
 // The candidate nearest to `word` by edit distance (an adjacent swap counting as one edit),
 // or "" when none is near enough to be a likely typo.
