@@ -33,21 +33,21 @@ std::string terminal_operator(const std::string& operator_name) {
 // What the technician at a terminal sees and answers during a run: every line within the
 // terminal's width, results on stdout and the run's course on stderr.
 struct TerminalRun {
-  WrappedLines out_lines{std::cout, terminal_width(STDOUT_FILENO)};
-  WrappedLines err_lines{std::cerr, terminal_width(STDERR_FILENO)};
+  WrappedLines out_lines{std::cout, output_width(STDOUT_FILENO)};
+  WrappedLines err_lines{std::cerr, output_width(STDERR_FILENO)};
   std::ostream out{&out_lines};
   std::ostream err{&err_lines};
   ProgressDisplay display;
   app::RunHooks hooks;
 
   TerminalRun(bool quiet, bool yes, const std::string& operator_name = "")
-      : display(stderr, quiet, terminal_width(STDERR_FILENO)) {
+      : display(stderr, quiet, output_width(STDERR_FILENO).value_or(std::string::npos)) {
     hooks.live = &display;
     hooks.assume_yes = yes;
     hooks.stop = &stop_requested();
     hooks.out = &out;
     hooks.err = &err;
-    hooks.text_width = terminal_width(STDOUT_FILENO);
+    hooks.text_width = layout_width(STDOUT_FILENO);
     hooks.measured = [this] { display.finish(); };
     hooks.ask = [this, who = terminal_operator(operator_name)](const std::string& message) {
       display.note("operator: " + message + " [Enter to continue, q to abort]");
@@ -84,7 +84,9 @@ std::string verdict_line(db::Store& store, const app::RunEnd& end, std::size_t w
 int run_end(TerminalRun& terminal, db::Store& store, const app::RunEnd& end) {
   terminal.display.finish();
   terminal.err.flush();
-  terminal.out << verdict_line(store, end, terminal.hooks.text_width) << "\n" << std::flush;
+  terminal.out << verdict_line(store, end, output_width(STDOUT_FILENO).value_or(std::string::npos))
+               << "\n"
+               << std::flush;
   return exit_status(end.verdict);
 }
 

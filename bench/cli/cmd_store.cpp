@@ -78,7 +78,7 @@ int show(const std::string& db_path, long long run_id) {
   if (!r)
     throw common::NotFoundError(
         fmt::format("run {}: no such run in {}", run_id, app::store_name(db_path)));
-  WrappedLines lines(std::cout, terminal_width(STDOUT_FILENO));
+  WrappedLines lines(std::cout, output_width(STDOUT_FILENO));
   std::ostream out(&lines);
   auto row = [&](const std::string& label, const std::string& value) {
     out << (value.empty() ? "  " + label : fmt::format("  {:<12}{}", label, value)) << "\n";

@@ -13,7 +13,8 @@ namespace hb::cli {
 
 class ProgressDisplay final : public sequencer::RunObserver {
  public:
-  // `out` is normally stderr; results go to stdout. `width`: the terminal's columns.
+  // `out` is normally stderr; results go to stdout. `width`: the terminal's columns, no line
+  // wider (std::string::npos: no limit, for a log).
   ProgressDisplay(std::FILE* out, bool quiet, std::size_t width);
   ~ProgressDisplay() override { finish(); }
 

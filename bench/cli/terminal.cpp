@@ -10,16 +10,19 @@
 
 namespace hb::cli {
 
-std::size_t terminal_width(int fd) {
+std::optional<std::size_t> output_width(int fd) {
   if (const char* columns = std::getenv("COLUMNS")) {
     char* end = nullptr;
     const long n = std::strtol(columns, &end, 10);
     if (end != columns && *end == '\0' && n > 0) return static_cast<std::size_t>(n);
   }
+  if (isatty(fd) == 0) return std::nullopt;
   winsize ws{};
-  if (isatty(fd) != 0 && ioctl(fd, TIOCGWINSZ, &ws) == 0 && ws.ws_col > 0) return ws.ws_col;
+  if (ioctl(fd, TIOCGWINSZ, &ws) == 0 && ws.ws_col > 0) return ws.ws_col;
   return 80;
 }
+
+std::size_t layout_width(int fd) { return output_width(fd).value_or(80); }
 
 WrappedLines::~WrappedLines() {
   if (!line_.empty()) line_ += '\n';

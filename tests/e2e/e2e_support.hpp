@@ -9,6 +9,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -38,6 +39,23 @@ inline std::string quote(const std::string& s) {
   return q + "'";
 }
 
+// The columns a line takes on a terminal: its UTF-8 code points ("σ" takes one).
+inline std::size_t columns_of(const std::string& line) {
+  std::size_t n = 0;
+  for (char c : line) n += (static_cast<unsigned char>(c) & 0xC0) != 0x80 ? 1 : 0;
+  return n;
+}
+
+// The lines of `text`, without the blank ones at its end (a terminal's empty rows).
+inline std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  while (!lines.empty() && lines.back().find_first_not_of(' ') == std::string::npos)
+    lines.pop_back();
+  return lines;
+}
+
 // A temporary working folder per test, removed afterwards.
 class BenchTest : public ::testing::Test {
  protected:
@@ -62,8 +80,9 @@ class BenchTest : public ::testing::Test {
   Result shell(const std::string& command, const std::string& stdin_text = "") const {
     const auto out = dir_ / "stdout.txt", err = dir_ / "stderr.txt", in = dir_ / "stdin.txt";
     spit(in, stdin_text);
-    const std::string cmd = "cd " + quote(dir_.string()) + " && " + command + " <" +
-                            quote(in.string()) + " >" + quote(out.string()) + " 2>" +
+    // $COLUMNS from the shell that runs the tests would change the layout of what they read.
+    const std::string cmd = "cd " + quote(dir_.string()) + " && unset COLUMNS && " + command +
+                            " <" + quote(in.string()) + " >" + quote(out.string()) + " 2>" +
                             quote(err.string());
     const int status = std::system(cmd.c_str());
     Result r;

@@ -121,6 +121,49 @@ TEST_F(Certificate, CertificateNumbersAreNeverGivenTwice) {
   EXPECT_EQ(q.text("SELECT max(sequence) FROM certificates"), "4");
 }
 
+// A calibration's run ends with its verdict, its certificate and its PDF; `bench show` says
+// both, and the listing keeps to 100 columns with a long serial and a long recipe name.
+TEST_F(Certificate, TheVerdictAndTheCertificateAreWhereATechnicianLooks) {
+  std::string text = slurp(dir_ / quick_calibration());
+  text.replace(text.find("\"recipe\": \"quick-cal\""), 21,
+               "\"recipe\": \"quick-calibration-of-the-long-name\"");
+  spit(dir_ / "long.json", text);
+  const auto r = bench("run long.json --db bench.db --yes --serial MAG-SERIAL-0123456789-XYZ");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Query q(dir_ / "bench.db");
+  const std::string number = q.text("SELECT number FROM certificates WHERE run_id = 1");
+  ASSERT_FALSE(number.empty());
+  const auto pdf = std::filesystem::relative(report_of("reports", 1, ".pdf"), dir_).string();
+  ASSERT_TRUE(std::filesystem::exists(dir_ / pdf)) << pdf;
+  const auto out = lines_of(r.out);
+  ASSERT_FALSE(out.empty());
+  EXPECT_EQ(out.back(), "RESULT: PASS  certificate " + number + "  " + pdf) << r.out;
+
+  const auto show = bench("show 1 --db bench.db");
+  ASSERT_EQ(show.exit_code, 0) << show.err;
+  EXPECT_NE(show.out.find("\n  verdict     PASS (model paper)\n"), std::string::npos) << show.out;
+  EXPECT_NE(show.out.find("\n  certificate " + number + ", issued 20"), std::string::npos)
+      << show.out;
+
+  // A check of the same serial: no certificate, and its show says so.
+  ASSERT_EQ(bench("run " + quote(repo("recipes/quick.json")) +
+                  " --db bench.db --yes --quiet --serial MAG-SERIAL-0123456789-XYZ")
+                .exit_code,
+            0);
+  EXPECT_NE(bench("show 2 --db bench.db").out.find("\n  certificate -\n"), std::string::npos);
+
+  const auto list = bench("runs --db bench.db");
+  ASSERT_EQ(list.exit_code, 0) << list.err;
+  const auto rows = lines_of(list.out);
+  ASSERT_EQ(rows.size(), 3u) << list.out;
+  for (const auto& line : rows) EXPECT_LE(columns_of(line), 100u) << line;
+  for (const char* header : {"id", "started (UTC)", "serial", "recipe", "purpose", "model",
+                             "status", "verdict", "certificate"})
+    EXPECT_NE(rows[0].find(header), std::string::npos) << header << "\n" << list.out;
+  EXPECT_NE(rows[2].find(number), std::string::npos) << list.out;
+  EXPECT_NE(rows[2].find(" PASS "), std::string::npos) << list.out;
+}
+
 TEST_F(Certificate, RunsListsPurposeModelVerdictAndCertificate) {
   ASSERT_EQ(bench("run " + quick_calibration() + " --db bench.db --quiet").exit_code, 0);
   const auto list = bench("runs --db bench.db");

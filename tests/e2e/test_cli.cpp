@@ -2,7 +2,9 @@
 // the nearest command or option; help names the program and every environment variable and
 // default; the version names the commit.
 
+#include <algorithm>
 #include <cctype>
+#include <vector>
 
 #include "e2e_support.hpp"
 #include "test_resume_support.hpp"
@@ -132,6 +134,52 @@ TEST_F(Cli, ARecipeTheSensorOrItsLinkCannotDoIsRefusedBeforeARunIsStored) {
   EXPECT_NE(r.err.find("at 9600 baud carries at most 30 Hz in ascii"), std::string::npos) << r.err;
   Query q(dir_ / "bench.db");
   EXPECT_EQ(q.text("SELECT count(*) FROM runs"), "0");
+}
+
+// What an 80-column terminal holds after a run, scrollback and all: tmux draws the run's
+// output as a terminal of that size would, its redraws and wraps included.
+TEST_F(Cli, ARunOnAnEightyColumnTerminalStaysWithinItAndEndsWithItsVerdict) {
+  const std::string server = "hb-" + dir_.filename().string();
+  const std::string tmux = "tmux -L " + quote(server) + " -f /dev/null";
+  // Paced so the progress line is redrawn many times; $COLUMNS unset: the terminal's own.
+  const std::string run = "cd " + quote(dir_.string()) + " && env -u COLUMNS " +
+                          quote(HB_BENCH_EXE) + " run " + quote(repo("recipes/quick.json")) +
+                          " --db bench.db --yes --sim-speed 15; " + tmux +
+                          " wait-for -S finished; sleep 60";
+  ASSERT_EQ(shell(tmux + " new-session -d -x 80 -y 40 " + quote(run)).exit_code, 0);
+  const auto waited = shell("timeout 120 " + tmux + " wait-for finished");
+  const auto screen = shell(tmux + " capture-pane -p -J -S - -E -");
+  shell(tmux + " kill-server");
+  ASSERT_EQ(waited.exit_code, 0) << "the run did not finish";
+  ASSERT_EQ(screen.exit_code, 0) << screen.err;
+  const auto lines = lines_of(screen.out);
+  ASSERT_GT(lines.size(), 20u) << screen.out;
+  std::size_t bars = 0;
+  for (const auto& line : lines) {
+    EXPECT_LE(columns_of(line), 80u) << line;
+    if (line.find("%  step ") != std::string::npos) ++bars;
+  }
+  // Redrawn in place: one progress line is left, the last, at 100 %.
+  EXPECT_EQ(bars, 1u) << screen.out;
+  EXPECT_EQ(lines.back(), "RESULT: PASS  run 1  " + lines.back().substr(21)) << screen.out;
+  EXPECT_EQ(lines.back().rfind("RESULT: PASS  run 1  reports/SIM-0001/", 0), 0u) << screen.out;
+  EXPECT_NE(lines.back().find(".pdf"), std::string::npos) << screen.out;
+  // Every column of the validation table under a header.
+  EXPECT_NE(screen.out.find("result  decision"), std::string::npos) << screen.out;
+}
+
+// Into a file or a pipe with $COLUMNS set, the lines keep to it.
+TEST_F(Cli, ARunIntoAFileKeepsToColumns) {
+  for (const std::size_t width : {80u, 64u}) {
+    SCOPED_TRACE(width);
+    const auto r = bench(
+        "run " + quote(repo("recipes/quick.json")) + " --db " + std::to_string(width) + ".db --yes",
+        "", "COLUMNS=" + std::to_string(width));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    for (const auto& text : {r.out, r.err})
+      for (const auto& line : lines_of(text)) EXPECT_LE(columns_of(line), width) << line;
+    EXPECT_EQ(lines_of(r.out).back().rfind("RESULT: PASS  run 1", 0), 0u) << r.out;
+  }
 }
 
 // Options every store-reading command shares come before the command too.
