@@ -20,7 +20,7 @@ std::string refusal(const std::string& text) {
 
 TEST(Configuration, RefusalsNameTheFileAndTheKey) {
   EXPECT_EQ(refusal(R"({"coil": "sim", "coils": "sim"})"),
-            "bench.json: (document): unknown key 'coils'");
+            "bench.json: (document): unknown key 'coils' (did you mean coil?)");
   EXPECT_EQ(refusal(R"({"power": "maybe"})"),
             "bench.json: power: must be 'sim', 'coil-relay' or 'none', not 'maybe'");
   EXPECT_EQ(refusal(R"({"coil": "sim", "coil": "sim"})"),

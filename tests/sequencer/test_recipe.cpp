@@ -267,11 +267,11 @@ TEST(Recipe, DuplicateKeyIsRefusedWithItsObject) {
 TEST(Recipe, UnknownKeysAreRefusedAtEveryLevel) {
   Json r = base_recipe();
   r["stpes"] = Json::array();
-  EXPECT_REFUSED(r, "", "unknown key 'stpes'");
+  EXPECT_REFUSED(r, "", "unknown key 'stpes' (did you mean steps?)");
 
   r = base_recipe();
   r["steps"][1]["axis_sweep"]["levls_nT"] = Json::array({1});
-  EXPECT_REFUSED(r, "steps[1].axis_sweep", "unknown key 'levls_nT'");
+  EXPECT_REFUSED(r, "steps[1].axis_sweep", "unknown key 'levls_nT' (did you mean levels_nT?)");
 
   r = base_recipe();
   r["steps"][1]["axis_sweep"]["levels_nT"] = {{"from", 1}, {"to", 2}, {"step", 1}, {"by", 1}};

@@ -65,7 +65,8 @@ TEST(SimConfig, ErrorsNameTheFileAndThePath) {
             "bench.json: sim.sensor.A[1][2]: must be a number, not a string");
   EXPECT_EQ(error_of(json::parse(R"({"sensor": {"gain": 2}})")),
             "bench.json: sim.sensor: unknown key 'gain'");
-  EXPECT_EQ(error_of(json::parse(R"({"speed": 2})")), "bench.json: sim: unknown key 'speed'");
+  EXPECT_EQ(error_of(json::parse(R"({"speed": 2})")),
+            "bench.json: sim: unknown key 'speed' (did you mean seed?)");
   EXPECT_EQ(error_of(json::parse(R"({"coil": {"tau_s": 0}})")),
             "bench.json: sim.coil.tau_s: must be > 0");
   EXPECT_EQ(error_of(json::parse(R"({"sensor": {"noise_nT": -1}})")),
