@@ -136,7 +136,10 @@ std::string format_table(const std::vector<TextColumn>& columns,
   };
   std::vector<std::size_t> all(n);
   for (std::size_t c = 0; c < n; ++c) all[c] = c;
-  // Free text gives way first, the widest cut first, never below its header.
+  // Free text gives way first, the widest cut first, never below its header; but only when
+  // that is enough to keep the rows on one line each: a table going on in blocks anyway
+  // keeps its text whole.
+  const std::vector<std::size_t> natural = w;
   while (total(all) > width) {
     std::size_t widest = n;
     for (std::size_t c = 0; c < n; ++c)
@@ -147,6 +150,7 @@ std::string format_table(const std::vector<TextColumn>& columns,
     if (widest == n) break;
     --w[widest];
   }
+  if (total(all) > width) w = natural;
   // Then the columns go on in blocks below, each after the first column again.
   std::vector<std::vector<std::size_t>> blocks;
   std::vector<std::size_t> block = {0};

@@ -34,8 +34,8 @@ struct TextColumn {
 
 // Rows under their headers, each column as wide as its widest cell, `gap` spaces apart, each
 // line after `indent`. When the table is wider than `width`, the columns that may shorten are
-// cut first (down to their header), then the columns go on in further blocks below, each
-// block repeating the first column so its rows can still be told apart.
+// cut (down to their header) if that makes it fit; else the columns go on in further blocks
+// below, each block repeating the first column so its rows can still be told apart.
 std::string format_table(const std::vector<TextColumn>& columns,
                          const std::vector<std::vector<std::string>>& rows, std::size_t width,
                          std::string_view indent = "", std::size_t gap = 2);
