@@ -139,6 +139,7 @@ TEST_F(Cli, ARecipeTheSensorOrItsLinkCannotDoIsRefusedBeforeARunIsStored) {
 // What an 80-column terminal holds after a run, scrollback and all: tmux draws the run's
 // output as a terminal of that size would, its redraws and wraps included.
 TEST_F(Cli, ARunOnAnEightyColumnTerminalStaysWithinItAndEndsWithItsVerdict) {
+  if (shell("command -v tmux").exit_code != 0) GTEST_SKIP() << "needs tmux";
   const std::string server = "hb-" + dir_.filename().string();
   const std::string tmux = "tmux -L " + quote(server) + " -f /dev/null";
   // Paced so the progress line is redrawn many times; $COLUMNS unset: the terminal's own.
