@@ -10,6 +10,7 @@
 
 #include "figures/report_figures.hpp"
 #include "hb/report/report.hpp"
+#include "hb/report/verdict.hpp"
 #include "numbers.hpp"
 
 namespace hb::report {
@@ -57,14 +58,14 @@ void append_base64(std::string& out, const std::string& data) {
 }
 
 std::string pass_class(bool ok) { return ok ? "pass" : "fail"; }
-std::string pass_word(bool ok) { return ok ? "PASS" : "FAIL"; }
+std::string pass_word(bool ok) { return std::string(verdict_word(acceptance_verdict(ok))); }
 
 using numbers::num;
 using numbers::vec;
 
 std::string verdict(const Report& r) {
-  if (!r.validation) return "NOT VALIDATED";
-  return pass_word(r.validation->figures.passed);
+  return r.validation ? pass_word(r.validation->figures.passed)
+                      : std::string(verdict_word(Verdict::not_validated));
 }
 
 std::string title(const Report& r) {
@@ -204,9 +205,7 @@ std::string validation(const Report& r) {
     const analysis::Decision d =
         x.decision.value_or(x.passed ? analysis::Decision::pass : analysis::Decision::fail);
     const std::string decision = analysis::to_string(d);
-    std::string word = d == analysis::Decision::conditional
-                           ? "CONDITIONAL"
-                           : pass_word(d == analysis::Decision::pass);
+    std::string word(verdict_word(decision_verdict(d, x.passed)));
     out += fmt::format(
         "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td "
         "class=\"{}\">{}</td></tr>",

@@ -13,6 +13,7 @@
 
 #include "figures/report_figures.hpp"
 #include "hb/report/report.hpp"
+#include "hb/report/verdict.hpp"
 #include "numbers.hpp"
 
 namespace hb::report {
@@ -133,8 +134,8 @@ using numbers::plus_minus;
 using numbers::vec;
 
 std::string verdict(const Report& r) {
-  if (!r.validation) return "NOT VALIDATED";
-  return r.validation->figures.passed ? "PASS" : "FAIL";
+  return std::string(verdict_word(r.validation ? acceptance_verdict(r.validation->figures.passed)
+                                               : Verdict::not_validated));
 }
 
 std::vector<Block> header_blocks(const Report& r) {
@@ -256,9 +257,7 @@ std::vector<Block> validation(const Report& r) {
         x.decision.value_or(x.passed ? analysis::Decision::pass : analysis::Decision::fail);
     rows.push_back({vec(x.true_nT, 0), vec(x.corrected_nT, 1), vec(x.error_nT, 1),
                     x.U_nT ? vec(*x.U_nT, 1) : "-",
-                    d == analysis::Decision::conditional ? "CONDITIONAL"
-                    : d == analysis::Decision::pass      ? "PASS"
-                                                         : "FAIL"});
+                    std::string(verdict_word(decision_verdict(d, x.passed)))});
   }
   out.push_back(table({0.2, 0.24, 0.2, 0.2, 0.16}, rows));
   out.push_back(text_block(
@@ -321,7 +320,7 @@ std::vector<Block> history(const Report& r) {
       return h.drift_in_U ? num(get(*h.drift_in_U).cwiseAbs().maxCoeff(), 2) : "-";
     };
     rows.push_back({std::to_string(h.run), h.started.substr(0, 19), h.certificate.value_or("-"),
-                    h.passed ? (*h.passed ? "PASS" : "FAIL") : "-",
+                    h.passed ? std::string(verdict_word(acceptance_verdict(*h.passed))) : "-",
                     drift([](const analysis::ParameterFigures& d) { return d.B0_nT; }),
                     drift([](const analysis::ParameterFigures& d) { return d.b_nT; }),
                     drift([](const analysis::ParameterFigures& d) { return d.A; })});

@@ -1,7 +1,7 @@
 #pragma once
-// A verdict as people read it: the words every listing, table and report line prints come
-// from verdict_word() alone, and what a run's, a validation's or a vector's verdict is comes
-// from the functions below it, so the words and their source each live in one place.
+// A verdict as people read it: the words the terminal, the listing and every report format
+// print come from verdict_word() alone, and what a run's, a validation's or a vector's verdict
+// is comes from the functions below it, so the words and their source each live in one place.
 #include <cstddef>
 #include <cstdint>
 #include <optional>
