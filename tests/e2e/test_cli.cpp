@@ -141,7 +141,8 @@ TEST_F(Cli, ARecipeTheSensorOrItsLinkCannotDoIsRefusedBeforeARunIsStored) {
 TEST_F(Cli, ARunOnAnEightyColumnTerminalStaysWithinItAndEndsWithItsVerdict) {
   if (shell("command -v tmux").exit_code != 0) GTEST_SKIP() << "needs tmux";
   const std::string server = "hb-" + dir_.filename().string();
-  const std::string tmux = "tmux -L " + quote(server) + " -f /dev/null";
+  // Its own server, found from inside a tmux the tests may run in.
+  const std::string tmux = "env -u TMUX tmux -L " + quote(server) + " -f /dev/null";
   // Paced so the progress line is redrawn many times; $COLUMNS unset: the terminal's own.
   const std::string run = "cd " + quote(dir_.string()) + " && env -u COLUMNS " +
                           quote(HB_BENCH_EXE) + " run " + quote(repo("recipes/quick.json")) +
@@ -155,16 +156,16 @@ TEST_F(Cli, ARunOnAnEightyColumnTerminalStaysWithinItAndEndsWithItsVerdict) {
   ASSERT_EQ(screen.exit_code, 0) << screen.err;
   const auto lines = lines_of(screen.out);
   ASSERT_GT(lines.size(), 20u) << screen.out;
-  std::size_t bars = 0;
+  std::vector<std::string> bars;
   for (const auto& line : lines) {
     EXPECT_LE(columns_of(line), 80u) << line;
-    if (line.find("%  step ") != std::string::npos) ++bars;
+    if (line.find("%  step ") != std::string::npos) bars.push_back(line);
   }
-  // Redrawn in place: one progress line is left, the last, at 100 %.
-  EXPECT_EQ(bars, 1u) << screen.out;
-  EXPECT_EQ(lines.back(), "RESULT: PASS  run 1  " + lines.back().substr(21)) << screen.out;
-  EXPECT_EQ(lines.back().rfind("RESULT: PASS  run 1  reports/SIM-0001/", 0), 0u) << screen.out;
-  EXPECT_NE(lines.back().find(".pdf"), std::string::npos) << screen.out;
+  // Redrawn in place: one progress line is left, the last one drawn.
+  ASSERT_EQ(bars.size(), 1u) << screen.out;
+  EXPECT_NE(bars[0].find("100%  step 12/12"), std::string::npos) << bars[0];
+  const auto pdf = std::filesystem::relative(report_of("reports", 1, ".pdf"), dir_).string();
+  EXPECT_EQ(lines.back(), "RESULT: PASS  run 1  " + pdf) << screen.out;
   // Every column of the validation table under a header.
   EXPECT_NE(screen.out.find("result  decision"), std::string::npos) << screen.out;
 }
