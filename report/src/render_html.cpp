@@ -10,6 +10,7 @@
 
 #include "figures/report_figures.hpp"
 #include "hb/report/report.hpp"
+#include "hb/report/verdict.hpp"
 #include "numbers.hpp"
 
 namespace hb::report {
@@ -57,15 +58,15 @@ void append_base64(std::string& out, const std::string& data) {
 }
 
 // The decision's word and its CSS class ("pass", "conditional_pass", ...).
-std::string word(analysis::Decision d) { return analysis::headline(d); }
+std::string word(analysis::Decision d) { return std::string(verdict_word(decision_verdict(d))); }
 std::string css(analysis::Decision d) { return analysis::to_string(d); }
 
 using numbers::num;
 using numbers::vec;
 
 std::string verdict(const Report& r) {
-  if (!r.validation) return "NOT VALIDATED";
-  return word(r.validation->figures.decision);
+  return r.validation ? word(r.validation->figures.decision)
+                      : std::string(verdict_word(Verdict::not_validated));
 }
 
 std::string title(const Report& r) {

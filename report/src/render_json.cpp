@@ -3,6 +3,7 @@
 
 #include "hb/analysis/document_json.hpp"
 #include "hb/report/report.hpp"
+#include "hb/report/verdict.hpp"
 
 namespace hb::report {
 
@@ -39,7 +40,7 @@ std::string conformity_statement(const Report& r) {
   const std::string open =
       fmt::format("{} of {} vectors lie within their expanded uncertainty of the limit", within,
                   v.vectors.size());
-  const std::string word = analysis::headline(v.figures.decision);
+  const std::string word(verdict_word(decision_verdict(v.figures.decision)));
   switch (v.figures.decision) {
     case analysis::Decision::pass:
       return v.figures.rule == calib::DecisionRule::simple

@@ -13,6 +13,7 @@
 
 #include "figures/report_figures.hpp"
 #include "hb/report/report.hpp"
+#include "hb/report/verdict.hpp"
 #include "numbers.hpp"
 
 namespace hb::report {
@@ -134,8 +135,8 @@ using numbers::plus_minus;
 using numbers::vec;
 
 std::string verdict(const Report& r) {
-  if (!r.validation) return "NOT VALIDATED";
-  return analysis::headline(r.validation->figures.decision);
+  return std::string(verdict_word(r.validation ? decision_verdict(r.validation->figures.decision)
+                                               : Verdict::not_validated));
 }
 
 Colour verdict_colour(const Report& r) {
@@ -264,7 +265,8 @@ std::vector<Block> validation(const Report& r) {
   for (const auto& x : v.vectors)
     rows.push_back({vec(x.true_nT, 0), vec(x.corrected_nT, 1), vec(x.error_nT, 1),
                     x.U_nT ? vec(*x.U_nT, 1) : "-",
-                    analysis::headline(x.decision.value_or(analysis::Decision::fail))});
+                    std::string(verdict_word(
+                        decision_verdict(x.decision.value_or(analysis::Decision::fail))))});
   out.push_back(table({0.2, 0.24, 0.2, 0.2, 0.16}, rows));
   out.push_back(text_block(
       fmt::format("Largest per-axis error {} nT; mean error modulus {} nT; largest {} nT.",
@@ -326,7 +328,7 @@ std::vector<Block> history(const Report& r) {
       return h.drift_in_U ? num(get(*h.drift_in_U).cwiseAbs().maxCoeff(), 2) : "-";
     };
     rows.push_back({std::to_string(h.run), h.started.substr(0, 19), h.certificate.value_or("-"),
-                    h.decision ? analysis::headline(*h.decision) : "-",
+                    h.decision ? std::string(verdict_word(decision_verdict(*h.decision))) : "-",
                     drift([](const analysis::ParameterFigures& d) { return d.B0_nT; }),
                     drift([](const analysis::ParameterFigures& d) { return d.b_nT; }),
                     drift([](const analysis::ParameterFigures& d) { return d.A; })});

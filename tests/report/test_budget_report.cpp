@@ -115,13 +115,15 @@ TEST_F(BudgetReport, ANoiselessSensorCompletesWithFiguresNotDetermined) {
   for (const auto& d : r.parameters.diagnostics) said = said || d.code == "not_determined";
   EXPECT_TRUE(said);
   ASSERT_TRUE(r.validation);
-  // Guarded acceptance cannot show conformity without U: every vector fails, and the report
-  // says so in one word.
+  // Without U the quick check's non-binary rule knows only the side of the limit each error
+  // is on: a conditional decision, never a plain pass.
+  EXPECT_EQ(r.validation->figures.rule, calib::DecisionRule::non_binary);
   for (const auto& v : r.validation->vectors) {
     EXPECT_FALSE(v.U_nT);
-    EXPECT_EQ(v.decision, Decision::fail);
+    const bool within = (v.error_nT.cwiseAbs().array() <= v.limit_per_axis_nT).all();
+    EXPECT_EQ(v.decision, within ? Decision::conditional_pass : Decision::conditional_fail);
   }
-  EXPECT_EQ(r.validation->figures.decision, Decision::fail);
+  EXPECT_NE(r.validation->figures.decision, Decision::pass);
   EXPECT_NE(render_text(r).find("n/d"), std::string::npos);
   EXPECT_FALSE(says_nan(render_text(r)));
   for (const auto& [format, text] : readable_text(r, dir_.file("readable"))) {
