@@ -10,9 +10,12 @@
 #include <fmt/format.h>
 
 #include "hb/analysis/analyse.hpp"
+#include "hb/analysis/correct.hpp"
 #include "hb/analysis/document_json.hpp"
+#include "hb/calib/uncertainty.hpp"
 #include "hb/common/errors.hpp"
 #include "hb/report/report.hpp"
+#include "hb/sim/physics.hpp"
 
 namespace hb::report {
 
@@ -79,6 +82,18 @@ T in_units(const T& delta, const T& u_prev, const T& u) {
 
 }  // namespace
 
+bool simulated_run(const RunInfo& run) {
+  // The in-process bench is chosen by the URI "sim"; the simulator behind the real protocols
+  // (`bench sim`) is reached by ordinary URIs but answers with its own identities.
+  auto uri_is_sim = [&](const char* key) {
+    const auto it = run.config.find(key);
+    return it != run.config.end() && it->is_string() && it->get<std::string>() == "sim";
+  };
+  return uri_is_sim("coil") || uri_is_sim("magnetometer") ||
+         run.magnetometer.firmware == sim::SensorTruth{}.firmware ||
+         run.coil.serial == sim::CoilParams{}.serial;
+}
+
 std::string environment_text(const Report& r) {
   return r.ambient_temperature_C ? r.ambient_temperature_recorded
                                  : "ambient temperature not recorded";
@@ -102,12 +117,44 @@ std::vector<StepPoint> completed_dwells(const std::vector<analysis::RecordedDwel
     p.n = st.n;
     p.n_invalid = st.n_invalid;
     if (d.observation.session >= 0) p.session = d.observation.session;
+    if (d.observation.power_session >= 0) p.power_session = d.observation.power_session;
     out.push_back(p);
   }
   return out;
 }
 
 namespace {
+
+// What `bench correct --with-uncertainty` gives one reading of `field_nT` (corrected), from the
+// same document and the same functions.
+std::optional<ReadingUncertainty> reading_uncertainty(const Report& r, const Vec3& field_nT) {
+  const nlohmann::json doc = [&] {
+    nlohmann::json d = r.parameters.to_json();
+    d["model"] = r.model;
+    return d;
+  }();
+  analysis::CorrectionBudget budget;
+  try {
+    budget = analysis::correction_budget_from_document(doc, "the report's fit");
+  } catch (const common::InputError&) {
+    return std::nullopt;  // a fit without a budget: no uncertainty of a reading to show
+  }
+  const calib::Calibration cal = analysis::calibration_from_document(doc, "the report's fit", "");
+  const auto figures =
+      calib::correction_uncertainty(cal, budget.components, cal.forward(field_nT), budget.reading);
+  ReadingUncertainty out;
+  out.field_nT = field_nT;
+  Vec3 U, k;
+  for (int c = 0; c < 3; ++c) {
+    const auto& f = figures[static_cast<std::size_t>(c)];
+    if (!f.determined()) return out;
+    U[c] = f.U;
+    k[c] = f.k;
+  }
+  out.U_nT = U;
+  out.k = k;
+  return out;
+}
 
 // `dwells`: the run's completed dwells when the caller has read them, else read here.
 Report build(db::RunReader& store, int64_t run_id, const std::string& model_in,
@@ -214,6 +261,16 @@ Report build(db::RunReader& store, int64_t run_id, const std::string& model_in,
           add_days(info.calibration_date, *r.station.recalibration_interval_days);
     r.certificate = info;
   }
+  r.simulated = simulated_run(r.run);
+  std::vector<Vec3> fields{Vec3::Zero()};
+  if (r.validation && !r.validation->vectors.empty())
+    fields.push_back(std::max_element(r.validation->vectors.begin(), r.validation->vectors.end(),
+                                      [](const auto& a, const auto& b) {
+                                        return a.true_nT.norm() < b.true_nT.norm();
+                                      })
+                         ->true_nT);
+  for (const Vec3& f : fields)
+    if (auto u = reading_uncertainty(r, f)) r.reading_uncertainty.push_back(*u);
   return r;
 }
 

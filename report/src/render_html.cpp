@@ -11,6 +11,7 @@
 #include "figures/report_figures.hpp"
 #include "hb/report/report.hpp"
 #include "numbers.hpp"
+#include "wording.hpp"
 
 namespace hb::report {
 
@@ -42,8 +43,6 @@ std::string html_escape(const std::string& s) {
 
 namespace {
 
-constexpr const char* kAxis[] = {"x", "y", "z"};
-
 std::string esc(const std::string& s) { return html_escape(s); }
 
 // Appends `data` in base64: a figure's SVG is encoded straight into the page, not copied.
@@ -67,16 +66,41 @@ std::string verdict(const Report& r) {
   return pass_word(r.validation->figures.passed);
 }
 
-std::string title(const Report& r) {
-  if (r.certificate) return "Calibration certificate";
-  return r.run.purpose == "check" ? "Check report" : "Calibration report";
+std::string title(const Report& r) { return wording::title(r); }
+
+// A table of wording's, every cell escaped; the first row is the header.
+std::string html_table(const wording::Table& rows, const char* cls = "keep") {
+  if (rows.empty()) return "";
+  std::string out = fmt::format("<table class=\"{}\">", cls);
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    out += "<tr>";
+    for (std::size_t c = 0; c < rows[r].size(); ++c) {
+      const char* tag = r == 0 || c == 0 ? "th" : "td";
+      out += fmt::format("<{}>{}</{}>", tag, esc(rows[r][c]), tag);
+    }
+    out += "</tr>";
+  }
+  return out + "</table>";
+}
+
+// On screen and on every printed page of a simulated run's report (a fixed element repeats
+// on each page in print), and as the first thing the page says.
+std::string simulated_mark(const Report& r) {
+  if (!r.simulated) return "";
+  return fmt::format(
+      "<div class=\"simulated-mark\" aria-hidden=\"true\">{}</div>"
+      "<p class=\"simulated\">{}</p>",
+      wording::kSimulated, esc(wording::simulated_notice()));
 }
 
 const char* kStyle = R"css(
-body{font-family:"DejaVu Sans",sans-serif;max-width:190mm;margin:1em auto;color:#222;font-size:10pt}
+body{font-family:"DejaVu Sans",sans-serif;max-width:1500px;margin:1em auto;padding:0 2em;color:#222;
+  font-size:10pt}
 h1{font-size:16pt;margin:.2em 0}h2{font-size:12pt;margin:1.2em 0 .4em;border-bottom:1px solid #ccc}
 table{border-collapse:collapse;margin:.4em 0}td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}
+td{white-space:nowrap}
 th{background:#f2f2f2}table.facts td,table.facts th{text-align:left}table.facts th{width:14em}
+table.facts td{white-space:normal}
 .banner{font-size:30pt;font-weight:bold;text-align:center;padding:.15em;margin:.4em 0;color:#fff;
   border-radius:4px;-webkit-print-color-adjust:exact;print-color-adjust:exact}
 .banner.pass{background:#1e7b34}.banner.fail{background:#b00020}.banner.none{background:#666}
@@ -84,15 +108,21 @@ td.pass{color:#1e7b34;font-weight:bold}td.fail{color:#b00020;font-weight:bold}
 td.conditional{color:#a15c00;font-weight:bold}
 header{display:flex;justify-content:space-between;align-items:flex-start;gap:1em}
 header .lab{font-size:9pt}header .number{text-align:right}
-.figures{display:flex;flex-wrap:wrap;gap:4mm}
-figure{margin:0;width:60mm;break-inside:avoid}figure img{width:60mm;height:40mm}
-figure.wide{width:92mm}figure.wide img{width:92mm;height:55mm}
-figcaption{font-size:7.5pt;color:#444}
+.figures{display:flex;flex-wrap:wrap;gap:16px}
+figure{margin:0;width:calc((100% - 32px) / 3);break-inside:avoid}figure img{width:100%;height:auto}
+figure.wide{width:calc((100% - 16px) * 2 / 3)}
+figcaption{font-size:9pt;color:#444}
+p.simulated{font-size:12pt;font-weight:bold;color:#b00020;border:2px solid #b00020;padding:.3em .6em}
+.simulated-mark{position:fixed;top:40%;left:0;right:0;text-align:center;font-size:96pt;
+  font-weight:bold;color:rgba(176,0,32,.10);transform:rotate(-30deg);pointer-events:none;z-index:1}
 .signatures{display:flex;gap:12mm;margin-top:2em}.signatures div{flex:1;border-top:1px solid #222;
   padding-top:2px;font-size:9pt}
 .note{font-size:8pt;color:#555}
 @page{size:A4;margin:14mm}
-@media print{body{margin:0;max-width:none}h2{break-after:avoid}figure,table,.keep{break-inside:avoid}}
+@media print{body{margin:0;padding:0;max-width:none}h2{break-after:avoid}
+  figure,table,.keep{break-inside:avoid}td{white-space:normal}
+  figure{width:60mm}figure img{width:60mm;height:40mm}figure.wide{width:92mm}
+  figure.wide img{width:92mm;height:55mm}figcaption{font-size:8pt}}
 )css";
 
 std::string header(const Report& r) {
@@ -108,88 +138,36 @@ std::string header(const Report& r) {
   const std::string cls = !r.validation ? "none" : pass_class(r.validation->figures.passed);
   return fmt::format(
       "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{} {}</title>"
-      "<style>{}</style></head><body><header><div class=\"lab\">{}</div>{}</header>"
+      "<style>{}</style></head><body>{}<header><div class=\"lab\">{}</div>{}</header>"
       "<h1>{}: sensor {}</h1><div class=\"banner {}\">{}</div>",
-      esc(title(r)), esc(r.serial), kStyle, lab, number, esc(title(r)), esc(r.serial), cls, v);
+      esc(title(r)), esc(r.serial), kStyle, simulated_mark(r), lab, number, esc(title(r)),
+      esc(r.serial), cls, v);
 }
 
 std::string facts(const Report& r) {
-  const RunInfo& run = r.run;
-  const analysis::StationProfile& st = r.station;
-  auto row = [](const std::string& k, const std::string& v) {
-    return "<tr><th>" + k + "</th><td>" + v + "</td></tr>";
-  };
   std::string out = "<table class=\"facts keep\">";
-  out += row("Item", esc(run.magnetometer.model) + ", serial " + esc(r.serial) + ", firmware " +
-                         esc(run.magnetometer.firmware));
-  if (!run.customer.empty()) out += row("Customer", esc(run.customer));
-  if (r.certificate) {
-    out += row("Date of calibration", esc(r.certificate->calibration_date));
-    out += row("Date of issue", esc(r.certificate->issued_at.substr(0, 10)));
-    if (!r.certificate->recalibration_date.empty())
-      out += row("Recommended recalibration", esc(r.certificate->recalibration_date));
-  } else {
-    out += row("Run", fmt::format("{} ({}), {} to {}", run.id, esc(common::to_string(run.status)),
-                                  esc(run.started), esc(run.ended.value_or("-"))));
-  }
-  out += row("Operator", esc(run.operator_name.empty() ? "-" : run.operator_name));
-  if (!st.name.empty() || !st.id.empty())
-    out += row("Station", esc(st.name) + (st.id.empty() ? "" : " (" + esc(st.id) + ")"));
-  std::string ref = esc(run.coil.model) + ", serial " + esc(run.coil.serial);
-  if (!st.reference.description.empty()) ref = esc(st.reference.description) + "; " + ref;
-  if (!st.reference.certificate.empty())
-    ref += "; its certificate " + esc(st.reference.certificate) +
-           (st.reference.due.empty() ? "" : ", due " + esc(st.reference.due));
-  out += row("Reference standard", ref);
-  out += row("Environment", esc(environment_text(r)));
-  out += row("Method", esc(kMethodReference) + "; recipe " + esc(run.recipe) + " (SHA-256 " +
-                           esc(run.recipe_sha256) + "), model " + esc(r.model));
-  out += row("Software", "helmholtz-bench " + esc(run.software_version));
+  for (const auto& row : wording::certificate_rows(r))
+    out += "<tr><th>" + esc(row.label) + "</th><td>" + esc(row.value) + "</td></tr>";
   return out + "</table>";
-}
-
-std::string value_u(double v, double u, int digits) {
-  return numbers::plus_minus(v, u, digits, "&plusmn;");
 }
 
 std::string parameters(const Report& r) {
   const analysis::FitSummary& p = r.parameters;
-  const bool expanded = p.expanded.has_value();
-  const auto U = [&](int which, int i, int j) {
-    if (expanded) {
-      const auto& e = *p.expanded;
-      return which == 0 ? e.B0_nT[i] : which == 1 ? e.b_nT[i] : e.A(i, j);
-    }
-    return which == 0 ? p.B0_sigma_nT[i] : which == 1 ? p.b_sigma_nT[i] : p.A_sigma(i, j);
-  };
-  const bool affine = r.model == "affine";
-  std::string out = fmt::format(
-      "<h2>Results</h2><p>Each value with its {}.</p><table class=\"keep\"><tr><th>axis</th><th>{} "
-      "(nT)</th>{}<th>A<sub>i1</sub></th><th>A<sub>i2</sub></th><th>A<sub>i3</sub></th></tr>",
-      expanded ? "expanded uncertainty U (95 %)" : "standard uncertainty (1σ)",
-      affine ? "offset o" : "B0", affine ? "" : "<th>b (nT)</th>");
-  for (int i = 0; i < 3; ++i) {
-    out += fmt::format("<tr><th>{}</th><td>{}</td>", kAxis[i], value_u(p.B0_nT[i], U(0, i, 0), 2));
-    if (!affine) out += "<td>" + value_u(p.b_nT[i], U(1, i, 0), 2) + "</td>";
-    for (int j = 0; j < 3; ++j) out += "<td>" + value_u(p.A(i, j), U(2, i, j), 5) + "</td>";
-    out += "</tr>";
-  }
-  out += "</table>";
-  if (p.coverage_factors)
-    out += fmt::format("<p>Coverage factors k: B0 {}, A up to {}.</p>",
-                       vec(p.coverage_factors->B0_nT, 2), num(p.coverage_factors->A.maxCoeff(), 2));
-  if (p.decomposition) {
-    const auto& d = *p.decomposition;
+  std::string out = "<h2>Results</h2>" + html_table(wording::results_table(r));
+  const std::string coverage = wording::coverage_text(p);
+  out += "<p class=\"note\">" +
+         esc(coverage.empty() ? "cond(A) = " + num(p.cond_A, 4) + "." : coverage) + "</p>";
+  if (const auto cross = wording::cross_terms_table(r); !cross.empty())
     out +=
-        "<table class=\"keep\"><tr><th></th><th>scale</th><th>non-orthogonality (°)</th>"
-        "<th>misalignment (°)</th></tr>";
-    for (int i = 0; i < 3; ++i)
-      out += fmt::format("<tr><th>{}</th><td>{}</td><td>{}</td><td>{}</td></tr>", kAxis[i],
-                         num(d.scale[i], 5), num(d.non_orthogonality_deg[i], 4),
-                         num(d.misalignment_deg[i], 4));
-    out += "</table>";
-  }
-  out += fmt::format("<p>cond(A) = {}.</p>", num(p.cond_A, 4));
+        "<h3>Cross terms b<sub>ij</sub></h3><p class=\"note\">The shift of output i while axis "
+        "j carries a field; b<sub>i</sub> is their sum over j.</p>" +
+        html_table(cross);
+  if (const auto rep = wording::repeatability_text(p); !rep.empty())
+    out += "<p>" + esc(rep) + "</p>";
+  if (const auto d = wording::decomposition_table(r); !d.empty())
+    out += "<h3>A as scale, non-orthogonality and misalignment</h3>" + html_table(d);
+  if (const auto u = wording::reading_uncertainty_text(r); !u.empty())
+    out += "<h3>Uncertainty of a corrected reading</h3><p>" + esc(u) + "</p>";
   return out;
 }
 
@@ -225,28 +203,13 @@ std::string validation(const Report& r) {
 std::string diagnostics(const analysis::FitSummary& p) {
   if (p.diagnostics.empty()) return "";
   std::string out = "<h2>Diagnostics</h2><ul>";
-  for (const auto& d : p.diagnostics)
-    out += "<li><strong>" + esc(d.code) + "</strong>" +
-           (d.step ? fmt::format(" (step {})", *d.step) : std::string()) + ": " + esc(d.message) +
-           "</li>";
+  for (const auto& d : p.diagnostics) out += "<li>" + esc(wording::diagnostic_text(d)) + "</li>";
   return out + "</ul>";
 }
 
-std::string comparison(const std::vector<ModelComparison>& models) {
-  std::string out =
-      "<h2>Models compared</h2><table class=\"keep\"><tr><th>model</th><th>leave-one-out "
-      "rms (nT)</th><th>largest per-axis error (nT)</th><th>mean |e| (nT)</th><th></th>"
-      "<th></th></tr>";
-  for (const auto& c : models)
-    if (c.validation)
-      out += fmt::format(
-          "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"{}\">{}</td>"
-          "<td>{}</td></tr>",
-          esc(c.model), c.loo_cv_rms_nT ? num(*c.loo_cv_rms_nT, 2) : "n/d",
-          num(c.validation->max_axis_error_nT, 1), num(c.validation->mean_modulus_nT, 1),
-          pass_class(c.validation->passed), pass_word(c.validation->passed),
-          c.recommended ? "recommended" : "");
-  return out + "</table>";
+std::string comparison(const Report& r) {
+  return "<h2>Models compared</h2>" + html_table(wording::comparison_table(r)) +
+         "<p class=\"note\">" + esc(wording::model_comparison_text(r)) + "</p>";
 }
 
 // The figures are most of the page (their SVG in base64): appended to it in place.
@@ -319,7 +282,7 @@ std::string render_html(const Report& r) {
   out += parameters(r);
   if (r.validation) out += validation(r);
   out += diagnostics(r.parameters);
-  if (r.comparison.size() > 1) out += comparison(r.comparison);
+  if (r.comparison.size() > 1) out += comparison(r);
   append_figures(out, r);
   out += history(r);
   out += signatures(r);

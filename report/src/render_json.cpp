@@ -70,6 +70,7 @@ json certificate_json(const Report& r) {
   }
   return {
       {"number", c.number},
+      {"simulated", r.simulated},
       {"issued", c.issued_at},
       {"calibration_date", c.calibration_date},
       {"recalibration_date", c.recalibration_date.empty() ? nlohmann::json(nullptr)
@@ -128,7 +129,8 @@ json render_json(const Report& r) {
        {{"coil", identity_json(run.coil)}, {"magnetometer", identity_json(run.magnetometer)}}},
       {"config", run.config},
       {"purpose", run.purpose},
-      {"customer", run.customer}};
+      {"customer", run.customer},
+      {"simulated", r.simulated}};
   if (r.certificate) doc["certificate"] = certificate_json(r);
   if (r.validation) {
     doc["validation"] = figures_json(r.validation->figures);

@@ -4,6 +4,7 @@
 // "page x of y"). The figures are the HTML report's, from the same drawing code.
 #include <cairo-pdf.h>
 
+#include <cctype>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -14,6 +15,7 @@
 #include "figures/report_figures.hpp"
 #include "hb/report/report.hpp"
 #include "numbers.hpp"
+#include "wording.hpp"
 
 namespace hb::report {
 
@@ -26,7 +28,8 @@ constexpr double kMargin = 42.0;
 constexpr double kContentW = kPageW - 2 * kMargin;
 constexpr double kFooterH = 22.0;
 constexpr const char* kBody = "DejaVu Sans 8.5";
-constexpr const char* kSmall = "DejaVu Sans 7";
+// Notes and captions: 8 pt, the smallest size a certificate's reader is asked to read.
+constexpr const char* kSmall = "DejaVu Sans 8";
 constexpr const char* kBold = "DejaVu Sans Bold 8.5";
 constexpr const char* kHeading = "DejaVu Sans Bold 11";
 constexpr const char* kTitle = "DejaVu Sans Bold 15";
@@ -34,10 +37,12 @@ constexpr const char* kAxis[] = {"x", "y", "z"};
 constexpr Colour kPassColour{0.12, 0.48, 0.20}, kFailColour{0.69, 0.0, 0.13},
     kNoneColour{0.4, 0.4, 0.4}, kBlack{0, 0, 0}, kDim{0.3, 0.3, 0.3};
 
-// A piece of the document that is never split across pages.
+// A piece of the document that is never split across pages. A heading keeps with the block
+// after it: it is never left alone at the foot of a page.
 struct Block {
   std::function<double(cairo_t*)> height;
   std::function<void(cairo_t*, double y)> draw;
+  bool keep_with_next = false;
 };
 
 Block text_block(std::string text, std::string font, Colour colour = kBlack, double after = 4.0) {
@@ -47,7 +52,17 @@ Block text_block(std::string text, std::string font, Colour colour = kBlack, dou
           }};
 }
 
-Block heading(std::string text) { return text_block(std::move(text), kHeading, kBlack, 5.0); }
+Block heading(std::string text) {
+  Block b = text_block(std::move(text), kHeading, kBlack, 5.0);
+  b.keep_with_next = true;
+  return b;
+}
+
+Block subheading(std::string text) {
+  Block b = text_block(std::move(text), kBold, kBlack, 3.0);
+  b.keep_with_next = true;
+  return b;
+}
 
 Block banner(std::string word, Colour colour) {
   return {[](cairo_t*) { return 46.0; },
@@ -143,9 +158,8 @@ std::vector<Block> header_blocks(const Report& r) {
   std::string lab = st.lab.name.empty() ? "Laboratory: not configured (station.lab)" : st.lab.name;
   if (!st.lab.address.empty()) lab += "\n" + st.lab.address;
   if (!st.lab.accreditation_id.empty()) lab += "\nAccreditation " + st.lab.accreditation_id;
-  const std::string kind = r.certificate              ? "CALIBRATION CERTIFICATE"
-                           : r.run.purpose == "check" ? "CHECK REPORT"
-                                                      : "CALIBRATION REPORT";
+  std::string kind = wording::title(r);
+  for (char& c : kind) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
   const std::string number = r.certificate ? "No. " + r.certificate->number : "no certificate";
   out.push_back({[=](cairo_t* cr) {
                    return std::max(figures::text_height(cr, lab, kBody, kContentW * 0.55), 34.0) +
@@ -166,79 +180,33 @@ std::vector<Block> header_blocks(const Report& r) {
 }
 
 Block facts(const Report& r) {
-  const RunInfo& run = r.run;
-  const analysis::StationProfile& st = r.station;
   std::vector<std::vector<std::string>> rows;
-  rows.push_back({"Item", run.magnetometer.model + ", serial " + r.serial + ", firmware " +
-                              run.magnetometer.firmware});
-  rows.push_back({"Customer", run.customer.empty() ? "-" : run.customer});
-  if (r.certificate) {
-    rows.push_back({"Date of calibration", r.certificate->calibration_date});
-    rows.push_back({"Date of issue", r.certificate->issued_at.substr(0, 10)});
-    if (!r.certificate->recalibration_date.empty())
-      rows.push_back({"Recommended recalibration", r.certificate->recalibration_date});
-  } else {
-    rows.push_back({"Run", fmt::format("{} ({}), {} to {}", run.id, common::to_string(run.status),
-                                       run.started, run.ended.value_or("-"))});
-  }
-  rows.push_back({"Performed by (operator)", run.operator_name.empty() ? "-" : run.operator_name});
-  rows.push_back({"Station", (st.name.empty() ? std::string("-") : st.name) +
-                                 (st.id.empty() ? "" : " (" + st.id + ")")});
-  std::string ref = (st.reference.description.empty() ? "" : st.reference.description + "; ") +
-                    "coil controller " + run.coil.model + ", serial " + run.coil.serial +
-                    ", firmware " + run.coil.firmware;
-  if (!st.reference.certificate.empty())
-    ref += "; its calibration certificate " + st.reference.certificate +
-           (st.reference.calibrated.empty() ? "" : " of " + st.reference.calibrated) +
-           (st.reference.due.empty() ? "" : ", due " + st.reference.due);
-  rows.push_back({"Reference standard and traceability", ref});
-  rows.push_back({"Environment", environment_text(r)});
-  rows.push_back({"Method", std::string(kMethodReference) + ". Recipe " + run.recipe +
-                                " (SHA-256 " + run.recipe_sha256 + "), model " + r.model + "."});
-  rows.push_back({"Software", "helmholtz-bench " + run.software_version});
+  for (const auto& row : wording::certificate_rows(r)) rows.push_back({row.label, row.value});
   return table({0.27, 0.73}, rows, false);
 }
 
 std::vector<Block> results(const Report& r) {
   const analysis::FitSummary& p = r.parameters;
-  const bool expanded = p.expanded.has_value();
-  const bool affine = r.model == "affine";
   std::vector<Block> out;
   out.push_back(heading("Results"));
-  out.push_back(text_block(
-      expanded ? "Each value with its expanded uncertainty U at about 95 % coverage; the "
-                 "coverage factors k follow the table."
-               : "Each value with its standard uncertainty (1σ); this analysis gives no "
-                 "expanded uncertainty.",
-      kSmall, kDim));
-  const auto& u = expanded ? *p.expanded
-                           : analysis::ParameterFigures{
-                                 p.B0_sigma_nT, p.b_sigma_nT, p.b_ij_sigma_nT, p.A_sigma, {}};
-  std::vector<std::vector<std::string>> rows{{"parameter", "x", "y", "z"}};
-  rows.push_back({affine ? "offset o (nT)" : "B0 (nT)", plus_minus(p.B0_nT[0], u.B0_nT[0], 2),
-                  plus_minus(p.B0_nT[1], u.B0_nT[1], 2), plus_minus(p.B0_nT[2], u.B0_nT[2], 2)});
-  if (!affine)
-    rows.push_back({"b (nT)", plus_minus(p.b_nT[0], u.b_nT[0], 2),
-                    plus_minus(p.b_nT[1], u.b_nT[1], 2), plus_minus(p.b_nT[2], u.b_nT[2], 2)});
-  for (int i = 0; i < 3; ++i)
-    rows.push_back({fmt::format("A, row {}", kAxis[i]), plus_minus(p.A(i, 0), u.A(i, 0), 5),
-                    plus_minus(p.A(i, 1), u.A(i, 1), 5), plus_minus(p.A(i, 2), u.A(i, 2), 5)});
-  out.push_back(table({0.22, 0.26, 0.26, 0.26}, rows));
-  if (p.coverage_factors) {
-    const auto& k = *p.coverage_factors;
+  out.push_back(table({0.28, 0.24, 0.24, 0.24}, wording::results_table(r)));
+  if (const auto coverage = wording::coverage_text(p); !coverage.empty())
+    out.push_back(text_block(coverage, kSmall, kDim));
+  if (const auto cross = wording::cross_terms_table(r); !cross.empty()) {
     out.push_back(
-        text_block(fmt::format("Coverage factors k: B0 {}; b {}; A from {} to {}.", vec(k.B0_nT, 2),
-                               vec(k.b_nT, 2), num(k.A.minCoeff(), 2), num(k.A.maxCoeff(), 2)),
-                   kSmall, kDim));
+        subheading("Cross terms b_ij: the shift of output i while axis j carries a "
+                   "field (b_i is their sum over j)"));
+    out.push_back(table({0.28, 0.24, 0.24, 0.24}, cross));
   }
-  if (p.decomposition) {
-    const auto& d = *p.decomposition;
-    std::vector<std::vector<std::string>> drows{
-        {"axis", "scale", "non-orthogonality (°)", "misalignment (°)"}};
-    for (int i = 0; i < 3; ++i)
-      drows.push_back({kAxis[i], num(d.scale[i], 5), num(d.non_orthogonality_deg[i], 4),
-                       num(d.misalignment_deg[i], 4)});
-    out.push_back(table({0.16, 0.28, 0.28, 0.28}, drows));
+  if (const auto rep = wording::repeatability_text(p); !rep.empty())
+    out.push_back(text_block(rep, kBody, kBlack, 8.0));
+  if (const auto d = wording::decomposition_table(r); !d.empty()) {
+    out.push_back(subheading("A as scale, non-orthogonality and misalignment"));
+    out.push_back(table({0.28, 0.24, 0.24, 0.24}, d));
+  }
+  if (const auto u = wording::reading_uncertainty_text(r); !u.empty()) {
+    out.push_back(subheading("Uncertainty of a corrected reading"));
+    out.push_back(text_block(u, kBody, kBlack, 8.0));
   }
   return out;
 }
@@ -276,10 +244,16 @@ std::vector<Block> diagnostics(const Report& r) {
   if (r.parameters.diagnostics.empty()) return out;
   out.push_back(heading("Diagnostics"));
   for (const auto& d : r.parameters.diagnostics)
-    out.push_back(text_block("• " + d.code +
-                                 (d.step ? fmt::format(" (step {})", *d.step) : std::string()) +
-                                 ": " + d.message,
-                             kBody));
+    out.push_back(text_block("• " + wording::diagnostic_text(d), kBody));
+  return out;
+}
+
+std::vector<Block> comparison(const Report& r) {
+  std::vector<Block> out;
+  if (r.comparison.size() < 2) return out;
+  out.push_back(heading("Models compared"));
+  out.push_back(table({0.28, 0.18, 0.18, 0.22, 0.14}, wording::comparison_table(r)));
+  out.push_back(text_block(wording::model_comparison_text(r), kSmall, kDim, 8.0));
   return out;
 }
 
@@ -350,9 +324,12 @@ Block signatures(const Report& r) {
 
 std::vector<Block> document(const Report& r) {
   std::vector<Block> blocks = header_blocks(r);
+  if (r.simulated)
+    blocks.push_back(text_block(wording::simulated_notice(), kBold, kFailColour, 8.0));
   blocks.push_back(facts(r));
   for (auto& b : results(r)) blocks.push_back(std::move(b));
   for (auto& b : validation(r)) blocks.push_back(std::move(b));
+  for (auto& b : comparison(r)) blocks.push_back(std::move(b));
   for (auto& b : diagnostics(r)) blocks.push_back(std::move(b));
   if (r.certificate) {
     blocks.push_back(signatures(r));
@@ -374,9 +351,14 @@ std::vector<int> paginate(cairo_t* cr, const std::vector<Block>& blocks,
   int page = 0;
   double y = kMargin;
   const double bottom = kPageH - kMargin - kFooterH;
-  for (const auto& b : blocks) {
-    const double h = heights.emplace_back(b.height(cr));
-    if (y + h > bottom && y > kMargin) {
+  for (const auto& b : blocks) heights.push_back(b.height(cr));
+  for (std::size_t k = 0; k < blocks.size(); ++k) {
+    const double h = heights[k];
+    // A heading needs room for itself and what it heads (a chain of them, for that matter).
+    double needed = h;
+    for (std::size_t n = k; n + 1 < blocks.size() && blocks[n].keep_with_next; ++n)
+      needed += heights[n + 1];
+    if (y + needed > bottom && y > kMargin) {
       ++page;
       y = kMargin;
     }
@@ -384,6 +366,21 @@ std::vector<int> paginate(cairo_t* cr, const std::vector<Block>& blocks,
     y += h;
   }
   return page_of;
+}
+
+// A simulated run's mark on a page, drawn before its content: the word across the page, faint
+// enough to read through, and a line in the top margin that says what it means.
+void simulated_marks(cairo_t* cr) {
+  cairo_save(cr);
+  cairo_translate(cr, kPageW / 2, kPageH / 2);
+  cairo_rotate(cr, -0.55);
+  figures::draw_text(cr, wording::kSimulated, "DejaVu Sans Bold 96", -kPageW, -60.0, 2 * kPageW,
+                     {0.98, 0.90, 0.91}, true);
+  cairo_restore(cr);
+  figures::draw_text(cr,
+                     std::string(wording::kSimulated) +
+                         " · made on the simulated bench, no calibration of a real sensor",
+                     "DejaVu Sans Bold 9", kMargin, 18.0, kContentW, kFailColour, true);
 }
 
 cairo_status_t append(void* closure, const unsigned char* data, unsigned int length) {
@@ -397,7 +394,8 @@ std::string render_pdf(const Report& r) {
   const auto blocks = document(r);
   std::string out;
   cairo_surface_t* surface = cairo_pdf_surface_create_for_stream(append, &out, kPageW, kPageH);
-  const std::string title = (r.certificate ? "Calibration certificate " + r.certificate->number
+  const std::string title = (r.simulated ? std::string(wording::kSimulated) + " " : "") +
+                            (r.certificate ? "Calibration certificate " + r.certificate->number
                                            : "Report of run " + std::to_string(r.run.id)) +
                             ", sensor " + r.serial;
   cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_TITLE, title.c_str());
@@ -413,13 +411,16 @@ std::string render_pdf(const Report& r) {
       r.certificate ? "Certificate " + r.certificate->number : "Run " + std::to_string(r.run.id);
   std::size_t k = 0;
   for (int page = 0; page < pages; ++page) {
+    if (r.simulated) simulated_marks(cr);
     double y = kMargin;
     for (; k < blocks.size() && page_of[k] == page; ++k) {
       blocks[k].draw(cr, y);
       y += heights[k];
     }
     figures::draw_text(cr,
-                       fmt::format("{} · sensor {} · page {} of {}", id, r.serial, page + 1, pages),
+                       fmt::format("{}{} · sensor {} · page {} of {}",
+                                   r.simulated ? std::string(wording::kSimulated) + " · " : "", id,
+                                   r.serial, page + 1, pages),
                        kSmall, kMargin, kPageH - kMargin - 8.0, kContentW, kDim, true);
     cairo_show_page(cr);
   }

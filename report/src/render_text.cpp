@@ -8,6 +8,7 @@
 
 #include "hb/report/report.hpp"
 #include "numbers.hpp"
+#include "wording.hpp"
 
 namespace hb::report {
 
@@ -123,7 +124,7 @@ std::string text_parameters(const Report& r) {
 std::string text_diagnostics(const std::vector<analysis::Diagnostic>& diagnostics) {
   if (diagnostics.empty()) return "";
   std::string out = "\nDiagnostics:\n";
-  for (const auto& d : diagnostics) out += fmt::format("  [{}] {}\n", d.code, d.message);
+  for (const auto& d : diagnostics) out += "  " + wording::diagnostic_text(d) + "\n";
   return out;
 }
 
@@ -155,7 +156,8 @@ std::string text_validation(const analysis::Validation& v) {
   return out;
 }
 
-std::string text_comparison(const std::vector<ModelComparison>& models) {
+std::string text_comparison(const Report& r) {
+  const std::vector<ModelComparison>& models = r.comparison;
   std::string out = "\nModels compared:\n";
   for (const auto& c : models) {
     if (!c.validation) {
@@ -163,71 +165,64 @@ std::string text_comparison(const std::vector<ModelComparison>& models) {
       continue;
     }
     out += fmt::format(
-        "  {:<11} max per-axis error {:6.1f} nT, mean |e| {:6.1f} nT, leave-one-out {} nT: {}{}\n",
+        "  {:<11} max per-axis error {:6.1f} nT, mean |e| {:6.1f} nT, validation RMS {} nT, "
+        "leave-one-out {} nT: {}{}\n",
         c.model, c.validation->max_axis_error_nT, c.validation->mean_modulus_nT,
+        c.validation_rms_nT ? num(*c.validation_rms_nT, 1) : "n/d",
         c.loo_cv_rms_nT ? num(*c.loo_cv_rms_nT, 1) : "n/d", pass_word(c.validation->passed),
         c.recommended ? " (recommended)" : "");
   }
   return out;
 }
 
-std::string md_parameters(const Report& r) {
-  const analysis::FitSummary& p = r.parameters;
-  std::string out = "## Parameters\n\n| axis | B0 (nT) | b (nT) | A row |\n|---|---|---|---|\n";
-  for (int i = 0; i < 3; ++i)
-    out +=
-        fmt::format("| {} | {:.2f} ± {} | {:.4f} ± {} | {:.5f} ± {}, {:.5f} ± {}, {:.5f} ± {} |\n",
-                    kAxis[i], p.B0_nT[i], num(p.B0_sigma_nT[i], 2), p.b_nT[i],
-                    num(p.b_sigma_nT[i], 2), p.A(i, 0), num(p.A_sigma(i, 0), 5), p.A(i, 1),
-                    num(p.A_sigma(i, 1), 5), p.A(i, 2), num(p.A_sigma(i, 2), 5));
-  out += fmt::format("\ncond(A) = {}. Uncertainties are 1σ.", num(p.cond_A, 4));
-  if (p.b_ij_nT) {
-    out +=
-        " b_ij (nT, row i = output axis, column j = excited axis):\n\n| | x | y | z "
-        "|\n|---|---|---|---|\n";
-    for (int i = 0; i < 3; ++i)
-      out += fmt::format("| {} | {} | {} | {} |\n", kAxis[i], num((*p.b_ij_nT)(i, 0), 3),
-                         num((*p.b_ij_nT)(i, 1), 3), num((*p.b_ij_nT)(i, 2), 3));
-  } else {
+// A table of wording's, every cell escaped.
+std::string md_table(const wording::Table& rows) {
+  if (rows.empty()) return "";
+  std::string out;
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    out += "|";
+    for (const auto& cell : rows[r]) out += " " + md_escape(cell) + " |";
     out += "\n";
-  }
-  if (p.expanded && p.coverage_factors) {
-    const auto& U = *p.expanded;
-    const auto& k = *p.coverage_factors;
-    out +=
-        "\nExpanded uncertainties U = k·u at 95 % coverage, k from Student's t with the "
-        "Welch–Satterthwaite degrees of freedom (n/d: not determined):\n\n| axis | U(B0) (nT) | "
-        "k | U(b) (nT) | k | U(A row) |\n|---|---|---|---|---|---|\n";
-    for (int i = 0; i < 3; ++i)
-      out += fmt::format("| {} | {} | {} | {} | {} | {}, {}, {} |\n", kAxis[i], num(U.B0_nT[i], 2),
-                         num(k.B0_nT[i], 2), num(U.b_nT[i], 2), num(k.b_nT[i], 2),
-                         num(U.A(i, 0), 5), num(U.A(i, 1), 5), num(U.A(i, 2), 5));
+    if (r == 0) {
+      out += "|";
+      for (std::size_t c = 0; c < rows[r].size(); ++c) out += "---|";
+      out += "\n";
+    }
   }
   return out;
 }
 
-std::string md_decomposition(const analysis::FitSummary& p) {
-  if (!p.decomposition) return "";
-  const auto& d = *p.decomposition;
-  const auto U = p.expanded ? p.expanded->decomposition : std::nullopt;
-  auto cell = [&](const Vec3& v, const Vec3* u, int i, int decimals) {
-    return u ? fmt::format("{} ± {}", num(v[i], decimals), num((*u)[i], decimals))
-             : num(v[i], decimals);
-  };
-  std::string out =
-      "\n## A as scale, non-orthogonality and misalignment\n\n"
-      "A = diag(scale) · N, N's rows the unit sensing directions in the coil frame. "
-      "Non-orthogonality is 90° minus the angle between the sensing directions of the pair; "
-      "misalignment is the rotation (about x, y, z) from the coil frame to the sensor frame. "
-      "± is U at 95 %.\n\n| | scale | non-orthogonality (deg) | misalignment (deg) "
-      "|\n|---|---|---|---|\n";
-  static constexpr const char* kPair[] = {"x (pair yz)", "y (pair zx)", "z (pair xy)"};
-  for (int i = 0; i < 3; ++i)
-    out += fmt::format("| {} | {} | {} | {} |\n", kPair[i],
-                       cell(d.scale, U ? &U->scale : nullptr, i, 5),
-                       cell(d.non_orthogonality_deg, U ? &U->non_orthogonality_deg : nullptr, i, 4),
-                       cell(d.misalignment_deg, U ? &U->misalignment_deg : nullptr, i, 4));
+std::string md_parameters(const Report& r) {
+  const analysis::FitSummary& p = r.parameters;
+  std::string out = "## Results\n\n" + md_table(wording::results_table(r));
+  const std::string coverage = wording::coverage_text(p);
+  out += "\n" +
+         md_escape(coverage.empty() ? fmt::format("cond(A) = {}.", num(p.cond_A, 4)) : coverage) +
+         "\n";
+  if (const auto cross = wording::cross_terms_table(r); !cross.empty())
+    out +=
+        "\n### Cross terms b_ij\n\nThe shift of output i while axis j carries a field; b_i is "
+        "their sum over j.\n\n" +
+        md_table(cross);
+  if (const auto rep = wording::repeatability_text(p); !rep.empty())
+    out += "\n" + md_escape(rep) + "\n";
   return out;
+}
+
+std::string md_decomposition(const Report& r) {
+  const auto table = wording::decomposition_table(r);
+  if (table.empty()) return "";
+  return "\n## A as scale, non-orthogonality and misalignment\n\n"
+         "A = diag(scale) · N, N's rows the unit sensing directions in the coil frame. "
+         "Non-orthogonality is 90° minus the angle between the sensing directions of the pair; "
+         "misalignment is the rotation (about x, y, z) from the coil frame to the sensor "
+         "frame.\n\n" +
+         md_table(table);
+}
+
+std::string md_reading_uncertainty(const Report& r) {
+  const std::string text = wording::reading_uncertainty_text(r);
+  return text.empty() ? "" : "\n## Uncertainty of a corrected reading\n\n" + md_escape(text) + "\n";
 }
 
 // Each source's share of the 1σ: the square root of its variance on the parameter.
@@ -274,9 +269,7 @@ std::string md_budget(const analysis::FitSummary& p) {
 std::string md_diagnostics(const std::vector<analysis::Diagnostic>& diagnostics) {
   if (diagnostics.empty()) return "";
   std::string out = "\n## Diagnostics\n\n";
-  for (const auto& d : diagnostics)
-    out += fmt::format("- `{}`{}: {}\n", md_escape(d.code),
-                       d.step ? fmt::format(" (step {})", *d.step) : "", md_escape(d.message));
+  for (const auto& d : diagnostics) out += "- " + md_escape(wording::diagnostic_text(d)) + "\n";
   return out;
 }
 
@@ -326,49 +319,19 @@ std::string md_validation(const analysis::Validation& v) {
   return out;
 }
 
-std::string md_comparison(const std::vector<ModelComparison>& models) {
-  std::string out =
-      "\n## Models compared\n\n| model | largest per-axis error (nT) | mean modulus (nT) | "
-      "leave-one-out (nT) | result |\n|---|---|---|---|---|\n";
-  for (const auto& c : models)
-    if (c.validation)
-      out += fmt::format("| {}{} | {:.1f} | {:.1f} | {} | {} |\n", md_escape(c.model),
-                         c.recommended ? " (recommended)" : "", c.validation->max_axis_error_nT,
-                         c.validation->mean_modulus_nT,
-                         c.loo_cv_rms_nT ? num(*c.loo_cv_rms_nT, 1) : "n/d",
-                         pass_word(c.validation->passed));
-  return out;
+std::string md_comparison(const Report& r) {
+  return "\n## Models compared\n\n" + md_table(wording::comparison_table(r)) + "\n" +
+         md_escape(wording::model_comparison_text(r)) + "\n";
 }
 
 std::string md_certificate(const Report& r) {
-  if (!r.certificate) return "";
-  const CertificateInfo& c = *r.certificate;
-  const analysis::StationProfile& st = r.station;
-  std::string out = fmt::format("**Calibration certificate No. {}**\n\n", md_escape(c.number));
-  if (!st.lab.name.empty())
-    out += fmt::format("{}{}{}\n\n", md_escape(st.lab.name),
-                       st.lab.address.empty() ? "" : ", " + md_escape(st.lab.address),
-                       st.lab.accreditation_id.empty()
-                           ? ""
-                           : " (accreditation " + md_escape(st.lab.accreditation_id) + ")");
+  std::string out = r.certificate ? fmt::format("**Calibration certificate No. {}**\n\n",
+                                                md_escape(r.certificate->number))
+                                  : "";
   out += "| | |\n|---|---|\n";
-  out += fmt::format("| item | {} {}, firmware {} |\n", md_escape(r.run.magnetometer.model),
-                     md_escape(r.serial), md_escape(r.run.magnetometer.firmware));
-  if (!r.run.customer.empty()) out += fmt::format("| customer | {} |\n", md_escape(r.run.customer));
-  out += fmt::format("| calibrated | {} |\n| issued | {} |\n", c.calibration_date,
-                     c.issued_at.substr(0, 10));
-  if (!c.recalibration_date.empty())
-    out += fmt::format("| recommended recalibration | {} |\n", c.recalibration_date);
-  out += fmt::format(
-      "| reference standard | {} {}{} |\n", md_escape(r.run.coil.model),
-      md_escape(r.run.coil.serial),
-      st.reference.certificate.empty()
-          ? ""
-          : ", certificate " + md_escape(st.reference.certificate) +
-                (st.reference.due.empty() ? "" : ", due " + md_escape(st.reference.due)));
-  out += fmt::format("| environment | {} |\n", md_escape(environment_text(r)));
-  out += fmt::format("| method | {} |\n\n", md_escape(kMethodReference));
-  return out;
+  for (const auto& row : wording::certificate_rows(r))
+    out += "| " + md_escape(row.label) + " | " + md_escape(row.value) + " |\n";
+  return out + "\n";
 }
 
 std::string md_conformity(const Report& r) {
@@ -420,27 +383,32 @@ std::string md_provenance(const Report& r) {
 }  // namespace
 
 std::string render_text(const Report& r) {
-  std::string out = text_parameters(r);
+  std::string out = r.simulated ? wording::simulated_notice() + "\n\n" : "";
+  out += text_parameters(r);
   if (!r.validation)
     return out + "  (no validation steps in this run)\n" +
            text_diagnostics(r.parameters.diagnostics);
   out += text_validation(*r.validation);
-  if (r.comparison.size() > 1) out += text_comparison(r.comparison);
+  if (r.comparison.size() > 1)
+    out += text_comparison(r) + "  " + wording::model_comparison_text(r) + "\n";
   return out + text_diagnostics(r.parameters.diagnostics);
 }
 
 std::string render_markdown(const Report& r) {
-  std::string out = fmt::format("# Calibration report: sensor {}\n\n", md_escape(r.serial));
+  std::string out =
+      fmt::format("# {}: sensor {}\n\n", md_escape(wording::title(r)), md_escape(r.serial));
+  if (r.simulated) out += "> **" + md_escape(wording::simulated_notice()) + "**\n\n";
   out += fmt::format("**Result: {}** (model `{}`, run {} of {})\n\n",
                      r.validation ? pass_word(r.validation->figures.passed) : "NOT VALIDATED",
                      md_escape(r.model), r.run.id, md_escape(r.run.started));
   out += md_certificate(r);
   out += md_parameters(r);
-  out += md_decomposition(r.parameters);
+  out += md_decomposition(r);
+  out += md_reading_uncertainty(r);
   out += md_budget(r.parameters);
   out += md_zero_field(r.parameters);
   if (r.validation) out += md_validation(*r.validation) + md_conformity(r);
-  if (r.comparison.size() > 1) out += md_comparison(r.comparison);
+  if (r.comparison.size() > 1) out += md_comparison(r);
   out += md_diagnostics(r.parameters.diagnostics);
   return out + md_history(r) + md_provenance(r);
 }

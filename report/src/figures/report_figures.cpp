@@ -1,6 +1,8 @@
 #include "report_figures.hpp"
 
 #include <algorithm>
+#include <map>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -54,15 +56,45 @@ void zero_field(const Report& r, std::vector<Figure>& out) {
   }
 }
 
+}  // namespace
+
+std::function<Vec3(const StepPoint&)> line_reference(const Report& r) {
+  const analysis::FitSummary& p = r.parameters;
+  const Vec3 B0 = p.B0_nT;
+  if (p.estimator != calib::Estimator::session_referenced)
+    return [B0](const StepPoint&) { return B0; };
+  // The zero-field mean of each power session, its dwells weighted by their sample counts,
+  // as the estimator forms it.
+  std::map<int, std::pair<Vec3, double>> sums;
+  for (const auto& s : r.steps) {
+    if (s.role != "zero_field" || !s.power_session || s.n == 0) continue;
+    auto& [sum, n] = sums.try_emplace(*s.power_session, Vec3::Zero(), 0.0).first->second;
+    sum += static_cast<double>(s.n) * s.mean_nT;
+    n += static_cast<double>(s.n);
+  }
+  std::map<int, Vec3> means;
+  for (const auto& [session, sum_n] : sums) means[session] = sum_n.first / sum_n.second;
+  return [B0, means](const StepPoint& s) {
+    if (!s.power_session) return B0;
+    const auto it = means.find(*s.power_session);
+    return it == means.end() ? B0 : it->second;
+  };
+}
+
+namespace {
+
 void output_and_residuals(const Report& r, std::vector<Figure>& out) {
   const analysis::FitSummary& p = r.parameters;
   if (!p.b_ij_nT) return;
+  const auto reference = line_reference(r);
+  const bool referenced = p.estimator == calib::Estimator::session_referenced;
   std::vector<Figure> residuals;
   for (int j = 0; j < 3; ++j) {
     Plot lines, res;
-    lines.title = fmt::format("output − B0 against input on {}", kAxis[j]);
+    lines.title =
+        fmt::format("output − {} against input on {}", referenced ? "zero" : "B0", kAxis[j]);
     lines.x = res.x = {fmt::format("applied B_{} (nT)", kAxis[j]), false};
-    lines.y = {"W_i − B0_i (nT)", false};
+    lines.y = {referenced ? "W_i − zero-field mean (nT)" : "W_i − B0_i (nT)", false};
     res.title = fmt::format("residuals of the lines, input on {}", kAxis[j]);
     res.y = {"residual (nT)", false};
     for (int i = 0; i < 3; ++i) {
@@ -73,7 +105,7 @@ void output_and_residuals(const Report& r, std::vector<Figure>& out) {
       std::vector<std::pair<double, double>> line_points;
       for (const auto& s : r.steps) {
         if (s.role != "fit" || !single_axis(s.applied_nT, j)) continue;
-        const double x = s.applied_nT[j], y = s.mean_nT[i] - p.B0_nT[i];
+        const double x = s.applied_nT[j], y = s.mean_nT[i] - reference(s)[i];
         const double line = (*p.b_ij_nT)(i, j) + p.A(i, j) * x;
         pts.x.push_back(x);
         pts.y.push_back(y);
@@ -93,14 +125,17 @@ void output_and_residuals(const Report& r, std::vector<Figure>& out) {
     }
     lines.lines.push_back({0.0, "", kGrey, true});
     res.lines.push_back({0.0, "", kGrey, true});
+    const std::string from =
+        referenced ? "the zero-field mean of its power session (the fit's reference)" : "B0";
     out.push_back({fmt::format("output-{}", kAxis[j]), "output",
-                   fmt::format("Output minus B0 of every axis against the field applied on {} "
+                   fmt::format("Output of every axis minus {} against the field applied on {} "
                                "alone, with the fitted lines b_i{} + a_i{}·B_{} (paper Fig. 3).",
-                               kAxis[j], kAxis[j], kAxis[j], kAxis[j]),
+                               from, kAxis[j], kAxis[j], kAxis[j], kAxis[j]),
                    lines});
     residuals.push_back({fmt::format("residuals-{}", kAxis[j]), "residuals",
-                         fmt::format("Residuals of the lines, input on {}, with ±2 standard "
-                                     "errors of each step mean.",
+                         fmt::format("Residuals of the lines, input on {}, each dwell against the "
+                                     "reference the fit used, with ±2 standard errors of each "
+                                     "step mean.",
                                      kAxis[j]),
                          res});
   }

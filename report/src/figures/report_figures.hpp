@@ -1,5 +1,6 @@
 #pragma once
 // The figures of a report, as plots: the same in the HTML report and the PDF certificate.
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -20,5 +21,10 @@ struct Figure {
 // with ±2 standard errors, validation errors with ±U and the limit, and the serial's history
 // (one panel per axis, ±U bands).
 std::vector<Figure> report_figures(const Report& r);
+
+// What the fit measured a sweep dwell's output from: the zero-field mean of the dwell's own
+// power session under the session-referenced estimator (B0 where that session has no
+// zero-field dwell), B0 under the paper's. The lines and their residuals are drawn from it.
+std::function<Vec3(const StepPoint&)> line_reference(const Report& r);
 
 }  // namespace hb::report::figures

@@ -53,6 +53,9 @@ struct StepPoint {
   std::size_t n = 0;
   std::size_t n_invalid = 0;
   std::optional<int> session;
+  // The power session the dwell ran in: the session-referenced estimator measures a sweep
+  // dwell from the zero-field mean of this session.
+  std::optional<int> power_session;
 };
 
 // One earlier (or this) calibration of the same serial and model.
@@ -106,6 +109,14 @@ struct RunInfo {
   std::string customer;  // may be empty
 };
 
+// The expanded uncertainty (95 %) `bench correct --with-uncertainty` gives one reading, at
+// a field of the run: the certificate's example of what a user of it meets.
+struct ReadingUncertainty {
+  Vec3 field_nT = Vec3::Zero();  // the corrected field the reading stands for
+  std::optional<Vec3> U_nT;      // none: not determined on some axis
+  std::optional<Vec3> k;         // coverage factors, with U
+};
+
 struct Report {
   std::string serial;
   std::string model;
@@ -125,7 +136,17 @@ struct Report {
   // prompt of its recipe asked for it, and that prompt's log entry (who gave it, when).
   std::optional<double> ambient_temperature_C;
   std::string ambient_temperature_recorded;
+  // Made on the simulated bench (simulated_run()): every format says so on every page.
+  bool simulated = false;
+  // U of one corrected reading at zero field and at the run's largest validation field;
+  // empty when the fit has no uncertainty budget.
+  std::vector<ReadingUncertainty> reading_uncertainty;
 };
+
+// Whether a run was made on the simulated bench rather than on instruments: the one place
+// that decides it, from what the store records of the run (its configuration's instrument
+// URIs, the identities the instruments gave).
+bool simulated_run(const RunInfo& run);
 
 // "22.5 °C (answered by A. Tech at …)" or "ambient temperature not recorded".
 std::string environment_text(const Report& r);
