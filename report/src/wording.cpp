@@ -193,12 +193,13 @@ std::string repeatability_text(const analysis::FitSummary& p) {
   if (!r.sd_nT)
     return "Power-up repeatability: not determined (one zero-field session and no figure of the "
            "station's).";
-  const std::string from =
-      r.source == "zero-field sessions"
-          ? fmt::format("from the spread of the {} zero-field sessions{}",
-                        p.session_means_nT.size(),
-                        r.dof ? fmt::format(", {:.0f} degrees of freedom", *r.dof) : "")
-          : "the station's figure, not measured in this run";
+  const std::string from = r.source == "zero-field sessions"
+                               ? fmt::format("from the spread of the {} zero-field sessions{}",
+                                             p.session_means_nT.size(),
+                                             r.dof ? fmt::format(", {:.0f} degree{} of freedom",
+                                                                 *r.dof, *r.dof == 1.0 ? "" : "s")
+                                                   : "")
+                               : "the station's figure, not measured in this run";
   return fmt::format(
       "Power-up repeatability (1σ of the offset the sensor takes at each power-up): {} nT, {}. "
       "A reading taken after a fresh power-up carries it whatever the calibration.",

@@ -148,7 +148,9 @@ TEST_F(BudgetReport, OneZeroFieldSessionLeavesTheReadingsUNotDetermined) {
   EXPECT_TRUE(std::isnan(rep.parameters.expanded->B0_nT(0)));
   EXPECT_TRUE(std::isfinite(rep.parameters.expanded->A(0, 0)));
   for (const auto& v : rep.validation->vectors) EXPECT_FALSE(v.U_nT);
-  EXPECT_NE(render_markdown(rep).find("single\\_session"), std::string::npos);
+  // In words for a person; the code stays in the JSON document.
+  EXPECT_NE(render_markdown(rep).find("One zero-field session"), std::string::npos);
+  EXPECT_EQ(render_markdown(rep).find("single\\_session"), std::string::npos);
   // On a customer's document an undetermined figure is n/d, in every format.
   EXPECT_FALSE(says_nan(render_text(rep)));
   for (const auto& [format, text] : readable_text(rep, dir_.file("readable"))) {
@@ -180,7 +182,7 @@ TEST_F(BudgetReport, ASaturatedAxisIsFlaggedAndItsClippedDwellsLeftOutOfTheFit) 
   EXPECT_GT(flagged, left_out);
   // The truth's A_xx is 0.96 (docs/simulation.md): what a clipped line would bend to 0.57.
   EXPECT_NEAR(rep.parameters.A(0, 0), 0.96, 0.01);
-  EXPECT_NE(render_markdown(rep).find("saturation"), std::string::npos);
+  EXPECT_NE(render_markdown(rep).find("Saturation"), std::string::npos);
 }
 
 // The comparison recommends by cross-validation. On the paper's sweeps (all of one sign) the

@@ -87,6 +87,44 @@ TEST_F(ReportFigures, EveryFigureHasUnitsALegendAndItsUncertainty) {
   }
 }
 
+// The residuals of the lines sat near +4 nT on W_x and W_y on every input axis: they were taken
+// from the mean B0, not from the zero-field mean of the sweep's own power session that the
+// session-referenced fit measures each dwell from.
+TEST_F(ReportFigures, TheResidualsOfTheLinesAreCentredOnZeroWhateverThePowerUpOffsets) {
+  // A sensor whose offset moves by 30 nT (1σ) at each power-up: residuals from B0 would carry
+  // the sweep session's offset, of that order, on every point.
+  auto store = open_store(db_path());
+  NewRun run;
+  run.db_path = db_path();
+  run.config.sim = {{"sensor", {{"session_sigma_nT", 30.0}}}};
+  RunHooks hooks;
+  hooks.assume_yes = true;
+  const auto end = run_recipe(store, load_recipe(recipe("hmr2300-paper.json")), run, hooks);
+  const Report r = build_report(store, end.run_id, "");
+  ASSERT_EQ(r.parameters.estimator, calib::Estimator::session_referenced);
+  ASSERT_GT(r.parameters.session_spread_sd_nT.minCoeff(), 5.0) << "the offsets did spread";
+  int panels = 0;
+  for (const auto& f : figures::report_figures(r)) {
+    if (f.group != "residuals") continue;
+    ++panels;
+    for (const auto& s : f.plot.series) {
+      ASSERT_FALSE(s.y.empty()) << f.id;
+      // Each residual has the noise of its dwell mean, sem = err / 2; the mean of n of them
+      // has at most √Σsem² / n (the line's own fit only pulls them towards zero). Four of
+      // those: a correct residual is outside once in about 16 000 panels.
+      double mean = 0.0, var = 0.0;
+      for (std::size_t k = 0; k < s.y.size(); ++k) {
+        mean += s.y[k];
+        var += (s.err[k] / 2) * (s.err[k] / 2);
+      }
+      const double n = static_cast<double>(s.y.size());
+      mean /= n;
+      EXPECT_LT(std::fabs(mean), 4.0 * std::sqrt(var) / n) << f.id << " " << s.label;
+    }
+  }
+  EXPECT_EQ(panels, 3);
+}
+
 TEST_F(ReportFigures, OneDrawingCodeGivesSvgAndPng) {
   const Report r = report_with_history();
   const auto figs = figures::report_figures(r);

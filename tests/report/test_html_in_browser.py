@@ -85,6 +85,33 @@ def main():
                 fail(f"the serial is not shown as text: {title!r}")
             if driver.find_elements(By.CSS_SELECTOR, "h1 b"):
                 fail("the serial became markup")
+            # A run of the simulated bench says so before anything else on the page.
+            first = driver.execute_script(
+                "return document.body.querySelector('p, h1, header, .banner').innerText")
+            if not first.startswith("SIMULATED"):
+                fail(f"the page of a simulated run starts with {first[:60]!r}")
+            # On a wide screen the page uses the width: every vector of a table on one line
+            # (a cell no taller than the table's lowest header cell, one line), and three figures to a
+            # row, each at least a third of the width less the gaps between them.
+            driver.set_window_size(1280, 2000)
+            width = driver.execute_script("return document.documentElement.clientWidth")
+            tall = driver.execute_script("""
+                const out = [];
+                for (const table of document.querySelectorAll('table:not(.facts)')) {
+                  const line = Math.min(...[...table.querySelectorAll('th')].map(
+                      th => th.getBoundingClientRect().height));
+                  for (const td of table.querySelectorAll('td'))
+                    if (td.getBoundingClientRect().height > 1.5 * line) out.push(td.innerText);
+                }
+                return out;""")
+            if tall:
+                fail(f"cells that wrap at {width} px: {tall[:5]}")
+            narrow = [i.get_attribute("alt") for i in images
+                      if i.get_attribute("alt") and i.size["width"] < (width - 3 * 64) / 3
+                      and not i.find_element(By.XPATH, "..").get_attribute("class")]
+            if narrow:
+                fail(f"figures narrower than a third of {width} px: {narrow[:3]}")
+            driver.set_window_size(900, 1400)
             # Print layout: a figure never straddles a page (Chromium's own PDF of the page).
             style = driver.execute_script(
                 "return getComputedStyle(document.querySelector('figure')).breakInside")
