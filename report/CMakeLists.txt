@@ -13,4 +13,4 @@ hb_no_unity(hb_report src/render_pdf.cpp src/render_text.cpp src/export.cpp src/
             src/figures/report_figures.cpp)
 target_link_libraries(hb_report
   PUBLIC hb_analysis hb_db hb_common nlohmann_json::nlohmann_json
-  PRIVATE hb_calib hb_sim fmt::fmt PkgConfig::CAIRO)
+  PRIVATE hb_calib hb_instruments fmt::fmt PkgConfig::CAIRO)

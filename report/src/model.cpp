@@ -14,8 +14,8 @@
 #include "hb/analysis/document_json.hpp"
 #include "hb/calib/uncertainty.hpp"
 #include "hb/common/errors.hpp"
+#include "hb/instruments/simulator_identity.hpp"
 #include "hb/report/report.hpp"
-#include "hb/sim/physics.hpp"
 
 namespace hb::report {
 
@@ -90,8 +90,8 @@ bool simulated_run(const RunInfo& run) {
     return it != run.config.end() && it->is_string() && it->get<std::string>() == "sim";
   };
   return uri_is_sim("coil") || uri_is_sim("magnetometer") ||
-         run.magnetometer.firmware == sim::SensorTruth{}.firmware ||
-         run.coil.serial == sim::CoilParams{}.serial;
+         run.magnetometer.firmware == instruments::kSimulatedSensorFirmware ||
+         run.coil.serial == instruments::kSimulatedCoilSerial;
 }
 
 std::string environment_text(const Report& r) {

@@ -14,6 +14,7 @@
 #include "hb/analysis/correct.hpp"
 #include "hb/calib/uncertainty.hpp"
 #include "hb/report/report.hpp"
+#include "hb/sim/physics.hpp"
 #include "numbers.hpp"
 #include "readable_text.hpp"
 #include "run_fixture.hpp"
@@ -244,10 +245,11 @@ TEST_F(CertificateFormats, ARunOnRealInstrumentsIsNotMarkedSimulated) {
   }
   // The simulator behind the real protocols (`bench sim`) is reached by ordinary URIs, but
   // answers with its own identity.
-  RunInfo behind_protocols = r.run;
-  behind_protocols.magnetometer.firmware = "SIM-1.0";
-  behind_protocols.coil.serial = "SIM-VMS12-0001";
-  EXPECT_TRUE(simulated_run(behind_protocols));
+  RunInfo sensor_only = r.run, coil_only = r.run;
+  sensor_only.magnetometer.firmware = sim::SensorTruth{}.firmware;
+  coil_only.coil.serial = sim::CoilParams{}.serial;
+  EXPECT_TRUE(simulated_run(sensor_only));
+  EXPECT_TRUE(simulated_run(coil_only));
   RunInfo in_process = r.run;
   in_process.config["magnetometer"] = "sim";
   EXPECT_TRUE(simulated_run(in_process));
@@ -361,8 +363,8 @@ TEST_F(CertificateFormats, ThePdfsFigureCaptionsAreAtLeast8Points) {
 }
 
 // Headings ("Figures", "Validation") were left alone at the foot of a page, their content on
-// the next. However long the content before them (here: three more diagnostics at a time, a few lines), no page
-// ends with a heading.
+// the next. However long the content before them (here: three more diagnostics at a time, a few
+// lines), no page ends with a heading.
 TEST_F(CertificateFormats, APdfPageNeverEndsWithAHeading) {
   Report r = certificate(recipe("hmr2300-paper.json"));
   constexpr double kHeadingPt = 11.0;                  // the PDF's section headings

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "hb/instruments/clock.hpp"
+#include "hb/instruments/simulator_identity.hpp"
 #include "hb/instruments/types.hpp"
 #include "hb/sim/faults.hpp"
 
@@ -25,7 +26,7 @@ using Mat3 = std::array<std::array<double, 3>, 3>;
 struct SensorTruth {
   std::string serial = "SIM-0001";
   std::string model = "HMR2300R";
-  std::string firmware = "SIM-1.0";
+  std::string firmware = instruments::kSimulatedSensorFirmware;
   Vec3 B0_nT{-622.685, 1320.20, -444.481};
   // b_ij: extra shift on output axis i from input on axis j. Default: the paper's row sums
   // b_i split evenly over j (the paper prints only b_i).
@@ -43,7 +44,7 @@ struct SensorTruth {
 
 struct CoilParams {
   std::string model = "VMS-12";
-  std::string serial = "SIM-VMS12-0001";
+  std::string serial = instruments::kSimulatedCoilSerial;
   double tau_s = 0.3;     // first-order lag of the closed loop
   double noise_nT = 0.5;  // residual field noise, rms per axis
   double coil_constant_nT_per_A = 90000.0;
