@@ -99,7 +99,7 @@ body{font-family:"DejaVu Sans",sans-serif;max-width:1500px;margin:1em auto;paddi
 h1{font-size:16pt;margin:.2em 0}h2{font-size:12pt;margin:1.2em 0 .4em;border-bottom:1px solid #ccc}
 table{border-collapse:collapse;margin:.4em 0}td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}
 td{white-space:nowrap}
-th{background:#f2f2f2}table.facts td,table.facts th{text-align:left}table.facts th{width:14em}
+th{background:#f2f2f2}tr>th:first-child{text-align:left}table.facts td,table.facts th{text-align:left}table.facts th{width:14em}
 table.facts td{white-space:normal}
 .banner{font-size:30pt;font-weight:bold;text-align:center;padding:.15em;margin:.4em 0;color:#fff;
   border-radius:4px;-webkit-print-color-adjust:exact;print-color-adjust:exact}
