@@ -33,7 +33,6 @@ constexpr const char* kSmall = "DejaVu Sans 8";
 constexpr const char* kBold = "DejaVu Sans Bold 8.5";
 constexpr const char* kHeading = "DejaVu Sans Bold 11";
 constexpr const char* kTitle = "DejaVu Sans Bold 15";
-constexpr const char* kAxis[] = {"x", "y", "z"};
 constexpr Colour kPassColour{0.12, 0.48, 0.20}, kFailColour{0.69, 0.0, 0.13},
     kNoneColour{0.4, 0.4, 0.4}, kBlack{0, 0, 0}, kDim{0.3, 0.3, 0.3};
 
@@ -144,7 +143,6 @@ Block figure_row(std::vector<figures::Figure> figs, std::size_t per_row, double 
 }
 
 using numbers::num;
-using numbers::plus_minus;
 using numbers::vec;
 
 std::string verdict(const Report& r) {

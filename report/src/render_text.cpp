@@ -14,8 +14,6 @@ namespace hb::report {
 
 namespace {
 
-constexpr const char* kAxis[] = {"x", "y", "z"};
-
 // HTML entities (html_escape), then a backslash before Markdown's own punctuation and no
 // line breaks, so a string from the run can neither open a tag nor start a table cell.
 std::string md_escape(const std::string& s) {
