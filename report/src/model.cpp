@@ -125,34 +125,36 @@ std::vector<StepPoint> completed_dwells(const std::vector<analysis::RecordedDwel
 
 namespace {
 
-// What `bench correct --with-uncertainty` gives one reading of `field_nT` (corrected), from the
-// same document and the same functions.
-std::optional<ReadingUncertainty> reading_uncertainty(const Report& r, const Vec3& field_nT) {
-  const nlohmann::json doc = [&] {
-    nlohmann::json d = r.parameters.to_json();
-    d["model"] = r.model;
-    return d;
-  }();
+// What `bench correct --with-uncertainty` gives one reading of each of `fields_nT`
+// (corrected), from the same document and the same functions; none for a fit without an
+// uncertainty budget.
+std::vector<ReadingUncertainty> reading_uncertainties(const Report& r,
+                                                      const std::vector<Vec3>& fields_nT) {
+  nlohmann::json doc = r.parameters.to_json();
+  doc["model"] = r.model;
   analysis::CorrectionBudget budget;
   try {
     budget = analysis::correction_budget_from_document(doc, "the report's fit");
   } catch (const common::InputError&) {
-    return std::nullopt;  // a fit without a budget: no uncertainty of a reading to show
+    return {};
   }
   const calib::Calibration cal = analysis::calibration_from_document(doc, "the report's fit", "");
-  const auto figures =
-      calib::correction_uncertainty(cal, budget.components, cal.forward(field_nT), budget.reading);
-  ReadingUncertainty out;
-  out.field_nT = field_nT;
-  Vec3 U, k;
-  for (int c = 0; c < 3; ++c) {
-    const auto& f = figures[static_cast<std::size_t>(c)];
-    if (!f.determined()) return out;
-    U[c] = f.U;
-    k[c] = f.k;
+  std::vector<ReadingUncertainty> out;
+  for (const Vec3& field : fields_nT) {
+    const auto figures =
+        calib::correction_uncertainty(cal, budget.components, cal.forward(field), budget.reading);
+    ReadingUncertainty u;
+    u.field_nT = field;
+    Vec3 U;
+    bool determined = true;
+    for (int c = 0; c < 3; ++c) {
+      const auto& f = figures[static_cast<std::size_t>(c)];
+      determined = determined && f.determined();
+      U[c] = f.U;
+    }
+    if (determined) u.U_nT = U;
+    out.push_back(u);
   }
-  out.U_nT = U;
-  out.k = k;
   return out;
 }
 
@@ -269,8 +271,7 @@ Report build(db::RunReader& store, int64_t run_id, const std::string& model_in,
                                         return a.true_nT.norm() < b.true_nT.norm();
                                       })
                          ->true_nT);
-  for (const Vec3& f : fields)
-    if (auto u = reading_uncertainty(r, f)) r.reading_uncertainty.push_back(*u);
+  r.reading_uncertainty = reading_uncertainties(r, fields);
   return r;
 }
 

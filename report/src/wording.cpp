@@ -191,8 +191,8 @@ std::string repeatability_text(const analysis::FitSummary& p) {
   if (!p.repeatability) return "";
   const auto& r = *p.repeatability;
   if (!r.sd_nT)
-    return "Power-up repeatability: not determined (one zero-field session and no figure of the "
-           "station's).";
+    return "Power-up repeatability: not determined (fewer than two zero-field sessions, and the "
+           "station gives no figure).";
   const std::string from = r.source == "zero-field sessions"
                                ? fmt::format("from the spread of the {} zero-field sessions{}",
                                              p.session_means_nT.size(),
@@ -208,19 +208,21 @@ std::string repeatability_text(const analysis::FitSummary& p) {
 
 std::string reading_uncertainty_text(const Report& r) {
   if (r.reading_uncertainty.empty()) return "";
-  const std::string formula = r.model == "affine"       ? "B̂ = A⁻¹(W − o)"
-                              : r.model == "paper-no-b" ? "B̂ = A⁻¹(W − B0)"
-                                                        : "B̂ = A⁻¹(W − B0 − b)";
+  const bool affine = r.model == "affine", no_b = r.model == "paper-no-b";
+  const std::string formula = affine ? "B̂ = A⁻¹(W − o)"
+                              : no_b ? "B̂ = A⁻¹(W − B0)"
+                                     : "B̂ = A⁻¹(W − B0 − b)";
+  const std::string parameters = affine ? "o and A" : no_b ? "B0 and A" : "B0, b_ij and A";
   std::string out = fmt::format(
       "A reading W corrected with this calibration, {}, "
       "carries the uncertainty of the parameters, propagated through that formula (its "
-      "derivatives in B0, b_ij and A; the part from A grows with the field), and two terms of "
+      "derivatives in {}; the part from A grows with the field), and two terms of "
       "the reading itself, in the sensor's axes and through A⁻¹: the sensor's sample noise and "
       "its power-up repeatability. Combined, with k from Student's t for the Welch–Satterthwaite "
       "degrees of freedom, they give the expanded uncertainty U (95 %) of each component of one "
       "reading taken after a fresh power-up. `bench correct --with-uncertainty` computes it for "
       "every reading it corrects.",
-      formula);
+      formula, parameters);
   std::string examples;
   for (const auto& u : r.reading_uncertainty)
     examples += fmt::format(

@@ -114,7 +114,6 @@ struct RunInfo {
 struct ReadingUncertainty {
   Vec3 field_nT = Vec3::Zero();  // the corrected field the reading stands for
   std::optional<Vec3> U_nT;      // none: not determined on some axis
-  std::optional<Vec3> k;         // coverage factors, with U
 };
 
 struct Report {
