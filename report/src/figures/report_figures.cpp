@@ -91,8 +91,8 @@ void output_and_residuals(const Report& r, std::vector<Figure>& out) {
   std::vector<Figure> residuals;
   for (int j = 0; j < 3; ++j) {
     Plot lines, res;
-    lines.title =
-        fmt::format("output − {} against input on {}", referenced ? "zero" : "B0", kAxis[j]);
+    lines.title = fmt::format("output − {} against input on {}", referenced ? "session zero" : "B0",
+                              kAxis[j]);
     lines.x = res.x = {fmt::format("applied B_{} (nT)", kAxis[j]), false};
     lines.y = {referenced ? "W_i − zero-field mean (nT)" : "W_i − B0_i (nT)", false};
     res.title = fmt::format("residuals of the lines, input on {}", kAxis[j]);
