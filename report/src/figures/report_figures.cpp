@@ -91,8 +91,9 @@ void output_and_residuals(const Report& r, std::vector<Figure>& out) {
   std::vector<Figure> residuals;
   for (int j = 0; j < 3; ++j) {
     Plot lines, res;
-    lines.title = fmt::format("output − {} against input on {}", referenced ? "session zero" : "B0",
-                              kAxis[j]);
+    // What the output is measured from is the y axis's label: the title stays short enough
+    // for a third of a page.
+    lines.title = fmt::format("output against input on {}", kAxis[j]);
     lines.x = res.x = {fmt::format("applied B_{} (nT)", kAxis[j]), false};
     lines.y = {referenced ? "W_i − zero-field mean (nT)" : "W_i − B0_i (nT)", false};
     res.title = fmt::format("residuals of the lines, input on {}", kAxis[j]);
