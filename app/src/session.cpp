@@ -90,11 +90,11 @@ std::optional<std::string> publish_report(db::Store& store, int64_t run_id,
     const auto run = store.run(run_id);
     if (run && run->status == common::RunStatus::completed && run->purpose == "calibration" &&
         !store.certificate(run_id))
-      store.issue_certificate(run_id,
-                              certificate_prefix(stored_config(*run).station, *run, store.book()),
-                              simulated_run(*run) ? db::CertificateSeries::simulated
-                                                  : db::CertificateSeries::calibration,
-                              now_iso());
+      store.issue_certificate(
+          run_id, certificate_prefix(stored_config(*run).station, *run, store.book()),
+          report::simulated_run(report::run_info(*run)) ? db::CertificateSeries::simulated
+                                                        : db::CertificateSeries::calibration,
+          now_iso());
     table = table && hooks.out != nullptr;
     if (report_dir.empty() && !table) return std::nullopt;
     const report::Report report = dwells ? report::build_report(store, run_id, "", *dwells)

@@ -53,7 +53,7 @@ int runs(const std::string& db_path, const std::optional<std::string>& serial, s
                                                    {"serial", false, true},
                                                    {"recipe", false, true},
                                                    {"purpose"},
-                                                   {"result", false, false, report::kVerdictWidth},
+                                                   {"result"},
                                                    {"certificate"}};
   std::vector<std::vector<std::string>> table;
   const auto rows = store.run_summaries(serial, limit);

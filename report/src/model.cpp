@@ -10,8 +10,11 @@
 #include <fmt/format.h>
 
 #include "hb/analysis/analyse.hpp"
+#include "hb/analysis/correct.hpp"
 #include "hb/analysis/document_json.hpp"
+#include "hb/calib/uncertainty.hpp"
 #include "hb/common/errors.hpp"
+#include "hb/instruments/simulator_identity.hpp"
 #include "hb/report/report.hpp"
 
 namespace hb::report {
@@ -41,27 +44,6 @@ analysis::Validation validation_of(const db::ValidationRecord& v, const std::str
     row.passed = row.decision == analysis::Decision::pass;
   }
   return out;
-}
-
-RunInfo run_info(const db::RunRecord& r) {
-  RunInfo info;
-  info.id = r.id;
-  info.uuid = r.uuid;
-  info.recipe = r.recipe_name;
-  info.recipe_sha256 = r.recipe_sha256;
-  info.status = r.status;
-  info.started = r.started_at;
-  info.ended = r.ended_at;
-  info.operator_name = r.operator_name;
-  info.software_version = r.software_version;
-  info.seed = r.seed;
-  info.station = r.station;
-  info.coil = {r.coil_model, r.coil_serial, r.coil_firmware};
-  info.magnetometer = {r.mag_model, r.mag_serial, r.mag_firmware};
-  if (!r.config_json.empty()) info.config = nlohmann::json::parse(r.config_json);
-  info.purpose = r.purpose;
-  info.customer = r.customer;
-  return info;
 }
 
 // The station of the run's stored configuration, which is what the run was made on.
@@ -100,6 +82,39 @@ T in_units(const T& delta, const T& u_prev, const T& u) {
 
 }  // namespace
 
+RunInfo run_info(const db::RunRecord& r) {
+  RunInfo info;
+  info.id = r.id;
+  info.uuid = r.uuid;
+  info.recipe = r.recipe_name;
+  info.recipe_sha256 = r.recipe_sha256;
+  info.status = r.status;
+  info.started = r.started_at;
+  info.ended = r.ended_at;
+  info.operator_name = r.operator_name;
+  info.software_version = r.software_version;
+  info.seed = r.seed;
+  info.station = r.station;
+  info.coil = {r.coil_model, r.coil_serial, r.coil_firmware};
+  info.magnetometer = {r.mag_model, r.mag_serial, r.mag_firmware};
+  if (!r.config_json.empty()) info.config = nlohmann::json::parse(r.config_json);
+  info.purpose = r.purpose;
+  info.customer = r.customer;
+  return info;
+}
+
+bool simulated_run(const RunInfo& run) {
+  // The in-process bench is chosen by the URI "sim"; the simulator behind the real protocols
+  // (`bench sim`) is reached by ordinary URIs but answers with its own identities.
+  auto uri_is_sim = [&](const char* key) {
+    const auto it = run.config.find(key);
+    return it != run.config.end() && it->is_string() && it->get<std::string>() == "sim";
+  };
+  return uri_is_sim("coil") || uri_is_sim("magnetometer") ||
+         run.magnetometer.firmware == instruments::kSimulatedSensorFirmware ||
+         run.coil.serial == instruments::kSimulatedCoilSerial;
+}
+
 std::string environment_text(const Report& r) {
   return r.ambient_temperature_C ? r.ambient_temperature_recorded
                                  : "ambient temperature not recorded";
@@ -123,12 +138,46 @@ std::vector<StepPoint> completed_dwells(const std::vector<analysis::RecordedDwel
     p.n = st.n;
     p.n_invalid = st.n_invalid;
     if (d.observation.session >= 0) p.session = d.observation.session;
+    if (d.observation.power_session >= 0) p.power_session = d.observation.power_session;
     out.push_back(p);
   }
   return out;
 }
 
 namespace {
+
+// What `bench correct --with-uncertainty` gives one reading of each of `fields_nT`
+// (corrected), from the same document and the same functions; none for a fit without an
+// uncertainty budget.
+std::vector<ReadingUncertainty> reading_uncertainties(const Report& r,
+                                                      const std::vector<Vec3>& fields_nT) {
+  nlohmann::json doc = r.parameters.to_json();
+  doc["model"] = r.model;
+  analysis::CorrectionBudget budget;
+  try {
+    budget = analysis::correction_budget_from_document(doc, "the report's fit");
+  } catch (const common::InputError&) {
+    return {};
+  }
+  const calib::Calibration cal = analysis::calibration_from_document(doc, "the report's fit", "");
+  std::vector<ReadingUncertainty> out;
+  for (const Vec3& field : fields_nT) {
+    const auto figures =
+        calib::correction_uncertainty(cal, budget.components, cal.forward(field), budget.reading);
+    ReadingUncertainty u;
+    u.field_nT = field;
+    Vec3 U;
+    bool determined = true;
+    for (int c = 0; c < 3; ++c) {
+      const auto& f = figures[static_cast<std::size_t>(c)];
+      determined = determined && f.determined();
+      U[c] = f.U;
+    }
+    if (determined) u.U_nT = U;
+    out.push_back(u);
+  }
+  return out;
+}
 
 // `dwells`: the run's completed dwells when the caller has read them, else read here.
 Report build(db::RunReader& store, int64_t run_id, const std::string& model_in,
@@ -238,6 +287,15 @@ Report build(db::RunReader& store, int64_t run_id, const std::string& model_in,
           add_days(info.calibration_date, *r.station.recalibration_interval_days);
     r.certificate = info;
   }
+  r.simulated = simulated_run(r.run);
+  std::vector<Vec3> fields{Vec3::Zero()};
+  if (r.validation && !r.validation->vectors.empty())
+    fields.push_back(std::max_element(r.validation->vectors.begin(), r.validation->vectors.end(),
+                                      [](const auto& a, const auto& b) {
+                                        return a.true_nT.norm() < b.true_nT.norm();
+                                      })
+                         ->true_nT);
+  r.reading_uncertainty = reading_uncertainties(r, fields);
   return r;
 }
 

@@ -9,10 +9,6 @@
 
 namespace hb::app {
 
-// Whether the run was made on a simulated instrument: its configuration names the in-process
-// simulator, or an instrument identifies as `bench sim`'s (firmware or serial "SIM-…").
-bool simulated_run(const db::RunRecord& run);
-
 // The prefix of a run's certificate number (docs/reports.md "Certificate numbers"): a
 // configured station's id, the year and the file's book; an unnamed bench's generated
 // station id and the year, which is already unique to its file. "SIM-" first for a simulated
