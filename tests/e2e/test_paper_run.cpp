@@ -149,8 +149,9 @@ TEST_F(PaperRun, SensorFromConfigIsRecoveredAndReportedUnderItsSerial) {
 
   const auto runs = bench("runs --serial DUT-4711 --db bench.db");
   ASSERT_EQ(runs.exit_code, 0) << runs.err;
-  EXPECT_NE(runs.out.find("DUT-4711"), std::string::npos);
-  EXPECT_NE(runs.out.find("completed"), std::string::npos);
+  EXPECT_NE(runs.out.find("DUT-4711"), std::string::npos) << runs.out;
+  // A completed run's result is its verdict.
+  EXPECT_NE(runs.out.find(" PASS "), std::string::npos) << runs.out;
 }
 
 TEST_F(PaperRun, SameSeedGivesTheSameCalibrationAndAnotherSeedAnother) {
