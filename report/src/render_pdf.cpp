@@ -233,7 +233,7 @@ std::vector<Block> validation(const Report& r) {
                     x.U_nT ? vec(*x.U_nT, 1) : "-",
                     std::string(verdict_word(
                         decision_verdict(x.decision.value_or(analysis::Decision::fail))))});
-  out.push_back(table({0.2, 0.24, 0.2, 0.2, 0.16}, rows));
+  out.push_back(table({0.18, 0.24, 0.19, 0.16, 0.23}, rows));
   out.push_back(text_block(
       fmt::format("Largest per-axis error {} nT; mean error modulus {} nT; largest {} nT.",
                   num(v.figures.max_axis_error_nT, 1), num(v.figures.mean_modulus_nT, 1),
