@@ -234,7 +234,16 @@ int fit(const std::string& db_path, long long run, const std::vector<std::string
   app::RunHooks hooks;
   hooks.out = &std::cout;
   hooks.err = &std::cerr;
-  return exit_status(app::analyse_and_report(store, run, inputs, "", hooks).verdict);
+  const auto end = app::analyse_and_report(store, run, inputs, "", hooks);
+  // As a run ends, one line with the verdict: this fit's, of the model asked for first.
+  const report::Verdict verdict = !end.fitted    ? report::Verdict::no_fit
+                                  : end.decision ? report::decision_verdict(*end.decision)
+                                                 : report::Verdict::not_validated;
+  std::cout << "RESULT: " << report::verdict_word(verdict) << "  model " << models.front()
+            << (end.certificate ? "  certificate " + *end.certificate
+                                : fmt::format("  run {}", run))
+            << "\n";
+  return exit_status(end.verdict);
 }
 
 std::vector<std::string> model_names() {

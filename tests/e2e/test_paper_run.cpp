@@ -175,6 +175,14 @@ TEST_F(PaperRun, ReanalysisAddsAFitAndKeepsTheFirst) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(query_int(dir_ / "bench.db", "SELECT count(*) FROM fits"), before + 1);
   EXPECT_EQ(query_text(dir_ / "bench.db", "SELECT parameters_json FROM fits WHERE id = 1"), first);
+  // It ends as a run does, on the verdict of the fit just made, the one the store now holds.
+  const std::string decision =
+      query_text(dir_ / "bench.db",
+                 "SELECT upper(replace(decision, '_', ' ')) FROM validations ORDER BY id "
+                 "DESC LIMIT 1");
+  const auto last_newline = r.out.find_last_of('\n', r.out.size() - 2);
+  EXPECT_EQ(r.out.substr(last_newline + 1), "RESULT: " + decision + "  model paper  run 1\n")
+      << r.out;
   const auto show = bench("show 1 --db bench.db");
   ASSERT_EQ(show.exit_code, 0) << show.err;
   EXPECT_NE(show.out.find("completed"), std::string::npos);
