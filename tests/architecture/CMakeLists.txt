@@ -21,3 +21,13 @@ set_tests_properties(Architecture.Layering Architecture.LayeringFailsOnAPlantedV
 add_test(NAME Architecture.PartsStaySmall
          COMMAND ${HB_ARCH_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_sizes.py
                  --source-dir ${PROJECT_SOURCE_DIR})
+# The commands the README and docs/ show, run on the simulated bench, print what the pages
+# show (the pages drift as the program's output changes); the check is seen to fail too.
+add_test(NAME Architecture.DocCommandsPrintWhatThePagesShow
+         COMMAND ${HB_ARCH_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_doc_commands.py
+                 --source-dir ${PROJECT_SOURCE_DIR} --bench $<TARGET_FILE:bench>)
+add_test(NAME Architecture.DocCommandsFailOnAChangedLine
+         COMMAND ${HB_ARCH_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_doc_commands.py
+                 --source-dir ${PROJECT_SOURCE_DIR} --bench $<TARGET_FILE:bench> --plant)
+set_tests_properties(Architecture.DocCommandsPrintWhatThePagesShow
+                     Architecture.DocCommandsFailOnAChangedLine PROPERTIES TIMEOUT 120)

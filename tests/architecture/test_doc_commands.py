@@ -1,0 +1,332 @@
+#!/usr/bin/python3
+"""The commands the documentation shows print what it shows, and end as it says.
+
+Pages: README.md, docs/*.md and docs/protocols/*.md. A command block is a fenced block
+(```text, ```sh, ```console, ```shell or one with no language) with a command of `bench`
+in it, written one of two ways:
+
+  console style   `$ bench check recipes/quick.json`, the lines below it up to the next
+                  `$ ` being everything it prints (stdout and stderr as one stream);
+  shell style     `bench correct ...` with no `$`, the `# ` comment lines right below it
+                  being what it prints; with no such lines the page shows no output, and
+                  only the exit status is checked.
+
+A line `(exit status N)` among the output says the status; without one it must be 0. A line
+holding only `…` stands for any number of lines the page leaves out.
+
+Every command block is run, unless NOT_RUN below names it with the reason: each in a fresh
+temporary folder holding a copy of the source's recipes/, every command of the block in
+order (other shell commands too: a block's `printf ... > row1.csv` is part of the example),
+with `bench` on PATH being the program under test. Files a page asks the reader to write
+from a JSON block of the page are written first (FILES_FROM_THE_PAGE). What legitimately
+differs between two runs is replaced, in the page and in the output alike, by the named
+patterns of VARYING; nothing is skipped.
+
+--plant changes one shown line of the first block that is run and expects that line to be
+reported, so the check is seen to fail.
+"""
+
+import argparse
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+# Blocks not run, by page and the start of one of the block's commands: why not.
+NOT_RUN = {
+    ("README.md", "./scripts/bench sim"):
+        "starts `bench sim`, a server that runs until killed, on a fixed port",
+    ("docs/api.md", "bench serve"):
+        "starts the station server, which does not end, and talks to it with curl",
+    ("docs/station.md", "bench serve"):
+        "starts the station server, which does not end; one line names a real controller",
+    ("docs/fleet.md", "bench sync --config bench.json --db /var/lib/bench/bench.db"):
+        "needs a lab's PostgreSQL server and its 118 runs",
+    ("docs/fleet.md", "bench sync [--to"): "a synopsis: placeholders, not a command",
+    ("docs/fleet.md", "bench report --serial HMR-0042 --db postgresql://"):
+        "needs a lab's PostgreSQL server",
+    ("docs/recipes.md", "bench check RECIPE"): "a synopsis: placeholders, not a command",
+    ("docs/recipes.md", "jsonschema -i recipes/quick.json"):
+        "runs `jsonschema`, a tool the test machine need not have; the same "
+        "`bench check recipes/quick.json` is checked with its output at the top of the page",
+    ("docs/reports.md", "bench export RUN"): "a synopsis: placeholders, not a command",
+    ("docs/simulation.md", "bench sim [--coil-listen"): "a synopsis: placeholders, not a command",
+    ("docs/simulation.md", "bench sim --coil-listen 127.0.0.1:1502"):
+        "starts `bench sim`, a server that runs until killed, on a fixed port",
+    ("docs/storage.md", "bench resume RUN"): "a synopsis: placeholders, not a command",
+    ("docs/protocols/coil-controller-modbus.md", "build/bin/bench sim"):
+        "starts `bench sim`, a server that runs until killed, on a fixed port",
+    ("docs/protocols/hmr2300.md", "build/bin/bench sim"):
+        "starts `bench sim`, a server that runs until killed, and talks to it with socat",
+}
+
+# Files a page tells the reader to write from one of its ```json blocks: (page, file name)
+# -> the first key of that block's object and its value, which tells the block apart.
+FILES_FROM_THE_PAGE = {
+    ("docs/calibration.md", "paper-eq11.json"): '"model": "paper"',
+    ("docs/recipes.md", "demo-all-kinds.json"): '"recipe": "demo-all-kinds"',
+    ("docs/simulation.md", "dut-4711.json"): '"serial": "DUT-4711"',
+}
+
+# Paths of the pages that name places outside the folder a command runs in, and what they
+# become there (the output's temporary folder is written back as /tmp by TEMP_FOLDER).
+INSTALLED_RECIPES = "/usr/share/helmholtz-bench/recipes/"  # the .deb's recipes: the source's
+TMP = "/tmp/"  # the reader's scratch folder: the command's own temporary folder
+
+# What differs between two runs of the same command, in the order applied.
+VARYING = [
+    ("UUID", re.compile(r"\b[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}\b"),
+     "<uuid>"),
+    ("REPORT_FILE_DATE_AND_UUID8", re.compile(r"_\d{8}_[0-9a-f]{8}\b"), "_<date>_<uuid8>"),
+    ("TIMESTAMP", re.compile(r"\b\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d(\.\d+)?Z"), "<timestamp>"),
+    ("LISTING_MINUTE", re.compile(r"\b\d{4}-\d\d-\d\d \d\d:\d\d\b"), "<yyyy-mm-dd hh:mm>"),
+    ("DATE", re.compile(r"\b\d{4}-\d\d-\d\d\b"), "<yyyy-mm-dd>"),
+    # a bench that names no station is numbered by the id its database generated
+    ("GENERATED_STATION_ID", re.compile(r"\bbench-[0-9a-f]{12}\b"), "bench-<station>"),
+    ("CERTIFICATE_YEAR_AND_BOOK", re.compile(r"-(20\d\d)(-[0-9A-F]{6})?-(\d{6})\b"),
+     r"-<year>-\3"),
+    ("PROCESS_ID", re.compile(r"\bpid \d+\b"), "pid <pid>"),
+]
+ELLIPSIS = "…"
+COMMAND_TIMEOUT_S = 60
+EXIT_STATUS = re.compile(r"^\(exit status (\d+)\)$")
+BENCH_COMMAND = re.compile(r"^(\./scripts/|build/bin/)?bench\s")
+LANGUAGES = {"", "text", "sh", "console", "shell"}
+
+
+@dataclass
+class Command:
+    line: int  # of the page, where the command starts
+    text: str  # continuation lines joined
+    shown: list = field(default_factory=list)  # (page line, text) of the output shown
+    shows_output: bool = False  # console style always; shell style when `# ` lines follow
+
+
+@dataclass
+class Block:
+    page: str
+    line: int
+    commands: list
+
+
+def fenced_blocks(text: str):
+    lines = text.split("\n")
+    i = 0
+    while i < len(lines):
+        m = re.match(r"^(\s*)```(\S*)\s*$", lines[i])
+        if not m:
+            i += 1
+            continue
+        indent, lang, start = len(m.group(1)), m.group(2), i + 1
+        body = []
+        i += 1
+        while i < len(lines) and not re.match(r"^\s*```\s*$", lines[i]):
+            body.append((i + 1, lines[i][indent:] if lines[i][:indent].isspace() else lines[i]))
+            i += 1
+        i += 1
+        yield start, lang, body
+
+
+def join_continuations(body, k):
+    first, text = body[k][0], body[k][1]
+    while text.endswith("\\") and k + 1 < len(body):
+        k += 1
+        text = text[:-1] + " " + body[k][1].strip()
+    return first, text, k
+
+
+def parse_block(page: str, start: int, body) -> Block:
+    console = any(t.startswith("$ ") for _, t in body)
+    commands = []
+    previous = None  # what the line above was: "command", "output" or None
+    k = 0
+    while k < len(body):
+        n, t = body[k]
+        if console and t.startswith("$ "):
+            line, text, used = join_continuations([(n, t[2:])] + body[k + 1:], 0)
+            commands.append(Command(line, text, shows_output=True))
+            k += used
+        elif console:
+            if commands:
+                commands[-1].shown.append((n, t))
+        elif t.startswith("#"):
+            # a comment right under a command (or under its output) is what it prints
+            if previous in ("command", "output"):
+                commands[-1].shown.append((n, t[2:] if t.startswith("# ") else t[1:]))
+                commands[-1].shows_output = True
+                previous = "output"
+            else:
+                previous = None
+        elif t.strip():
+            line, text, k = join_continuations(body, k)
+            commands.append(Command(line, text))
+            previous = "command"
+        else:
+            previous = None
+        k += 1
+    return Block(page, start, commands)
+
+
+def command_blocks(source_dir: Path):
+    pages = [source_dir / "README.md"] + sorted((source_dir / "docs").glob("*.md")) + \
+        sorted((source_dir / "docs" / "protocols").glob("*.md"))
+    for p in pages:
+        page = p.relative_to(source_dir).as_posix()
+        text = p.read_text()
+        for start, lang, body in fenced_blocks(text):
+            if lang not in LANGUAGES:
+                continue
+            block = parse_block(page, start, body)
+            if any(BENCH_COMMAND.match(c.text) for c in block.commands):
+                yield block, text
+
+
+def json_blocks(text: str):
+    for _, lang, body in fenced_blocks(text):
+        if lang == "json":
+            yield "\n".join(t for _, t in body) + "\n"
+
+
+def normalise(line: str) -> str:
+    for _, pattern, replacement in VARYING:
+        line = pattern.sub(replacement, line)
+    return line.rstrip()
+
+
+def compare(shown, printed):
+    """The first difference as (page line or None, shown text, printed text), or None."""
+    printed = [normalise(x) for x in printed]
+    while printed and not printed[-1]:
+        printed.pop()
+    i = 0
+    for s, (n, text) in enumerate(shown):
+        want = normalise(text)
+        if want == ELLIPSIS:
+            rest = [normalise(t) for _, t in shown[s + 1:] if normalise(t) != ELLIPSIS]
+            if not rest:
+                return None
+            # the next shown line, at its first place at or after i
+            while i < len(printed) and printed[i] != rest[0]:
+                i += 1
+            if i == len(printed):
+                return (shown[s + 1][0], shown[s + 1][1], "(not printed)")
+            continue
+        if i >= len(printed):
+            return (n, text, "(nothing more printed)")
+        if printed[i] != want:
+            return (n, text, printed[i])
+        i += 1
+    if i < len(printed):
+        return (shown[-1][0] if shown else None, "(nothing more shown)", printed[i])
+    return None
+
+
+def run_block(block: Block, page_text: str, bench: Path, source_dir: Path, plant: bool):
+    failures = []
+    with tempfile.TemporaryDirectory(prefix="hb-doc-") as tmp:
+        work = Path(tmp) / "work"
+        tools = Path(tmp) / "tools"
+        scratch = Path(tmp) / "tmp"
+        for d in (work, tools, scratch):
+            d.mkdir()
+        shutil.copytree(source_dir / "recipes", work / "recipes")
+        (tools / "bench").symlink_to(bench)
+        for (page, name), marker in FILES_FROM_THE_PAGE.items():
+            if page == block.page and any(name in c.text for c in block.commands):
+                doc = next((j for j in json_blocks(page_text) if marker in j), None)
+                if doc is None:
+                    failures.append(f"{page}:{block.line}: no ```json block of the page "
+                                    f"holds {marker}, to write as {name}")
+                    return failures
+                (work / name).write_text(doc)
+        env = {k: v for k, v in os.environ.items()
+               if k not in ("BENCH_DB", "BENCH_CONFIG", "COLUMNS")}
+        env.update(PATH=f"{tools}:{os.environ.get('PATH', '/usr/bin:/bin')}", TZ="UTC",
+                   HOME=str(scratch), TMPDIR=str(scratch))
+        for c in block.commands:
+            text = c.text.replace(INSTALLED_RECIPES, "recipes/").replace(TMP, f"{scratch}/")
+            text = re.sub(r"^(\./scripts/|build/bin/)bench\s", "bench ", text)
+            # its own process group, so a server a page starts in the background ends with it
+            proc = subprocess.Popen(["bash", "-c", text], cwd=work, env=env,
+                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                    start_new_session=True)
+            try:
+                out, _ = proc.communicate(timeout=COMMAND_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.communicate()
+                failures.append(f"{block.page}:{c.line}: `{c.text}` did not end within "
+                                f"{COMMAND_TIMEOUT_S} s (a server? then list it in NOT_RUN)")
+                return failures
+            r = subprocess.CompletedProcess(proc.args, proc.returncode, out)
+            printed = r.stdout.decode("utf-8", "replace").replace(f"{scratch}/", TMP) \
+                .replace(str(work) + "/", "").split("\n")
+            shown = [(n, t) for n, t in c.shown if not EXIT_STATUS.match(t.strip())]
+            status = [int(EXIT_STATUS.match(t.strip()).group(1)) for _, t in c.shown
+                      if EXIT_STATUS.match(t.strip())]
+            want_status = status[0] if status else 0
+            if plant and shown:
+                shown[0] = (shown[0][0], shown[0][1] + " (planted)")
+                plant = False
+            where = f"{block.page}:{c.line}: `{c.text}`"
+            if r.returncode != want_status:
+                failures.append(f"{where}: exit status {r.returncode}, the page says "
+                                f"{want_status}; it printed:\n    " + "\n    ".join(printed))
+            if c.shows_output:
+                d = compare(shown, printed)
+                if d:
+                    n, want, got = d
+                    failures.append(f"{where}: line {n} of {block.page} differs\n"
+                                    f"    page:  {want}\n    bench: {got}")
+    return failures
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--source-dir", required=True, type=Path)
+    parser.add_argument("--bench", required=True, type=Path)
+    parser.add_argument("--plant", action="store_true")
+    args = parser.parse_args()
+    source_dir, bench = args.source_dir.resolve(), args.bench.resolve()
+
+    failures, ran, not_run, listed = [], 0, [], set()
+    plant = args.plant
+    first_run = None
+    for block, text in command_blocks(source_dir):
+        key = next((k for k in NOT_RUN if k[0] == block.page
+                    and any(c.text.startswith(k[1]) for c in block.commands)), None)
+        first = next(c.text for c in block.commands if BENCH_COMMAND.match(c.text))
+        if key:
+            listed.add(key)
+            not_run.append(f"{block.page}:{block.line}: not run: `{first}`: {NOT_RUN[key]}")
+            continue
+        f = run_block(block, text, bench, source_dir, plant)
+        if plant and first_run is None:
+            first_run = block
+            plant = False
+        failures += f
+        ran += 1
+    for key in sorted(set(NOT_RUN) - listed):
+        failures.append(f"{key[0]}: NOT_RUN names `{key[1]}`, a command the page no longer "
+                        "shows: remove it from the list")
+    for line in not_run:
+        print(line)
+    for line in failures:
+        print("FAIL " + line)
+    print(f"doc commands: {ran} blocks run, {len(not_run)} not run, {len(failures)} failures")
+    if args.plant:
+        planted = [f for f in failures if "(planted)" in f]
+        ok = first_run is not None and len(planted) == 1 and planted[0].startswith(
+            f"{first_run.page}:")
+        print("plant: " + ("reported" if ok else "NOT reported"))
+        return 0 if ok else 1
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
