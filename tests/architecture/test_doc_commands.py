@@ -73,6 +73,105 @@ FILES_FROM_THE_PAGE = {
     ("docs/simulation.md", "dut-4711.json"): '"serial": "DUT-4711"',
 }
 
+# Pages also list messages without the command that prints them: ```text blocks of
+# `bench: ...` lines only. Every such line is printed by one case here, (page, the start of
+# the line) -> (files to write, the command), and must be the whole of what it prints, with
+# exit status 2; or MESSAGES_NOT_RUN says why not.
+CHECK = "bench check recipes/quick.json --config bench.json"
+RUN = "bench run recipes/quick.json --config bench.json --db x.db"
+REAL = '"coil": "modbus-tcp://h?unit=1", "magnetometer": '
+RECIPE_OF_TWO_LEVELS_OF_3_SAMPLES = """{ "recipe": "r", "format_version": 1,
+  "sensor": { "model": "HMR2300R", "rate_hz": 10, "format": "ascii" },
+  "steps": [ { "zero_field": { "sessions": 2, "samples": 30 } },
+             { "axis_sweep": { "axes": ["x", "y", "z"], "levels_nT": [1000, 2000], "samples": 3 } } ],
+  "analysis": { "model": "paper", "compare": [] } }
+"""
+
+
+def config(text):
+    return {"bench.json": text}
+
+
+MESSAGES = {
+    ("docs/configuration.md", "bench: bench.json: (document): malformed JSON"):
+        (config('{ "coil": "sim",\n'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: (document): must be an object"):
+        (config("[]"), CHECK),
+    ("docs/configuration.md", "bench: bench.json: (document): unknown key"):
+        (config('{ "coil": "sim", "powr": "none" }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: station: unknown key"):
+        (config('{ "station": { "idd": "CAGE2" } }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: coil: must be a string"):
+        (config('{ "coil": 5 }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: power: must be"):
+        (config('{ "power": "relay" }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: sim: must be an object"):
+        (config('{ "sim": 1 }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: sim.seed:"):
+        (config('{ "sim": { "seed": -1 } }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: sim.sensor.serial:"):
+        (config('{ "sim": { "sensor": { "serial": "" } } }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: sim.sensor.A:"):
+        (config('{ "sim": { "sensor": { "A": [[1, 0, 0], [0, 1, 0]] } } }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: sim.sensor: give b_ij_nT or b_nT"):
+        (config('{ "sim": { "sensor": { "b_nT": [0, 0, 0], '
+                '"b_ij_nT": [[0, 0, 0], [0, 0, 0], [0, 0, 0]] } } }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: sim.sensor.noise_nT:"):
+        (config('{ "sim": { "sensor": { "noise_nT": -1 } } }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: sim.sensor.quantize:"):
+        (config('{ "sim": { "sensor": { "quantize": 1 } } }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: sim.coil.tau_s:"):
+        (config('{ "sim": { "coil": { "tau_s": 0 } } }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: sim.coil: unknown key"):
+        (config('{ "sim": { "coil": { "field_limit_nT": 9000 } } }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: sim.faults[0]: missing key"):
+        (config('{ "sim": { "faults": [ { "fault": "late_reply", "at_request": 9 } ] } }'),
+         CHECK),
+    ("docs/configuration.md", "bench: bench.json: sim.faults[0].fault: unknown fault"):
+        (config('{ "sim": { "faults": [ { "fault": "sensor_jam", "at_s": 1 } ] } }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: sim.faults[0]: give exactly one trigger"):
+        (config('{ "sim": { "faults": [ { "fault": "sensor_stuck" } ] } }'), CHECK),
+    ("docs/configuration.md", "bench: nope.json:"):
+        ({}, "bench check recipes/quick.json --config nope.json"),
+    ("docs/configuration.md", "bench: bench.json: coil: modbus URI"):
+        (config('{ "coil": "modbus-tcp://h?unit=300", "magnetometer": "hmr2300:///dev/ttyUSB0" }'),
+         RUN),
+    ("docs/configuration.md", "bench: bench.json: magnetometer: hmr2300 URI"):
+        (config("{ " + REAL + '"hmr2300:///dev/ttyUSB0?baud=4800" }'), RUN),
+    ("docs/configuration.md", "bench: power: 'sim' is the in-process simulated relay"):
+        (config("{ " + REAL + '"hmr2300:///dev/ttyUSB0", "power": "sim" }'), RUN),
+    ("docs/configuration.md", "bench: an in-process simulated instrument"):
+        (config("{ " + REAL + '"sim" }'), RUN),
+    ("docs/simulation.md", "bench: an in-process simulated instrument"):
+        (config("{ " + REAL + '"sim" }'), RUN),
+    ("docs/recipes.md", "bench: r.json: analysis.model: model 'paper': the line of axis x"):
+        ({"r.json": RECIPE_OF_TWO_LEVELS_OF_3_SAMPLES}, "bench check r.json"),
+    ("docs/protocols/coil-controller-modbus.md", "bench: bench.json: coil: modbus URI 'modbus-tcp:"):
+        (config('{ "coil": "modbus-tcp://h?unit=300", "magnetometer": "hmr2300:///dev/ttyUSB0" }'),
+         RUN),
+    ("docs/protocols/coil-controller-modbus.md", "bench: bench.json: coil: modbus URI 'modbus-udp:"):
+        (config('{ "coil": "modbus-udp://h", "magnetometer": "hmr2300:///dev/ttyUSB0" }'), RUN),
+    ("docs/protocols/coil-controller-modbus.md", "bench: bench.json: coil: modbus URI 'modbus-rtu:"):
+        (config('{ "coil": "modbus-rtu://ttyS0", "magnetometer": "hmr2300:///dev/ttyUSB0" }'), RUN),
+    ("docs/protocols/hmr2300.md", "bench: bench.json: magnetometer: hmr2300 URI 'hmr2300:///dev/ttyUSB0?baud"):
+        (config("{ " + REAL + '"hmr2300:///dev/ttyUSB0?baud=4800" }'), RUN),
+    ("docs/protocols/hmr2300.md", "bench: bench.json: magnetometer: hmr2300 URI 'hmr2300:///dev/ttyUSB0?id"):
+        (config("{ " + REAL + '"hmr2300:///dev/ttyUSB0?id=99" }'), RUN),
+    ("docs/protocols/hmr2300.md", "bench: bench.json: magnetometer: hmr2300 URI 'hmr2300:///dev/ttyUSB0?rate"):
+        (config("{ " + REAL + '"hmr2300:///dev/ttyUSB0?rate=10" }'), RUN),
+    ("docs/protocols/hmr2300.md", "bench: bench.json: magnetometer: hmr2300 URI 'hmr2300://dev"):
+        (config("{ " + REAL + '"hmr2300://dev/ttyUSB0" }'), RUN),
+}
+MESSAGES_NOT_RUN = {
+    ("docs/recipes.md", "bench: FILE: JSON.PATH: REASON"): "the form of every message, not one",
+    ("docs/storage.md", "bench: run 1 (SIM-0001) was interrupted"):
+        "needs a run whose process was killed mid-run (tests/e2e kills and resumes runs)",
+    ("docs/fleet.md", "bench: run 12: sync to postgresql://"): "needs a PostgreSQL server",
+    ("docs/fleet.md", "bench: run 2 ("): "needs a PostgreSQL server holding another run",
+    ("docs/fleet.md", "bench: 1 run not synced"): "needs a PostgreSQL server holding another run",
+    ("docs/fleet.md", "bench: run 1 (5b0e"): "needs a PostgreSQL server holding another run",
+}
+
 # Paths of the pages that name places outside the folder a command runs in, and what they
 # become there (the output's temporary folder is written back as /tmp by TEMP_FOLDER).
 INSTALLED_RECIPES = "/usr/share/helmholtz-bench/recipes/"  # the .deb's recipes: the source's
@@ -286,6 +385,63 @@ def run_block(block: Block, page_text: str, bench: Path, source_dir: Path, plant
     return failures
 
 
+def message_lines(page: str, text: str):
+    """(page line, message) of the ```text blocks that hold only `bench: ` lines."""
+    for _, lang, body in fenced_blocks(text):
+        lines = [(n, t.strip()) for n, t in body if t.strip()]
+        if lang == "text" and lines and all(t.startswith("bench: ") for _, t in lines):
+            yield from lines
+
+
+def run_messages(source_dir: Path, bench: Path):
+    failures, checked, not_run, used = [], 0, [], set()
+    for p in [source_dir / "README.md"] + sorted((source_dir / "docs").rglob("*.md")):
+        page = p.relative_to(source_dir).as_posix()
+        for n, message in message_lines(page, p.read_text()):
+            where = f"{page}:{n}"
+            skip = [k for k in MESSAGES_NOT_RUN if k[0] == page and message.startswith(k[1])]
+            if skip:
+                used.add(skip[0])
+                not_run.append(f"{where}: not run: `{message[:60]}…`: {MESSAGES_NOT_RUN[skip[0]]}")
+                continue
+            cases = [k for k in MESSAGES if k[0] == page and message.startswith(k[1])]
+            if len(cases) != 1:
+                failures.append(f"{where}: {len(cases)} cases of MESSAGES print `{message}`; "
+                                "give it one, or say in MESSAGES_NOT_RUN why not")
+                continue
+            used.add(cases[0])
+            files, command = MESSAGES[cases[0]]
+            status, printed = run_in_fresh_folder(source_dir, bench, files, command)
+            checked += 1
+            got = [normalise(x) for x in printed if x.strip()]
+            if status != 2 or got != [normalise(message)]:
+                said = "" if status == 2 else f", exit status {status} (the page says 2)"
+                failures.append(f"{where}: `{command}` with {files or 'no files'}{said}\n"
+                                f"    page:  {message}\n    bench: "
+                                + "\n           ".join(got or ["(nothing)"]))
+    for key in sorted((set(MESSAGES) | set(MESSAGES_NOT_RUN)) - used):
+        failures.append(f"{key[0]}: no message of the page starts with `{key[1]}`: "
+                        "remove it from MESSAGES (or MESSAGES_NOT_RUN)")
+    return failures, checked, not_run
+
+
+def run_in_fresh_folder(source_dir: Path, bench: Path, files: dict, command: str):
+    with tempfile.TemporaryDirectory(prefix="hb-doc-") as tmp:
+        work, tools = Path(tmp) / "work", Path(tmp) / "tools"
+        work.mkdir()
+        tools.mkdir()
+        shutil.copytree(source_dir / "recipes", work / "recipes")
+        (tools / "bench").symlink_to(bench)
+        for name, text in files.items():
+            (work / name).write_text(text)
+        env = {k: v for k, v in os.environ.items()
+               if k not in ("BENCH_DB", "BENCH_CONFIG", "COLUMNS")}
+        env.update(PATH=f"{tools}:{os.environ.get('PATH', '/usr/bin:/bin')}", TZ="UTC")
+        r = subprocess.run(["bash", "-c", command], cwd=work, env=env, stdout=subprocess.PIPE,
+                           stderr=subprocess.STDOUT, timeout=COMMAND_TIMEOUT_S)
+        return r.returncode, r.stdout.decode("utf-8", "replace").split("\n")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--source-dir", required=True, type=Path)
@@ -314,11 +470,15 @@ def main() -> int:
     for key in sorted(set(NOT_RUN) - listed):
         failures.append(f"{key[0]}: NOT_RUN names `{key[1]}`, a command the page no longer "
                         "shows: remove it from the list")
+    message_failures, messages, messages_not_run = run_messages(source_dir, bench)
+    failures += message_failures
+    not_run += messages_not_run
     for line in not_run:
         print(line)
     for line in failures:
         print("FAIL " + line)
-    print(f"doc commands: {ran} blocks run, {len(not_run)} not run, {len(failures)} failures")
+    print(f"doc commands: {ran} blocks run, {messages} messages printed, {len(not_run)} "
+          f"not run, {len(failures)} failures")
     if args.plant:
         planted = [f for f in failures if "(planted)" in f]
         ok = first_run is not None and len(planted) == 1 and planted[0].startswith(
