@@ -22,6 +22,8 @@ from a JSON block of the page are written first (FILES_FROM_THE_PAGE). What legi
 differs between two runs is replaced, in the page and in the output alike, by the named
 patterns of VARYING; nothing is skipped.
 
+The index, docs/README.md, must link to every page of docs/.
+
 --plant changes one shown line of the first block that is run and expects that line to be
 reported, so the check is seen to fail.
 """
@@ -298,30 +300,32 @@ def normalise(line: str) -> str:
 
 
 def compare(shown, printed):
-    """The first difference as (page line or None, shown text, printed text), or None."""
-    printed = [normalise(x) for x in printed]
-    while printed and not printed[-1]:
-        printed.pop()
+    """The first difference as (page line, shown text, printed text), or None. Lines are
+    compared normalised; the difference is told as written, to be pasted into the page."""
+    raw = [x.rstrip() for x in printed]
+    while raw and not raw[-1]:
+        raw.pop()
+    got = [normalise(x) for x in raw]
     i = 0
     for s, (n, text) in enumerate(shown):
         want = normalise(text)
         if want == ELLIPSIS:
-            rest = [normalise(t) for _, t in shown[s + 1:] if normalise(t) != ELLIPSIS]
+            rest = [(m, t) for m, t in shown[s + 1:] if normalise(t) != ELLIPSIS]
             if not rest:
                 return None
             # the next shown line, at its first place at or after i
-            while i < len(printed) and printed[i] != rest[0]:
+            while i < len(got) and got[i] != normalise(rest[0][1]):
                 i += 1
-            if i == len(printed):
-                return (shown[s + 1][0], shown[s + 1][1], "(not printed)")
+            if i == len(got):
+                return (rest[0][0], rest[0][1], "(not printed)")
             continue
-        if i >= len(printed):
+        if i >= len(got):
             return (n, text, "(nothing more printed)")
-        if printed[i] != want:
-            return (n, text, printed[i])
+        if got[i] != want:
+            return (n, text, raw[i])
         i += 1
-    if i < len(printed):
-        return (shown[-1][0] if shown else None, "(nothing more shown)", printed[i])
+    if i < len(got):
+        return (shown[-1][0] if shown else None, "(nothing more shown)", raw[i])
     return None
 
 
@@ -413,8 +417,8 @@ def run_messages(source_dir: Path, bench: Path):
             files, command = MESSAGES[cases[0]]
             status, printed = run_in_fresh_folder(source_dir, bench, files, command)
             checked += 1
-            got = [normalise(x) for x in printed if x.strip()]
-            if status != 2 or got != [normalise(message)]:
+            got = [x.rstrip() for x in printed if x.strip()]
+            if status != 2 or [normalise(x) for x in got] != [normalise(message)]:
                 said = "" if status == 2 else f", exit status {status} (the page says 2)"
                 failures.append(f"{where}: `{command}` with {files or 'no files'}{said}\n"
                                 f"    page:  {message}\n    bench: "
@@ -440,6 +444,16 @@ def run_in_fresh_folder(source_dir: Path, bench: Path, files: dict, command: str
         r = subprocess.run(["bash", "-c", command], cwd=work, env=env, stdout=subprocess.PIPE,
                            stderr=subprocess.STDOUT, timeout=COMMAND_TIMEOUT_S)
         return r.returncode, r.stdout.decode("utf-8", "replace").split("\n")
+
+
+def index_misses(source_dir: Path):
+    """The pages docs/README.md, the index of the documentation, does not link to."""
+    index = (source_dir / "docs" / "README.md").read_text()
+    linked = set(re.findall(r"\]\(([^)#\s]+\.md)(?:#[^)]*)?\)", index))
+    pages = sorted(p.relative_to(source_dir / "docs").as_posix()
+                   for p in (source_dir / "docs").rglob("*.md") if p.name != "README.md")
+    return [f"docs/README.md: the index does not link to docs/{p}" for p in pages
+            if p not in linked]
 
 
 def main() -> int:
@@ -470,6 +484,7 @@ def main() -> int:
     for key in sorted(set(NOT_RUN) - listed):
         failures.append(f"{key[0]}: NOT_RUN names `{key[1]}`, a command the page no longer "
                         "shows: remove it from the list")
+    failures += index_misses(source_dir)
     message_failures, messages, messages_not_run = run_messages(source_dir, bench)
     failures += message_failures
     not_run += messages_not_run
