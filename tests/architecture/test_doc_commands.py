@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """The commands the documentation shows print what it shows, and end as it says.
 
-Pages: README.md, docs/*.md and docs/protocols/*.md. A command block is a fenced block
+Pages: README.md and every .md under docs/. A command block is a fenced block
 (```text, ```sh, ```console, ```shell or one with no language) with a command of `bench`
 in it, written one of two ways:
 
@@ -21,6 +21,10 @@ with `bench` on PATH being the program under test. Files a page asks the reader 
 from a JSON block of the page are written first (FILES_FROM_THE_PAGE). What legitimately
 differs between two runs is replaced, in the page and in the output alike, by the named
 patterns of VARYING; nothing is skipped.
+
+Pages also list refusals without the command that prints them, in ```text blocks of
+`bench: ...` lines only: each such line is printed, whole, with exit status 2, by one input
+of MESSAGES, or MESSAGES_NOT_RUN says why it is not.
 
 The index, docs/README.md, must link to every page of docs/.
 
@@ -273,10 +277,12 @@ def parse_block(page: str, start: int, body) -> Block:
     return Block(page, start, commands)
 
 
+def pages(source_dir: Path):
+    return [source_dir / "README.md"] + sorted((source_dir / "docs").rglob("*.md"))
+
+
 def command_blocks(source_dir: Path):
-    pages = [source_dir / "README.md"] + sorted((source_dir / "docs").glob("*.md")) + \
-        sorted((source_dir / "docs" / "protocols").glob("*.md"))
-    for p in pages:
+    for p in pages(source_dir):
         page = p.relative_to(source_dir).as_posix()
         text = p.read_text()
         for start, lang, body in fenced_blocks(text):
@@ -399,7 +405,7 @@ def message_lines(page: str, text: str):
 
 def run_messages(source_dir: Path, bench: Path):
     failures, checked, not_run, used = [], 0, [], set()
-    for p in [source_dir / "README.md"] + sorted((source_dir / "docs").rglob("*.md")):
+    for p in pages(source_dir):
         page = p.relative_to(source_dir).as_posix()
         for n, message in message_lines(page, p.read_text()):
             where = f"{page}:{n}"
