@@ -23,9 +23,10 @@ asan_dir=${ASAN_BUILD_DIR:-build-asan}
 BUILD_DIR=$asan_dir BUILD_TYPE=Debug scripts/build.sh -DHB_SANITIZE=ON -DHB_BUILD_BENCHMARKS=OFF \
   "-DCMAKE_CXX_FLAGS_DEBUG=-g -O1" "$@"
 # halt_on_error: a UBSan report fails the test instead of scrolling past; scripts/lsan.supp
-# names the leaks that are third-party caches, not ours. Tests labelled
+# names the leaks that are third-party caches, not ours; print_suppressions=0 keeps LSan's
+# count of them off stderr, which tests that read a program's whole output would see. Tests labelled
 # `slow` (many-seed Monte-Carlo, real-time browser runs) check statistics or timing, not
 # memory: the first pass ran them, so the sanitizer pass, several times slower, leaves them out.
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
-  LSAN_OPTIONS=suppressions=$(pwd)/scripts/lsan.supp \
+  LSAN_OPTIONS=suppressions=$(pwd)/scripts/lsan.supp:print_suppressions=0 \
   ctest --test-dir "$asan_dir" --output-on-failure -j"$jobs" --timeout 600 -LE slow
