@@ -19,8 +19,8 @@ packages=(
   mbpoll socat python3-pymodbus python3-serial python3-serial-asyncio
   # the recipe schema's third-party validator; the PDF's readers
   python3-jsonschema poppler-utils
-  # pages in a real browser: headless Chromium driven by Selenium
-  chromium chromium-driver python3-selenium
+  # pages in a real browser: headless Chromium driven by Selenium; an 80-column terminal
+  chromium chromium-driver python3-selenium tmux
   # the installable program: man page, .deb, and the clean-root check of scripts/fresh-check.sh
   help2man groff-base dpkg-dev file mmdebstrap
 )
@@ -64,6 +64,7 @@ check poppler-utils pdftotext -v
 check poppler-utils pdftoppm -v
 check chromium /usr/bin/chromium --headless --no-sandbox --disable-gpu --dump-dom about:blank
 check chromium-driver /usr/bin/chromedriver --version
+check tmux tmux -V
 check fonts-dejavu-core test -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf
 check help2man help2man --version
 check groff-base groff --version
