@@ -54,7 +54,8 @@ modbus::Endpoint coil_endpoint(const Configuration& config) {
   try {
     return modbus::parse_endpoint_uri(config.coil);
   } catch (const common::UriError& e) {
-    throw common::InputError(config.source + ": coil: " + e.what());
+    throw common::InputError((config.coil_option ? *config.coil_option : config.source + ": coil") +
+                             ": " + e.what());
   }
 }
 
@@ -62,7 +63,9 @@ void check_magnetometer_uri(const Configuration& config) {
   try {
     hmr2300::parse_uri(config.magnetometer);
   } catch (const common::UriError& e) {
-    throw common::InputError(config.source + ": magnetometer: " + e.what());
+    throw common::InputError((config.magnetometer_option ? *config.magnetometer_option
+                                                         : config.source + ": magnetometer") +
+                             ": " + e.what());
   }
 }
 

@@ -138,6 +138,22 @@ TEST_F(Cli, ARecipeTheSensorOrItsLinkCannotDoIsRefusedBeforeARunIsStored) {
 
 // What an 80-column terminal holds after a run, scrollback and all: tmux draws the run's
 // output as a terminal of that size would, its redraws and wraps included.
+// A bad instrument URI is named where it was given: the option on the command line, the
+// file's key otherwise. Nothing is stored either way.
+TEST_F(Cli, ABadInstrumentUriIsNamedWhereItWasGiven) {
+  const std::string recipe = quote(repo("recipes/quick.json"));
+  const auto flag = bench("run " + recipe + " --coil modbus-tcp://x:1502 --mag sim2 --db b.db");
+  EXPECT_EQ(flag.exit_code, 2) << flag.err;
+  EXPECT_EQ(flag.err.rfind("bench: --mag: hmr2300 URI 'sim2': expected SCHEME://", 0), 0u)
+      << flag.err;
+  spit(dir_ / "bench.json", R"({"coil": "modbus-tcp://x:1502", "magnetometer": "sim2"})");
+  const auto file = bench("run " + recipe + " --config bench.json --db b.db");
+  EXPECT_EQ(file.exit_code, 2) << file.err;
+  EXPECT_EQ(file.err.rfind("bench: bench.json: magnetometer: hmr2300 URI 'sim2'", 0), 0u)
+      << file.err;
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "b.db"));
+}
+
 TEST_F(Cli, ARunOnAnEightyColumnTerminalStaysWithinItAndEndsWithItsVerdict) {
   if (shell("command -v tmux").exit_code != 0) GTEST_SKIP() << "needs tmux";
   const std::string server = "hb-" + dir_.filename().string();

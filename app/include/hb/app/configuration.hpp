@@ -17,8 +17,11 @@ struct Configuration {
   common::Json sim = common::Json::object();
   // The laboratory, the reference standard and its uncertainty terms.
   analysis::StationProfile station;
-  // Where this configuration came from, for errors: a file, or a stored run.
+  // Where this configuration came from, for errors: a file, or a stored run; and the
+  // command-line options that replaced its instruments ("--coil", "--mag"), which errors
+  // about those name instead.
   std::string source = "(built-in defaults)";
+  std::optional<std::string> coil_option, magnetometer_option;
 
   // As a configuration file says it (what a run stores, and what resume reads back).
   common::Json to_json() const;
