@@ -342,8 +342,7 @@ std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
     if (!validation.empty()) {
       const auto v = validate_each(result.calibration, validation);
       const auto rows = validation_rows(v, validation, result, inputs.decision_rule);
-      Decision decision = Decision::pass;
-      for (const auto& row : rows) decision = std::max(decision, *row.decision);
+      const Decision decision = *overall_decision(Validation{{}, rows});
       db::ValidationRecord r;
       r.fit_id = o.fit_id;
       r.run_id = run_id;

@@ -21,6 +21,20 @@ Configuration load_configuration(const std::optional<std::string>& path) {
   }
 }
 
+void override_instruments(Configuration& config, const std::optional<std::string>& coil,
+                          const std::optional<std::string>& magnetometer,
+                          const std::optional<std::string>& power) {
+  if (coil) {
+    config.coil = *coil;
+    config.coil_option = "--coil";
+  }
+  if (magnetometer) {
+    config.magnetometer = *magnetometer;
+    config.magnetometer_option = "--mag";
+  }
+  if (power) config.power = *power;
+}
+
 Configuration configuration_from_json(const common::Json& j, const std::string& where) {
   Configuration config;
   config.source = where;

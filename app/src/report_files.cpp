@@ -8,12 +8,12 @@
 namespace hb::app {
 
 std::string certificate_prefix(const analysis::StationProfile& station, const db::RunRecord& run,
-                               const std::string& book) {
+                               const std::string& book, bool simulated) {
   const std::string& when = run.ended_at ? *run.ended_at : run.started_at;
   const std::string year = when.substr(0, 4);
   const std::string number = station.id.empty() ? run.station + "-" + year + "-"
                                                 : station.id + "-" + year + "-" + book + "-";
-  return (report::simulated_run(report::run_info(run)) ? "SIM-" : "") + number;
+  return (simulated ? "SIM-" : "") + number;
 }
 
 std::string report_file_base(const report::Report& r, const std::string& dir) {

@@ -89,12 +89,13 @@ std::optional<std::string> publish_report(db::Store& store, int64_t run_id,
   try {
     const auto run = store.run(run_id);
     if (run && run->status == common::RunStatus::completed && run->purpose == "calibration" &&
-        !store.certificate(run_id))
+        !store.certificate(run_id)) {
+      const bool simulated = report::simulated_run(report::run_info(*run));
       store.issue_certificate(
-          run_id, certificate_prefix(stored_config(*run).station, *run, store.book()),
-          report::simulated_run(report::run_info(*run)) ? db::CertificateSeries::simulated
-                                                        : db::CertificateSeries::calibration,
+          run_id, certificate_prefix(stored_config(*run).station, *run, store.book(), simulated),
+          simulated ? db::CertificateSeries::simulated : db::CertificateSeries::calibration,
           now_iso());
+    }
     table = table && hooks.out != nullptr;
     if (report_dir.empty() && !table) return std::nullopt;
     const report::Report report = dwells ? report::build_report(store, run_id, "", *dwells)

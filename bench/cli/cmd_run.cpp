@@ -122,15 +122,7 @@ int run(const RunArgs& a) {
   const app::RecipeFile recipe = app::load_recipe(a.recipe);
   app::NewRun run;
   run.config = app::load_configuration(a.config);
-  if (a.coil) {
-    run.config.coil = *a.coil;
-    run.config.coil_option = "--coil";
-  }
-  if (a.mag) {
-    run.config.magnetometer = *a.mag;
-    run.config.magnetometer_option = "--mag";
-  }
-  if (a.power) run.config.power = *a.power;
+  app::override_instruments(run.config, a.coil, a.mag, a.power);
   run.instruments.seed = a.seed;
   run.instruments.sim_speed = a.sim_speed;
   run.serial = a.serial;

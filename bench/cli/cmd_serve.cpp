@@ -27,15 +27,7 @@ int serve(const ServeArgs& a) {
   server::ServeOptions o;
   o.listen = a.listen;
   o.config = app::load_configuration(a.config);
-  if (a.coil) {
-    o.config.coil = *a.coil;
-    o.config.coil_option = "--coil";
-  }
-  if (a.mag) {
-    o.config.magnetometer = *a.mag;
-    o.config.magnetometer_option = "--mag";
-  }
-  if (a.power) o.config.power = *a.power;
+  app::override_instruments(o.config, a.coil, a.mag, a.power);
   o.db_path = a.db;
   o.recipes_dir = a.recipes;
   o.report_dir = a.report_dir;

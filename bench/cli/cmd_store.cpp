@@ -48,13 +48,9 @@ int runs(const std::string& db_path, const std::optional<std::string>& serial, s
   // Serial and recipe are what may be long; they give way before any column moves. The
   // result is a completed run's verdict or what became of any other run, so one column says
   // both; the model fitted is in `bench show`. A certificate number is never cut.
-  const std::vector<common::TextColumn> columns = {{"id", true},
-                                                   {"started (UTC)"},
-                                                   {"serial", false, true},
-                                                   {"recipe", false, true},
-                                                   {"purpose"},
-                                                   {"result"},
-                                                   {"certificate"}};
+  const std::vector<common::TextColumn> columns = {
+      {"id", true}, {"started (UTC)"}, {"serial", false, true}, {"recipe", false, true},
+      {"purpose"},  {"result"},        {"certificate"}};
   std::vector<std::vector<std::string>> table;
   const auto rows = store.run_summaries(serial, limit);
   for (const auto& r : rows)

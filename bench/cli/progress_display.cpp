@@ -34,7 +34,7 @@ std::string ProgressDisplay::bar_line(const sequencer::Progress& p, std::size_t 
   constexpr std::size_t kBar = 24, kShortestBar = 8, kShortestLabel = 12;
   const std::string full = line(kBar, p.label);
   if (common::display_width(full) <= width) return full;
-  // The step name is cut first (it is also in the plan and the log), down to a readable stub.
+  // The step name is cut first (it is also in the plan and the log), down to a readable start.
   const std::size_t without_label = common::display_width(line(kBar, ""));
   if (without_label + 2 + kShortestLabel <= width)
     return line(kBar, common::truncate_to_width(p.label, width - without_label - 2));

@@ -32,5 +32,10 @@ struct Configuration {
 Configuration load_configuration(const std::optional<std::string>& path);
 // The same from parsed JSON; `where` names its origin in errors.
 Configuration configuration_from_json(const common::Json& j, const std::string& where);
+// The command line's instruments in place of the file's (`--coil`, `--mag`, `--power`), each
+// remembered as an option so an error about it names the option.
+void override_instruments(Configuration& config, const std::optional<std::string>& coil,
+                          const std::optional<std::string>& magnetometer,
+                          const std::optional<std::string>& power);
 
 }  // namespace hb::app

@@ -12,9 +12,9 @@ namespace hb::app {
 // The prefix of a run's certificate number (docs/reports.md "Certificate numbers"): a
 // configured station's id, the year and the file's book; an unnamed bench's generated
 // station id and the year, which is already unique to its file. "SIM-" first for a simulated
-// run, whose numbers count in a series of their own.
+// run (report::simulated_run), whose numbers count in a series of their own.
 std::string certificate_prefix(const analysis::StationProfile& station, const db::RunRecord& run,
-                               const std::string& book);
+                               const std::string& book, bool simulated);
 
 // <dir>/<serial>/<serial>_<YYYYMMDD>_<first 8 of the run's UUID>: the reports' path without
 // the extension.
