@@ -82,8 +82,12 @@ std::vector<BudgetSource> budget_families(const std::vector<calib::CovarianceCom
     const std::string name = family(c.source);
     auto it = std::find_if(out.begin(), out.end(), [&](const auto& b) { return b.source == name; });
     if (it == out.end()) {
-      out.push_back(
-          {name, std::string(1, c.type), std::nullopt, Eigen::Matrix<double, 21, 21>::Zero(), {}});
+      out.push_back({name,
+                     std::string(1, c.type),
+                     std::nullopt,
+                     Eigen::Matrix<double, 21, 21>::Zero(),
+                     {},
+                     c.group});
       it = out.end() - 1;
     }
     it->covariance += c.covariance;

@@ -94,6 +94,7 @@ CorrectionBudget correction_budget_from_document(const nlohmann::json& doc_in,
       c.dof = s.dof.value_or(calib::kInfiniteDof);
       c.covariance = s.covariance;
       c.undetermined = s.undetermined;
+      c.group = s.group;
       b.components.push_back(c);
     }
     // One reading: the sample noise, not a dwell's sem.
@@ -102,6 +103,7 @@ CorrectionBudget correction_budget_from_document(const nlohmann::json& doc_in,
     if (f.repeatability->sd_nT)
       b.reading.repeatability_var_nT2 = f.repeatability->sd_nT->cwiseAbs2();
     b.reading.repeatability_dof = f.repeatability->dof.value_or(calib::kInfiniteDof);
+    if (f.repeatability->dof) b.reading.repeatability_group = calib::kSessionSpreadGroup;
   } catch (const common::JsonError& e) {
     throw common::InputError(e.what());
   }

@@ -173,12 +173,15 @@ Eigen::Matrix<double, 21, 21> read_matrix21(const common::JsonReader& j) {
 
 json budget_json(const std::vector<BudgetSource>& budget) {
   json out = json::array();
-  for (const auto& b : budget)
-    out.push_back({{"source", b.source},
+  for (const auto& b : budget) {
+    json source = {{"source", b.source},
                    {"type", b.type},
                    {"dof", b.dof ? json(*b.dof) : json()},
                    {"undetermined", b.undetermined},
-                   {"covariance", matrix_json(b.covariance)}});
+                   {"covariance", matrix_json(b.covariance)}};
+    if (!b.group.empty()) source["group"] = b.group;
+    out.push_back(std::move(source));
+  }
   return out;
 }
 
@@ -194,6 +197,7 @@ std::vector<BudgetSource> read_budget(const common::JsonReader& j) {
     for (std::size_t i = 0, m = u.array(false); i < m; ++i)
       s.undetermined.push_back(static_cast<int>(u[i].integer(0, 20)));
     s.covariance = read_matrix21(b.at("covariance"));
+    if (const auto g = b.get("group")) s.group = g->string();
     out.push_back(std::move(s));
   }
   return out;

@@ -2,6 +2,8 @@
 // (fit_parts.hpp).
 #include "hb/calib/fit.hpp"
 
+#include <cmath>
+
 #include "fit_parts.hpp"
 
 namespace hb::calib {
@@ -18,6 +20,8 @@ ReadingTerms reading_terms(const FitResult& fit, const Vec3& noise_var_nT2, doub
   t.noise_dof = noise_dof;
   if (fit.repeatability_sd_nT) t.repeatability_var_nT2 = fit.repeatability_sd_nT->cwiseAbs2();
   t.repeatability_dof = fit.repeatability_dof;
+  // Measured from the sessions' spread, it is the same estimate as B0's own term.
+  if (std::isfinite(fit.repeatability_dof)) t.repeatability_group = kSessionSpreadGroup;
   return t;
 }
 

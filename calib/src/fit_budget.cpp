@@ -50,6 +50,7 @@ void add_common_components(const Sources& s, FitResult& r) {
     // (N − 1 dof), and the power-up offset it drew, which only a repeatability can give.
     CovarianceComponent b0 =
         component("zero-field sessions", 'A', K > 1 ? K - 1.0 : std::max(1.0, s.z.single_n - 1.0));
+    if (s.z.K > 1) b0.group = kSessionSpreadGroup;
     CovarianceComponent drawn =
         component("power-up offset of the one zero-field session", rep_type, rep_dof);
     for (int i = 0; i < 3; ++i) {
@@ -79,6 +80,7 @@ void add_common_components(const Sources& s, FitResult& r) {
     CovarianceComponent c =
         component("power-up offset of the session of the field-on dwells", rep_type, rep_dof);
     if (session >= 0) c.source += " (power session " + std::to_string(session) + ")";
+    if (rep_type == 'A') c.group = kSessionSpreadGroup;
     for (int i = 0; i < 3; ++i) {
       std::vector<Vec3> dy(n, Vec3::Zero());
       for (std::size_t k : members) dy[k](i) = 1.0;

@@ -41,10 +41,24 @@ double coverage_factor(double dof, double p) {
 }
 
 Figure combine(const std::vector<VarianceTerm>& terms) {
-  double var = 0.0, ws = 0.0;
+  // One term per group: estimates from one spread are not independent, and counting them as
+  // separate terms would give Welch–Satterthwaite more degrees of freedom than the spread has.
+  std::vector<VarianceTerm> merged;
   for (const auto& t : terms) {
     if (!t.determined) return not_determined();
     if (t.variance <= 0.0) continue;
+    auto same = t.group.empty() ? merged.end()
+                                : std::find_if(merged.begin(), merged.end(),
+                                               [&](const auto& m) { return m.group == t.group; });
+    if (same == merged.end()) {
+      merged.push_back(t);
+    } else {
+      same->variance += t.variance;
+      same->dof = std::min(same->dof, t.dof);
+    }
+  }
+  double var = 0.0, ws = 0.0;
+  for (const auto& t : merged) {
     var += t.variance;
     if (std::isfinite(t.dof)) ws += t.variance * t.variance / t.dof;
   }
@@ -80,6 +94,7 @@ std::vector<VarianceTerm> project(const ParamVector& J,
       t.variance = (J.transpose() * C * J).value();
     }
     t.dof = c.dof;
+    t.group = c.group;
     terms.push_back(t);
   }
   return terms;
@@ -203,11 +218,12 @@ std::array<Figure, 3> correction_uncertainty(const Calibration& calibration,
     auto terms = project(J[c], components);
     // The reading's own terms are independent per sensor axis and reach B̂_c through A⁻¹.
     const Vec3 gain2 = Ainv.row(c).transpose().cwiseAbs2();
-    terms.push_back({gain2.dot(reading.noise_var_nT2), reading.noise_dof, true});
+    terms.push_back({gain2.dot(reading.noise_var_nT2), reading.noise_dof, true, {}});
     if (reading.repeatability_var_nT2)
-      terms.push_back({gain2.dot(*reading.repeatability_var_nT2), reading.repeatability_dof, true});
+      terms.push_back({gain2.dot(*reading.repeatability_var_nT2), reading.repeatability_dof, true,
+                       reading.repeatability_group});
     else
-      terms.push_back({0.0, kInfiniteDof, false});
+      terms.push_back({0.0, kInfiniteDof, false, {}});
     out[static_cast<std::size_t>(c)] = combine(terms);
   }
   return out;

@@ -31,17 +31,57 @@ TEST(Budget, CoverageFactorsAreStudentsTQuantiles) {
 TEST(Budget, WelchSatterthwaiteCombinesDegreesOfFreedom) {
   // Two equal variances of 9 dof each: ν = (2v)² / (2v²/9) = 18. A Type-B term adds
   // variance but no 1/ν: ν = (3v)²/(2v²/9) = 40.5.
-  const Figure two = combine({{4.0, 9.0, true}, {4.0, 9.0, true}});
+  const Figure two = combine({{4.0, 9.0, true, {}}, {4.0, 9.0, true, {}}});
   EXPECT_DOUBLE_EQ(two.u, std::sqrt(8.0));
   EXPECT_NEAR(two.dof, 18.0, 1e-12);
   EXPECT_NEAR(two.U, coverage_factor(18.0) * std::sqrt(8.0), 1e-12);
-  const Figure three = combine({{4.0, 9.0, true}, {4.0, 9.0, true}, {4.0, kInfiniteDof, true}});
+  const Figure three =
+      combine({{4.0, 9.0, true, {}}, {4.0, 9.0, true, {}}, {4.0, kInfiniteDof, true, {}}});
   EXPECT_NEAR(three.dof, 40.5, 1e-12);
-  EXPECT_FALSE(combine({{4.0, 9.0, true}, {0.0, kInfiniteDof, false}}).determined());
+  EXPECT_FALSE(combine({{4.0, 9.0, true, {}}, {0.0, kInfiniteDof, false, {}}}).determined());
 }
 
 Mat3 rotation(const Vec3& axis_angle_rad) {
   return Eigen::AngleAxisd(axis_angle_rad.norm(), axis_angle_rad.normalized()).toRotationMatrix();
+}
+
+TEST(Budget, TermsFromOneSpreadKeepThatSpreadsDegreesOfFreedom) {
+  // B0's term s²/K and a new power-up's offset s² both come from the K = 10 sessions' spread:
+  // one estimate, 9 dof. Taken as independent, Welch–Satterthwaite would give
+  // (1.1 s²)² / ((0.1 s²)²/9 + (s²)²/9) = 10.78 dof.
+  const double s2 = 4.0, K = 10.0;
+  const Figure apart = combine({{s2 / K, K - 1.0, true, {}}, {s2, K - 1.0, true, {}}});
+  EXPECT_NEAR(apart.dof, 1.21 * 9.0 / 1.01, 1e-9);
+  const Figure together =
+      combine({{s2 / K, K - 1.0, true, "spread"}, {s2, K - 1.0, true, "spread"}});
+  EXPECT_DOUBLE_EQ(together.u, apart.u);
+  EXPECT_NEAR(together.dof, 9.0, 1e-12);
+  EXPECT_NEAR(together.k, 2.2622, 1e-4);
+  // An independent term still adds its own share.
+  const Figure with_noise = combine(
+      {{s2 / K, K - 1.0, true, "spread"}, {s2, K - 1.0, true, "spread"}, {1.0, 4.0, true, {}}});
+  EXPECT_NEAR(with_noise.dof, std::pow(s2 * 1.1 + 1.0, 2) / (std::pow(s2 * 1.1, 2) / 9.0 + 0.25),
+              1e-9);
+}
+
+TEST(Budget, ACorrectedReadingAfterAPowerUpHasTheSessionsDegreesOfFreedom) {
+  // A quiet sensor (0.01 nT a sample) whose power-up offsets vary by 3 nT: a zero-field
+  // reading after a fresh power-up carries B0's s²/K and the new offset's s², both from the
+  // same ten sessions, so its dof is the sessions' 9 (and a hair more from the noise).
+  testing::RunShape shape;
+  shape.levels_nT = testing::paper_levels();
+  shape.sample_sigma_nT = 0.01;
+  std::mt19937_64 rng(7);
+  const auto obs = testing::make_run(testing::Truth{}, shape, &rng);
+  const FitResult r = fit(Model::paper, obs);
+  ASSERT_DOUBLE_EQ(r.repeatability_dof, 9.0);
+  const Vec3 W = r.calibration.B0_nT();
+  const auto u = correction_uncertainty(r.calibration, r.components, W,
+                                        reading_terms(r, Vec3::Constant(1e-4), 99.0));
+  for (const auto& f : u) {
+    EXPECT_GE(f.dof, 9.0);
+    EXPECT_LT(f.dof, 9.2);
+  }
 }
 
 TEST(Budget, TheDecompositionRecoversScaleAnglesAndRotation) {

@@ -55,6 +55,7 @@ struct BudgetSource {
   std::optional<double> dof;
   Eigen::Matrix<double, 21, 21> covariance = Eigen::Matrix<double, 21, 21>::Zero();
   std::vector<int> undetermined;  // parameters it bears on but cannot evaluate
+  std::string group;  // sources of one spread share it (calib::CovarianceComponent::group)
 };
 
 // The sensor's power-up repeatability (σ of the offset each power-up draws): what every

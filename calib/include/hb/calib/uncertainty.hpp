@@ -39,7 +39,15 @@ struct CovarianceComponent {
   // session; a line of two levels without known noise, whose entries are then +inf):
   // anything that depends on them is "not determined".
   std::vector<int> undetermined;
+  // Sources evaluated from one and the same spread (s²/K for B0 and s² for the offset a
+  // power-up draws both come from the zero-field sessions' spread) share a group: their
+  // variances are one estimate with one dof, so Welch–Satterthwaite takes them together.
+  // Empty: independent of every other source.
+  std::string group;
 };
+
+// The group of every source evaluated from the zero-field sessions' spread.
+inline constexpr const char* kSessionSpreadGroup = "zero-field sessions' spread";
 
 // A value's standard uncertainty u, effective degrees of freedom, coverage factor and
 // expanded uncertainty U = k·u. NaN where not determined.
@@ -60,9 +68,11 @@ struct VarianceTerm {
   double variance = 0.0;
   double dof = kInfiniteDof;
   bool determined = true;
+  std::string group;  // as CovarianceComponent::group
 };
 // Σ variances, Welch–Satterthwaite dof, k at 95 % and U; NaN figures if any term is not
-// determined. Terms with zero variance do not count.
+// determined. Terms with zero variance do not count; terms of one group are summed first and
+// enter as one term with the group's (smallest) dof.
 Figure combine(const std::vector<VarianceTerm>& terms);
 // The variance of Jᵀθ from each component, then combine().
 std::vector<VarianceTerm> project(const ParamVector& J,
@@ -118,6 +128,7 @@ struct ReadingTerms {
   double noise_dof = kInfiniteDof;
   std::optional<Vec3> repeatability_var_nT2;
   double repeatability_dof = kInfiniteDof;
+  std::string repeatability_group;  // kSessionSpreadGroup when the sessions' spread gave it
 };
 
 // ∂ correct(W)_c / ∂θ for c = x, y, z: through B0 (−A⁻¹), b_ij (−A⁻¹ e_i, every j, for the
