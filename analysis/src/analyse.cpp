@@ -19,8 +19,29 @@ namespace hb::analysis {
 
 using calib::to_vec3;
 
+namespace {
+
+// The count a dwell's readings were rounded to: the sensor's, when every reading is a whole
+// number of its counts (a real HMR2300's always are; a simulated sensor may be set not to
+// round); otherwise 0, and then the run's readings are not taken as rounded.
+double quantum_of(const std::vector<calib::Vec3>& samples, double counts_nT) {
+  if (!(counts_nT > 0.0)) return 0.0;
+  for (const auto& v : samples)
+    for (int i = 0; i < 3; ++i) {
+      const double c = v(i) / counts_nT;
+      if (std::abs(c - std::round(c)) > 1e-6) return 0.0;
+    }
+  return counts_nT;
+}
+
+}  // namespace
+
 std::vector<RecordedDwell> recorded_dwells(db::RunReader& store, int64_t run_id) {
   std::vector<RecordedDwell> out;
+  double counts_nT = 0.0;
+  if (const auto run = store.run(run_id))
+    if (const auto* facts = instruments::find_sensor_model(run->mag_model))
+      counts_nT = facts->nT_per_count;
   // A version-1 store has no power session per step: the stored power cycles give it.
   int counted_power_session = 0;
   for (const auto& step : store.steps(run_id)) {
@@ -43,6 +64,7 @@ std::vector<RecordedDwell> recorded_dwells(db::RunReader& store, int64_t run_id)
     d.observation.role = *role;
     d.observation.applied_nT = to_vec3(step.field_nT);
     d.observation.stats = calib::step_stats(valid, invalid);
+    if (quantum_of(valid, counts_nT) == 0.0) counts_nT = 0.0;
     if (*role == calib::Role::zero_field) d.series = {std::move(times), std::move(valid)};
     d.observation.session = step.session ? static_cast<int>(*step.session) : -1;
     d.observation.power_session =
@@ -50,6 +72,9 @@ std::vector<RecordedDwell> recorded_dwells(db::RunReader& store, int64_t run_id)
     d.observation.step = step.idx;
     out.push_back(std::move(d));
   }
+  std::vector<calib::StepStats*> stats;
+  for (auto& d : out) stats.push_back(&d.observation.stats);
+  calib::account_for_rounding(stats, counts_nT);
   return out;
 }
 

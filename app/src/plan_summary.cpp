@@ -33,12 +33,15 @@ std::pair<calib::NoiseModel, std::string> noise_model(const sequencer::Plan& pla
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j)
         m.A(i, j) = sim.sensor.A[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)];
-    m.sample_sigma_nT = calib::effective_sample_sigma_nT(
-        sim.sensor.noise_nT, sim.sensor.quantize ? q : 0.0, sim.coil.noise_nT, m.A);
+    const double counts = sim.sensor.quantize ? q : 0.0;
+    m.sample_sigma_nT =
+        calib::effective_sample_sigma_nT(sim.sensor.noise_nT, counts, sim.coil.noise_nT, m.A);
+    m.rounding_nT = calib::dwell_rounding_nT(sim.sensor.noise_nT, counts, sim.coil.noise_nT, m.A);
     m.session_sigma_nT = sim.sensor.session_sigma_nT;
     source = "the simulated sensor's truth";
   } else {
     m.sample_sigma_nT = calib::effective_sample_sigma_nT(5.0, q, 0.5, m.A);
+    m.rounding_nT = calib::dwell_rounding_nT(5.0, q, 0.5, m.A);
     if (const auto rep = config.station.uncertainty.sensor_repeatability_nT) {
       m.session_sigma_nT = *rep;
       source += "; repeatability from the station";

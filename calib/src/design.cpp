@@ -104,10 +104,29 @@ std::optional<std::string> uncertainty_shortfall(Model model,
 
 Vec3 effective_sample_sigma_nT(double noise_sigma_nT, double quantum_nT, double coil_noise_sigma_nT,
                                const Mat3& A) {
-  const double white = noise_sigma_nT * noise_sigma_nT + quantum_nT * quantum_nT / 12.0;
-  // Independent coil noise on each axis reaches output i through row i of A.
+  // Independent coil noise on each axis reaches output i through row i of A; together with the
+  // sensor's it is the noise the readings are rounded under.
   const Vec3 coil = coil_noise_sigma_nT * coil_noise_sigma_nT * A.cwiseAbs2().rowwise().sum();
-  return (Vec3::Constant(white) + coil).cwiseSqrt();
+  Vec3 out;
+  for (int i = 0; i < 3; ++i)
+    out(i) = std::sqrt(rounded_spread_variance_nT2(
+        quantum_nT, std::sqrt(noise_sigma_nT * noise_sigma_nT + coil(i))));
+  return out;
+}
+
+Vec3 dwell_rounding_nT(double noise_sigma_nT, double quantum_nT, double coil_noise_sigma_nT,
+                       const Mat3& A) {
+  const Vec3 coil = coil_noise_sigma_nT * coil_noise_sigma_nT * A.cwiseAbs2().rowwise().sum();
+  Vec3 out;
+  for (int i = 0; i < 3; ++i)
+    out(i) = rounding_sigma_nT(quantum_nT, std::sqrt(noise_sigma_nT * noise_sigma_nT + coil(i)));
+  return out;
+}
+
+Vec3 dwell_mean_variance(const NoiseModel& noise, std::size_t samples) {
+  return noise.sample_sigma_nT.cwiseAbs2() /
+             static_cast<double>(std::max<std::size_t>(samples, 1)) +
+         noise.rounding_nT.cwiseAbs2();
 }
 
 PredictedSigmas predict_paper_sigmas(const PaperDesign& design) {
@@ -165,8 +184,8 @@ std::vector<Observation> expected_run(const std::vector<PlannedDwell>& plan,
     o.stats.min_nT = W;
     o.stats.max_nT = W;
     o.stats.sd_nT = noise.sample_sigma_nT;
-    o.stats.sem_nT =
-        noise.sample_sigma_nT / std::sqrt(static_cast<double>(std::max<std::size_t>(d.samples, 1)));
+    o.stats.rounding_nT = noise.rounding_nT;
+    o.stats.sem_nT = dwell_mean_variance(noise, d.samples).cwiseSqrt();
     obs.push_back(o);
   }
   return obs;
@@ -181,7 +200,8 @@ bool spread_based(const CovarianceComponent& c) {
 Prediction predict(Model model, const std::vector<PlannedDwell>& plan, const NoiseModel& noise,
                    const FitOptions& options) {
   // The power sessions holding zero-field dwells, in order; their offsets get a zero mean and
-  // a sample variance of exactly v = σ_s² + σ²/N_s (that of one session mean about B0).
+  // a sample variance of exactly v = σ_s² + σ²/N_s + r² (that of one session mean about B0,
+  // r what rounding leaves in it).
   std::vector<int> zero_sessions;
   double zero_samples = 0.0;
   for (const auto& d : plan)
@@ -196,7 +216,7 @@ Prediction predict(Model model, const std::vector<PlannedDwell>& plan, const Noi
   if (zero_sessions.size() > 1) {
     const double per_session = zero_samples / K;
     const Vec3 v = Vec3::Constant(noise.session_sigma_nT * noise.session_sigma_nT) +
-                   noise.sample_sigma_nT.cwiseAbs2() / per_session;
+                   noise.sample_sigma_nT.cwiseAbs2() / per_session + noise.rounding_nT.cwiseAbs2();
     double ss = 0.0;
     for (std::size_t g = 0; g < zero_sessions.size(); ++g)
       ss += std::pow(static_cast<double>(g) - (K - 1.0) / 2.0, 2);
@@ -230,8 +250,7 @@ Prediction predict(Model model, const std::vector<PlannedDwell>& plan, const Noi
   for (std::size_t n = 0; n < vectors.size(); ++n) {
     const PlannedDwell& d = plan[vectors[n]];
     const auto J = correction_jacobian(expected.calibration, noise.A * d.applied_nT);
-    const Vec3 sem2 = noise.sample_sigma_nT.cwiseAbs2() /
-                      static_cast<double>(std::max<std::size_t>(d.samples, 1));
+    const Vec3 sem2 = dwell_mean_variance(noise, d.samples);
     for (int c = 0; c < 3; ++c) {
       for (const auto& t : project(J[static_cast<std::size_t>(c)], noise_parts))
         var[n](c) += t.determined ? t.variance : 0.0;

@@ -8,6 +8,7 @@
 
 #include "hb/calib/fit.hpp"
 #include "hb/calib/step_stats.hpp"
+#include "hb/instruments/sensor_catalog.hpp"
 #include "hb/sequencer/run.hpp"
 #include "hb/sim/sim_instruments.hpp"
 
@@ -58,6 +59,10 @@ inline std::vector<calib::Observation> run_on_sim(const sequencer::Plan& plan,
     o.step = static_cast<int>(s.index);
     obs.push_back(o);
   }
+  std::vector<calib::StepStats*> stats;
+  for (auto& o : obs) stats.push_back(&o.stats);
+  calib::account_for_rounding(stats,
+                              config.sensor.quantize ? instruments::kHmr2300.nT_per_count : 0.0);
   return obs;
 }
 

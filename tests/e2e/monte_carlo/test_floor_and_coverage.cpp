@@ -37,6 +37,16 @@ sim::SensorTruth own_sensor() {
   return t;
 }
 
+// Quieter than a count (6.67 nT): most dwells read one count throughout, so their means keep
+// the rounding of the field, which no number of readings removes.
+sim::SensorTruth quiet_sensor() {
+  sim::SensorTruth t;
+  t.serial = "SIM-QUIET-3";
+  t.noise_nT = 0.5;
+  t.session_sigma_nT = 3.0;
+  return t;
+}
+
 struct Case {
   std::string recipe;
   sim::SensorTruth truth;
@@ -47,7 +57,10 @@ struct Case {
 void PrintTo(const Case& c, std::ostream* os) { *os << c.recipe << " on " << c.truth.serial; }
 
 std::string case_name(const testing::TestParamInfo<Case>& info) {
-  return (info.param.truth.serial == "SIM-0001" ? std::string("DefaultSensor") : "OwnSensor") +
+  const std::string& serial = info.param.truth.serial;
+  return (serial == "SIM-0001"      ? std::string("DefaultSensor")
+          : serial == "SIM-QUIET-3" ? std::string("QuietSensor")
+                                    : std::string("OwnSensor")) +
          (info.param.fresh_power_up ? "AfterAFreshPowerUp" : "InSession");
 }
 
@@ -76,8 +89,11 @@ TEST_P(FloorAndCoverage, OverSeeds) {
   config.sensor = c.truth;
   calib::NoiseModel noise;
   noise.A = truth.A;
-  noise.sample_sigma_nT = calib::effective_sample_sigma_nT(
-      c.truth.noise_nT, instruments::kHmr2300.nT_per_count, config.coil.noise_nT, truth.A);
+  const double counts = c.truth.quantize ? instruments::kHmr2300.nT_per_count : 0.0;
+  noise.sample_sigma_nT =
+      calib::effective_sample_sigma_nT(c.truth.noise_nT, counts, config.coil.noise_nT, truth.A);
+  noise.rounding_nT =
+      calib::dwell_rounding_nT(c.truth.noise_nT, counts, config.coil.noise_nT, truth.A);
   noise.session_sigma_nT = c.truth.session_sigma_nT;
   std::vector<calib::PlannedDwell> dwells;
   for (const auto& s : plan.steps)
@@ -195,6 +211,15 @@ INSTANTIATE_TEST_SUITE_P(PaperProcedure, FloorAndCoverage,
                                          Case{"hmr2300-floor.json", sim::SensorTruth{}, true},
                                          Case{"hmr2300-paper.json", own_sensor(), false},
                                          Case{"hmr2300-floor.json", own_sensor(), true}),
+                         case_name);
+
+// Not met yet, so not run by default (--gtest_also_run_disabled_tests runs it): with rounding
+// in each dwell's uncertainty the quiet sensor's corrected readings are covered (97 %), but the
+// rounding that stays in the calibration dwells' own means puts the validation error at about
+// 1.5× the floor and leaves A's σ some 17 % low, which only a dither of the field during each
+// dwell can average away (docs/calibration.md, "Rounding").
+INSTANTIATE_TEST_SUITE_P(DISABLED_QuietSensor, FloorAndCoverage,
+                         testing::Values(Case{"hmr2300-floor.json", quiet_sensor(), true}),
                          case_name);
 
 }  // namespace

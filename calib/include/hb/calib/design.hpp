@@ -50,11 +50,16 @@ struct PredictedSigmas {
   Mat3 A = Mat3::Zero();
 };
 
-// Per-sample σ of a quantised reading of a noisy field on output axis i:
-// √(σ_noise² + q²/12 + σ_coil²·Σ_j A_ij²). q²/12 is the variance of rounding to counts of
-// size q, valid when σ_noise is not much below q (HMR2300: q = 6.667 nT, σ_noise = 5 nT).
+// Per-sample σ of a quantised reading of a noisy field on output axis i, as a dwell's spread
+// shows it: with σ² = σ_noise² + σ_coil²·Σ_j A_ij², rounded_spread_variance_nT2 of σ, which is
+// σ² + q²/12 once σ is not much below q (HMR2300: q = 6.667 nT, σ_noise = 5 nT).
 Vec3 effective_sample_sigma_nT(double noise_sigma_nT, double quantum_nT, double coil_noise_sigma_nT,
                                const Mat3& A);
+// What rounding leaves in a dwell mean on output axis i (rounding_sigma_nT), dithered by the
+// sensor's and the coils' noise: the systematic part that effective_sample_sigma_nT's q²/12,
+// averaged over N readings, does not hold when the noise is below a count.
+Vec3 dwell_rounding_nT(double noise_sigma_nT, double quantum_nT, double coil_noise_sigma_nT,
+                       const Mat3& A);
 
 // σ_m = σ/√N per step mean; slope σ_m/√Sxx, intercept σ_m·√(1/n + x̄²/Sxx) (eq. 8–10);
 // B0 √(σ_session²/n_s + σ²/(n_s·N_session)); b_ij adds the sweep session's own offset and
@@ -78,9 +83,14 @@ struct PlannedDwell {
 // typical A (the gains through which a corrected reading sees them).
 struct NoiseModel {
   Vec3 sample_sigma_nT = Vec3::Constant(5.0);
+  // What rounding leaves in every dwell mean however long it is (rounding_sigma_nT of the
+  // noise that dithers it): 0 for a sensor noisier than about half a count.
+  Vec3 rounding_nT = Vec3::Zero();
   double session_sigma_nT = 3.0;
   Mat3 A = Mat3::Identity();
 };
+// The variance of a planned dwell mean of `samples` readings under `noise`.
+Vec3 dwell_mean_variance(const NoiseModel& noise, std::size_t samples);
 
 struct Prediction {
   ParameterBudget budget;                 // the uncertainties a run of this plan reports
