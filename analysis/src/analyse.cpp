@@ -91,7 +91,9 @@ std::vector<BudgetSource> budget_families(const std::vector<calib::CovarianceCom
   auto family = [](const std::string& source) -> std::string {
     for (const char* prefix :
          {"line ", "affine fit", "zero-field mean of power session",
-          "power-up offset of the session", "coil constant", "orthogonality", "residual field"}) {
+          "power-up offset of the session", "coil constant", "orthogonality", "residual field",
+          "field homogeneity and position", "coil-constant drift", "mounting alignment",
+          "temperature: gain", "temperature: offset"}) {
       if (source.rfind(prefix, 0) != 0) continue;
       const std::string p = prefix;
       if (p == "line ") return "line fits";
@@ -271,6 +273,13 @@ db::AnalysisInputsRecord to_record(int64_t run_id, const AnalysisInputs& in) {
   r.residual_field_nT = in.terms.residual_field_nT;
   r.reference_magnetometer_nT = in.terms.reference_magnetometer_nT;
   r.sensor_repeatability_nT = in.terms.sensor_repeatability_nT;
+  r.mounting_alignment_deg = in.terms.mounting_alignment_deg;
+  r.homogeneity_rel = in.terms.homogeneity_rel;
+  r.coil_drift_rel_per_year = in.terms.coil_drift_rel_per_year;
+  r.reference_age_years = in.terms.reference_age_years;
+  r.temperature_scale_ppm_per_C = in.terms.temperature_scale_ppm_per_C;
+  r.temperature_offset_nT_per_C = in.terms.temperature_offset_nT_per_C;
+  r.temperature_range_C = in.terms.temperature_range_C;
   return r;
 }
 
@@ -299,16 +308,39 @@ AnalysisInputs from_record(const db::AnalysisInputsRecord& r) {
                     "this version does not know",
                     r.run_id, r.decision_rule));
   in.decision_rule = *rule;
-  in.terms = {r.coil_constant_rel, r.orthogonality_deg, r.residual_field_nT,
-              r.reference_magnetometer_nT, r.sensor_repeatability_nT};
+  auto& t = in.terms;
+  t.coil_constant_rel = r.coil_constant_rel;
+  t.orthogonality_deg = r.orthogonality_deg;
+  t.residual_field_nT = r.residual_field_nT;
+  t.reference_magnetometer_nT = r.reference_magnetometer_nT;
+  t.sensor_repeatability_nT = r.sensor_repeatability_nT;
+  t.mounting_alignment_deg = r.mounting_alignment_deg;
+  t.homogeneity_rel = r.homogeneity_rel;
+  t.coil_drift_rel_per_year = r.coil_drift_rel_per_year;
+  t.reference_age_years = r.reference_age_years;
+  t.temperature_scale_ppm_per_C = r.temperature_scale_ppm_per_C;
+  t.temperature_offset_nT_per_C = r.temperature_offset_nT_per_C;
+  t.temperature_range_C = r.temperature_range_C;
   return in;
 }
 
 calib::FitOptions fit_options(calib::Estimator estimator, const UncertaintyTerms& u) {
   calib::FitOptions o;
   o.estimator = estimator;
-  o.station = {u.coil_constant_rel, u.orthogonality_deg, u.residual_field_nT,
-               u.reference_magnetometer_nT, u.sensor_repeatability_nT};
+  auto& t = o.station;
+  t.coil_constant_rel = u.coil_constant_rel;
+  t.orthogonality_deg = u.orthogonality_deg;
+  t.residual_field_nT = u.residual_field_nT;
+  t.reference_magnetometer_nT = u.reference_magnetometer_nT;
+  t.sensor_repeatability_nT = u.sensor_repeatability_nT;
+  t.mounting_alignment_deg = u.mounting_alignment_deg;
+  t.homogeneity_rel = u.homogeneity_rel;
+  // Bounds, with nothing known of where within them the truth lies: rectangular, a/√3.
+  const double rectangular = 1.0 / std::sqrt(3.0);
+  t.coil_drift_rel = u.coil_drift_rel_per_year * u.reference_age_years * rectangular;
+  t.temperature_scale_rel =
+      u.temperature_scale_ppm_per_C * 1e-6 * u.temperature_range_C * rectangular;
+  t.temperature_offset_nT = u.temperature_offset_nT_per_C * u.temperature_range_C * rectangular;
   return o;
 }
 

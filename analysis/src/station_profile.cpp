@@ -1,9 +1,34 @@
 #include "hb/analysis/station_profile.hpp"
 
+#include <chrono>
+#include <cstdio>
+
 namespace hb::analysis {
 
 using common::Bound;
 using common::JsonReader;
+
+namespace {
+
+std::optional<std::chrono::sys_days> iso_day(const std::string& text) {
+  int y = 0;
+  unsigned m = 0, d = 0;
+  if (text.size() < 10 || std::sscanf(text.c_str(), "%4d-%2u-%2u", &y, &m, &d) != 3)
+    return std::nullopt;
+  const std::chrono::year_month_day ymd{std::chrono::year{y}, std::chrono::month{m},
+                                        std::chrono::day{d}};
+  if (!ymd.ok()) return std::nullopt;
+  return std::chrono::sys_days{ymd};
+}
+
+}  // namespace
+
+double reference_age_years(const StationProfile& station, const std::string& date_iso) {
+  const auto from = iso_day(station.reference.calibrated);
+  const auto to = iso_day(date_iso);
+  if (!from || !to || *to < *from) return 0.0;
+  return static_cast<double>((*to - *from).count()) / 365.25;
+}
 
 StationProfile station_from_json(const JsonReader& j) {
   j.object({"id", "name", "lab", "reference", "uncertainty", "recalibration_interval_days",
@@ -26,7 +51,8 @@ StationProfile station_from_json(const JsonReader& j) {
   }
   if (const auto u = j.get("uncertainty")) {
     u->object({"coil_constant_rel", "orthogonality_deg", "residual_field_nT",
-               "reference_magnetometer_nT", "sensor_repeatability_nT"});
+               "reference_magnetometer_nT", "sensor_repeatability_nT", "mounting_alignment_deg",
+               "homogeneity_rel", "coil_drift_rel_per_year", "temperature_coefficient"});
     auto& t = s.uncertainty;
     if (const auto v = u->get("coil_constant_rel"))
       t.coil_constant_rel = v->number(Bound::non_negative);
@@ -38,6 +64,25 @@ StationProfile station_from_json(const JsonReader& j) {
       t.reference_magnetometer_nT = v->number(Bound::non_negative);
     if (const auto v = u->get("sensor_repeatability_nT"))
       t.sensor_repeatability_nT = v->number(Bound::non_negative);
+    if (const auto v = u->get("mounting_alignment_deg"))
+      t.mounting_alignment_deg = v->number(Bound::non_negative);
+    if (const auto v = u->get("homogeneity_rel"))
+      t.homogeneity_rel = v->number(Bound::non_negative);
+    if (const auto v = u->get("coil_drift_rel_per_year")) {
+      t.coil_drift_rel_per_year = v->number(Bound::non_negative);
+      if (t.coil_drift_rel_per_year > 0.0 && s.reference.calibrated.empty())
+        v->fail(
+            "a drift per year needs the date it runs from: give station.reference.calibrated "
+            "(YYYY-MM-DD)");
+    }
+    if (const auto tc = u->get("temperature_coefficient")) {
+      tc->object({"scale_ppm_per_C", "offset_nT_per_C", "range_C"});
+      if (const auto v = tc->get("scale_ppm_per_C"))
+        t.temperature_scale_ppm_per_C = v->number(Bound::non_negative);
+      if (const auto v = tc->get("offset_nT_per_C"))
+        t.temperature_offset_nT_per_C = v->number(Bound::non_negative);
+      if (const auto v = tc->get("range_C")) t.temperature_range_C = v->number(Bound::non_negative);
+    }
   }
   if (const auto v = j.get("recalibration_interval_days"))
     s.recalibration_interval_days = static_cast<int>(v->integer(1, 100000));
@@ -53,6 +98,17 @@ common::Json to_json(const StationProfile& s) {
                     {"reference_magnetometer_nT", s.uncertainty.reference_magnetometer_nT}};
   if (s.uncertainty.sensor_repeatability_nT)
     u["sensor_repeatability_nT"] = *s.uncertainty.sensor_repeatability_nT;
+  // The terms added later are written only where given, so a station file of before reads back
+  // the same.
+  const auto& t = s.uncertainty;
+  if (t.mounting_alignment_deg > 0.0) u["mounting_alignment_deg"] = t.mounting_alignment_deg;
+  if (t.homogeneity_rel > 0.0) u["homogeneity_rel"] = t.homogeneity_rel;
+  if (t.coil_drift_rel_per_year > 0.0) u["coil_drift_rel_per_year"] = t.coil_drift_rel_per_year;
+  if (t.temperature_scale_ppm_per_C > 0.0 || t.temperature_offset_nT_per_C > 0.0 ||
+      t.temperature_range_C > 0.0)
+    u["temperature_coefficient"] = {{"scale_ppm_per_C", t.temperature_scale_ppm_per_C},
+                                    {"offset_nT_per_C", t.temperature_offset_nT_per_C},
+                                    {"range_C", t.temperature_range_C}};
   common::Json j = {{"id", s.id},
                     {"name", s.name},
                     {"lab",

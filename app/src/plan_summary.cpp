@@ -1,5 +1,8 @@
 #include "hb/app/plan_summary.hpp"
 
+#include <chrono>
+#include <cstdio>
+
 #include "hb/analysis/analyse.hpp"
 #include "hb/analysis/document_json.hpp"
 #include "hb/app/instrument_factory.hpp"
@@ -66,8 +69,15 @@ json predicted(const sequencer::Plan& plan, const Configuration& config) {
     dwells.push_back({*role, calib::to_vec3(s.field_nT), s.samples, s.session, s.power_session});
   }
   const auto [noise, source] = noise_model(plan, config);
-  const calib::FitOptions options =
-      analysis::fit_options(plan.analysis.estimator, config.station.uncertainty);
+  // A run started today would take the reference's age as of today.
+  analysis::UncertaintyTerms terms = config.station.uncertainty;
+  const auto today = std::chrono::floor<std::chrono::days>(std::chrono::system_clock::now());
+  const std::chrono::year_month_day ymd{today};
+  char date[16];
+  std::snprintf(date, sizeof date, "%04d-%02u-%02u", static_cast<int>(ymd.year()),
+                static_cast<unsigned>(ymd.month()), static_cast<unsigned>(ymd.day()));
+  terms.reference_age_years = analysis::reference_age_years(config.station, date);
+  const calib::FitOptions options = analysis::fit_options(plan.analysis.estimator, terms);
   calib::Prediction p;
   try {
     p = calib::predict(model, dwells, noise, options);

@@ -323,9 +323,11 @@ RecipeFile load_recipe(const std::string& path) {
 }
 
 analysis::AnalysisInputs analysis_inputs(const sequencer::Plan& plan,
-                                         const analysis::StationProfile& station) {
-  return {plan.analysis.models(), plan.analysis.estimator, station.uncertainty,
-          plan.analysis.decision_rule};
+                                         const analysis::StationProfile& station,
+                                         const std::string& date_iso) {
+  analysis::UncertaintyTerms terms = station.uncertainty;
+  terms.reference_age_years = analysis::reference_age_years(station, date_iso);
+  return {plan.analysis.models(), plan.analysis.estimator, terms, plan.analysis.decision_rule};
 }
 
 analysis::AnalysisInputs stored_analysis_inputs(db::Store& store, const db::RunRecord& run) {
@@ -337,7 +339,7 @@ analysis::AnalysisInputs stored_analysis_inputs(db::Store& store, const db::RunR
   try {
     const auto plan = sequencer::load_recipe_text(run.recipe_text, recipe_where);
     const Configuration config = run.config_json.empty() ? Configuration{} : stored_config(run);
-    inputs = analysis_inputs(plan, config.station);
+    inputs = analysis_inputs(plan, config.station, run.started_at);
   } catch (const common::JsonError& e) {
     throw common::InputError(e.what());
   }
@@ -414,7 +416,7 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
   r.started_at = bench.clock->wall_time_iso(bench.clock->now_s());
   r.owner_pid = static_cast<int64_t>(getpid());
   auto started = store.start_run(r, to_step_records(plan));
-  const analysis::AnalysisInputs inputs = analysis_inputs(plan, run.config.station);
+  const analysis::AnalysisInputs inputs = analysis_inputs(plan, run.config.station, r.started_at);
   store.set_analysis_inputs(analysis::to_record(started.id, inputs));
   if (hooks.started) hooks.started(started.id);
 

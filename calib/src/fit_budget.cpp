@@ -5,6 +5,9 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
+
+#include <Eigen/Geometry>
 
 #include "fit_parts.hpp"
 
@@ -121,6 +124,60 @@ void add_common_components(const Sources& s, FitResult& r) {
       ParamVector J = ParamVector::Zero();
       for (int i = 0; i < 3; ++i) J(index_A(i, j)) = s.A(i, j);
       add_rank_one(c, J, station.coil_constant_rel * station.coil_constant_rel);
+      r.components.push_back(c);
+    }
+  // The field at the sensor differs from the coils' centre field by a relative ε_j per coil
+  // axis (the field's non-uniformity over the sensor's volume and where it sits), and the coil
+  // constant has drifted since the reference measured it: both scale the applied field of axis
+  // j as the coil constant does.
+  const std::pair<double, const char*> scales[] = {
+      {station.homogeneity_rel, "field homogeneity and position "},
+      {station.coil_drift_rel, "coil-constant drift "}};
+  for (const auto& [rel, name] : scales)
+    if (rel > 0.0)
+      for (int j = 0; j < 3; ++j) {
+        CovarianceComponent c = component(std::string(name) + axis_name(j), 'B');
+        ParamVector J = ParamVector::Zero();
+        for (int i = 0; i < 3; ++i) J(index_A(i, j)) = s.A(i, j);
+        add_rank_one(c, J, rel * rel);
+        r.components.push_back(c);
+      }
+  // The sensor mounted turned by a small rotation ω about the coil axes sees (I + [ω]×)B, so
+  // the fitted A is A(I + [ω]×): a turn about axis m moves column l of A by A·(e_m × e_l).
+  // Unlike the coils' own orthogonality, this error is the DUT's: it enters A's off-diagonal
+  // elements at about a_ii·u, and a user who mounts the sensor again meets it anew.
+  if (station.mounting_alignment_deg > 0.0) {
+    const double u = station.mounting_alignment_deg / 180.0 * 3.14159265358979323846;
+    for (int m = 0; m < 3; ++m) {
+      CovarianceComponent c =
+          component(std::string("mounting alignment about ") + axis_name(m), 'B');
+      ParamVector J = ParamVector::Zero();
+      for (int l = 0; l < 3; ++l) {
+        const Vec3 em = Vec3::Unit(m), el = Vec3::Unit(l);
+        const Vec3 turned = em.cross(el);
+        for (int i = 0; i < 3; ++i) J(index_A(i, l)) = s.A.row(i).dot(turned);
+      }
+      add_rank_one(c, J, u * u);
+      r.components.push_back(c);
+    }
+  }
+  // Until the sensor has a thermal calibration, a reading taken at another temperature than the
+  // calibration's carries the sensor's temperature coefficients: its gain (row i of A) and its
+  // offset (B0_i) move, independently per sensor axis.
+  if (station.temperature_scale_rel > 0.0)
+    for (int i = 0; i < 3; ++i) {
+      CovarianceComponent c = component(std::string("temperature: gain ") + axis_name(i), 'B');
+      ParamVector J = ParamVector::Zero();
+      for (int l = 0; l < 3; ++l) J(index_A(i, l)) = s.A(i, l);
+      add_rank_one(c, J, station.temperature_scale_rel * station.temperature_scale_rel);
+      r.components.push_back(c);
+    }
+  if (station.temperature_offset_nT > 0.0)
+    for (int i = 0; i < 3; ++i) {
+      CovarianceComponent c = component(std::string("temperature: offset ") + axis_name(i), 'B');
+      ParamVector J = ParamVector::Zero();
+      J(index_B0(i)) = 1.0;
+      add_rank_one(c, J, station.temperature_offset_nT * station.temperature_offset_nT);
       r.components.push_back(c);
     }
   // A coil pair (j, k) off 90° by α: each axis is taken tilted by α/2 toward the other (the

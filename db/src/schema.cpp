@@ -209,8 +209,21 @@ INSERT INTO station (key, value)
 INSERT INTO station (key, value) VALUES ('last simulated certificate', 0);
 )sql";
 
-constexpr std::array<Migration, 6> kMigrations{
-    {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}}};
+// Version 7: the Type-B terms a lab states besides the coils' own (the sensor's mounting, the
+// field's homogeneity, the coil constant's drift since the reference's calibration and the
+// sensor's temperature coefficients). A run recorded before stated none of them: 0.
+constexpr const char* kV7 = R"sql(
+ALTER TABLE analysis_inputs ADD COLUMN mounting_alignment_deg REAL NOT NULL DEFAULT 0;
+ALTER TABLE analysis_inputs ADD COLUMN homogeneity_rel REAL NOT NULL DEFAULT 0;
+ALTER TABLE analysis_inputs ADD COLUMN coil_drift_rel_per_year REAL NOT NULL DEFAULT 0;
+ALTER TABLE analysis_inputs ADD COLUMN reference_age_years REAL NOT NULL DEFAULT 0;
+ALTER TABLE analysis_inputs ADD COLUMN temperature_scale_ppm_per_C REAL NOT NULL DEFAULT 0;
+ALTER TABLE analysis_inputs ADD COLUMN temperature_offset_nT_per_C REAL NOT NULL DEFAULT 0;
+ALTER TABLE analysis_inputs ADD COLUMN temperature_range_C REAL NOT NULL DEFAULT 0;
+)sql";
+
+constexpr std::array<Migration, 7> kMigrations{
+    {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}, {7, kV7}}};
 
 int latest(std::span<const Migration> list) { return list.empty() ? 0 : list.back().version; }
 

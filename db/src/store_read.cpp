@@ -293,7 +293,10 @@ std::optional<AnalysisInputsRecord> Store::analysis_inputs(int64_t run_id) {
   Use q(impl_->stmt(op,
                     "SELECT run_id, models, estimator, coil_constant_rel, orthogonality_deg, "
                     "residual_field_nT, reference_magnetometer_nT, sensor_repeatability_nT, "
-                    "decision_rule FROM analysis_inputs WHERE run_id = ?"),
+                    "decision_rule, mounting_alignment_deg, homogeneity_rel, "
+                    "coil_drift_rel_per_year, reference_age_years, temperature_scale_ppm_per_C, "
+                    "temperature_offset_nT_per_C, temperature_range_C FROM analysis_inputs "
+                    "WHERE run_id = ?"),
         op);
   q->bind(run_id);
   if (!q->step()) return std::nullopt;
@@ -313,6 +316,13 @@ std::optional<AnalysisInputsRecord> Store::analysis_inputs(int64_t run_id) {
   in.reference_magnetometer_nT = r.real();
   in.sensor_repeatability_nT = r.opt_real();
   in.decision_rule = r.text();
+  in.mounting_alignment_deg = r.real();
+  in.homogeneity_rel = r.real();
+  in.coil_drift_rel_per_year = r.real();
+  in.reference_age_years = r.real();
+  in.temperature_scale_ppm_per_C = r.real();
+  in.temperature_offset_nT_per_C = r.real();
+  in.temperature_range_C = r.real();
   return in;
 }
 

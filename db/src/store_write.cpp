@@ -180,12 +180,18 @@ void Store::set_analysis_inputs(const AnalysisInputsRecord& in) {
   Use q(impl_->stmt(op,
                     "INSERT OR REPLACE INTO analysis_inputs (run_id, models, estimator, "
                     "coil_constant_rel, orthogonality_deg, residual_field_nT, "
-                    "reference_magnetometer_nT, sensor_repeatability_nT, decision_rule) "
-                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)"),
+                    "reference_magnetometer_nT, sensor_repeatability_nT, decision_rule, "
+                    "mounting_alignment_deg, homogeneity_rel, coil_drift_rel_per_year, "
+                    "reference_age_years, temperature_scale_ppm_per_C, "
+                    "temperature_offset_nT_per_C, temperature_range_C) "
+                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"),
         op);
   q->bind(in.run_id).bind(models).bind(in.estimator).bind(in.coil_constant_rel);
   q->bind(in.orthogonality_deg).bind(in.residual_field_nT).bind(in.reference_magnetometer_nT);
-  q->bind(in.sensor_repeatability_nT).bind(in.decision_rule).run();
+  q->bind(in.sensor_repeatability_nT).bind(in.decision_rule).bind(in.mounting_alignment_deg);
+  q->bind(in.homogeneity_rel).bind(in.coil_drift_rel_per_year).bind(in.reference_age_years);
+  q->bind(in.temperature_scale_ppm_per_C).bind(in.temperature_offset_nT_per_C);
+  q->bind(in.temperature_range_C).run();
 }
 
 }  // namespace hb::db

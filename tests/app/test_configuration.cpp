@@ -1,4 +1,7 @@
 // The bench configuration and the instrument factory: what is refused, and where it says so.
+#include <cmath>
+
+#include "hb/analysis/analyse.hpp"
 #include "hb/app/configuration.hpp"
 #include "hb/app/instrument_factory.hpp"
 #include "hb/common/errors.hpp"
@@ -65,6 +68,39 @@ TEST(Configuration, TheStationIsReadWholeAndRefusedByKey) {
             "bench.json: station.lab: unknown key 'phone'");
   EXPECT_EQ(refusal(R"({"station": {"uncertainty": {"residual_field_nT": -1}}})"),
             "bench.json: station.uncertainty.residual_field_nT: must be >= 0");
+}
+
+TEST(Configuration, TheTermsALabStatesAreReadStoredAndAgeWithTheReference) {
+  const auto c = configuration_from_json(common::parse_json(R"({"station": {
+      "reference": {"calibrated": "2025-03-01"},
+      "uncertainty": {"mounting_alignment_deg": 0.05, "homogeneity_rel": 2e-4,
+                      "coil_drift_rel_per_year": 1e-4,
+                      "temperature_coefficient": {"scale_ppm_per_C": 300, "offset_nT_per_C": 2,
+                                                  "range_C": 5}}}})",
+                                                            "station.json"),
+                                         "station.json");
+  const auto& u = c.station.uncertainty;
+  EXPECT_DOUBLE_EQ(u.mounting_alignment_deg, 0.05);
+  EXPECT_DOUBLE_EQ(u.homogeneity_rel, 2e-4);
+  EXPECT_DOUBLE_EQ(u.coil_drift_rel_per_year, 1e-4);
+  EXPECT_DOUBLE_EQ(u.temperature_scale_ppm_per_C, 300);
+  EXPECT_DOUBLE_EQ(u.temperature_offset_nT_per_C, 2);
+  EXPECT_DOUBLE_EQ(u.temperature_range_C, 5);
+  EXPECT_EQ(configuration_from_json(c.to_json(), "stored").station, c.station);
+  // 2025-03-01 to 2026-03-01: 365 days.
+  EXPECT_NEAR(analysis::reference_age_years(c.station, "2026-03-01T10:00:00Z"), 365.0 / 365.25,
+              1e-12);
+  EXPECT_EQ(analysis::reference_age_years(c.station, "2024-01-01"), 0.0);
+  // The standard uncertainties the fit takes: bounds over √3.
+  analysis::UncertaintyTerms t = u;
+  t.reference_age_years = 2.0;
+  const auto o = analysis::fit_options(calib::Estimator::session_referenced, t);
+  EXPECT_NEAR(o.station.coil_drift_rel, 2e-4 / std::sqrt(3.0), 1e-15);
+  EXPECT_NEAR(o.station.temperature_scale_rel, 1.5e-3 / std::sqrt(3.0), 1e-15);
+  EXPECT_NEAR(o.station.temperature_offset_nT, 10.0 / std::sqrt(3.0), 1e-12);
+  EXPECT_EQ(refusal(R"({"station": {"uncertainty": {"coil_drift_rel_per_year": 1e-4}}})"),
+            "bench.json: station.uncertainty.coil_drift_rel_per_year: a drift per year needs the "
+            "date it runs from: give station.reference.calibrated (YYYY-MM-DD)");
 }
 
 TEST(Configuration, ItIsStoredAsAFileWouldSayIt) {

@@ -283,6 +283,85 @@ TEST(Budget, TypeBTermsEnterTheParametersTheyShould) {
   for (const auto& f : u) EXPECT_NEAR(f.u, 2.0, 1e-9);
 }
 
+// Each new Type-B term against the physics it stands for: the run made again, noise-free, with
+// the error applied to the truth (a turned sensor, a weaker field at the sensor, a warmer
+// sensor), moves the fitted parameters by the component's Jacobian times the error.
+TEST(Budget, StatedTermsMoveTheParametersAsTheirPhysicsDoes) {
+  testing::RunShape shape;
+  shape.levels_nT = testing::paper_levels();
+  const testing::Truth truth;
+  const FitResult base = fit(Model::paper, testing::make_run(truth, shape, nullptr));
+  auto component_of = [](const FitOptions& o, const std::string& source) {
+    testing::RunShape sh;
+    sh.levels_nT = testing::paper_levels();
+    const FitResult r = fit(Model::paper, testing::make_run(testing::Truth{}, sh, nullptr), o);
+    for (const auto& c : r.components)
+      if (c.source == source) {
+        EXPECT_EQ(c.type, 'B');
+        EXPECT_TRUE(std::isinf(c.dof));
+        return c;
+      }
+    ADD_FAILURE() << "no component " << source;
+    return CovarianceComponent{};
+  };
+  // |δθ_p| against √C_pp for every parameter, the error being one standard uncertainty.
+  // `second_order`: what the error e moves in second order, e²·max|A| for a turn.
+  auto expect_moves = [&](const FitResult& moved, const CovarianceComponent& c,
+                          double second_order = 0.0) {
+    ParamVector d = ParamVector::Zero();
+    const Calibration& a = base.calibration;
+    const Calibration& b = moved.calibration;
+    for (int i = 0; i < 3; ++i) {
+      d(index_B0(i)) = b.B0_nT()(i) - a.B0_nT()(i);
+      for (int j = 0; j < 3; ++j) {
+        d(index_b(i, j)) = (*b.b_ij_nT())(i, j) - (*a.b_ij_nT())(i, j);
+        d(index_A(i, j)) = b.A()(i, j) - a.A()(i, j);
+      }
+    }
+    for (int p = 0; p < kParameters; ++p) {
+      const double predicted = std::sqrt(c.covariance(p, p));
+      // First order in a 1e-3 error: a relative 1e-3 of second order, plus rounding.
+      EXPECT_NEAR(std::abs(d(p)), predicted, 2e-3 * predicted + second_order + 1e-12)
+          << c.source << ", parameter " << parameter_names()[static_cast<std::size_t>(p)];
+    }
+  };
+  const double u_deg = 0.05, u = u_deg * kPi / 180.0;
+  {  // mounted turned by u about z: the sensor sees R·B
+    FitOptions o;
+    o.station.mounting_alignment_deg = u_deg;
+    testing::Truth turned;
+    turned.A = truth.A * Eigen::AngleAxisd(u, Vec3::UnitZ()).toRotationMatrix();
+    expect_moves(fit(Model::paper, testing::make_run(turned, shape, nullptr)),
+                 component_of(o, "mounting alignment about z"),
+                 u * u * truth.A.cwiseAbs().maxCoeff());
+  }
+  {  // the field at the sensor 1e-3 weaker on y than at the centre
+    FitOptions o;
+    o.station.homogeneity_rel = 1e-3;
+    testing::Truth weaker;
+    weaker.A.col(1) *= 1.0 - 1e-3;
+    expect_moves(fit(Model::paper, testing::make_run(weaker, shape, nullptr)),
+                 component_of(o, "field homogeneity and position y"));
+    o.station.homogeneity_rel = 0.0;
+    o.station.coil_drift_rel = 1e-3;
+    expect_moves(fit(Model::paper, testing::make_run(weaker, shape, nullptr)),
+                 component_of(o, "coil-constant drift y"));
+  }
+  {  // a warmer sensor: gain of axis x up by 1e-3, offset of axis z up by 2 nT
+    FitOptions o;
+    o.station.temperature_scale_rel = 1e-3;
+    o.station.temperature_offset_nT = 2.0;
+    testing::Truth gain;
+    gain.A.row(0) *= 1.0 + 1e-3;
+    expect_moves(fit(Model::paper, testing::make_run(gain, shape, nullptr)),
+                 component_of(o, "temperature: gain x"));
+    testing::Truth offset;
+    offset.B0_nT(2) += 2.0;
+    expect_moves(fit(Model::paper, testing::make_run(offset, shape, nullptr)),
+                 component_of(o, "temperature: offset z"));
+  }
+}
+
 TEST(Budget, OneZeroFieldSessionLeavesTheRepeatabilityUndeterminedUnlessTheStationGivesIt) {
   auto obs = referenced_run(0.0);
   obs.erase(obs.begin(), obs.begin() + 3);  // the sweeps' own session only

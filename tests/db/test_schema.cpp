@@ -131,12 +131,19 @@ TEST(DbSchema, VersionSixReadsEarlierValidationsAsSimpleAcceptanceAndNumbersOn) 
     // What a version-5 bench wrote: `passed` alone, simple acceptance, and certificate
     // sequence 7 as the certificates table's AUTOINCREMENT numbered it.
     RawDb raw(path);
-    ASSERT_EQ(raw.exec("ALTER TABLE validations DROP COLUMN decision; "
+    ASSERT_EQ(raw.exec("ALTER TABLE analysis_inputs DROP COLUMN mounting_alignment_deg; "
+                       "ALTER TABLE analysis_inputs DROP COLUMN homogeneity_rel; "
+                       "ALTER TABLE analysis_inputs DROP COLUMN coil_drift_rel_per_year; "
+                       "ALTER TABLE analysis_inputs DROP COLUMN reference_age_years; "
+                       "ALTER TABLE analysis_inputs DROP COLUMN temperature_scale_ppm_per_C; "
+                       "ALTER TABLE analysis_inputs DROP COLUMN temperature_offset_nT_per_C; "
+                       "ALTER TABLE analysis_inputs DROP COLUMN temperature_range_C; "
+                       "ALTER TABLE validations DROP COLUMN decision; "
                        "ALTER TABLE validations DROP COLUMN decision_rule; "
                        "ALTER TABLE analysis_inputs DROP COLUMN decision_rule; "
                        "UPDATE certificates SET sequence = 7, number = 'X-000007'; "
                        "DELETE FROM station WHERE key <> 'id'; "
-                       "DELETE FROM schema_version WHERE version = 6"),
+                       "DELETE FROM schema_version WHERE version >= 6"),
               SQLITE_OK);
   }
   Store store = Store::open(path);

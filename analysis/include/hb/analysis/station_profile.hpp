@@ -17,8 +17,24 @@ struct UncertaintyTerms {
   double residual_field_nT = 0.0;          // of the field left at a zero setpoint, per axis
   double reference_magnetometer_nT = 0.0;  // of the controller's readback, per axis
   std::optional<double> sensor_repeatability_nT;
+  double mounting_alignment_deg = 0.0;  // of the sensor's mounting to the coil frame, per axis
+  double homogeneity_rel = 0.0;  // of the field over the sensor's volume and position, relative
+  double coil_drift_rel_per_year = 0.0;  // the coil constant's drift bound, relative per year
+  // Years from the reference's calibration to the run: set when the run starts, not in the file.
+  double reference_age_years = 0.0;
+  // The sensor's temperature coefficients until it has a thermal calibration, and how far from
+  // the calibration's temperature its readings may be taken (a bound, ± °C).
+  double temperature_scale_ppm_per_C = 0.0;
+  double temperature_offset_nT_per_C = 0.0;
+  double temperature_range_C = 0.0;
   bool operator==(const UncertaintyTerms&) const = default;
 };
+
+struct StationProfile;
+// Years from the reference's calibration date to `date_iso` (YYYY-MM-DD, anything after it
+// ignored): how long the coil constant has had to drift. 0 when either date is missing or not
+// a date, or the reference was calibrated later.
+double reference_age_years(const StationProfile& station, const std::string& date_iso);
 
 struct StationProfile {
   // A stable name of this bench ("cage-2") for the fleet's central store; when empty, one is

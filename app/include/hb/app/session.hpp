@@ -50,9 +50,11 @@ struct RecipeFile {
 RecipeFile load_recipe(const std::string& path);  // InputError
 
 // What a run of the plan on the station tells its analysis: the recipe's model and the ones it
-// compares, its estimator, the station's Type-B terms. Stored when the run starts.
+// compares, its estimator, the station's Type-B terms with the reference's age on `date_iso`
+// (the run's start). Stored when the run starts.
 analysis::AnalysisInputs analysis_inputs(const sequencer::Plan& plan,
-                                         const analysis::StationProfile& station);
+                                         const analysis::StationProfile& station,
+                                         const std::string& date_iso);
 // The inputs a run stored when it started; for a run recorded before they were stored, read
 // once from its stored recipe and configuration and stored. InputError when they cannot be.
 analysis::AnalysisInputs stored_analysis_inputs(db::Store& store, const db::RunRecord& run);

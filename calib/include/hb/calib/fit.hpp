@@ -30,6 +30,11 @@ struct StationTerms {
   double orthogonality_deg = 0.0;          // of the angle between each pair of coil axes
   double residual_field_nT = 0.0;          // of the field left at every setpoint, per axis
   double reference_magnetometer_nT = 0.0;  // of each applied field, per axis and dwell
+  double mounting_alignment_deg = 0.0;     // of the sensor's rotation about each coil axis
+  double homogeneity_rel = 0.0;  // of the field over the sensor's volume and position, per axis
+  double coil_drift_rel = 0.0;   // of the coil constant's drift since the reference's calibration
+  double temperature_scale_rel = 0.0;  // of each sensor axis's gain at another temperature
+  double temperature_offset_nT = 0.0;  // of each sensor axis's offset at another temperature
   // The sensor's power-up repeatability to assume when the run has a single zero-field
   // session and cannot measure it.
   std::optional<double> sensor_repeatability_nT;

@@ -145,6 +145,14 @@ struct AnalysisInputsRecord {
   double reference_magnetometer_nT = 0.0;
   std::optional<double> sensor_repeatability_nT;
   std::string decision_rule = "guarded";  // "guarded" | "simple" | "non-binary"
+  // Schema version 7: the terms a lab states besides the coils' own.
+  double mounting_alignment_deg = 0.0;
+  double homogeneity_rel = 0.0;
+  double coil_drift_rel_per_year = 0.0;
+  double reference_age_years = 0.0;
+  double temperature_scale_ppm_per_C = 0.0;
+  double temperature_offset_nT_per_C = 0.0;
+  double temperature_range_C = 0.0;
 };
 
 // Certificates of runs on simulated instruments are counted apart, so the lab's own series
