@@ -262,6 +262,31 @@ std::set<int> check_saturation(const std::vector<RecordedDwell>& dwells,
 
 }  // namespace
 
+Saturation calibration_saturation(const std::vector<RecordedDwell>& dwells,
+                                  const std::string& sensor_model) {
+  Saturation s;
+  std::vector<Diagnostic> found;
+  const std::set<int> steps = check_saturation(dwells, sensor_model, found);
+  s.steps.assign(steps.begin(), steps.end());
+  if (s.steps.empty()) return s;
+  const auto* facts = instruments::find_sensor_model(sensor_model);
+  std::string labels;
+  int shown = 0;
+  for (const auto& d : dwells) {
+    if (!steps.count(d.step.idx)) continue;
+    if (shown++ == 3) {
+      labels += ", …";
+      break;
+    }
+    labels += (labels.empty() ? "" : ", ") + fmt::format("step {} ({})", d.step.idx, d.step.label);
+  }
+  s.text = fmt::format(
+      "the sensor saturated: {} zero-field or fit dwell{} reached the {}'s full scale of ±{:.0f} "
+      "nT ({}) and cannot be used; null the offset field or lower the levels, then run again",
+      s.steps.size(), s.steps.size() == 1 ? "" : "s", sensor_model, facts->full_scale_nT(), labels);
+  return s;
+}
+
 db::AnalysisInputsRecord to_record(int64_t run_id, const AnalysisInputs& in) {
   db::AnalysisInputsRecord r;
   r.run_id = run_id;

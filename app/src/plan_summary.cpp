@@ -1,7 +1,12 @@
 #include "hb/app/plan_summary.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
 
 #include "hb/analysis/analyse.hpp"
 #include "hb/analysis/document_json.hpp"
@@ -104,6 +109,50 @@ json predicted(const sequencer::Plan& plan, const Configuration& config) {
 
 }  // namespace
 
+std::vector<std::string> plan_warnings(const sequencer::Plan& plan, const Configuration& config) {
+  std::vector<std::string> out;
+  const auto* facts = instruments::find_sensor_model(plan.sensor.model);
+  if (facts == nullptr) return out;
+  calib::Vec3 B0 = calib::Vec3::Zero();
+  calib::Mat3 A = calib::Mat3::Identity(), b = calib::Mat3::Zero();
+  double spread = 0.0;
+  if (config.magnetometer == "sim") {
+    sim::SimConfig sim;
+    try {
+      sim = sim::sim_config_from_json(config.sim, config.source);
+    } catch (const common::JsonError& e) {
+      throw common::InputError(e.what());
+    }
+    for (std::size_t i = 0; i < 3; ++i) {
+      B0(static_cast<int>(i)) = sim.sensor.B0_nT[i];
+      for (std::size_t j = 0; j < 3; ++j) {
+        A(static_cast<int>(i), static_cast<int>(j)) = sim.sensor.A[i][j];
+        b(static_cast<int>(i), static_cast<int>(j)) = sim.sensor.b_ij_nT[i][j];
+      }
+    }
+    spread = 4.0 * std::hypot(sim.sensor.noise_nT, sim.sensor.session_sigma_nT);
+  }
+  const double limit = 0.9 * facts->full_scale_nT();
+  std::string last_source;
+  for (const auto& s : plan.steps) {
+    if (s.kind != sequencer::StepKind::dwell || s.source == last_source) continue;
+    const calib::Vec3 B = calib::to_vec3(s.field_nT);
+    calib::Vec3 W = B0 + A * B;
+    for (int j = 0; j < 3; ++j)
+      if (B(j) != 0.0) W += b.col(j);
+    int axis = 0;
+    const double peak = W.cwiseAbs().maxCoeff(&axis) + spread;
+    if (peak < limit) continue;
+    last_source = s.source;
+    out.push_back(fmt::format(
+        "{} ({}): the sensor would read up to {:.0f} nT on {}, within 10 % of the {}'s full scale "
+        "of ±{:.0f} nT; its readings may clip, and a clipped dwell cannot be used",
+        s.source, s.label, peak, calib::axis_name(axis), plan.sensor.model,
+        facts->full_scale_nT()));
+  }
+  return out;
+}
+
 nlohmann::json plan_summary(const RecipeFile& recipe, const Configuration& config) {
   const sequencer::Plan& plan = recipe.plan;
   json steps = json::array();
@@ -154,7 +203,8 @@ nlohmann::json plan_summary(const RecipeFile& recipe, const Configuration& confi
            {{"model", calib::to_string(plan.analysis.model)},
             {"compare", model_names(plan.analysis.compare)},
             {"estimator", calib::to_string(plan.analysis.estimator)}}},
-          {"predicted", predicted(plan, config)}};
+          {"predicted", predicted(plan, config)},
+          {"warnings", plan_warnings(plan, config)}};
 }
 
 }  // namespace hb::app

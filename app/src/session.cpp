@@ -63,12 +63,23 @@ struct Analysed {
 Analysed analyse(db::Store& store, int64_t run_id, const analysis::AnalysisInputs& inputs,
                  const std::vector<analysis::RecordedDwell>& dwells, const RunHooks& hooks) {
   Analysed a;
+  const auto run = store.run(run_id);
+  const analysis::Saturation saturation =
+      analysis::calibration_saturation(dwells, run ? run->mag_model : std::string());
+  if (!saturation.steps.empty()) {
+    say(hooks.err, fmt::format("bench: run {}: {}", run_id, saturation.text));
+    store.add_event(run_id, common::EventKind::warning, saturation.text, now_iso());
+  }
   std::vector<analysis::ModelOutcome> outcomes;
   try {
     outcomes = analysis::analyse_run(store, run_id, inputs, now_iso(), dwells);
   } catch (const calib::CalibError& e) {
+    // A fit that fails because the clipped dwells were left out says so first.
+    const std::string why =
+        saturation.steps.empty() ? e.what() : saturation.text + "; then " + e.what();
     say(hooks.err, fmt::format("bench: run {}: the fit failed: {}", run_id, e.what()));
-    store.add_event(run_id, common::EventKind::fit_failed, e.what(), now_iso());
+    store.add_event(run_id, common::EventKind::fit_failed, why, now_iso());
+    if (!saturation.steps.empty()) a.verdict = Verdict::saturated;
     return a;
   }
   a.fitted = true;
@@ -77,6 +88,7 @@ Analysed analyse(db::Store& store, int64_t run_id, const analysis::AnalysisInput
   a.decision = primary.decision;
   a.verdict =
       !a.decision || analysis::conforms(*a.decision) ? Verdict::passed : Verdict::validation_failed;
+  if (!saturation.steps.empty()) a.verdict = Verdict::saturated;
   return a;
 }
 

@@ -12,7 +12,13 @@
 namespace hb::cli {
 
 // Exit statuses: what a script or a CI job can rely on.
-enum ExitCode : int { kPassed = 0, kValidationFailed = 1, kBadInput = 2, kFault = 3 };
+enum ExitCode : int {
+  kPassed = 0,
+  kValidationFailed = 1,
+  kBadInput = 2,
+  kFault = 3,
+  kSaturated = 4  // the sensor clipped on zero-field or fit dwells: no complete calibration
+};
 
 // The command line itself is wrong (a missing option, two that exclude each other).
 class UsageError : public std::runtime_error {

@@ -38,6 +38,8 @@ int exit_status(app::Verdict verdict) {
       return kValidationFailed;
     case app::Verdict::not_completed:
       return kFault;
+    case app::Verdict::saturated:
+      return kSaturated;
   }
   return kFault;
 }

@@ -185,6 +185,8 @@ struct CheckArgs {
 int check(const CheckArgs& a) {
   const auto recipe = app::load_recipe(a.recipe);
   const auto config = app::load_configuration(a.config);
+  for (const auto& w : app::plan_warnings(recipe.plan, config))
+    std::cerr << "bench: warning: " << w << "\n";
   if (a.json) {
     std::cout << app::plan_summary(recipe, config).dump(2) << "\n";
     return kPassed;

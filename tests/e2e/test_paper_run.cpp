@@ -154,6 +154,28 @@ TEST_F(PaperRun, SensorFromConfigIsRecoveredAndReportedUnderItsSerial) {
   EXPECT_NE(runs.out.find(" PASS "), std::string::npos) << runs.out;
 }
 
+TEST_F(PaperRun, ASaturatedSensorIsNamedWithItsOwnExitStatusNotAsAFailedValidation) {
+  // An offset 5 nT short of the HMR2300's ±200 000 nT: every zero-field dwell clips.
+  spit(dir_ / "bench.json",
+       json{{"coil", "sim"},
+            {"magnetometer", "sim"},
+            {"sim", {{"seed", 3}, {"sensor", {{"B0_nT", {199995.0, 0.0, 0.0}}}}}}}
+           .dump());
+  const auto check = bench("check " + quote(repo("recipes/quick.json")) + " --config bench.json");
+  ASSERT_EQ(check.exit_code, 0) << check.err;
+  EXPECT_NE(check.err.find("full scale"), std::string::npos) << check.err;
+  const auto r = bench("run " + quote(repo("recipes/quick.json")) +
+                       " --config bench.json --db bench.db --quiet");
+  EXPECT_EQ(r.exit_code, 4) << r.out << r.err;
+  EXPECT_NE(r.err.find("the sensor saturated"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("full scale of ±200000 nT"), std::string::npos) << r.err;
+  // The run is kept, completed, and its log says why it is not a calibration.
+  EXPECT_EQ(query_text(dir_ / "bench.db", "SELECT status FROM runs WHERE id = 1"), "completed");
+  EXPECT_GE(query_int(dir_ / "bench.db",
+                      "SELECT count(*) FROM events WHERE message LIKE '%the sensor saturated%'"),
+            1);
+}
+
 TEST_F(PaperRun, SameSeedGivesTheSameCalibrationAndAnotherSeedAnother) {
   const std::string recipe = quote(repo("recipes/hmr2300-paper.json"));
   ASSERT_EQ(bench("run " + recipe + " --db a.db --seed 11 --quiet --report-dir ra").exit_code, 0);

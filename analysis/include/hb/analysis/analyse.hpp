@@ -59,6 +59,16 @@ struct RecordedDwell {
 };
 std::vector<RecordedDwell> recorded_dwells(db::RunReader& store, int64_t run_id);
 
+// The zero-field and fit dwells whose readings reached the sensor's full scale: the fits leave
+// them out, so a run with any is not a complete calibration. Empty for a sensor the catalog
+// does not know. `text` says which steps, in words, for the run's log and the terminal.
+struct Saturation {
+  std::vector<int> steps;  // plan indices
+  std::string text;
+};
+Saturation calibration_saturation(const std::vector<RecordedDwell>& dwells,
+                                  const std::string& sensor_model);
+
 // analyse_run on the run's completed dwells as recorded_dwells() read them, for a caller that
 // also reports on them: every sample of the run is then read once.
 std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,

@@ -13,4 +13,10 @@ namespace hb::app {
 // the uncertainties and validation RMS error its design should give on it (calib::predict).
 nlohmann::json plan_summary(const RecipeFile& recipe, const Configuration& config);
 
+// What a technician should know before the run, in words (also the summary's "warnings"): the
+// recipe steps whose readings would come within 10 % of the sensor's full scale, where the
+// sensor's offset (the simulated sensor's truth; on a real bench nothing but the levels) and
+// four σ of its noise and power-up spread are added to each field the step sets.
+std::vector<std::string> plan_warnings(const sequencer::Plan& plan, const Configuration& config);
+
 }  // namespace hb::app

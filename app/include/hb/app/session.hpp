@@ -78,7 +78,9 @@ struct RunHooks {
 
 // What the exit status follows: passed is a run without validation steps or one whose
 // decision is pass or conditional pass; validation_failed a fail or conditional fail.
-enum class Verdict { passed, validation_failed, not_completed };
+// saturated: a completed run whose zero-field or fit dwells clipped at the sensor's full scale,
+// whatever its fit and validation gave; not a failed validation but a calibration not made.
+enum class Verdict { passed, validation_failed, not_completed, saturated };
 
 struct RunEnd {
   int64_t run_id = 0;
