@@ -7,8 +7,9 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
-#include <set>
 #include <sstream>
+#include <unordered_set>
+#include <utility>
 #include <vector>
 
 #include "hb/common/text.hpp"
@@ -16,6 +17,9 @@
 namespace hb::common {
 
 namespace {
+
+// The first whole number a uint64 cannot hold, exactly representable as a double.
+constexpr double kTwoTo64 = 18446744073709551616.0;
 
 template <class Items>
 std::string list(const Items& items) {
@@ -45,81 +49,166 @@ const char* json_type_name(const Json& j) {
   return "null";
 }
 
-Json parse_json(const std::string& text, const std::string& file) {
-  // The parser reports keys as it meets them; a stack of open containers gives their paths.
-  struct Frame {
-    bool array = false;
-    std::size_t index = 0;
-    std::string path;
-    std::string key;
-    std::set<std::string> keys;
-  };
-  std::vector<Frame> stack;
-  std::optional<JsonError> duplicate;
-  auto child_path = [&stack]() -> std::string {
-    if (stack.empty()) return "";
-    const Frame& f = stack.back();
-    return f.array ? JsonReader::index_path(f.path, f.index) : JsonReader::key_path(f.path, f.key);
-  };
-  Json::parser_callback_t callback = [&](int, nlohmann::json::parse_event_t event, Json& parsed) {
-    using E = nlohmann::json::parse_event_t;
-    switch (event) {
-      case E::object_start:
-      case E::array_start:
-        stack.push_back(Frame{event == E::array_start, 0, child_path(), {}, {}});
-        break;
-      case E::key: {
-        Frame& f = stack.back();
-        f.key = parsed.get<std::string>();
-        if (!f.keys.insert(f.key).second && !duplicate)
-          duplicate.emplace(file, f.path, "duplicate key '" + f.key + "'");
-        break;
-      }
-      case E::object_end:
-      case E::array_end:
-        stack.pop_back();
-        if (!stack.empty() && stack.back().array) ++stack.back().index;
-        break;
-      case E::value:
-        if (!stack.empty() && stack.back().array) ++stack.back().index;
-        break;
-    }
+namespace {
+
+// Builds the document from the parser's events (nlohmann's SAX interface), so that every limit
+// is checked before anything beyond it is allocated. Only the open containers are kept (at
+// most max_depth): each knows its current key or index, and the path of a value is joined from
+// them only when an error names it.
+class LimitedBuilder {
+ public:
+  LimitedBuilder(const std::string& file, const JsonLimits& limits) : file_(file), limits_(limits) {
+    open_.reserve(limits.max_depth);
+  }
+
+  bool null() { return put(nullptr); }
+  bool boolean(bool v) { return put(v); }
+  bool number_integer(Json::number_integer_t v) { return put(v); }
+  bool number_unsigned(Json::number_unsigned_t v) { return put(v); }
+  bool number_float(Json::number_float_t v, const Json::string_t&) { return put(v); }
+  bool string(Json::string_t& v) { return put(std::move(v)); }
+  bool binary(Json::binary_t&) { return refuse(path(), "binary data is not JSON"); }
+
+  bool start_object(std::size_t) { return start(false); }
+  bool start_array(std::size_t) { return start(true); }
+  bool key(Json::string_t& k) {
+    Open& o = open_.back();
+    if (!o.keys.insert(k).second)
+      return refuse(path_of(open_.size() - 1), "duplicate key '" + printable(k) + "'");
+    o.key = std::move(k);
     return true;
-  };
-  Json doc;
-  try {
-    doc = Json::parse(text, callback, /*allow_exceptions=*/true, /*ignore_comments=*/false);
-  } catch (const nlohmann::json::parse_error& e) {
+  }
+  bool end_object() { return end(); }
+  bool end_array() { return end(); }
+
+  bool parse_error(std::size_t, const std::string&, const nlohmann::detail::exception& e) {
     // what() is "[json.exception.parse_error.101] parse error at line 3, column 5: ...";
-    // keep nlohmann's position and message, drop its exception id.
+    // keep nlohmann's position and message, drop its exception id. A number too large for a
+    // double (1e400) is out_of_range 406, not a parse_error.
     const std::string what = e.what();
     const std::string marker = "parse error ";
     const auto at = what.find(marker);
-    throw JsonError(
-        file, "",
-        "malformed JSON" +
-            (at == std::string::npos ? ": " + what : " " + what.substr(at + marker.size())));
-  } catch (const nlohmann::json::exception& e) {
-    // A number too large for a double (1e400) is out_of_range, not parse_error.
-    const std::string what = e.what();
     const auto id_end = what.find("] ");
-    throw JsonError(
-        file, "",
-        "malformed JSON: " + (id_end == std::string::npos ? what : what.substr(id_end + 2)));
+    const std::string text =
+        at != std::string::npos
+            ? " " + what.substr(at + marker.size())
+            : ": " + (id_end == std::string::npos ? what : what.substr(id_end + 2));
+    return refuse("", "malformed JSON" + printable(text, 400));
   }
-  if (duplicate) throw *duplicate;
-  return doc;
+
+  const std::optional<JsonError>& error() const { return error_; }
+  Json take() { return std::move(root_); }
+
+ private:
+  struct Open {
+    bool array = false;
+    std::string key;  // of the member being read (objects)
+    std::vector<Json> items;
+    std::vector<std::pair<std::string, Json>> members;
+    std::unordered_set<std::string> keys;
+  };
+
+  bool count_value() {
+    if (++values_ <= limits_.max_values) return true;
+    return refuse(path(), "more than " + std::to_string(limits_.max_values) + " values");
+  }
+
+  bool put(Json v) { return count_value() && attach(std::move(v)); }
+
+  bool attach(Json v) {
+    if (open_.empty())
+      root_ = std::move(v);
+    else if (open_.back().array)
+      open_.back().items.push_back(std::move(v));
+    else
+      open_.back().members.emplace_back(std::move(open_.back().key), std::move(v));
+    return true;
+  }
+
+  bool start(bool array) {
+    if (!count_value()) return false;
+    if (open_.size() >= limits_.max_depth)
+      return refuse(path(), "nesting deeper than " + std::to_string(limits_.max_depth) + " levels");
+    open_.push_back(Open{array, {}, {}, {}, {}});
+    return true;
+  }
+
+  bool end() {
+    Open o = std::move(open_.back());
+    open_.pop_back();
+    Json v;
+    if (o.array) {
+      v = Json::array();
+      v.get_ref<Json::array_t&>() = std::move(o.items);
+    } else {
+      // Built from the members in one go: inserting one at a time would search the ordered
+      // map for each key, and copy the members when it grows.
+      v = Json::object_t(std::make_move_iterator(o.members.begin()),
+                         std::make_move_iterator(o.members.end()));
+    }
+    return attach(std::move(v));  // counted when it opened
+  }
+
+  // The path of the value being read in the container open_[depth - 1]... down to open_[0];
+  // a long one is shortened in the middle, its start saying where the nesting began.
+  std::string path_of(std::size_t depth) const {
+    constexpr std::size_t kHead = 8, kTail = 2;
+    std::string p;
+    for (std::size_t i = 0; i < depth; ++i) {
+      if (depth > kHead + kTail && i == kHead) {
+        p += "…";
+        i = depth - kTail;
+      }
+      const Open& o = open_[i];
+      p = o.array ? JsonReader::index_path(p, o.items.size())
+                  : JsonReader::key_path(p, printable(o.key, 40));
+    }
+    return p;
+  }
+  std::string path() const { return path_of(open_.size()); }
+
+  bool refuse(std::string json_path, std::string reason) {
+    error_.emplace(file_, std::move(json_path), std::move(reason));
+    return false;
+  }
+
+  const std::string& file_;
+  const JsonLimits& limits_;
+  std::vector<Open> open_;
+  std::size_t values_ = 0;
+  Json root_;
+  std::optional<JsonError> error_;
+};
+
+}  // namespace
+
+Json parse_json(const std::string& text, const std::string& file, const JsonLimits& limits) {
+  if (text.size() > limits.max_bytes)
+    throw JsonError(file, "",
+                    "larger than " + std::to_string(limits.max_bytes) + " bytes (" +
+                        std::to_string(text.size()) + ")");
+  LimitedBuilder builder(file, limits);
+  const bool ok = Json::sax_parse(text, &builder, nlohmann::json::input_format_t::json,
+                                  /*strict=*/true, /*ignore_comments=*/false);
+  if (builder.error()) throw *builder.error();
+  if (!ok) throw JsonError(file, "", "malformed JSON");
+  return builder.take();
 }
 
-std::string read_text_file(const std::string& path) {
+std::string read_text_file(const std::string& path, std::size_t max_bytes) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) throw JsonError(path, "", "is a directory");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw JsonError(path, "", std::string("cannot open: ") + std::strerror(errno));
-  std::ostringstream text;
-  text << in.rdbuf();
+  std::string text;
+  std::array<char, 1 << 16> chunk;
+  while (in.read(chunk.data(), chunk.size()) || in.gcount() > 0) {
+    text.append(chunk.data(), static_cast<std::size_t>(in.gcount()));
+    if (text.size() > max_bytes)
+      throw JsonError(path, "", "larger than " + std::to_string(max_bytes) + " bytes");
+  }
   if (in.bad()) throw JsonError(path, "", std::string("cannot read: ") + std::strerror(errno));
-  return text.str();
+  return text;
 }
 
 JsonReader::JsonReader(const Json& value, std::string file, std::string path)
@@ -142,7 +231,8 @@ const JsonReader& JsonReader::object(std::initializer_list<std::string_view> all
       // A misspelt key is the common case: name the one that was probably meant.
       const std::string guess =
           nearest(key, std::vector<std::string>(allowed.begin(), allowed.end()));
-      fail("unknown key '" + key + "'" + (guess.empty() ? "" : " (did you mean " + guess + "?)"));
+      fail("unknown key '" + printable(key) + "'" +
+           (guess.empty() ? "" : " (did you mean " + guess + "?)"));
     }
   return *this;
 }
@@ -194,8 +284,11 @@ std::uint64_t JsonReader::integer(std::uint64_t lo, std::uint64_t hi) const {
   } else {
     const double d = value_->get<double>();
     if (std::floor(d) != d) fail("must be an integer");
-    if (d < static_cast<double>(lo) || d > static_cast<double>(hi))
-      fail("must be an integer" + range);
+    // Converting a double outside [0, 2^64) to uint64 is undefined (2^64 itself would come out
+    // as 0 here): range-checked before it is converted. double(hi) may round up to 2^64.
+    if (d >= kTwoTo64 || d > static_cast<double>(hi))
+      fail("must be an integer " + std::to_string(lo) + ".." + std::to_string(hi));
+    if (d < static_cast<double>(lo)) fail("must be an integer" + range);
     v = static_cast<std::uint64_t>(d);
   }
   if (v < lo || v > hi) fail("must be an integer" + range);
@@ -207,7 +300,7 @@ std::size_t JsonReader::count(std::size_t max) const {
   const double v = value_->get<double>();
   if (std::floor(v) != v) fail("must be an integer");
   if (v < 1.0) fail("must be >= 1");
-  if (v > static_cast<double>(max)) fail("must be <= " + std::to_string(max));
+  if (v >= kTwoTo64 || v > static_cast<double>(max)) fail("must be <= " + std::to_string(max));
   return static_cast<std::size_t>(v);
 }
 
@@ -227,14 +320,14 @@ std::string JsonReader::string(bool non_empty) const {
 std::string JsonReader::choice(std::initializer_list<std::string_view> choices) const {
   const std::string s = string();
   if (std::find(choices.begin(), choices.end(), s) == choices.end())
-    fail("must be " + list(choices) + ", not '" + s + "'");
+    fail("must be " + list(choices) + ", not '" + printable(s) + "'");
   return s;
 }
 
 std::string JsonReader::choice(const std::vector<std::string>& choices) const {
   const std::string s = string();
   if (std::find(choices.begin(), choices.end(), s) == choices.end())
-    fail("must be " + list(choices) + ", not '" + s + "'");
+    fail("must be " + list(choices) + ", not '" + printable(s) + "'");
   return s;
 }
 

@@ -189,10 +189,51 @@ std::string format_table(const std::vector<TextColumn>& columns,
   return out;
 }
 
+std::string printable(std::string_view text, std::size_t max_bytes) {
+  std::string out;
+  const std::size_t n = std::min(text.size(), max_bytes);
+  std::size_t i = 0;
+  while (i < n) {
+    const auto b = static_cast<unsigned char>(text[i]);
+    // The length of a well-formed UTF-8 sequence starting here (RFC 3629 §4), 0 if none.
+    std::size_t len = 0;
+    if (b >= 0x20 && b < 0x7F)
+      len = 1;
+    else if (b >= 0xC2 && b <= 0xDF)
+      len = 2;
+    else if (b >= 0xE0 && b <= 0xEF)
+      len = 3;
+    else if (b >= 0xF0 && b <= 0xF4)
+      len = 4;
+    bool ok = len > 0 && i + len <= n;
+    for (std::size_t k = 1; ok && k < len; ++k) ok = continuation_byte(text[i + k]);
+    if (ok && len >= 3) {
+      // No overlong forms, UTF-16 surrogates or code points beyond U+10FFFF.
+      const auto b1 = static_cast<unsigned char>(text[i + 1]);
+      ok = !(b == 0xE0 && b1 < 0xA0) && !(b == 0xED && b1 >= 0xA0) && !(b == 0xF0 && b1 < 0x90) &&
+           !(b == 0xF4 && b1 >= 0x90);
+    }
+    if (ok) {
+      out.append(text.substr(i, len));
+      i += len;
+    } else {
+      out += fmt::format("\\x{:02X}", b);
+      ++i;
+    }
+  }
+  if (n < text.size()) out += "…";
+  return out;
+}
+
 std::string nearest(const std::string& word, const std::vector<std::string>& candidates) {
   std::string best;
   std::size_t best_d = std::string::npos;
   for (const auto& c : candidates) {
+    // Edits are at least the difference in length: a word far longer than every candidate
+    // (a hostile key of a megabyte) is no typo, and is not measured.
+    const std::size_t gap =
+        word.size() > c.size() ? word.size() - c.size() : c.size() - word.size();
+    if (gap > 3) continue;
     const std::size_t d = edit_distance(word, c);
     if (d < best_d) best = c, best_d = d;
   }

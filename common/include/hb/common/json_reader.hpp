@@ -32,12 +32,26 @@ class JsonError : public std::runtime_error {
   std::string file_, json_path_, reason_;
 };
 
-// Parses `text`, refusing duplicate keys (a pasted-over key would otherwise change a run as
-// quietly as a typo) and numbers beyond double range. `file` names the text in errors.
-Json parse_json(const std::string& text, const std::string& file);
+// How much a document may hold. The defaults are far above any recipe, configuration or
+// calibration document the bench writes (a paper run's report is ~100 KB, nested 7 deep), and
+// low enough that a hostile one costs a few tens of MB and well under a second to refuse.
+struct JsonLimits {
+  std::size_t max_depth = 64;        // containers open at once
+  std::size_t max_bytes = 4 << 20;   // 4 MiB of text
+  std::size_t max_values = 250'000;  // values of every kind, containers included
+};
 
-// The whole file as text: a missing, unreadable or directory path is a JsonError naming it.
-std::string read_text_file(const std::string& path);
+// Parses `text`, refusing duplicate keys (a pasted-over key would otherwise change a run as
+// quietly as a typo), numbers beyond double range, and text beyond `limits`, each refusal
+// naming the limit and where it was crossed ("nesting deeper than 64 levels"). Time and memory
+// are linear in the text: a value's path is only put together when an error names it.
+// `file` names the text in errors.
+Json parse_json(const std::string& text, const std::string& file, const JsonLimits& limits = {});
+
+// The whole file as text: a missing, unreadable or directory path, or one larger than
+// `max_bytes`, is a JsonError naming it. Nothing beyond `max_bytes` is read (a FIFO or
+// /dev/zero ends there too).
+std::string read_text_file(const std::string& path, std::size_t max_bytes = JsonLimits{}.max_bytes);
 
 enum class Bound { any, positive, non_negative };
 

@@ -40,6 +40,12 @@ std::string format_table(const std::vector<TextColumn>& columns,
                          const std::vector<std::vector<std::string>>& rows, std::size_t width,
                          std::string_view indent = "", std::size_t gap = 2);
 
+// `text` safe to print inside a message, whatever its bytes: valid UTF-8 is kept; control
+// characters (a NUL, ESC, a line break) and bytes that are not UTF-8 are written \xNN, so a
+// hostile file can neither cut a message short nor drive the terminal. At most `max_bytes`
+// of `text` are shown, "…" marking the cut.
+std::string printable(std::string_view text, std::size_t max_bytes = 80);
+
 // The candidate nearest to `word` by edit distance (an adjacent swap counting as one edit),
 // or "" when none is near enough to be a likely typo.
 std::string nearest(const std::string& word, const std::vector<std::string>& candidates);
