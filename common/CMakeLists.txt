@@ -1,10 +1,7 @@
 # What every part may use: reading JSON documents people write, addresses (URIs), CSV as
 # spreadsheets write it, the refusals of bad input, the software's version, the text shown
 # to people (durations) and the file lock the leases are made of.
-# libcsv ships no pkg-config file.
 find_package(fmt REQUIRED)
-find_library(HB_LIBCSV csv REQUIRED)
-find_path(HB_LIBCSV_INCLUDE csv.h REQUIRED)
 
 # The version and commit, looked up at every build (the commit changes without a re-configure).
 set(HB_VERSION_CPP ${CMAKE_CURRENT_BINARY_DIR}/version_info.cpp)
@@ -19,10 +16,10 @@ add_library(hb_common STATIC src/json_reader.cpp src/uri.cpp src/csv.cpp src/run
 add_dependencies(hb_common hb_version_info)
 # Changes with every commit: its own small object, so a commit recompiles only that.
 set_source_files_properties(${HB_VERSION_CPP} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
-target_include_directories(hb_common PUBLIC include PRIVATE ${HB_LIBCSV_INCLUDE})
+target_include_directories(hb_common PUBLIC include)
 # fmt for csv.cpp: in a unity build its code is in the one object every user of hb_common links.
 find_package(fmt REQUIRED)
 target_link_libraries(hb_common PUBLIC nlohmann_json::nlohmann_json
-                                PRIVATE Boost::url ${HB_LIBCSV} fmt::fmt)
+                                PRIVATE Boost::url fmt::fmt)
 # Also linked into the central store's module (app/), a shared object.
 set_target_properties(hb_common PROPERTIES POSITION_INDEPENDENT_CODE ON)

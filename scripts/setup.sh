@@ -9,7 +9,7 @@ packages=(
   cmake g++ ninja-build pkg-config git ccache
   libeigen3-dev libmodbus-dev libsqlite3-dev nlohmann-json3-dev
   libboost1.81-dev libboost-url1.81-dev libcli11-dev libfmt-dev libssl-dev uuid-dev
-  libcairo2-dev libpango1.0-dev fonts-dejavu-core libcsv-dev
+  libcairo2-dev libpango1.0-dev fonts-dejavu-core
   # the fleet's central store: libpq to build against, the server the fleet tests start
   libpq-dev postgresql openssl
   # tests and benchmarks

@@ -1,10 +1,13 @@
 #include "hb/analysis/correct.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
-#include <cstdlib>
 #include <istream>
+#include <ostream>
 #include <sstream>
+#include <string_view>
+#include <system_error>
 #include <vector>
 
 #include <fmt/format.h>
@@ -14,22 +17,51 @@
 #include "hb/calib/types.hpp"
 #include "hb/common/csv.hpp"
 #include "hb/common/errors.hpp"
+#include "hb/common/text.hpp"
+#include "hb/instruments/sensor_catalog.hpp"
 
 namespace hb::analysis {
 
 namespace {
 
-// A number as a spreadsheet may write it: where ';' separates fields, ',' is the decimal mark.
-bool parse_number(std::string v, char delimiter, double& out, bool& decimal_comma) {
-  while (!v.empty() && v.back() == ' ') v.pop_back();
-  while (!v.empty() && v.front() == ' ') v.erase(0, 1);
-  if (delimiter == ';' && v.find(',') != std::string::npos) {
-    std::replace(v.begin(), v.end(), ',', '.');
-    decimal_comma = true;
+// A reading as a spreadsheet writes it: decimal digits, one decimal mark, an exponent; where
+// ';' separates fields, ',' is the decimal mark. strtod would also read hex ("0x10" as 16),
+// "inf", "nan" and the locale's decimal mark, so the text is checked first and read with
+// from_chars. Spaces around the number are not part of it.
+enum class Reading { ok, not_decimal, out_of_range };
+
+Reading parse_reading(std::string_view v, char delimiter, double& out, bool& decimal_comma) {
+  while (!v.empty() && v.back() == ' ') v.remove_suffix(1);
+  while (!v.empty() && v.front() == ' ') v.remove_prefix(1);
+  std::string text(v);
+  std::size_t i = 0, digits = 0;
+  auto run_of_digits = [&] {
+    std::size_t n = 0;
+    for (; i < text.size() && text[i] >= '0' && text[i] <= '9'; ++i) ++n;
+    return n;
+  };
+  if (i < text.size() && (text[i] == '+' || text[i] == '-')) ++i;
+  digits += run_of_digits();
+  if (i < text.size() && (text[i] == '.' || (delimiter == ';' && text[i] == ','))) {
+    if (text[i] == ',') {
+      text[i] = '.';
+      decimal_comma = true;
+    }
+    ++i;
+    digits += run_of_digits();
   }
-  char* end = nullptr;
-  out = std::strtod(v.c_str(), &end);
-  return !v.empty() && end == v.c_str() + v.size() && std::isfinite(out);
+  if (digits == 0) return Reading::not_decimal;
+  if (i < text.size() && (text[i] == 'e' || text[i] == 'E')) {
+    ++i;
+    if (i < text.size() && (text[i] == '+' || text[i] == '-')) ++i;
+    if (run_of_digits() == 0) return Reading::not_decimal;
+  }
+  if (i != text.size()) return Reading::not_decimal;
+  // from_chars takes no leading '+'.
+  const char* first = text.data() + (text[0] == '+' ? 1 : 0);
+  const auto [end, ec] = std::from_chars(first, text.data() + text.size(), out);
+  if (ec == std::errc::result_out_of_range || !std::isfinite(out)) return Reading::out_of_range;
+  return ec == std::errc() && end == text.data() + text.size() ? Reading::ok : Reading::not_decimal;
 }
 
 }  // namespace
@@ -108,64 +140,88 @@ CorrectionBudget correction_budget_from_document(const nlohmann::json& doc_in,
   return b;
 }
 
-std::string correct_csv(std::istream& in, const std::string& in_name, const calib::Calibration& cal,
-                        const CorrectionBudget* budget) {
-  const common::CsvTable table = common::read_csv(in, in_name);
-  int col[3] = {-1, -1, -1};
+double reading_range_nT(const nlohmann::json& doc) {
+  // Where `bench report --format json` names the sensor; a document written by hand does not.
+  const nlohmann::json::json_pointer at("/run/instruments/magnetometer/model");
+  if (doc.is_object() && doc.contains(at) && doc.at(at).is_string())
+    if (const auto* facts = instruments::find_sensor_model(doc.at(at).get<std::string>()))
+      return facts->full_scale_nT();
+  return instruments::kHmr2300.full_scale_nT();
+}
+
+void correct_csv(std::istream& in, const std::string& in_name, std::ostream& out,
+                 const calib::Calibration& cal, const CorrectionBudget* budget, double range_nT) {
+  common::CsvReader csv(in, in_name);
+  const auto& header = csv.header().fields;
+  std::size_t col[3] = {0, 0, 0};
   static const char* kNames[] = {"x_nT", "y_nT", "z_nT"};
-  for (std::size_t i = 0; i < table.header.size(); ++i)
-    for (int k = 0; k < 3; ++k)
-      if (table.header[i] == kNames[k]) col[k] = static_cast<int>(i);
-  for (int k = 0; k < 3; ++k)
-    if (col[k] < 0)
-      throw common::InputError(in_name + ": line 1: no column '" + kNames[k] + "' (columns: " +
-                               [&] {
-                                 std::string names;
-                                 for (const auto& h : table.header)
-                                   names += (names.empty() ? "" : ", ") + h;
-                                 return names;
-                               }() +
-                               ")");
-  std::vector<std::vector<std::string>> rows;
-  std::vector<std::size_t> appended_from;  // where each row's added numbers start
+  for (int k = 0; k < 3; ++k) {
+    const auto it = std::find(header.begin(), header.end(), kNames[k]);
+    if (it == header.end()) {
+      std::string names;
+      for (const auto& h : header) names += (names.empty() ? "" : ", ") + common::printable(h, 40);
+      throw common::InputError(fmt::format("{}: line 1: no column '{}' (columns: {})", in_name,
+                                           kNames[k], common::printable(names, 400)));
+    }
+    col[k] = static_cast<std::size_t>(it - header.begin());
+  }
+  // The columns added, after the input's own, which go through byte for byte as they were.
+  std::vector<std::string> added{"x_corr_nT", "y_corr_nT", "z_corr_nT"};
+  if (budget)
+    for (const char* c : {"x_U_nT", "y_U_nT", "z_U_nT"}) added.emplace_back(c);
+  const char delimiter = csv.delimiter();
+  const std::string& line_end = csv.line_end();
+  auto write_record = [&](const std::string& raw, std::size_t fields,
+                          const std::vector<std::string>& more) {
+    out << raw;
+    // A row short of the header's fields gets empty ones, so the added columns line up.
+    for (std::size_t k = fields; k < header.size(); ++k) out << delimiter;
+    const std::string tail = common::csv_record(more, delimiter, line_end);
+    out << delimiter << tail;
+  };
+  if (csv.byte_order_mark()) out << "\xEF\xBB\xBF";
+  write_record(csv.header().raw, header.size(), added);
+
   bool decimal_comma = false;
-  for (const auto& row : table.rows) {
-    if (row.fields.size() == 1 && row.fields[0].empty()) continue;
+  common::CsvReader::Record row;
+  std::vector<std::string> values;
+  while (csv.next(row)) {
     calib::Vec3 W;
     for (int k = 0; k < 3; ++k) {
-      const auto idx = static_cast<std::size_t>(col[k]);
-      if (idx >= row.fields.size())
+      if (col[k] >= row.fields.size())
         throw common::InputError(
             fmt::format("{}: line {}: missing column '{}'", in_name, row.line, kNames[k]));
-      if (!parse_number(row.fields[idx], table.delimiter, W[k], decimal_comma))
-        throw common::InputError(fmt::format("{}: line {}: {}: '{}' is not a number", in_name,
-                                             row.line, kNames[k], row.fields[idx]));
+      const std::string& v = row.fields[col[k]];
+      const auto what = parse_reading(v, delimiter, W[k], decimal_comma);
+      const auto where = fmt::format("{}: line {}: {}: '{}'", in_name, row.line, kNames[k],
+                                     common::printable(v, 40));
+      if (what == Reading::not_decimal)
+        throw common::InputError(where + " is not a decimal number");
+      if (what == Reading::out_of_range || std::abs(W[k]) > range_nT)
+        throw common::InputError(
+            fmt::format("{} is beyond the sensor's range (±{:.0f} nT)", where, range_nT));
     }
     const auto B = cal.correct(W);
-    std::vector<std::string> fields = row.fields;
-    for (int k = 0; k < 3; ++k) fields.push_back(fmt::format("{:.3f}", B[k]));
+    values.clear();
+    for (int k = 0; k < 3; ++k) values.push_back(fmt::format("{:.3f}", B[k]));
     if (budget)
       for (const auto& u :
            calib::correction_uncertainty(cal, budget->components, W, budget->reading))
-        fields.push_back(u.determined() ? fmt::format("{:.3f}", u.U) : std::string());
-    appended_from.push_back(row.fields.size());
-    rows.push_back(std::move(fields));
-  }
-  // The output as the input was written: its separator, decimal mark, line ends and BOM.
-  std::string out = table.byte_order_mark ? "\xEF\xBB\xBF" : "";
-  std::vector<std::string> header = table.header;
-  for (const char* c : {"x_corr_nT", "y_corr_nT", "z_corr_nT"}) header.emplace_back(c);
-  if (budget)
-    for (const char* c : {"x_U_nT", "y_U_nT", "z_U_nT"}) header.emplace_back(c);
-  out += common::csv_record(header, table.delimiter, table.line_end);
-  for (std::size_t r = 0; r < rows.size(); ++r) {
-    auto& fields = rows[r];
+        values.push_back(u.determined() ? fmt::format("{:.3f}", u.U) : std::string());
+    // The added numbers take the decimal mark of the readings, from the first written with a
+    // comma on.
     if (decimal_comma)
-      for (std::size_t k = appended_from[r]; k < fields.size(); ++k)
-        std::replace(fields[k].begin(), fields[k].end(), '.', ',');
-    out += common::csv_record(fields, table.delimiter, table.line_end);
+      for (auto& f : values) std::replace(f.begin(), f.end(), '.', ',');
+    write_record(row.raw, row.fields.size(), values);
   }
-  return out;
+  if (!out) throw common::InputError(in_name + ": the corrected CSV could not be written");
+}
+
+std::string correct_csv(std::istream& in, const std::string& in_name, const calib::Calibration& cal,
+                        const CorrectionBudget* budget) {
+  std::ostringstream out;
+  correct_csv(in, in_name, out, cal, budget, instruments::kHmr2300.full_scale_nT());
+  return out.str();
 }
 
 }  // namespace hb::analysis

@@ -1,6 +1,7 @@
 // bench runs / show / report / correct: reading the store and applying calibrations.
 #include <unistd.h>
 
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -13,6 +14,7 @@
 #include "hb/app/central_sync.hpp"
 #include "hb/app/files.hpp"
 #include "hb/common/errors.hpp"
+#include "hb/common/json_reader.hpp"
 #include "hb/common/text.hpp"
 #include "hb/report/export.hpp"
 #include "hb/report/formats.hpp"
@@ -191,7 +193,7 @@ int correct(const CorrectArgs& a) {
   if (a.calibration) {
     source = *a.calibration;
     try {
-      doc = common::parse_json(app::read_file_text(source), source);
+      doc = common::parse_json(common::read_text_file(source), source);
     } catch (const common::JsonError& e) {
       throw common::InputError(e.what());
     }
@@ -207,17 +209,34 @@ int correct(const CorrectArgs& a) {
   if (a.with_uncertainty) budget = analysis::correction_budget_from_document(doc, source);
   std::ifstream fin;
   if (a.in) {
-    fin.open(*a.in);
+    fin.open(*a.in, std::ios::binary);
     if (!fin) throw common::InputError(*a.in + ": cannot read the input CSV");
   }
   std::istream& in = a.in ? static_cast<std::istream&>(fin) : std::cin;
-  const std::string out =
-      analysis::correct_csv(in, a.in ? *a.in : "stdin", cal, budget ? &*budget : nullptr);
-  // Written only once every line converted: a bad line leaves no half-written output.
-  if (a.out)
-    app::write_file_text(*a.out, out);
-  else
-    std::cout << out;
+  const std::string in_name = a.in ? *a.in : "stdin";
+  const double range_nT = analysis::reading_range_nT(doc);
+  if (!a.out) {
+    // Row by row as they convert: a bad line stops the output there, with exit status 2.
+    analysis::correct_csv(in, in_name, std::cout, cal, budget ? &*budget : nullptr, range_nT);
+    return kPassed;
+  }
+  // Into a file beside the output, renamed over it once every line converted: a bad line
+  // leaves no half-written output, and a file of any length takes no more memory than a row.
+  const std::filesystem::path target(*a.out);
+  if (target.has_parent_path()) std::filesystem::create_directories(target.parent_path());
+  const std::filesystem::path partial = target.string() + ".partial";
+  try {
+    std::ofstream fout(partial, std::ios::binary | std::ios::trunc);
+    if (!fout) throw common::InputError(*a.out + ": cannot write the file");
+    analysis::correct_csv(in, in_name, fout, cal, budget ? &*budget : nullptr, range_nT);
+    fout.close();
+    if (!fout) throw common::InputError(*a.out + ": write failed");
+    std::filesystem::rename(partial, target);
+  } catch (...) {
+    std::error_code ec;
+    std::filesystem::remove(partial, ec);
+    throw;
+  }
   return kPassed;
 }
 

@@ -1,10 +1,9 @@
 #include "hb/common/csv.hpp"
 
-#include <csv.h>
-
 #include <algorithm>
 #include <istream>
 #include <iterator>
+#include <string_view>
 
 #include <fmt/format.h>
 
@@ -14,27 +13,10 @@ namespace hb::common {
 
 namespace {
 
-struct Collector {
-  std::vector<std::vector<std::string>> records;
-  std::vector<std::string> current;
-  std::vector<std::size_t> record_lines;
-  std::size_t line = 0;
-};
-
-void on_field(void* data, std::size_t len, void* collector) {
-  auto* c = static_cast<Collector*>(collector);
-  c->current.emplace_back(static_cast<const char*>(data), len);
-}
-
-void on_record(int, void* collector) {
-  auto* c = static_cast<Collector*>(collector);
-  c->records.push_back(std::move(c->current));
-  c->record_lines.push_back(c->line);
-  c->current.clear();
-}
+constexpr std::size_t kChunk = 1 << 16;
 
 // The separator of the header line: the most frequent of ',' ';' tab outside quotes.
-char detect_delimiter(const std::string& first_line) {
+char detect_delimiter(std::string_view first_line) {
   std::size_t counts[3] = {0, 0, 0};
   const char candidates[3] = {',', ';', '\t'};
   bool quoted = false;
@@ -47,56 +29,161 @@ char detect_delimiter(const std::string& first_line) {
   return *best == 0 ? ',' : candidates[best - std::begin(counts)];
 }
 
+bool starts_with(const std::string& s, std::string_view prefix) {
+  return s.compare(0, prefix.size(), prefix) == 0;
+}
+
+std::string trimmed(std::string s) {
+  s.erase(s.find_last_not_of(' ') + 1);
+  s.erase(0, std::min(s.find_first_not_of(' '), s.size()));
+  return s;
+}
+
 }  // namespace
 
-CsvTable read_csv(std::istream& in, const std::string& name) {
-  std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-  CsvTable table;
-  if (text.rfind("\xEF\xBB\xBF", 0) == 0) {
-    table.byte_order_mark = true;
-    text.erase(0, 3);
+CsvReader::CsvReader(std::istream& in, std::string name, std::size_t max_record_bytes)
+    : in_(in), name_(std::move(name)), max_record_bytes_(max_record_bytes) {
+  // Enough of the start for a byte-order mark and the header line, so its separator is known
+  // before it is read as a record.
+  while (buffer_.size() < max_record_bytes_ && buffer_.find('\n') == std::string::npos && fill()) {
   }
-  const std::size_t first_end = text.find('\n');
-  table.line_end = first_end != std::string::npos && first_end > 0 && text[first_end - 1] == '\r'
-                       ? "\r\n"
-                       : "\n";
-  table.delimiter = detect_delimiter(text.substr(0, first_end));
+  // The byte-order marks of Unicode's encoding forms (The Unicode Standard, §23.8); UTF-32LE's
+  // begins with UTF-16LE's, so it is looked for first.
+  if (starts_with(buffer_, std::string_view("\xFF\xFE\0\0", 4)) ||
+      starts_with(buffer_, std::string_view("\0\0\xFE\xFF", 4)))
+    throw InputError(name_ + ": file is UTF-32; save it as UTF-8");
+  if (starts_with(buffer_, "\xFF\xFE") || starts_with(buffer_, "\xFE\xFF"))
+    throw InputError(name_ + ": file is UTF-16; save it as UTF-8");
+  if (starts_with(buffer_, "\xEF\xBB\xBF")) {
+    byte_order_mark_ = true;
+    pos_ = 3;
+  }
+  const std::string_view rest = std::string_view(buffer_).substr(pos_);
+  const std::string_view first_line = rest.substr(0, rest.find('\n'));
+  if (first_line.find('\0') != std::string_view::npos)
+    throw InputError(name_ +
+                     ": line 1: a NUL byte: not text (UTF-16 without a byte-order "
+                     "mark?); save it as UTF-8");
+  line_end_ = !first_line.empty() && first_line.back() == '\r' ? "\r\n" : "\n";
+  delimiter_ = detect_delimiter(first_line);
+  if (!read_record(header_)) throw InputError(name_ + ": empty input, expected a CSV header");
+}
 
-  csv_parser parser;
-  if (csv_init(&parser, CSV_STRICT | CSV_STRICT_FINI | CSV_APPEND_NULL) != 0)
-    throw InputError(name + ": cannot start the CSV reader");
-  csv_set_delim(&parser, static_cast<unsigned char>(table.delimiter));
-  // Spaces around an unquoted field are not part of it; a tab is, when it separates fields.
-  csv_set_space_func(&parser, [](unsigned char ch) { return ch == ' ' ? 1 : 0; });
-  Collector collector;
-  // Fed a line at a time, so each record knows the line it ends on.
-  std::size_t begin = 0;
-  bool failed = false;
-  while (begin < text.size() && !failed) {
-    const std::size_t end = std::min(text.find('\n', begin), text.size() - 1);
-    ++collector.line;
-    const std::size_t len = end - begin + 1;
-    failed = csv_parse(&parser, text.data() + begin, len, on_field, on_record, &collector) != len;
-    begin = end + 1;
+bool CsvReader::fill() {
+  if (!in_) return false;
+  // Consumed bytes are dropped first, so the buffer holds at most a record and a chunk.
+  buffer_.erase(0, pos_);
+  pos_ = 0;
+  const std::size_t old = buffer_.size();
+  buffer_.resize(old + kChunk);
+  in_.read(buffer_.data() + old, static_cast<std::streamsize>(kChunk));
+  buffer_.resize(old + static_cast<std::size_t>(in_.gcount()));
+  if (in_.bad()) throw InputError(name_ + ": cannot read");
+  return buffer_.size() > old;
+}
+
+int CsvReader::peek() {
+  if (pos_ == buffer_.size() && !fill()) return -1;
+  return static_cast<unsigned char>(buffer_[pos_]);
+}
+
+int CsvReader::take() {
+  const int c = peek();
+  if (c < 0) return c;
+  ++pos_;
+  if (c == '\n') {
+    ++line_;
+    column_ = 1;
+  } else {
+    ++column_;
   }
-  if (!failed) failed = csv_fini(&parser, on_field, on_record, &collector) != 0;
-  const std::string why = failed ? csv_strerror(csv_error(&parser)) : "";
-  csv_free(&parser);
-  if (failed)
-    throw InputError(
-        fmt::format("{}: line {}: not CSV ({}: a quote not closed, or text after a "
-                    "closing quote)",
-                    name, collector.line, why));
-  if (collector.records.empty()) throw InputError(name + ": empty input, expected a CSV header");
-  table.header = std::move(collector.records.front());
-  for (std::size_t k = 1; k < collector.records.size(); ++k) {
-    auto& fields = collector.records[k];
-    if (fields.size() > table.header.size())
-      throw InputError(fmt::format("{}: line {}: {} fields, but the header has {}", name,
-                                   collector.record_lines[k], fields.size(), table.header.size()));
-    table.rows.push_back({std::move(fields), collector.record_lines[k]});
+  return c;
+}
+
+void CsvReader::fail(const std::string& what) const {
+  throw InputError(fmt::format("{}: line {}, byte {}: not CSV: {}", name_, line_, column_, what));
+}
+
+bool CsvReader::next(Record& record) {
+  while (read_record(record)) {
+    const bool blank = record.fields.size() == 1 && record.fields[0].empty();
+    if (blank) continue;
+    if (record.fields.size() > header_.fields.size())
+      throw InputError(fmt::format("{}: line {}: {} fields, but the header has {}", name_,
+                                   record.line, record.fields.size(), header_.fields.size()));
+    return true;
   }
-  return table;
+  return false;
+}
+
+bool CsvReader::read_record(Record& r) {
+  r.fields.clear();
+  r.raw.clear();
+  r.line = line_;
+  if (peek() < 0) return false;
+  const char delimiter = delimiter_;
+  auto keep = [&](int c) {
+    r.raw += static_cast<char>(c);
+    if (r.raw.size() > max_record_bytes_)
+      throw InputError(
+          fmt::format("{}: line {}: a record longer than {} bytes (a quote not closed?)", name_,
+                      r.line, max_record_bytes_));
+  };
+  for (;;) {
+    std::string field;
+    int c = peek();
+    while (c == ' ') {
+      keep(take());
+      c = peek();
+    }
+    if (c == '"') {
+      const std::size_t quote_line = line_, quote_byte = column_;
+      keep(take());
+      for (;;) {
+        c = take();
+        if (c < 0)
+          throw InputError(fmt::format("{}: line {}, byte {}: not CSV: a quote not closed", name_,
+                                       quote_line, quote_byte));
+        keep(c);
+        if (c == '"') {
+          if (peek() != '"') break;
+          keep(take());
+        }
+        field += static_cast<char>(c);
+      }
+      for (c = peek(); c == ' '; c = peek()) keep(take());
+      if (c >= 0 && c != delimiter && c != '\n' && c != '\r') fail("text after a closing quote");
+      if (c == '\r') {
+        take();
+        if (peek() != '\n') fail("text after a closing quote");
+        take();
+        r.fields.push_back(std::move(field));
+        return true;
+      }
+    } else {
+      for (; c >= 0 && c != delimiter && c != '\n'; c = peek()) {
+        if (c == '"') fail("a quote inside a field that does not start with one");
+        take();
+        // A record ends at "\n" or "\r\n"; a lone CR is a byte of the field.
+        if (c == '\r' && peek() == '\n') {
+          take();
+          r.fields.push_back(trimmed(std::move(field)));
+          return true;
+        }
+        keep(c);
+        field += static_cast<char>(c);
+      }
+      field = trimmed(std::move(field));
+    }
+    r.fields.push_back(std::move(field));
+    if (c < 0) return true;
+    if (c == delimiter) {
+      keep(take());
+      continue;
+    }
+    take();  // '\n'
+    return true;
+  }
 }
 
 std::string csv_record(const std::vector<std::string>& fields, char delimiter,

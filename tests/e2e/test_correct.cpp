@@ -125,5 +125,79 @@ TEST_F(Correct, StoredCalibrationOfASerialIsTheLatestCompletedRunsDocument) {
   EXPECT_NE(by_serial.out, older.out);
 }
 
+// What `bench correct` refuses of a reading, and the words: `stderr` of a run on `csv`.
+class CorrectHostile : public Correct {
+ protected:
+  std::string refusal(const std::string& csv) {
+    const auto r = bench("correct --calibration paper-calibration.json --out out.csv", csv);
+    EXPECT_EQ(r.exit_code, 2) << r.out;
+    EXPECT_FALSE(std::filesystem::exists(dir_ / "out.csv"));
+    EXPECT_FALSE(std::filesystem::exists(dir_ / "out.csv.partial"));
+    return r.err;
+  }
+};
+
+TEST_F(CorrectHostile, AReadingIsADecimalNumberWithinTheSensorsRange) {
+  // strtod read "0x10" as 16 nT and took 1e308, inf and nan.
+  EXPECT_EQ(refusal("x_nT,y_nT,z_nT\n0x10,1,2\n"),
+            "bench: stdin: line 2: x_nT: '0x10' is not a decimal number\n");
+  EXPECT_EQ(refusal("x_nT,y_nT,z_nT\n1,inf,2\n"),
+            "bench: stdin: line 2: y_nT: 'inf' is not a decimal number\n");
+  EXPECT_EQ(refusal("x_nT,y_nT,z_nT\n1,2,nan\n"),
+            "bench: stdin: line 2: z_nT: 'nan' is not a decimal number\n");
+  // The HMR2300's full scale is ±2 G: 30 000 counts of 1/15 000 G (the sensor catalog).
+  EXPECT_EQ(refusal("x_nT,y_nT,z_nT\n1e308,1,2\n"),
+            "bench: stdin: line 2: x_nT: '1e308' is beyond the sensor's range (±200000 nT)\n");
+  EXPECT_EQ(refusal("x_nT,y_nT,z_nT\n1,-200001,2\n"),
+            "bench: stdin: line 2: y_nT: '-200001' is beyond the sensor's range (±200000 nT)\n");
+  EXPECT_EQ(refusal("x_nT,y_nT,z_nT\n1,2,1e400\n"),
+            "bench: stdin: line 2: z_nT: '1e400' is beyond the sensor's range (±200000 nT)\n");
+  const auto edge = bench("correct --calibration paper-calibration.json",
+                          "x_nT,y_nT,z_nT\n-200000,+2e5,1.5E+2\n");
+  EXPECT_EQ(edge.exit_code, 0) << edge.err;
+}
+
+TEST_F(CorrectHostile, AnyByteInTheInputIsShownEscapedAndTheMessageIsWhole) {
+  // The message used to end at the NUL; an escape sequence went to the terminal as it was.
+  EXPECT_EQ(refusal(std::string("x_nT,y_nT,z_nT\n1,2\0abc,3\n", 26)),
+            "bench: stdin: line 2: y_nT: '2\\x00abc' is not a decimal number\n");
+  EXPECT_EQ(refusal("x_nT,y_nT,z_nT\n1,\x1b[2J\xff,3\n"),
+            "bench: stdin: line 2: y_nT: '\\x1B[2J\\xFF' is not a decimal number\n");
+  EXPECT_EQ(refusal("x_nT,y_nT,z_nT\n1,2,\"3\n4\n"),
+            "bench: stdin: line 2, byte 5: not CSV: a quote not closed\n");
+  EXPECT_EQ(refusal("x_nT,y_nT,z_nT\n1,2,\"3\"x\n"),
+            "bench: stdin: line 2, byte 8: not CSV: text after a closing quote\n");
+}
+
+TEST_F(CorrectHostile, UnicodeOtherThanUtf8IsRefusedInWords) {
+  // Its byte-order mark went through as raw bytes, then "no column 'x_nT'".
+  EXPECT_EQ(refusal("\xff\xfex\0_\0n\0T\0"), "bench: stdin: file is UTF-16; save it as UTF-8\n");
+  EXPECT_EQ(refusal("\xfe\xff\0x\0_"), "bench: stdin: file is UTF-16; save it as UTF-8\n");
+  EXPECT_EQ(refusal(std::string("\xff\xfe\0\0x\0\0\0", 8)),
+            "bench: stdin: file is UTF-32; save it as UTF-8\n");
+  EXPECT_EQ(refusal(std::string("x\0_\0n\0T\0", 8)),
+            "bench: stdin: line 1: a NUL byte: not text (UTF-16 without a byte-order mark?); "
+            "save it as UTF-8\n");
+}
+
+TEST_F(CorrectHostile, PassedThroughColumnsAreByteForByteWhatWasRead) {
+  // Spaces, quotes, a quoted line break, a lone CR and bytes that are not UTF-8: the input's
+  // own fields are not rewritten, only the corrected ones are added.
+  const std::string header = "id , note ,x_nT,y_nT,z_nT";
+  const std::string row1 = "  7 ,\"a \"\"b\"\",\r\nc\", 278.7 ,2234.7,564.9";
+  const std::string row2 = "\xff\r x,\"\",278.7,2234.7,564.9";
+  // The added fields of these readings, as a plain file gets them.
+  const auto plain =
+      bench("correct --calibration paper-calibration.json", "x_nT,y_nT,z_nT\n278.7,2234.7,564.9\n");
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  const std::string added = plain.out.substr(plain.out.find("564.9,") + 5);
+  const auto r = bench("correct --calibration paper-calibration.json",
+                       header + "\r\n" + row1 + "\r\n" + row2 + "\r\n");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto crlf = [](std::string s) { return s.substr(0, s.size() - 1) + "\r\n"; };
+  EXPECT_EQ(r.out, header + ",x_corr_nT,y_corr_nT,z_corr_nT\r\n" + row1 + crlf(added) + row2 +
+                       crlf(added));
+}
+
 }  // namespace
 }  // namespace hb::e2e

@@ -27,11 +27,23 @@ struct CorrectionBudget {
 CorrectionBudget correction_budget_from_document(const nlohmann::json& doc,
                                                  const std::string& file);
 
-// Copies a CSV of readings (columns x_nT, y_nT, z_nT; others passed through) and adds
-// x_corr_nT, y_corr_nT, z_corr_nT, and with a budget x_U_nT, y_U_nT, z_U_nT: the expanded
-// uncertainty (95 %) of each corrected component of one reading taken after a fresh power-up,
-// empty where not determined. Nothing is written unless every line converts: InputError
-// naming `in_name`, the line and the column.
+// What a reading may be: within ± the full scale of the document's sensor, from the sensor
+// catalog (the HMR2300's ±200 000 nT when the document names none, or one the bench does not
+// know). A reading beyond it is no reading the sensor can give.
+double reading_range_nT(const nlohmann::json& doc);
+
+// Copies a CSV of readings (columns x_nT, y_nT, z_nT) to `out` a row at a time, in memory of
+// one row whatever the length, and adds x_corr_nT, y_corr_nT, z_corr_nT, and with a budget
+// x_U_nT, y_U_nT, z_U_nT: the expanded uncertainty (95 %) of each corrected component of one
+// reading taken after a fresh power-up, empty where not determined. The input's own columns
+// go through byte for byte. A reading is a decimal number (no hex, inf or nan) within
+// ±`range_nT`; anything else stops it with InputError naming `in_name`, the line and the
+// column, its text escaped. Rows before the bad one have been written to `out` by then.
+void correct_csv(std::istream& in, const std::string& in_name, std::ostream& out,
+                 const calib::Calibration& calibration, const CorrectionBudget* budget,
+                 double range_nT);
+
+// The same into a string, readings within the HMR2300's range.
 std::string correct_csv(std::istream& in, const std::string& in_name,
                         const calib::Calibration& calibration,
                         const CorrectionBudget* budget = nullptr);
