@@ -1,10 +1,14 @@
 #include "hb/app/instrument_factory.hpp"
 
+#include <cmath>
+
 #include <fmt/format.h>
 
 #include "hb/common/errors.hpp"
+#include "hb/common/json_reader.hpp"
 #include "hb/hmr2300/hmr2300.hpp"
 #include "hb/hmr2300/protocol.hpp"
+#include "hb/instruments/sensor_catalog.hpp"
 #include "hb/modbus/coil_controller.hpp"
 #include "hb/modbus/endpoint.hpp"
 #include "hb/sim/hmr2300_pty.hpp"
@@ -20,10 +24,57 @@ constexpr const char* kSim = "sim";
 
 bool simulated(const Configuration& c) { return c.coil == kSim && c.magnetometer == kSim; }
 
+// Figures of the simulated bench that a real one could have, each refused at its key: a
+// reader of the sim object takes any finite number, and one far out (an offset of 1e300 nT)
+// came out only at the fit, as "paper: needs a zero-field step". The sensor cannot report
+// beyond its full scale (the sensor catalog: ±200 000 nT for the HMR2300), so its offsets and
+// noise must lie within it; a gain or cross-axis coupling beyond 2 is no working sensor; the
+// coils cannot make a field beyond their limit, nor noise beyond it; a field loop slower than
+// 60 s would never settle in a dwell.
+void check_physical(const sim::SimConfig& s, const common::Json& json, const std::string& file) {
+  const common::JsonReader sim(json, file, "sim");
+  const auto* facts = instruments::find_sensor_model(s.sensor.model);
+  const double full_scale_nT = (facts ? facts : &instruments::kHmr2300)->full_scale_nT();
+  const std::string within_scale =
+      fmt::format("must be within the sensor's full scale, ±{:.0f} nT", full_scale_nT);
+  auto each_number = [](const common::JsonReader& r, auto&& check) {
+    if (r.json().is_number()) return check(r);
+    for (std::size_t i = 0; i < r.json().size(); ++i) {
+      const auto item = r[i];
+      if (item.json().is_number())
+        check(item);
+      else
+        for (std::size_t k = 0; k < item.json().size(); ++k) check(item[k]);
+    }
+  };
+  auto at_most = [](double limit, const std::string& why) {
+    return [limit, why](const common::JsonReader& r) {
+      if (std::abs(r.json().get<double>()) > limit) r.fail(why);
+    };
+  };
+  if (const auto sensor = sim.get("sensor")) {
+    for (const char* key : {"B0_nT", "b_ij_nT", "b_nT", "noise_nT", "session_sigma_nT"})
+      if (const auto v = sensor->get(key)) each_number(*v, at_most(full_scale_nT, within_scale));
+    if (const auto v = sensor->get("A"))
+      each_number(*v, at_most(2.0,
+                              "must be within ±2: a gain or coupling beyond it is no "
+                              "working sensor"));
+  }
+  if (const auto coil = sim.get("coil")) {
+    if (const auto v = coil->get("noise_nT"))
+      each_number(*v, at_most(s.coil.field_limit_nT,
+                              fmt::format("must be within the coils' field limit, {:.0f} nT",
+                                          s.coil.field_limit_nT)));
+    if (const auto v = coil->get("tau_s"))
+      each_number(*v, at_most(60.0, "must be at most 60 s: a field that slow never settles"));
+  }
+}
+
 sim::SimConfig sim_config(const Configuration& config, std::optional<std::uint64_t> seed) {
   sim::SimConfig s;
   try {
     s = sim::sim_config_from_json(config.sim, config.source, "sim");
+    check_physical(s, config.sim, config.source);
   } catch (const common::JsonError& e) {
     throw common::InputError(e.what());
   }

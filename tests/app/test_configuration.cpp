@@ -112,5 +112,37 @@ TEST(InstrumentFactory, TheSeedOptionReplacesTheConfiguredOne) {
   EXPECT_EQ(*make_instruments(c, o).seed, 99u);
 }
 
+TEST(Configuration, ASeedBeyond64BitsIsRefusedNotStoredAsZero) {
+  EXPECT_EQ(refusal(R"({"sim": {"seed": 18446744073709551616}})"),
+            "bench.json: sim.seed: must be an integer 0..18446744073709551615");
+  EXPECT_EQ(refusal(R"({"sim": {"seed": 18446744073709551615}})"), "accepted");
+}
+
+TEST(Configuration, SimulatedFiguresNoRealBenchCouldHaveAreRefusedAtTheirKey) {
+  // An offset or noise of 1e300 nT used to pass here and fail at the fit ("paper: needs a
+  // zero-field step"). The HMR2300 reads at most ±2 G: 30 000 counts of 1/15 000 G.
+  const std::string scale = "must be within the sensor's full scale, ±200000 nT";
+  EXPECT_EQ(refusal(R"({"sim": {"sensor": {"noise_nT": 1e300}}})"),
+            "bench.json: sim.sensor.noise_nT: " + scale);
+  EXPECT_EQ(refusal(R"({"sim": {"sensor": {"B0_nT": [0, 1e300, 0]}}})"),
+            "bench.json: sim.sensor.B0_nT[1]: " + scale);
+  EXPECT_EQ(refusal(R"({"sim": {"sensor": {"b_ij_nT": [[0,0,0],[0,0,0],[0,0,-200001]]}}})"),
+            "bench.json: sim.sensor.b_ij_nT[2][2]: " + scale);
+  EXPECT_EQ(refusal(R"({"sim": {"sensor": {"session_sigma_nT": 3e5}}})"),
+            "bench.json: sim.sensor.session_sigma_nT: " + scale);
+  EXPECT_EQ(refusal(R"({"sim": {"sensor": {"A": [[1,0,0],[0,1e9,0],[0,0,1]]}}})"),
+            "bench.json: sim.sensor.A[1][1]: must be within ±2: a gain or coupling beyond it is "
+            "no working sensor");
+  EXPECT_EQ(refusal(R"({"sim": {"coil": {"noise_nT": 1e300}}})"),
+            "bench.json: sim.coil.noise_nT: must be within the coils' field limit, 100000 nT");
+  EXPECT_EQ(refusal(R"({"sim": {"coil": {"tau_s": 1e300}}})"),
+            "bench.json: sim.coil.tau_s: must be at most 60 s: a field that slow never settles");
+  // The figures of the paper's sensor and a plausible other one pass.
+  EXPECT_EQ(refusal(R"({"sim": {"sensor": {"B0_nT": [250, -880, 1500], "noise_nT": 3,
+                        "b_nT": [-10, -38, -11], "A": [[1.02, -0.03, 0], [0, -0.98, 0.01],
+                        [0, 0, 1]]}, "coil": {"tau_s": 0.3, "noise_nT": 0.5}}})"),
+            "accepted");
+}
+
 }  // namespace
 }  // namespace hb::test
