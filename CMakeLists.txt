@@ -65,7 +65,8 @@ if(HB_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_subdirectory(benchmarks)
 endif()
-if(HB_FUZZ)
+# The fuzz targets: libFuzzer's with HB_FUZZ, else their bounded replays among the tests.
+if(HB_FUZZ OR HB_BUILD_TESTS)
   add_subdirectory(fuzz)
 endif()
 

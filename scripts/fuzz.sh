@@ -10,7 +10,7 @@ cd "$(dirname "$0")/.."
 seconds=${1:-120}
 shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(fuzz_recipe fuzz_config fuzz_hmr2300_frames fuzz_modbus_decode)
+[ ${#targets[@]} -gt 0 ] || targets=(fuzz_json fuzz_recipe fuzz_config fuzz_hmr2300_frames fuzz_modbus_decode)
 build_dir=${BUILD_DIR:-build-fuzz}
 jobs=${FUZZ_JOBS:-1}
 
@@ -25,6 +25,7 @@ run_one() {
   local t=$1
   local dict=()
   case $t in
+    fuzz_json) dict=(-dict=fuzz/json.dict) ;;
     fuzz_recipe) dict=(-dict=fuzz/recipe.dict) ;;
     fuzz_config) dict=(-dict=fuzz/config.dict) ;;
   esac
