@@ -113,8 +113,16 @@ MESSAGES = {
         (config('{ "power": "relay" }'), CHECK),
     ("docs/configuration.md", "bench: bench.json: sim: must be an object"):
         (config('{ "sim": 1 }'), CHECK),
-    ("docs/configuration.md", "bench: bench.json: sim.seed:"):
+    ("docs/configuration.md", "bench: bench.json: sim.seed: must be an integer 0 or more"):
         (config('{ "sim": { "seed": -1 } }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: sim.seed: must be an integer 0.."):
+        (config('{ "sim": { "seed": 18446744073709551616 } }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: sim.sensor.B0_nT[1]:"):
+        (config('{ "sim": { "sensor": { "B0_nT": [0, 1e300, 0] } } }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: sim.sensor.A[0][0]:"):
+        (config('{ "sim": { "sensor": { "A": [[7, 0, 0], [0, 1, 0], [0, 0, 1]] } } }'), CHECK),
+    ("docs/configuration.md", "bench: bench.json: sim.coil.tau_s: must be at most"):
+        (config('{ "sim": { "coil": { "tau_s": 1e300 } } }'), CHECK),
     ("docs/configuration.md", "bench: bench.json: sim.sensor.serial:"):
         (config('{ "sim": { "sensor": { "serial": "" } } }'), CHECK),
     ("docs/configuration.md", "bench: bench.json: sim.sensor.A:"):
@@ -126,7 +134,7 @@ MESSAGES = {
         (config('{ "sim": { "sensor": { "noise_nT": -1 } } }'), CHECK),
     ("docs/configuration.md", "bench: bench.json: sim.sensor.quantize:"):
         (config('{ "sim": { "sensor": { "quantize": 1 } } }'), CHECK),
-    ("docs/configuration.md", "bench: bench.json: sim.coil.tau_s:"):
+    ("docs/configuration.md", "bench: bench.json: sim.coil.tau_s: must be > 0"):
         (config('{ "sim": { "coil": { "tau_s": 0 } } }'), CHECK),
     ("docs/configuration.md", "bench: bench.json: sim.coil: unknown key"):
         (config('{ "sim": { "coil": { "field_limit_nT": 9000 } } }'), CHECK),
