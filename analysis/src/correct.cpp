@@ -172,12 +172,11 @@ void correct_csv(std::istream& in, const std::string& in_name, std::ostream& out
   const char delimiter = csv.delimiter();
   const std::string& line_end = csv.line_end();
   auto write_record = [&](const std::string& raw, std::size_t fields,
-                          const std::vector<std::string>& more) {
+                          const std::vector<std::string>& added_fields) {
     out << raw;
     // A row short of the header's fields gets empty ones, so the added columns line up.
     for (std::size_t k = fields; k < header.size(); ++k) out << delimiter;
-    const std::string tail = common::csv_record(more, delimiter, line_end);
-    out << delimiter << tail;
+    out << delimiter << common::csv_record(added_fields, delimiter, line_end);
   };
   if (csv.byte_order_mark()) out << "\xEF\xBB\xBF";
   write_record(csv.header().raw, header.size(), added);
@@ -193,13 +192,13 @@ void correct_csv(std::istream& in, const std::string& in_name, std::ostream& out
             fmt::format("{}: line {}: missing column '{}'", in_name, row.line, kNames[k]));
       const std::string& v = row.fields[col[k]];
       const auto what = parse_reading(v, delimiter, W[k], decimal_comma);
+      if (what == Reading::ok && std::abs(W[k]) <= range_nT) continue;
       const auto where = fmt::format("{}: line {}: {}: '{}'", in_name, row.line, kNames[k],
                                      common::printable(v, 40));
       if (what == Reading::not_decimal)
         throw common::InputError(where + " is not a decimal number");
-      if (what == Reading::out_of_range || std::abs(W[k]) > range_nT)
-        throw common::InputError(
-            fmt::format("{} is beyond the sensor's range (±{:.0f} nT)", where, range_nT));
+      throw common::InputError(
+          fmt::format("{} is beyond the sensor's range (±{:.0f} nT)", where, range_nT));
     }
     const auto B = cal.correct(W);
     values.clear();

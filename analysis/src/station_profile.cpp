@@ -28,16 +28,28 @@ StationProfile station_from_json(const JsonReader& j) {
     u->object({"coil_constant_rel", "orthogonality_deg", "residual_field_nT",
                "reference_magnetometer_nT", "sensor_repeatability_nT"});
     auto& t = s.uncertainty;
+    // Bounds a bench's standard uncertainty cannot pass: a coil constant known to no better
+    // than 100 %, axes uncertain by a right angle, a field term beyond what the sensor reads
+    // at most (the sensor catalog's full scale). A figure beyond them is a typo, and would
+    // give a budget of no meaning.
+    auto term = [](const JsonReader& v, double max, const std::string& why) {
+      const double x = v.number(Bound::non_negative);
+      if (x >= max) v.fail(why);
+      return x;
+    };
+    const double full_scale_nT = instruments::kHmr2300.full_scale_nT();
+    const std::string field =
+        fmt::format("must be below {:.0f} nT, the sensor's full scale", full_scale_nT);
     if (const auto v = u->get("coil_constant_rel"))
-      t.coil_constant_rel = v->number(Bound::non_negative);
+      t.coil_constant_rel = term(*v, 1.0, "must be below 1 (100 %)");
     if (const auto v = u->get("orthogonality_deg"))
-      t.orthogonality_deg = v->number(Bound::non_negative);
+      t.orthogonality_deg = term(*v, 90.0, "must be below 90 degrees");
     if (const auto v = u->get("residual_field_nT"))
-      t.residual_field_nT = v->number(Bound::non_negative);
+      t.residual_field_nT = term(*v, full_scale_nT, field);
     if (const auto v = u->get("reference_magnetometer_nT"))
-      t.reference_magnetometer_nT = v->number(Bound::non_negative);
+      t.reference_magnetometer_nT = term(*v, full_scale_nT, field);
     if (const auto v = u->get("sensor_repeatability_nT"))
-      t.sensor_repeatability_nT = v->number(Bound::non_negative);
+      t.sensor_repeatability_nT = term(*v, full_scale_nT, field);
   }
   if (const auto v = j.get("recalibration_interval_days"))
     s.recalibration_interval_days = static_cast<int>(v->integer(1, 100000));

@@ -137,6 +137,14 @@ TEST(Configuration, SimulatedFiguresNoRealBenchCouldHaveAreRefusedAtTheirKey) {
             "bench.json: sim.coil.noise_nT: must be within the coils' field limit, 100000 nT");
   EXPECT_EQ(refusal(R"({"sim": {"coil": {"tau_s": 1e300}}})"),
             "bench.json: sim.coil.tau_s: must be at most 60 s: a field that slow never settles");
+  // The station's Type-B terms too: a budget with a term of 1e300 means nothing.
+  EXPECT_EQ(refusal(R"({"station": {"uncertainty": {"residual_field_nT": 1e300}}})"),
+            "bench.json: station.uncertainty.residual_field_nT: must be below 200000 nT, the "
+            "sensor's full scale");
+  EXPECT_EQ(refusal(R"({"station": {"uncertainty": {"coil_constant_rel": 2}}})"),
+            "bench.json: station.uncertainty.coil_constant_rel: must be below 1 (100 %)");
+  EXPECT_EQ(refusal(R"({"station": {"uncertainty": {"orthogonality_deg": 90}}})"),
+            "bench.json: station.uncertainty.orthogonality_deg: must be below 90 degrees");
   // The figures of the paper's sensor and a plausible other one pass.
   EXPECT_EQ(refusal(R"({"sim": {"sensor": {"B0_nT": [250, -880, 1500], "noise_nT": 3,
                         "b_nT": [-10, -38, -11], "A": [[1.02, -0.03, 0], [0, -0.98, 0.01],

@@ -33,8 +33,9 @@ class JsonError : public std::runtime_error {
 };
 
 // How much a document may hold. The defaults are far above any recipe, configuration or
-// calibration document the bench writes (a paper run's report is ~100 KB, nested 7 deep), and
-// low enough that a hostile one costs a few tens of MB and well under a second to refuse.
+// calibration document the bench writes (a paper run's report: 85 KB, 6 levels, 4 000 values),
+// and low enough that a hostile one is refused in milliseconds and a few tens of MB. The
+// station may give smaller ones for a request body.
 struct JsonLimits {
   std::size_t max_depth = 64;        // containers open at once
   std::size_t max_bytes = 4 << 20;   // 4 MiB of text
