@@ -10,7 +10,7 @@ cd "$(dirname "$0")/.."
 seconds=${1:-120}
 shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(fuzz_json fuzz_recipe fuzz_config fuzz_hmr2300_frames fuzz_modbus_decode)
+[ ${#targets[@]} -gt 0 ] || targets=(fuzz_json fuzz_csv fuzz_recipe fuzz_config fuzz_hmr2300_frames fuzz_modbus_decode)
 build_dir=${BUILD_DIR:-build-fuzz}
 jobs=${FUZZ_JOBS:-1}
 
