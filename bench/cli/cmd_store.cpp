@@ -223,18 +223,24 @@ int correct(const CorrectArgs& a) {
   // Into a file beside the output, renamed over it once every line converted: a bad line
   // leaves no half-written output, and a file of any length takes no more memory than a row.
   const std::filesystem::path target(*a.out);
-  if (target.has_parent_path()) std::filesystem::create_directories(target.parent_path());
   const std::filesystem::path partial = target.string() + ".partial";
+  auto discard = [&partial] {
+    std::error_code ec;
+    std::filesystem::remove(partial, ec);
+  };
   try {
+    if (target.has_parent_path()) std::filesystem::create_directories(target.parent_path());
     std::ofstream fout(partial, std::ios::binary | std::ios::trunc);
     if (!fout) throw common::InputError(*a.out + ": cannot write the file");
     analysis::correct_csv(in, in_name, fout, cal, budget ? &*budget : nullptr, range_nT);
     fout.close();
     if (!fout) throw common::InputError(*a.out + ": write failed");
     std::filesystem::rename(partial, target);
+  } catch (const std::filesystem::filesystem_error& e) {
+    discard();
+    throw common::InputError(*a.out + ": cannot write the file (" + e.code().message() + ")");
   } catch (...) {
-    std::error_code ec;
-    std::filesystem::remove(partial, ec);
+    discard();  // and the refusal goes on as it was
     throw;
   }
   return kPassed;

@@ -180,6 +180,15 @@ TEST_F(CorrectHostile, UnicodeOtherThanUtf8IsRefusedInWords) {
             "save it as UTF-8\n");
 }
 
+TEST_F(CorrectHostile, AnOutputThatCannotBeWrittenIsRefusedByName) {
+  std::filesystem::create_directories(dir_ / "adir");
+  const auto r =
+      bench("correct --calibration paper-calibration.json --out adir", "x_nT,y_nT,z_nT\n1,2,3\n");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err, "bench: adir: cannot write the file (Is a directory)\n");
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "adir.partial"));
+}
+
 TEST_F(CorrectHostile, PassedThroughColumnsAreByteForByteWhatWasRead) {
   // Spaces, quotes, a quoted line break, a lone CR and bytes that are not UTF-8: the input's
   // own fields are not rewritten, only the corrected ones are added.
