@@ -54,22 +54,34 @@ StationProfile station_from_json(const JsonReader& j) {
                "reference_magnetometer_nT", "sensor_repeatability_nT", "mounting_alignment_deg",
                "homogeneity_rel", "coil_drift_rel_per_year", "temperature_coefficient"});
     auto& t = s.uncertainty;
+    // Bounds a bench's standard uncertainty cannot pass: a coil constant known to no better
+    // than 100 %, axes uncertain by a right angle, a field term beyond what the sensor reads
+    // at most (the sensor catalog's full scale). A figure beyond them is a typo, and would
+    // give a budget of no meaning.
+    auto term = [](const JsonReader& v, double max, const std::string& why) {
+      const double x = v.number(Bound::non_negative);
+      if (x >= max) v.fail(why);
+      return x;
+    };
+    const double full_scale_nT = instruments::kHmr2300.full_scale_nT();
+    const std::string field =
+        fmt::format("must be below {:.0f} nT, the sensor's full scale", full_scale_nT);
     if (const auto v = u->get("coil_constant_rel"))
-      t.coil_constant_rel = v->number(Bound::non_negative);
+      t.coil_constant_rel = term(*v, 1.0, "must be below 1 (100 %)");
     if (const auto v = u->get("orthogonality_deg"))
-      t.orthogonality_deg = v->number(Bound::non_negative);
+      t.orthogonality_deg = term(*v, 90.0, "must be below 90 degrees");
     if (const auto v = u->get("residual_field_nT"))
-      t.residual_field_nT = v->number(Bound::non_negative);
+      t.residual_field_nT = term(*v, full_scale_nT, field);
     if (const auto v = u->get("reference_magnetometer_nT"))
-      t.reference_magnetometer_nT = v->number(Bound::non_negative);
+      t.reference_magnetometer_nT = term(*v, full_scale_nT, field);
     if (const auto v = u->get("sensor_repeatability_nT"))
-      t.sensor_repeatability_nT = v->number(Bound::non_negative);
+      t.sensor_repeatability_nT = term(*v, full_scale_nT, field);
     if (const auto v = u->get("mounting_alignment_deg"))
-      t.mounting_alignment_deg = v->number(Bound::non_negative);
+      t.mounting_alignment_deg = term(*v, 90.0, "must be below 90 degrees");
     if (const auto v = u->get("homogeneity_rel"))
-      t.homogeneity_rel = v->number(Bound::non_negative);
+      t.homogeneity_rel = term(*v, 1.0, "must be below 1 (100 %)");
     if (const auto v = u->get("coil_drift_rel_per_year")) {
-      t.coil_drift_rel_per_year = v->number(Bound::non_negative);
+      t.coil_drift_rel_per_year = term(*v, 1.0, "must be below 1 (100 %) a year");
       if (t.coil_drift_rel_per_year > 0.0 && s.reference.calibrated.empty())
         v->fail(
             "a drift per year needs the date it runs from: give station.reference.calibrated "
@@ -80,7 +92,7 @@ StationProfile station_from_json(const JsonReader& j) {
       if (const auto v = tc->get("scale_ppm_per_C"))
         t.temperature_scale_ppm_per_C = v->number(Bound::non_negative);
       if (const auto v = tc->get("offset_nT_per_C"))
-        t.temperature_offset_nT_per_C = v->number(Bound::non_negative);
+        t.temperature_offset_nT_per_C = term(*v, full_scale_nT, field);
       if (const auto v = tc->get("range_C")) t.temperature_range_C = v->number(Bound::non_negative);
     }
   }
