@@ -10,7 +10,7 @@ target_include_directories(hb_app PUBLIC include
 target_link_libraries(hb_app
   PUBLIC hb_report hb_analysis hb_sequencer hb_db hb_calib hb_instruments hb_common
          nlohmann_json::nlohmann_json
-  PRIVATE hb_sim hb_sim_servers hb_modbus hb_hmr2300 fmt::fmt OpenSSL::Crypto uuid
+  PRIVATE hb_sim hb_sim_servers hb_modbus hb_hmr2300 hb_scpi hb_cage fmt::fmt OpenSSL::Crypto uuid
           ${CMAKE_DL_LIBS})
 
 # The central store's support on libpq, as a module the application loads when a central

@@ -14,6 +14,9 @@ add_library(hb_hmr2300_protocol STATIC src/hmr2300/protocol.cpp src/hmr2300/fram
 target_link_libraries(hb_hmr2300_protocol PUBLIC hb_instruments hb_common)
 # Both files have a file-local trim(): not batched together (cmake/build_speed.cmake).
 hb_no_unity(hb_hmr2300_protocol src/hmr2300/protocol.cpp)
+# SCPI program messages, replies and header matching, for the driver and the simulators.
+add_library(hb_scpi_protocol STATIC src/scpi/protocol.cpp)
+target_link_libraries(hb_scpi_protocol PUBLIC hb_instruments)
 
 # Real drivers.
 add_library(hb_modbus STATIC src/modbus/connection.cpp src/modbus/coil_controller.cpp
@@ -21,6 +24,13 @@ add_library(hb_modbus STATIC src/modbus/connection.cpp src/modbus/coil_controlle
 target_link_libraries(hb_modbus PUBLIC hb_modbus_protocol hb_common PRIVATE PkgConfig::MODBUS)
 add_library(hb_hmr2300 STATIC src/hmr2300/hmr2300.cpp)
 target_link_libraries(hb_hmr2300 PUBLIC hb_hmr2300_protocol PRIVATE Boost::headers)
+add_library(hb_scpi STATIC src/scpi/endpoint.cpp src/scpi/session.cpp src/scpi/instruments.cpp)
+target_link_libraries(hb_scpi PUBLIC hb_scpi_protocol hb_common PRIVATE Boost::headers)
+
+# A coil system made of three current supplies, on the supply interface: no transport, so the
+# same controller drives the SCPI supplies and the simulated ones.
+add_library(hb_cage STATIC src/cage/supply_cage.cpp)
+target_link_libraries(hb_cage PUBLIC hb_instruments hb_common)
 
 # The simulated bench: one physics model, its in-process instruments and its configuration.
 file(GLOB HB_SIM_SOURCES CONFIGURE_DEPENDS src/sim/*.cpp)
@@ -31,8 +41,10 @@ target_link_libraries(hb_sim PUBLIC hb_instruments hb_common)
 # HMR2300 on a pseudo-terminal.
 add_library(hb_sim_servers STATIC src/sim_servers/modbus_server.cpp
                                   src/sim_servers/modbus_register_bank.cpp
-                                  src/sim_servers/hmr2300_pty.cpp)
+                                  src/sim_servers/hmr2300_pty.cpp
+                                  src/sim_servers/scpi_server.cpp)
 target_link_libraries(hb_sim_servers PUBLIC hb_sim PRIVATE hb_modbus_protocol hb_hmr2300_protocol
+                                                           hb_scpi_protocol Boost::headers
                                                            PkgConfig::MODBUS util)
 # Both Modbus files have a file-local Vec3: not batched together.
 hb_no_unity(hb_sim_servers src/sim_servers/modbus_server.cpp)

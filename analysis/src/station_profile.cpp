@@ -6,8 +6,8 @@ using common::Bound;
 using common::JsonReader;
 
 StationProfile station_from_json(const JsonReader& j) {
-  j.object({"id", "name", "lab", "reference", "uncertainty", "recalibration_interval_days",
-            "sync_to", "default_recipe"});
+  j.object({"id", "name", "lab", "reference", "reference_magnetometer", "uncertainty",
+            "recalibration_interval_days", "sync_to", "default_recipe"});
   StationProfile s;
   if (const auto v = j.get("id")) s.id = v->string(true);
   if (const auto v = j.get("name")) s.name = v->string();
@@ -23,6 +23,14 @@ StationProfile station_from_json(const JsonReader& j) {
     if (const auto v = ref->get("certificate")) s.reference.certificate = v->string();
     if (const auto v = ref->get("calibrated")) s.reference.calibrated = v->string();
     if (const auto v = ref->get("due")) s.reference.due = v->string();
+  }
+  if (const auto ref = j.get("reference_magnetometer")) {
+    ref->object({"certificate", "U_nT", "due"});
+    StationProfile::ReferenceMagnetometer m;
+    m.certificate = ref->at("certificate").string(true);
+    m.U_nT = ref->at("U_nT").number(Bound::positive);
+    m.due = ref->at("due").string(true);
+    s.reference_magnetometer = m;
   }
   if (const auto u = j.get("uncertainty")) {
     u->object({"coil_constant_rel", "orthogonality_deg", "residual_field_nT",
@@ -65,6 +73,10 @@ common::Json to_json(const StationProfile& s) {
                       {"calibrated", s.reference.calibrated},
                       {"due", s.reference.due}}},
                     {"uncertainty", u}};
+  if (s.reference_magnetometer)
+    j["reference_magnetometer"] = {{"certificate", s.reference_magnetometer->certificate},
+                                   {"U_nT", s.reference_magnetometer->U_nT},
+                                   {"due", s.reference_magnetometer->due}};
   if (s.recalibration_interval_days)
     j["recalibration_interval_days"] = *s.recalibration_interval_days;
   if (j["id"] == "") j.erase("id");

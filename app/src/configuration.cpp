@@ -7,6 +7,8 @@ namespace hb::app {
 
 common::Json Configuration::to_json() const {
   common::Json j = {{"coil", coil}, {"magnetometer", magnetometer}, {"power", power}};
+  if (reference_magnetometer != "none") j["reference_magnetometer"] = reference_magnetometer;
+  if (!cage.empty()) j["cage"] = cage;
   if (!sim.empty()) j["sim"] = sim;
   if (station != analysis::StationProfile{}) j["station"] = analysis::to_json(station);
   return j;
@@ -40,10 +42,13 @@ Configuration configuration_from_json(const common::Json& j, const std::string& 
   config.source = where;
   try {
     const common::JsonReader r(j, where);
-    r.object({"coil", "magnetometer", "power", "sim", "station"});
+    r.object({"coil", "magnetometer", "power", "reference_magnetometer", "cage", "sim", "station"});
     if (const auto v = r.get("coil")) config.coil = v->string(true);
     if (const auto v = r.get("magnetometer")) config.magnetometer = v->string(true);
     if (const auto v = r.get("power")) config.power = v->choice({"sim", "coil-relay", "none"});
+    if (const auto v = r.get("reference_magnetometer"))
+      config.reference_magnetometer = v->string(true);
+    if (const auto v = r.get("cage")) config.cage = v->json();
     if (const auto v = r.get("sim")) config.sim = v->json();
     if (const auto v = r.get("station")) config.station = analysis::station_from_json(*v);
   } catch (const common::JsonError& e) {

@@ -2,23 +2,65 @@
 
 #include <fmt/format.h>
 
+#include "hb/app/instrument_lease.hpp"
+#include "hb/cage/supply_cage.hpp"
 #include "hb/common/errors.hpp"
 #include "hb/hmr2300/hmr2300.hpp"
 #include "hb/hmr2300/protocol.hpp"
 #include "hb/modbus/coil_controller.hpp"
 #include "hb/modbus/endpoint.hpp"
+#include "hb/scpi/endpoint.hpp"
+#include "hb/scpi/instruments.hpp"
 #include "hb/sim/hmr2300_pty.hpp"
 #include "hb/sim/modbus_server.hpp"
+#include "hb/sim/scpi_server.hpp"
 #include "hb/sim/sim_config.hpp"
 #include "hb/sim/sim_instruments.hpp"
+#include "hb/sim/supply_cage.hpp"
 
 namespace hb::app {
 
 namespace {
 
 constexpr const char* kSim = "sim";
+constexpr const char* kSimSupplies = "sim-supplies";
+constexpr std::string_view kSuppliesScheme = "scpi-supplies://";
 
-bool simulated(const Configuration& c) { return c.coil == kSim && c.magnetometer == kSim; }
+bool supply_cage(const Configuration& c) {
+  return c.coil == kSimSupplies || c.coil.rfind(kSuppliesScheme, 0) == 0;
+}
+bool simulated_coil(const Configuration& c) { return c.coil == kSim || c.coil == kSimSupplies; }
+bool simulated(const Configuration& c) { return simulated_coil(c) && c.magnetometer == kSim; }
+
+cage::CageConfig cage_config(const Configuration& config) {
+  try {
+    return cage::cage_config_from_json(common::JsonReader(config.cage, config.source, "cage"));
+  } catch (const common::JsonError& e) {
+    throw common::InputError(e.what());
+  }
+}
+
+// The calibration a supply cage is driven with: the configuration's; for the simulated cage
+// without one, the simulation's own truth (so a run works before the coil system has been
+// calibrated).
+cage::CageCalibration cage_calibration(const Configuration& config, const sim::SimConfig& s) {
+  if (const auto c = cage_config(config).calibration) return *c;
+  if (config.coil != kSimSupplies)
+    throw common::InputError(config.source +
+                             ": cage: a supply cage needs its calibration: coil_matrix_nT_per_A "
+                             "and ambient_nT (docs/cage.md)");
+  return {s.cage.coil_matrix_nT_per_A, s.cage.ambient_nT};
+}
+
+// The simulated bench of a supply cage: what its instruments share and must outlive them.
+struct SimCageBench {
+  SimCageBench(const sim::SimConfig& s, instruments::Clock& clock)
+      : world(s, clock), cage(s, clock) {
+    world.field_source = [this](double t_s) { return cage.field_nT(t_s); };
+  }
+  sim::SimWorld world;
+  sim::SimCage cage;
+};
 
 sim::SimConfig sim_config(const Configuration& config, std::optional<std::uint64_t> seed) {
   sim::SimConfig s;
@@ -31,6 +73,24 @@ sim::SimConfig sim_config(const Configuration& config, std::optional<std::uint64
   return s;
 }
 
+InstrumentSet make_simulated_cage(const Configuration& config, const sim::SimConfig& s,
+                                  InstrumentSet b) {
+  auto bench = std::make_shared<SimCageBench>(s, *b.clock);
+  std::array<std::unique_ptr<instruments::CurrentSupply>, 3> supplies;
+  for (std::size_t i = 0; i < 3; ++i)
+    supplies[i] = std::make_unique<sim::SimSupply>(bench->cage.supply(i));
+  b.coil = std::make_unique<cage::SupplyCage>(std::move(supplies), cage_calibration(config, s),
+                                              cage_config(config).limits, *b.clock);
+  b.magnetometer = std::make_unique<sim::SimMagnetometer>(bench->world);
+  if (config.power != "none") b.power = std::make_unique<sim::SimPowerSwitch>(bench->world);
+  if (config.reference_magnetometer == kSim)
+    b.reference = std::make_unique<sim::SimReferenceMagnetometer>(bench->cage);
+  b.shared = bench;
+  b.seed = s.seed;
+  b.sensor_baud = sim::SensorSettings{}.baud;
+  return b;
+}
+
 InstrumentSet make_simulated(const Configuration& config, const InstrumentOptions& options) {
   InstrumentSet b;
   // The in-process bench runs on a virtual clock: the paper's 30-minute procedure takes
@@ -38,6 +98,7 @@ InstrumentSet make_simulated(const Configuration& config, const InstrumentOption
   b.clock = options.sim_speed > 0.0 ? instruments::make_paced_clock(options.sim_speed)
                                     : instruments::make_virtual_clock();
   const sim::SimConfig s = sim_config(config, options.seed);
+  if (config.coil == kSimSupplies) return make_simulated_cage(config, s, std::move(b));
   auto world = std::make_shared<sim::SimWorld>(s, *b.clock);
   b.coil = std::make_unique<sim::SimCoilController>(*world);
   b.magnetometer = std::make_unique<sim::SimMagnetometer>(*world);
@@ -69,7 +130,50 @@ void check_magnetometer_uri(const Configuration& config) {
   }
 }
 
+std::array<scpi::TcpEndpoint, 3> supplies_endpoints(const Configuration& config) {
+  try {
+    return scpi::parse_supplies_uri(config.coil);
+  } catch (const common::UriError& e) {
+    throw common::InputError((config.coil_option ? *config.coil_option : config.source + ": coil") +
+                             ": " + e.what());
+  }
+}
+
+std::optional<scpi::Endpoint> reference_endpoint(const Configuration& config) {
+  if (config.reference_magnetometer == "none" || config.reference_magnetometer == kSim)
+    return std::nullopt;
+  try {
+    return scpi::parse_endpoint_uri(config.reference_magnetometer);
+  } catch (const common::UriError& e) {
+    throw common::InputError(config.source + ": reference_magnetometer: " + e.what());
+  }
+}
+
+InstrumentSet make_real_cage(const Configuration& config) {
+  const auto endpoints = supplies_endpoints(config);
+  const auto calibration = cage_calibration(config, sim::SimConfig{});
+  check_magnetometer_uri(config);
+  InstrumentSet b;
+  b.clock = instruments::make_real_clock();
+  std::array<std::unique_ptr<instruments::CurrentSupply>, 3> supplies;
+  static constexpr const char* kNames[] = {"supply x", "supply y", "supply z"};
+  for (std::size_t i = 0; i < 3; ++i) {
+    auto session = std::make_shared<scpi::Session>(endpoints[i], scpi::SessionOptions{}, kNames[i]);
+    supplies[i] = std::make_unique<scpi::ScpiSupply>(session);
+  }
+  // Made last but one: making the cage moves the supplies (to their safe state).
+  b.magnetometer = hmr2300::Hmr2300::from_uri(config.magnetometer, *b.clock);
+  b.sensor_baud = hmr2300::parse_uri(config.magnetometer).baud;
+  b.coil = std::make_unique<cage::SupplyCage>(std::move(supplies), calibration,
+                                              cage_config(config).limits, *b.clock);
+  if (const auto ep = reference_endpoint(config))
+    b.reference = std::make_unique<scpi::ScpiReferenceMagnetometer>(
+        std::make_shared<scpi::Session>(*ep, scpi::SessionOptions{}, "reference magnetometer"));
+  return b;
+}
+
 InstrumentSet make_real(const Configuration& config) {
+  if (supply_cage(config)) return make_real_cage(config);
   const modbus::Endpoint endpoint = coil_endpoint(config);
   check_magnetometer_uri(config);
   InstrumentSet b;
@@ -91,16 +195,42 @@ void check_instrument_settings(const Configuration& config, const InstrumentOpti
   // Checked with real instruments too: one file may configure a bench and the `bench sim`
   // it talks to.
   sim_config(config, std::nullopt);
-  if (simulated(config)) return;
+  cage_config(config);
+  if (config.coil == kSimSupplies) {
+    // The simulated DUT sees the simulated cage's field: both in process or neither.
+    if (config.magnetometer != kSim)
+      throw common::InputError("coil 'sim-supplies' is in process: the magnetometer must be 'sim'");
+  } else if (config.reference_magnetometer == kSim && simulated(config)) {
+    throw common::InputError(
+        "reference_magnetometer 'sim' reads the simulated supply cage: use coil 'sim-supplies'");
+  }
+  if (simulated(config)) {
+    reference_endpoint(config);
+    if (config.reference_magnetometer != "none" && config.reference_magnetometer != kSim)
+      throw common::InputError(
+          "reference_magnetometer: a real one cannot read the in-process simulated field");
+    return;
+  }
   if (options.sim_speed > 0.0)
     throw common::InputError(
         "--sim-speed paces the in-process simulated bench only (coil and magnetometer \"sim\")");
-  if (config.coil == kSim || config.magnetometer == kSim)
+  if (simulated_coil(config) || config.magnetometer == kSim ||
+      config.reference_magnetometer == kSim)
     throw common::InputError(
         "an in-process simulated instrument cannot share a field with a real one: use "
-        "\"sim\" for both coil and magnetometer, or run `bench sim` and give both URIs");
-  coil_endpoint(config);
+        "\"sim\" (or \"sim-supplies\") for the coil, \"sim\" for the magnetometer, or run "
+        "`bench sim` and give the URIs");
   check_magnetometer_uri(config);
+  reference_endpoint(config);
+  if (supply_cage(config)) {
+    supplies_endpoints(config);
+    cage_calibration(config, sim::SimConfig{});
+    if (config.power != "none")
+      throw common::InputError(
+          "power: a supply cage has no DUT relay: use 'none' and power the sensor yourself");
+    return;
+  }
+  coil_endpoint(config);
   if (config.power == kSim)
     throw common::InputError(
         "power: 'sim' is the in-process simulated relay; with a real coil controller use "
@@ -118,7 +248,8 @@ sequencer::InstrumentTiming instrument_timing(const Configuration& config) {
   sequencer::InstrumentTiming t;
   // A real controller is taken to settle like the simulated one (the configuration's truth,
   // or its default): the same `sim` object also describes the `bench sim` a bench talks to.
-  t.coil_tau_s = sim_config(config, std::nullopt).coil.tau_s;
+  const sim::SimConfig s = sim_config(config, std::nullopt);
+  t.coil_tau_s = supply_cage(config) ? s.cage.tau_s : s.coil.tau_s;
   if (simulated(config)) {
     // The in-process sensor takes no time to configure or stop, and has no buffer: the
     // invalid readings after a power-up come at the start of the next dwell
@@ -130,6 +261,16 @@ sequencer::InstrumentTiming instrument_timing(const Configuration& config) {
   return t;
 }
 
+std::string make_safe(const Configuration& config, const std::string& db_path) {
+  const auto lease = InstrumentLease::take(db_path, "bench safe");
+  InstrumentSet b = make_instruments(config);
+  if (supply_cage(config))
+    return "supply cage: every supply ramped to 0 A and its output switched off";
+  b.coil->set_field({0.0, 0.0, 0.0});
+  b.coil->set_output(false);
+  return "coil controller: setpoint zero, output off";
+}
+
 struct ProtocolSimulator::Impl {
   std::unique_ptr<instruments::Clock> clock = instruments::make_real_clock();
   sim::SimConfig config;
@@ -137,6 +278,9 @@ struct ProtocolSimulator::Impl {
   std::unique_ptr<sim::ModbusServer> coil_server;
   std::unique_ptr<sim::Hmr2300Pty> sensor_server;
   std::string link;
+  std::unique_ptr<sim::SimCage> cage;
+  std::array<std::unique_ptr<sim::ScpiServer>, 3> supply_servers;
+  std::unique_ptr<sim::ScpiServer> refmag_server;
 };
 
 ProtocolSimulator::ProtocolSimulator(const Configuration& config, const Options& options)
@@ -144,6 +288,20 @@ ProtocolSimulator::ProtocolSimulator(const Configuration& config, const Options&
   impl_->config = sim_config(config, options.seed);
   impl_->world = std::make_unique<sim::SimWorld>(impl_->config, *impl_->clock);
   auto& world = *impl_->world;
+  if (options.supplies_host || options.refmag_host) {
+    impl_->cage = std::make_unique<sim::SimCage>(impl_->config, *impl_->clock);
+    if (options.supplies_host) {
+      // Set before the sensor's server starts reading it.
+      world.field_source = [cage = impl_->cage.get()](double t_s) { return cage->field_nT(t_s); };
+      impl_->supply_servers =
+          sim::start_supply_servers(*impl_->cage, *options.supplies_host, options.supplies_port);
+    }
+    if (options.refmag_host) {
+      impl_->refmag_server =
+          sim::ScpiServer::reference(*impl_->cage, *options.refmag_host, options.refmag_port);
+      impl_->refmag_server->start();
+    }
+  }
   // The config's sim.faults schedule goes to both servers; each drives its own timed faults
   // from its serving loop, so no fault thread runs here.
   impl_->coil_server =
@@ -163,12 +321,24 @@ ProtocolSimulator::ProtocolSimulator(const Configuration& config, const Options&
 ProtocolSimulator::~ProtocolSimulator() { stop(); }
 
 std::string ProtocolSimulator::ready_line() const {
-  return fmt::format("ready coil={} hmr2300={} serial={} seed={} faults={}",
-                     impl_->coil_server->uri(), impl_->link.empty() ? "-" : impl_->link,
+  std::string supplies = "-";
+  if (impl_->supply_servers[0]) {
+    // scpi://H:P of each server, joined into the one URI a configuration names the cage by.
+    constexpr std::size_t kScheme = std::string_view("scpi://").size();
+    supplies = "scpi-supplies://";
+    for (std::size_t i = 0; i < 3; ++i)
+      supplies += (i ? "," : "") + impl_->supply_servers[i]->uri().substr(kScheme);
+  }
+  return fmt::format("ready coil={} hmr2300={} supplies={} refmag={} serial={} seed={} faults={}",
+                     impl_->coil_server->uri(), impl_->link.empty() ? "-" : impl_->link, supplies,
+                     impl_->refmag_server ? impl_->refmag_server->uri() : "-",
                      impl_->config.sensor.serial, impl_->config.seed, impl_->world->faults->size());
 }
 
 void ProtocolSimulator::stop() {
+  if (impl_->refmag_server) impl_->refmag_server->stop();
+  for (auto& server : impl_->supply_servers)
+    if (server) server->stop();
   if (impl_->sensor_server) impl_->sensor_server->stop();
   if (impl_->coil_server) impl_->coil_server->stop();
 }

@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
   add_run_commands(app, commands);
   add_store_commands(app, commands);
   add_sim_command(app, commands);
+  add_safe_command(app, commands);
   add_serve_command(app, commands);
   add_sync_command(app, commands);
   auto help_topic = std::make_shared<std::string>();

@@ -64,6 +64,7 @@ def _set(*names):
 # Below the application: the parts hb_app may use, and through it the front ends.
 _BELOW_APP = _set("hb_common", "hb_calib", "hb_db", "hb_db_pg", "hb_instruments",
                   "hb_modbus_protocol", "hb_hmr2300_protocol", "hb_modbus", "hb_hmr2300",
+                  "hb_scpi_protocol", "hb_scpi", "hb_cage",
                   "hb_sim", "hb_sim_servers", "hb_sequencer", "hb_analysis", "hb_report")
 
 # What a front end may include of the application: its public interfaces, and of the store
@@ -119,19 +120,38 @@ RULES = {
                "instruments/src/hmr2300/hmr2300.cpp"),
         uses=_set("hb_hmr2300_protocol", "hb_instruments", "hb_common"),
         role="driver"),
+    "hb_scpi_protocol": Rule(
+        files=("instruments/include/hb/scpi/protocol.hpp", "instruments/src/scpi/protocol.cpp"),
+        uses=_set("hb_instruments")),
+    "hb_scpi": Rule(
+        files=("instruments/include/hb/scpi/endpoint.hpp",
+               "instruments/include/hb/scpi/session.hpp",
+               "instruments/include/hb/scpi/instruments.hpp",
+               "instruments/src/scpi/endpoint.cpp",
+               "instruments/src/scpi/session.cpp",
+               "instruments/src/scpi/instruments.cpp"),
+        uses=_set("hb_scpi_protocol", "hb_instruments", "hb_common"),
+        role="driver"),
+    # The coil system of three supplies: on the supply interface, neither a driver nor a
+    # simulator, so both the SCPI supplies and the simulated ones sit under it.
+    "hb_cage": Rule(
+        files=("instruments/include/hb/cage/*.hpp",) + _under("instruments/src/cage"),
+        uses=_set("hb_instruments", "hb_common")),
     "hb_sim": Rule(
         files=("instruments/include/hb/sim/*.hpp",
                "!instruments/include/hb/sim/modbus_server.hpp",
-               "!instruments/include/hb/sim/hmr2300_pty.hpp")
+               "!instruments/include/hb/sim/hmr2300_pty.hpp",
+               "!instruments/include/hb/sim/scpi_server.hpp")
         + _under("instruments/src/sim"),
         uses=_set("hb_instruments", "hb_common"),
         role="simulator"),
     "hb_sim_servers": Rule(
         files=("instruments/include/hb/sim/modbus_server.hpp",
-               "instruments/include/hb/sim/hmr2300_pty.hpp")
+               "instruments/include/hb/sim/hmr2300_pty.hpp",
+               "instruments/include/hb/sim/scpi_server.hpp")
         + _under("instruments/src/sim_servers"),
         uses=_set("hb_sim", "hb_instruments", "hb_common", "hb_modbus_protocol",
-                  "hb_hmr2300_protocol"),
+                  "hb_hmr2300_protocol", "hb_scpi_protocol"),
         role="simulator"),
     "hb_sequencer": Rule(
         files=_under("sequencer/include/hb/sequencer") + _under("sequencer/src"),

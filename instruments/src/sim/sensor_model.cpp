@@ -124,7 +124,10 @@ SimWorld::SimWorld(const SimConfig& config, instruments::Clock& clock_in)
     : clock(clock_in),
       coil(config.coil, clock_in, config.seed),
       sensor(
-          config.sensor, [this](double t_s) { return coil.field_at_dut_nT(t_s); },
+          config.sensor,
+          [this](double t_s) {
+            return field_source ? field_source(t_s) : coil.field_at_dut_nT(t_s);
+          },
           config.seed ^ kSensorSeedSalt),
       faults(std::make_shared<FaultSchedule>(config.faults)) {
   coil.on_dut_power([this](bool on, double t_s) { sensor.set_power(on, t_s); });

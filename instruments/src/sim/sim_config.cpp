@@ -45,6 +45,21 @@ void read_coil(const JsonReader& j, CoilParams& c) {
   if (const auto v = j.get("noise_nT")) c.noise_nT = v->number(Bound::non_negative);
 }
 
+void read_cage(const JsonReader& j, CageTruth& c) {
+  j.object({"coil_matrix_nT_per_A", "ambient_nT", "tau_s", "resistance_ohm", "current_noise_A"});
+  if (const auto v = j.get("coil_matrix_nT_per_A")) c.coil_matrix_nT_per_A = mat3(*v);
+  if (const auto v = j.get("ambient_nT")) c.ambient_nT = vec3(*v);
+  if (const auto v = j.get("tau_s")) c.tau_s = v->number(Bound::positive);
+  if (const auto v = j.get("resistance_ohm")) c.resistance_ohm = v->number(Bound::positive);
+  if (const auto v = j.get("current_noise_A")) c.current_noise_A = v->number(Bound::non_negative);
+}
+
+void read_reference(const JsonReader& j, ReferenceTruth& r) {
+  j.object({"serial", "noise_nT"});
+  if (const auto v = j.get("serial")) r.serial = v->string(true);
+  if (const auto v = j.get("noise_nT")) r.noise_nT = v->number(Bound::non_negative);
+}
+
 FaultSpec read_fault(const JsonReader& j) {
   if (!j.is_object()) j.object({});
   const std::string name = j.at("fault").string();
@@ -107,11 +122,13 @@ FaultSpec read_fault(const JsonReader& j) {
 SimConfig sim_config_from_json(const common::Json& json, const std::string& file,
                                const std::string& where) {
   const JsonReader j(json, file, where);
-  j.object({"seed", "sensor", "coil", "faults"});
+  j.object({"seed", "sensor", "coil", "cage", "reference", "faults"});
   SimConfig config;
   if (const auto v = j.get("seed")) config.seed = v->integer(0, kAny);
   if (const auto v = j.get("sensor")) read_sensor(*v, config.sensor);
   if (const auto v = j.get("coil")) read_coil(*v, config.coil);
+  if (const auto v = j.get("cage")) read_cage(*v, config.cage);
+  if (const auto v = j.get("reference")) read_reference(*v, config.reference);
   if (const auto v = j.get("faults")) {
     const std::size_t n = v->array(false);
     for (std::size_t i = 0; i < n; ++i) config.faults.push_back(read_fault((*v)[i]));

@@ -41,6 +41,16 @@ struct StationProfile {
     bool operator==(const Reference&) const = default;
   } reference;
 
+  // The supply cage's reference magnetometer (docs/cage.md), traced by a certificate of its
+  // own: absent for a bench whose field is traced through its coil controller alone.
+  struct ReferenceMagnetometer {
+    std::string certificate;  // its number
+    double U_nT = 0.0;        // expanded uncertainty per axis, as the certificate states it
+    std::string due;          // ISO date its calibration is due
+    bool operator==(const ReferenceMagnetometer&) const = default;
+  };
+  std::optional<ReferenceMagnetometer> reference_magnetometer;
+
   UncertaintyTerms uncertainty;
 
   // When set, certificates recommend a recalibration this many days after the calibration

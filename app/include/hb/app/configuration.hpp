@@ -10,9 +10,13 @@
 namespace hb::app {
 
 struct Configuration {
-  std::string coil = "sim";          // sim | modbus-tcp://… | modbus-rtu://…
-  std::string magnetometer = "sim";  // sim | hmr2300://…
-  std::string power = "sim";         // sim | coil-relay | none
+  // sim | modbus-tcp://… | modbus-rtu://… | sim-supplies | scpi-supplies://H:P,H:P,H:P
+  std::string coil = "sim";
+  std::string magnetometer = "sim";             // sim | hmr2300://…
+  std::string power = "sim";                    // sim | coil-relay | none
+  std::string reference_magnetometer = "none";  // none | sim | scpi://… | scpi-serial://…
+  // A supply cage's calibration and limits (docs/cage.md); only the instrument factory reads it.
+  common::Json cage = common::Json::object();
   // The simulated bench's own object; only the instrument factory reads it.
   common::Json sim = common::Json::object();
   // The laboratory, the reference standard and its uncertainty terms.

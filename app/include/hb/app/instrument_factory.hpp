@@ -12,6 +12,7 @@
 #include "hb/instruments/coil_controller.hpp"
 #include "hb/instruments/magnetometer.hpp"
 #include "hb/instruments/power_switch.hpp"
+#include "hb/instruments/reference_magnetometer.hpp"
 #include "hb/instruments/sensor_catalog.hpp"
 #include "hb/sequencer/plan.hpp"
 
@@ -37,6 +38,8 @@ struct InstrumentSet {
   std::unique_ptr<instruments::CoilController> coil;
   std::unique_ptr<instruments::Magnetometer> magnetometer;
   std::unique_ptr<instruments::PowerSwitch> power;  // null for "none"
+  // The cage's reference magnetometer; null for "none". No step reads it yet.
+  std::unique_ptr<instruments::ReferenceMagnetometer> reference;
   // The simulation's seed, when the bench is simulated: stored with the run.
   std::optional<std::uint64_t> seed;
   // The magnetometer's serial link, which limits the rates a recipe may ask for.
@@ -56,6 +59,12 @@ InstrumentSet make_instruments(const Configuration& config, const InstrumentOpti
 // as the in-process bench or the HMR2300 driver handles it. InputError for a bad `sim`.
 sequencer::InstrumentTiming instrument_timing(const Configuration& config);
 
+// Brings the configured coil system to its safe state and leaves it there (`bench safe`): a
+// supply cage ramps every supply to 0 A and switches it off (which making it already does), a
+// coil controller gets a zero setpoint and its output off. Holds the bench lease of `db_path`
+// meanwhile (InstrumentsBusyError while a live run holds it). Returns what was done, for people.
+std::string make_safe(const Configuration& config, const std::string& db_path);
+
 // The simulated bench behind the real protocols, in real time (`bench sim`): the coil
 // controller as a Modbus TCP server and the HMR2300 on a pseudo-terminal, one physics model.
 class ProtocolSimulator {
@@ -64,6 +73,11 @@ class ProtocolSimulator {
     std::string coil_host = "127.0.0.1";
     std::uint16_t coil_port = 1502;
     std::optional<std::string> hmr2300_link;  // no sensor without it
+    // The supply cage over SCPI: the x, y, z supplies on PORT, PORT+1, PORT+2, and the
+    // reference magnetometer. With supplies, the sensor sees the cage's field, not the
+    // Modbus controller's.
+    std::optional<std::string> supplies_host, refmag_host;
+    std::uint16_t supplies_port = 0, refmag_port = 0;
     std::optional<std::uint64_t> seed;
   };
   // Starts serving; InputError for bad settings, std::system_error when it cannot bind.
@@ -72,7 +86,8 @@ class ProtocolSimulator {
   ProtocolSimulator(const ProtocolSimulator&) = delete;
   ProtocolSimulator& operator=(const ProtocolSimulator&) = delete;
 
-  // "ready coil=… hmr2300=… serial=… seed=… faults=N", the line a test or script waits for.
+  // "ready coil=… hmr2300=… supplies=… refmag=… serial=… seed=… faults=N", the line a test or
+  // script waits for ("-" for what is not served).
   std::string ready_line() const;
   void stop();
 

@@ -54,10 +54,32 @@ struct CoilParams {
   double coil_resistance_ohm = 4.0;  // for the voltage readback only
 };
 
+// Truth of the simulated supply cage (docs/cage.md): three bipolar supplies, each driving one
+// coil whose current lags its setpoint by L/R, and the field B = K·I + B_ambient they make. The
+// default K is a cage of about 90 µT/A per axis with cross-coupling of a few per mille, and the
+// ambient field is a laboratory's share of the Earth's.
+struct CageTruth {
+  Mat3 coil_matrix_nT_per_A{
+      {{90000.0, 420.0, -310.0}, {250.0, 88500.0, 380.0}, {-180.0, 520.0, 91200.0}}};
+  Vec3 ambient_nT{18500.0, -2400.0, 43800.0};
+  double tau_s = 0.05;                // L/R of each coil
+  double resistance_ohm = 4.0;        // of each coil, for MEAS:VOLT?
+  double current_noise_A = 2e-6;      // rms of MEAS:CURR? per reading
+  double supply_max_current_A = 3.0;  // what a supply accepts at all (-222 beyond)
+};
+
+// Truth of the simulated reference magnetometer at the cage's centre.
+struct ReferenceTruth {
+  std::string serial = "SIM-REF-0001";
+  double noise_nT = 0.2;  // white, per axis per reading
+};
+
 struct SimConfig {
   std::uint64_t seed = 1;
   SensorTruth sensor;
   CoilParams coil;
+  CageTruth cage;
+  ReferenceTruth reference;
   std::vector<FaultSpec> faults;  // scheduled fault injection (faults.hpp)
 };
 

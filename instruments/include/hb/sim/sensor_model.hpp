@@ -119,6 +119,9 @@ struct SimWorld {
   CoilSystem coil;
   SensorModel sensor;
   std::shared_ptr<FaultSchedule> faults;
+  // When set (before any reading), the sensor sees this field instead of the controller's: a
+  // supply cage (supply_cage.hpp) takes the coils' place. The controller remains the DUT relay.
+  std::function<Vec3(double t_s)> field_source;
 
   // Applies the coil and sensor device faults due at clock.now_s(). The in-process adapters
   // call it at the start of every call and at every reading's time, so on the virtual clock

@@ -1,7 +1,9 @@
 #pragma once
 // The "sim" object of the bench configuration file (docs/simulation.md):
 // {"seed": N, "sensor": {serial, B0_nT[3], b_ij_nT[3][3] | b_nT[3], A[3][3], noise_nT,
-//  session_sigma_nT, quantize}, "coil": {tau_s, noise_nT}, "faults": [{"fault": NAME,
+//  session_sigma_nT, quantize}, "coil": {tau_s, noise_nT}, "cage": {coil_matrix_nT_per_A[3][3],
+//  ambient_nT[3], tau_s, resistance_ohm, current_noise_A}, "reference": {serial, noise_nT},
+//  "faults": [{"fault": NAME,
 //  "at_request": N | "at_s": T, "count", "for_s", "bits", "delay_ms", "code", "bytes"}]}
 // (faults.hpp says what each fault does and which keys it takes). Missing keys keep the
 // defaults.
