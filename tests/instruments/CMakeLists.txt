@@ -1,6 +1,6 @@
 # One executable per instrument family, so the parts can grow independently. The driver
 # tests run the real drivers against the simulators that speak their protocols.
-foreach(part sim modbus hmr2300)
+foreach(part sim modbus hmr2300 scpi)
   file(GLOB HB_TEST_SOURCES CONFIGURE_DEPENDS ${part}/*.cpp)
   if(HB_TEST_SOURCES)
     hb_add_test(test_instruments_${part} ${HB_TEST_SOURCES})
@@ -11,6 +11,22 @@ foreach(part sim modbus hmr2300)
     endif()
   endif()
 endforeach()
+# The supply cage's controller sits on the supply interface; its tests drive it over SCPI and
+# in process.
+target_link_libraries(test_instruments_scpi PRIVATE hb_scpi_protocol hb_cage)
+
+# The SCPI simulators to a third-party client: PyVISA with its pure-Python backend, the way a
+# laboratory script would talk to the supplies.
+add_test(NAME Scpi.PyVisaClient
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scpi/pyvisa_client.py
+                 --bench $<TARGET_FILE:bench>)
+set_tests_properties(Scpi.PyVisaClient PROPERTIES TIMEOUT 60)
+# A run on the cage over TCP killed with SIGKILL, then `bench safe`: real time, so slow.
+add_test(NAME Scpi.KillLeavesCurrentSafeClears
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scpi/pyvisa_client.py
+                 --bench $<TARGET_FILE:bench> --source-dir ${PROJECT_SOURCE_DIR} --kill)
+set_tests_properties(Scpi.KillLeavesCurrentSafeClears PROPERTIES TIMEOUT 120 LABELS slow)
+
 # File-local helpers of the same names (Bench, error_of) in these and coil_system_test.cpp,
 # config_test.cpp: not batched together (cmake/build_speed.cmake).
 hb_no_unity(test_instruments_sim sim/sim_instruments_test.cpp sim/faults_test.cpp)
