@@ -15,8 +15,10 @@ packages=(
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev sqlite3 hyperfine
   clang clang-format libclang-rt-14-dev
-  # protocol peers: a third-party Modbus master, a serial line pair, an independent server
+  # protocol peers: a third-party Modbus master, a serial line pair, an independent server;
   mbpoll socat python3-pymodbus python3-serial python3-serial-asyncio
+  # a third-party SCPI client for the supply cage's simulators: PyVISA on its pure-Python backend
+  python3-pyvisa python3-pyvisa-py
   # the recipe schema's third-party validator; the PDF's readers
   python3-jsonschema poppler-utils
   # pages in a real browser: headless Chromium driven by Selenium; an 80-column terminal
@@ -56,6 +58,7 @@ check python3 test -x "$py"
 check "python3-pymodbus python3-serial python3-serial-asyncio" "$py" -c "import pymodbus.server"
 check python3-jsonschema "$py" -c "import jsonschema; jsonschema.Draft202012Validator"
 check python3-pymodbus "$py" -c "from pymodbus.client import ModbusTcpClient"
+check "python3-pyvisa python3-pyvisa-py" "$py" -c "import pyvisa; pyvisa.ResourceManager('@py')"
 check python3-selenium "$py" -c "from selenium.webdriver.chrome.service import Service"
 check mbpoll sh -c "command -v mbpoll"
 check socat socat -V

@@ -21,11 +21,11 @@ add_test(NAME Scpi.PyVisaClient
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scpi/pyvisa_client.py
                  --bench $<TARGET_FILE:bench>)
 set_tests_properties(Scpi.PyVisaClient PROPERTIES TIMEOUT 60)
-# A run on the cage over TCP killed with SIGKILL, then `bench safe`: real time, so slow.
+# A run on the cage over TCP killed with SIGKILL, then `bench safe` (a few seconds).
 add_test(NAME Scpi.KillLeavesCurrentSafeClears
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scpi/pyvisa_client.py
                  --bench $<TARGET_FILE:bench> --source-dir ${PROJECT_SOURCE_DIR} --kill)
-set_tests_properties(Scpi.KillLeavesCurrentSafeClears PROPERTIES TIMEOUT 120 LABELS slow)
+set_tests_properties(Scpi.KillLeavesCurrentSafeClears PROPERTIES TIMEOUT 120)
 
 # File-local helpers of the same names (Bench, error_of) in these and coil_system_test.cpp,
 # config_test.cpp: not batched together (cmake/build_speed.cmake).
