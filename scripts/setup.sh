@@ -15,7 +15,7 @@ packages=(
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev sqlite3 hyperfine
   clang clang-format libclang-rt-14-dev
-  # protocol peers: a third-party Modbus master, a serial line pair, an independent server;
+  # protocol peers: a third-party Modbus master, a serial line pair, an independent server
   mbpoll socat python3-pymodbus python3-serial python3-serial-asyncio
   # a third-party SCPI client for the supply cage's simulators: PyVISA on its pure-Python backend
   python3-pyvisa python3-pyvisa-py

@@ -1,0 +1,153 @@
+// The in-process supply cage ("coil": "sim-supplies"): the simulated DUT and the reference see
+// the field the cage makes, K·I + B_ambient, through the calibration the controller was given;
+// and what the configuration refuses about a cage.
+#include "hb/app/configuration.hpp"
+#include "hb/app/instrument_factory.hpp"
+#include "hb/common/errors.hpp"
+#include "run_fixture.hpp"
+
+namespace hb::test {
+namespace {
+
+// A DUT that reports the field as it is (unit gain, no offset, no noise), so what it reads is
+// the cage's field.
+const char* kIdealSensor = R"("sensor": {"B0_nT": [0, 0, 0], "b_nT": [0, 0, 0],
+    "A": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "noise_nT": 0, "session_sigma_nT": 0,
+    "quantize": false})";
+
+app::Configuration cage_config(const std::string& cage) {
+  const std::string text = std::string(R"({"coil": "sim-supplies", "magnetometer": "sim",
+      "reference_magnetometer": "sim", "power": "none", )") +
+                           cage + R"("sim": {)" + kIdealSensor +
+                           R"(, "reference": {"noise_nT": 0},
+      "cage": {"ambient_nT": [20000, -3000, 45000], "current_noise_A": 0}}})";
+  return app::configuration_from_json(common::parse_json(text, "bench.json"), "bench.json");
+}
+
+// Sets `field`, waits 20 τ, and returns what the DUT and the reference read.
+std::pair<instruments::Vec3, instruments::Vec3> apply(app::InstrumentSet& b,
+                                                      const instruments::Vec3& field) {
+  b.coil->set_field({0.0, 0.0, 0.0});
+  b.coil->set_output(true);
+  b.coil->set_field(field);
+  b.clock->sleep_for(1.0);
+  instruments::MagnetometerSettings settings;
+  b.magnetometer->configure(settings);
+  b.magnetometer->start_stream();
+  const auto samples = b.magnetometer->read(4, 2.0);  // past the 3 invalid after power-up
+  return {samples.back().field_nT, b.reference->read_field_nT()};
+}
+
+TEST(SupplyCageBench, TheDutSeesTheFieldTheCageMakes) {
+  auto config = cage_config("");
+  auto b = app::make_instruments(config);
+  ASSERT_TRUE(b.reference);
+  const instruments::Vec3 target{3000.0, -7000.0, 12000.0};
+  const auto [dut, ref] = apply(b, target);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_NEAR(dut[i], target[i], 1e-3) << i;
+    EXPECT_NEAR(ref[i], target[i], 1e-3) << i;
+  }
+}
+
+TEST(SupplyCageBench, TheControllerUsesTheCalibrationItWasGiven) {
+  // The controller believes the ambient field is 100 nT larger in x than it is: the cage then
+  // makes 100 nT less than asked in x, and its readback, computed with the same belief, does
+  // not see it. Only the DUT and the reference do.
+  auto config = cage_config(R"("cage": {"coil_matrix_nT_per_A": [[90000.0, 420.0, -310.0],
+      [250.0, 88500.0, 380.0], [-180.0, 520.0, 91200.0]], "ambient_nT": [20100, -3000, 45000]},)");
+  auto b = app::make_instruments(config);
+  const instruments::Vec3 target{1000.0, 2000.0, -3000.0};
+  const auto [dut, ref] = apply(b, target);
+  EXPECT_NEAR(dut[0], target[0] - 100.0, 1e-3);
+  EXPECT_NEAR(ref[0], target[0] - 100.0, 1e-3);
+  EXPECT_NEAR(dut[1], target[1], 1e-3);
+  EXPECT_NEAR(b.coil->read_field()[0], target[0], 1e-3);
+}
+
+std::string cage_refusal(const std::string& text) {
+  try {
+    app::configuration_from_json(common::parse_json(text, "bench.json"), "bench.json");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "accepted";
+}
+
+TEST(SupplyCageBench, ConfigurationRefusals) {
+  EXPECT_NE(
+      cage_refusal(R"({"coil": "scpi-supplies://a:1,b:2,c:3", "magnetometer": "hmr2300:///dev/x",
+                        "power": "none"})")
+          .find("a supply cage needs its calibration"),
+      std::string::npos);
+  EXPECT_NE(cage_refusal(R"({"coil": "scpi-supplies://a:1,b:2", "magnetometer": "hmr2300:///dev/x",
+                        "power": "none"})")
+                .find("bench.json: coil: supplies URI"),
+            std::string::npos);
+  EXPECT_NE(
+      cage_refusal(R"({"coil": "scpi-supplies://a:1,b:2,c:3", "magnetometer": "hmr2300:///dev/x",
+                        "cage": {"coil_matrix_nT_per_A": [[1,0,0],[0,1,0],[0,0,1]],
+                                 "ambient_nT": [0,0,0]}})")
+          .find("a supply cage has no DUT relay"),
+      std::string::npos);
+  EXPECT_NE(cage_refusal(R"({"coil": "sim-supplies", "cage": {"ambient_nT": [0, 0, 0]}})")
+                .find("give both coil_matrix_nT_per_A and ambient_nT"),
+            std::string::npos);
+  EXPECT_NE(cage_refusal(R"({"coil": "sim-supplies", "cage": {"coil_matrix_nT_per_A":
+                        [[1,2,3],[2,4,6],[0,0,1]], "ambient_nT": [0, 0, 0]}})")
+                .find("singular"),
+            std::string::npos);
+  EXPECT_NE(cage_refusal(R"({"coil": "sim-supplies", "magnetometer": "hmr2300:///dev/x"})")
+                .find("the magnetometer must be 'sim'"),
+            std::string::npos);
+  EXPECT_NE(
+      cage_refusal(R"({"reference_magnetometer": "scpi://h:0"})").find("reference_magnetometer"),
+      std::string::npos);
+  EXPECT_EQ(
+      cage_refusal(R"({"coil": "scpi-supplies://a:1,b:2,c:3", "magnetometer": "hmr2300:///dev/x",
+                        "power": "none", "reference_magnetometer": "scpi://h:5025",
+                        "cage": {"coil_matrix_nT_per_A": [[1,0,0],[0,1,0],[0,0,1]],
+                                 "ambient_nT": [0,0,0], "ramp_A_per_s": 0.5}})"),
+      "accepted");
+}
+
+class SupplyCageRun : public RunFixtureTest {};
+
+TEST_F(SupplyCageRun, QuickRecipeCompletesOnTheSimulatedCage) {
+  // The default simulated DUT (the paper's sensor) in the default simulated cage, whose hidden
+  // K and ambient field the controller is given: the whole procedure, fitted and validated.
+  auto store = open_store(db_path());
+  NewRun run;
+  run.config = configuration_from_json(
+      parse_json(
+          R"({"coil": "sim-supplies", "magnetometer": "sim", "reference_magnetometer": "sim"})",
+          "bench.json"),
+      "bench.json");
+  run.db_path = db_path();
+  RunHooks hooks;
+  hooks.assume_yes = true;
+  const RunEnd end = run_recipe(store, load_recipe(recipe("quick.json")), run, hooks);
+  EXPECT_EQ(end.status, RunStatus::completed) << end.reason;
+  EXPECT_EQ(end.verdict, Verdict::passed) << end.reason;
+}
+
+TEST(SupplyCageBench, TheStationHoldsTheReferenceMagnetometersCertificate) {
+  const auto config =
+      app::configuration_from_json(common::parse_json(R"({"station": {"reference_magnetometer":
+          {"certificate": "REF-2026-017", "U_nT": 2.5, "due": "2027-06-30"}}})",
+                                                      "bench.json"),
+                                   "bench.json");
+  ASSERT_TRUE(config.station.reference_magnetometer);
+  EXPECT_EQ(config.station.reference_magnetometer->certificate, "REF-2026-017");
+  EXPECT_DOUBLE_EQ(config.station.reference_magnetometer->U_nT, 2.5);
+  const auto back =
+      app::configuration_from_json(config.to_json(), "stored").station.reference_magnetometer;
+  EXPECT_EQ(back, config.station.reference_magnetometer);
+  EXPECT_NE(cage_refusal(R"({"station": {"reference_magnetometer": {"certificate": "X",
+                            "U_nT": -1, "due": "2027-06-30"}}})")
+                .find("reference_magnetometer.U_nT"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace hb::test
