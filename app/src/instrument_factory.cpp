@@ -200,26 +200,27 @@ void check_instrument_settings(const Configuration& config, const InstrumentOpti
     // The simulated DUT sees the simulated cage's field: both in process or neither.
     if (config.magnetometer != kSim)
       throw common::InputError("coil 'sim-supplies' is in process: the magnetometer must be 'sim'");
-  } else if (config.reference_magnetometer == kSim && simulated(config)) {
-    throw common::InputError(
-        "reference_magnetometer 'sim' reads the simulated supply cage: use coil 'sim-supplies'");
   }
   if (simulated(config)) {
     reference_endpoint(config);
-    if (config.reference_magnetometer != "none" && config.reference_magnetometer != kSim)
+    if (config.reference_magnetometer != "none" &&
+        (config.reference_magnetometer != kSim || config.coil != kSimSupplies))
       throw common::InputError(
-          "reference_magnetometer: a real one cannot read the in-process simulated field");
+          "reference_magnetometer: only 'sim' (with coil 'sim-supplies') or 'none' reads the "
+          "in-process simulated field");
     return;
   }
   if (options.sim_speed > 0.0)
     throw common::InputError(
         "--sim-speed paces the in-process simulated bench only (coil and magnetometer \"sim\")");
-  if (simulated_coil(config) || config.magnetometer == kSim ||
-      config.reference_magnetometer == kSim)
+  if (config.coil == kSim || config.magnetometer == kSim)
     throw common::InputError(
         "an in-process simulated instrument cannot share a field with a real one: use "
-        "\"sim\" (or \"sim-supplies\") for the coil, \"sim\" for the magnetometer, or run "
-        "`bench sim` and give the URIs");
+        "\"sim\" for both coil and magnetometer, or run `bench sim` and give both URIs");
+  if (config.reference_magnetometer == kSim)
+    throw common::InputError(
+        "reference_magnetometer: 'sim' reads the in-process simulated cage (coil "
+        "'sim-supplies'); with real instruments give its scpi:// URI or 'none'");
   check_magnetometer_uri(config);
   reference_endpoint(config);
   if (supply_cage(config)) {
