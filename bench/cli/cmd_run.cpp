@@ -268,8 +268,9 @@ void add_run_commands(CLI::App& app, Commands& commands) {
   c_run->add_option("--seed", run_args->seed, "Seed of the simulated bench");
   c_run->add_option("--coil", run_args->coil,
                     "Coil controller: sim | modbus-tcp://HOST:PORT?unit=1 | "
-                    "modbus-rtu:///dev/ttyX?baud=19200&unit=1 (default: the configuration's, "
-                    "else sim)");
+                    "modbus-rtu:///dev/ttyX?baud=19200&unit=1 | sim-supplies | "
+                    "scpi-supplies://HOST:PORT,HOST:PORT,HOST:PORT (default: the "
+                    "configuration's, else sim)");
   c_run->add_option("--mag", run_args->mag,
                     "Magnetometer: sim | hmr2300:///dev/ttyX?baud=9600&id=00 (default: the "
                     "configuration's, else sim)");

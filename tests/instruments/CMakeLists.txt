@@ -26,6 +26,11 @@ add_test(NAME Scpi.KillLeavesCurrentSafeClears
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scpi/pyvisa_client.py
                  --bench $<TARGET_FILE:bench> --source-dir ${PROJECT_SOURCE_DIR} --kill)
 set_tests_properties(Scpi.KillLeavesCurrentSafeClears PROPERTIES TIMEOUT 120)
+# The quick recipe to its verdict on the cage over TCP: about 50 s of real time.
+add_test(NAME Scpi.QuickRecipeOverTcpOnTheCage
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scpi/pyvisa_client.py
+                 --bench $<TARGET_FILE:bench> --source-dir ${PROJECT_SOURCE_DIR} --run)
+set_tests_properties(Scpi.QuickRecipeOverTcpOnTheCage PROPERTIES TIMEOUT 200 LABELS slow)
 
 # File-local helpers of the same names (Bench, error_of) in these and coil_system_test.cpp,
 # config_test.cpp: not batched together (cmake/build_speed.cmake).

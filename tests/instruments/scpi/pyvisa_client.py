@@ -9,6 +9,9 @@ through the coil's lag, and reads the error queue.
 --kill: a run on the cage over TCP (the DUT on the simulator's pty) is killed with SIGKILL
 while the supplies carry current; the current is left flowing (a supply has no watchdog),
 and `bench safe` then brings every supply to 0 A with its output off.
+
+--run: the quick recipe (without its power cycles: a cage has no DUT relay) runs to its
+verdict on the cage over TCP, in real time, and leaves every supply at 0 A and off.
 """
 
 import argparse
@@ -101,25 +104,53 @@ def state(rm, supplies):
     return out
 
 
-def kill_run(args, rm, tmp, supplies, link, config):
+def write_run_files(args, tmp, supplies, link, config, zero_field_s):
     cfg = dict(config)
     cfg.update({"coil": "scpi-supplies://" + ",".join(supplies),
                 "magnetometer": f"hmr2300://{link}?baud=9600&id=00", "power": "none",
-                "cage": {"coil_matrix_nT_per_A": K, "ambient_nT": AMBIENT}})
+                "cage": {"coil_matrix_nT_per_A": K, "ambient_nT": AMBIENT},
+                # One zero-field session (no power cycles): the sensor's repeatability is
+                # the station's, as the page on configuration says.
+                "station": {"uncertainty": {"sensor_repeatability_nT": 3.0}}})
     cfg_path = os.path.join(tmp, "bench.json")
     with open(cfg_path, "w") as f:
         json.dump(cfg, f)
     with open(os.path.join(args.source_dir, "recipes", "quick.json")) as f:
         recipe = json.load(f)
     # No DUT relay on a cage: the zero-field sessions without power cycles.
-    recipe["steps"][0] = {"zero_field": {"sessions": 1, "duration_s": 30}}
+    recipe["steps"][0] = {"zero_field": {"sessions": 1, "duration_s": zero_field_s}}
     recipe_path = os.path.join(tmp, "cage.json")
     with open(recipe_path, "w") as f:
         json.dump(recipe, f)
     db = os.path.join(tmp, "bench.db")
-    run = subprocess.Popen([args.bench, "run", recipe_path, "--config", cfg_path, "--db", db,
-                            "--yes", "--quiet", "--report-dir", os.path.join(tmp, "reports")],
-                           cwd=tmp, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    command = [args.bench, "run", recipe_path, "--config", cfg_path, "--db", db, "--yes",
+               "--quiet", "--report-dir", os.path.join(tmp, "reports")]
+    return cfg_path, db, command
+
+
+def assert_safe(rm, supplies):
+    time.sleep(20 * TAU_S)
+    after = state(rm, supplies)
+    print("supplies:", after)
+    for axis, (o, c, m) in zip("xyz", after):
+        if o != "0" or c != 0.0 or abs(m) > 1e-3:
+            fail(f"supply {axis} not safe: OUTP? {o}, CURR? {c}, MEAS:CURR? {m}")
+
+
+def full_run(args, rm, tmp, supplies, link, config):
+    _, _, command = write_run_files(args, tmp, supplies, link, config, 3)
+    run = subprocess.run(command, cwd=tmp, capture_output=True, text=True, timeout=150)
+    print(run.stdout[-600:])
+    if run.returncode != 0 or "RESULT: PASS" not in run.stdout:
+        fail(f"the run on the cage ended {run.returncode}: {run.stdout[-2000:]} {run.stderr}")
+    assert_safe(rm, supplies)
+
+
+def kill_run(args, rm, tmp, supplies, link, config):
+    # A long first dwell, so the run is at zero field, energised, when it is killed.
+    cfg_path, db, command = write_run_files(args, tmp, supplies, link, config, 30)
+    run = subprocess.Popen(command, cwd=tmp, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                           text=True)
     # Zero field is not zero current: the cage cancels the ambient field.
     deadline = time.time() + 20
     while time.time() < deadline:
@@ -143,12 +174,7 @@ def kill_run(args, rm, tmp, supplies, link, config):
                           capture_output=True, text=True, timeout=30)
     if safe.returncode != 0:
         fail(f"bench safe: {safe.returncode} {safe.stdout} {safe.stderr}")
-    time.sleep(20 * TAU_S)
-    after = state(rm, supplies)
-    print("after bench safe:", after)
-    for axis, (o, c, m) in zip("xyz", after):
-        if o != "0" or c != 0.0 or abs(m) > 1e-3:
-            fail(f"supply {axis} not safe: OUTP? {o}, CURR? {c}, MEAS:CURR? {m}")
+    assert_safe(rm, supplies)
 
 
 def main():
@@ -156,6 +182,7 @@ def main():
     ap.add_argument("--bench", required=True)
     ap.add_argument("--source-dir")
     ap.add_argument("--kill", action="store_true")
+    ap.add_argument("--run", action="store_true")
     args = ap.parse_args()
     args.bench = os.path.abspath(args.bench)
     config = {"sim": {"cage": {"coil_matrix_nT_per_A": K, "ambient_nT": AMBIENT, "tau_s": TAU_S}}}
@@ -168,6 +195,8 @@ def main():
             rm = pyvisa.ResourceManager("@py")
             if args.kill:
                 kill_run(args, rm, tmp, supplies, link, config)
+            elif args.run:
+                full_run(args, rm, tmp, supplies, link, config)
             else:
                 identify(rm, supplies, refmag)
                 drive(rm, supplies)
