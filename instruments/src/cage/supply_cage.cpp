@@ -146,10 +146,13 @@ void SupplyCage::set_field(const instruments::Vec3& setpoint_nT) {
                                 number_text(setpoint_nT[i]) + " nT is beyond the field limit " +
                                 number_text(limit) + " nT; nothing written");
   }
-  const Vec3 target = currents_for_field(calibration_, setpoint_nT);
+  set_currents_A(currents_for_field(calibration_, setpoint_nT));
+}
+
+void SupplyCage::set_currents_A(const Vec3& target) {
   for (std::size_t i = 0; i < 3; ++i) {
-    if (std::abs(target[i]) > limits_.current_limit_A)
-      throw InstrumentError(kName, "set_field",
+    if (!std::isfinite(target[i]) || std::abs(target[i]) > limits_.current_limit_A)
+      throw InstrumentError(kName, "set_currents",
                             std::string("supply ") + kAxis[i] + " would need " +
                                 number_text(target[i]) + " A, beyond the limit " +
                                 number_text(limits_.current_limit_A) + " A; nothing written");

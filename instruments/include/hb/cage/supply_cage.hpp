@@ -87,6 +87,11 @@ class SupplyCage final : public instruments::CoilController {
   void arm_watchdog(std::chrono::milliseconds timeout) override;
   void disarm_watchdog() override;
 
+  // The currents themselves, without the calibration (the coil-system sweep): checked
+  // against the current limit before anything is written, then slewed as set_field does.
+  void set_currents_A(const Vec3& current_A);
+  const CageLimits& limits() const { return limits_; }
+
   // Every current ramped to 0 A, then every output off. Tries all three supplies and throws
   // the first failure afterwards.
   void safe_state();
