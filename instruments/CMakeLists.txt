@@ -27,11 +27,6 @@ target_link_libraries(hb_hmr2300 PUBLIC hb_hmr2300_protocol PRIVATE Boost::heade
 add_library(hb_scpi STATIC src/scpi/endpoint.cpp src/scpi/session.cpp src/scpi/instruments.cpp)
 target_link_libraries(hb_scpi PUBLIC hb_scpi_protocol hb_common PRIVATE Boost::headers)
 
-# A coil system made of three current supplies, on the supply interface: no transport, so the
-# same controller drives the SCPI supplies and the simulated ones.
-add_library(hb_cage STATIC src/cage/supply_cage.cpp src/cage/coil_system_fit.cpp)
-target_link_libraries(hb_cage PUBLIC hb_instruments hb_common PRIVATE Eigen3::Eigen)
-
 # The simulated bench: one physics model, its in-process instruments and its configuration.
 file(GLOB HB_SIM_SOURCES CONFIGURE_DEPENDS src/sim/*.cpp)
 add_library(hb_sim STATIC ${HB_SIM_SOURCES})

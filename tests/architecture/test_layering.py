@@ -135,7 +135,7 @@ RULES = {
     # The coil system of three supplies: on the supply interface, neither a driver nor a
     # simulator, so both the SCPI supplies and the simulated ones sit under it.
     "hb_cage": Rule(
-        files=("instruments/include/hb/cage/*.hpp",) + _under("instruments/src/cage"),
+        files=_under("cage/include/hb/cage") + _under("cage/src"),
         uses=_set("hb_instruments", "hb_common")),
     "hb_sim": Rule(
         files=("instruments/include/hb/sim/*.hpp",
@@ -189,8 +189,8 @@ RULES = {
 }
 
 # The folders of product source; every code file in them belongs to exactly one target.
-PRODUCT_FOLDERS = ("common", "calib", "db", "instruments", "sequencer", "analysis", "report",
-                   "app", "bench")
+PRODUCT_FOLDERS = ("common", "calib", "db", "instruments", "cage", "sequencer", "analysis",
+                   "report", "app", "bench")
 CODE_SUFFIXES = {".cpp", ".hpp", ".h", ".cc", ".c", ".js", ".html", ".css"}
 INCLUDE_SCANNED = {".cpp", ".hpp", ".h", ".cc", ".c"}
 

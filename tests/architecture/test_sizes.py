@@ -10,8 +10,8 @@ import argparse
 import sys
 from pathlib import Path
 
-PRODUCT_FOLDERS = ["common", "calib", "db", "instruments", "sequencer", "analysis", "report",
-                   "app", "bench"]
+PRODUCT_FOLDERS = ["common", "calib", "db", "instruments", "cage", "sequencer", "analysis",
+                   "report", "app", "bench"]
 SOURCE_SUFFIXES = {".cpp", ".hpp", ".h", ".js", ".html", ".css"}
 MAX_FOLDER_SHARE = 0.25
 MAX_FILE_LINES = 700
