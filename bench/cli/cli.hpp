@@ -29,7 +29,7 @@ using Commands = std::vector<Command>;
 void add_run_commands(CLI::App& app, Commands& commands);    // run, resume, check, fit
 void add_store_commands(CLI::App& app, Commands& commands);  // runs, show, report, correct
 void add_sim_command(CLI::App& app, Commands& commands);     // sim
-void add_safe_command(CLI::App& app, Commands& commands);    // safe
+void add_safe_command(CLI::App& app, Commands& commands);    // safe, calibrate-coils
 void add_serve_command(CLI::App& app, Commands& commands);   // serve
 void add_sync_command(CLI::App& app, Commands& commands);    // sync
 

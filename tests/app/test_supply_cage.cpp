@@ -1,9 +1,11 @@
 // The in-process supply cage ("coil": "sim-supplies"): the simulated DUT and the reference see
 // the field the cage makes, K·I + B_ambient, through the calibration the controller was given;
 // and what the configuration refuses about a cage.
+#include "hb/app/coil_system.hpp"
 #include "hb/app/configuration.hpp"
 #include "hb/app/instrument_factory.hpp"
 #include "hb/common/errors.hpp"
+#include "hb/sim/sim_config.hpp"
 #include "run_fixture.hpp"
 
 namespace hb::test {
@@ -147,6 +149,65 @@ TEST(SupplyCageBench, TheStationHoldsTheReferenceMagnetometersCertificate) {
                             "U_nT": -1, "due": "2027-06-30"}}})")
                 .find("reference_magnetometer.U_nT"),
             std::string::npos);
+}
+
+class CoilSystemCalibration : public RunFixtureTest {};
+
+TEST_F(CoilSystemCalibration, RecoversTheSimulatedCagesHiddenTruth) {
+  // A truth unlike the defaults, and a configured calibration that is wrong: the sweep uses
+  // neither, only currents and the reference.
+  const auto config = configuration_from_json(parse_json(R"({"coil": "sim-supplies",
+      "magnetometer": "sim", "reference_magnetometer": "sim",
+      "cage": {"coil_matrix_nT_per_A": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "ambient_nT": [0, 0, 0]},
+      "sim": {"cage": {"coil_matrix_nT_per_A": [[70000, -900, 300], [600, 72000, -450],
+                                                [-200, 350, 69000]],
+                       "ambient_nT": [-12000, 5000, 38000]},
+              "reference": {"noise_nT": 1.0}}})",
+                                                         "bench.json"),
+                                              "bench.json");
+  const auto truth = sim::sim_config_from_json(config.sim, "bench.json");
+  const auto r = calibrate_coil_system(config, db_path(), {});
+  ASSERT_EQ(r["points"], 63);
+  for (std::size_t i = 0; i < 3; ++i) {
+    for (std::size_t j = 0; j < 3; ++j) {
+      const double sigma = r["sigma"]["coil_matrix_nT_per_A"][i][j];
+      EXPECT_NEAR(r["cage"]["coil_matrix_nT_per_A"][i][j].get<double>(),
+                  truth.cage.coil_matrix_nT_per_A[i][j], 5 * sigma)
+          << i << j;
+    }
+    EXPECT_NEAR(r["cage"]["ambient_nT"][i].get<double>(), truth.cage.ambient_nT[i],
+                5 * r["sigma"]["ambient_nT"][i].get<double>());
+  }
+  // What it found, given back as the cage's calibration, makes the fields asked for.
+  auto calibrated = config;
+  calibrated.cage = r["cage"];
+  auto b = make_instruments(calibrated);
+  const instruments::Vec3 target{4000.0, -6000.0, 9000.0};
+  b.coil->set_field({0.0, 0.0, 0.0});
+  b.coil->set_output(true);
+  b.coil->set_field(target);
+  b.clock->sleep_for(1.0);
+  double mean[3] = {0, 0, 0};
+  for (int k = 0; k < 100; ++k) {
+    const auto f = b.reference->read_field_nT();
+    for (std::size_t i = 0; i < 3; ++i) mean[i] += f[i] / 100.0;
+  }
+  for (std::size_t i = 0; i < 3; ++i) EXPECT_NEAR(mean[i], target[i], 1.0) << i;
+}
+
+TEST_F(CoilSystemCalibration, NeedsASupplyCageAndAReference) {
+  const auto no_reference = configuration_from_json(
+      parse_json(R"({"coil": "sim-supplies", "magnetometer": "sim"})", "bench.json"), "bench.json");
+  EXPECT_THROW(calibrate_coil_system(no_reference, db_path(), {}), InputError);
+  const auto modbus =
+      configuration_from_json(parse_json(R"({"coil": "sim"})", "bench.json"), "bench.json");
+  EXPECT_THROW(calibrate_coil_system(modbus, db_path(), {}), InputError);
+  CoilSweepOptions few;
+  few.levels = 20;
+  const auto cage = configuration_from_json(
+      parse_json(R"({"coil": "sim-supplies", "reference_magnetometer": "sim"})", "bench.json"),
+      "bench.json");
+  EXPECT_THROW(calibrate_coil_system(cage, db_path(), few), InputError);
 }
 
 }  // namespace

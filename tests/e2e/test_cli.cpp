@@ -15,7 +15,7 @@ namespace {
 class Cli : public BenchTest {};
 
 const char* const kCommands[] = {"run",  "resume", "check",   "fit", "runs",
-                                 "show", "report", "correct", "sim", "safe"};
+                                 "show", "report", "correct", "sim", "safe", "calibrate-coils"};
 
 TEST_F(Cli, ParseErrorsSpeakAsBenchAndSuggestTheNearestOption) {
   const auto r = bench("run r.json --seriall X");
