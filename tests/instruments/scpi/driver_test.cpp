@@ -146,5 +146,31 @@ TEST(ScpiDriver, TheCageTakesOverSuppliesLeftEnergisedAndDrivesTheField) {
   }
 }
 
+TEST(ScpiDriver, ASilentSupplyDoesNotKeepTheOthersFromTheSafeState) {
+  sim::SimConfig c;
+  c.cage.tau_s = 0.01;
+  ServedCage bench(c);
+  cage::CageLimits limits;
+  limits.ramp_A_per_s = 20.0;
+  const cage::CageCalibration cal{c.cage.coil_matrix_nT_per_A, c.cage.ambient_nT};
+  auto drivers = bench.drivers();
+  cage::SupplyCage cage(std::move(drivers), cal, limits, *bench.clock);
+  cage.set_field({0.0, 0.0, 0.0});
+  cage.set_output(true);
+  for (std::size_t i = 0; i < 3; ++i) ASSERT_TRUE(bench.cage.supply(i).output()) << i;
+  bench.supplies[1]->stop();  // supply y goes away: refused connections from now on
+  const auto e = test::expect_error([&] { cage.set_output(false); });
+  EXPECT_TRUE(e.transient()) << e.what();
+  EXPECT_TRUE(test::contains(e.what(), "supply scpi://127.0.0.1:")) << e.what();
+  for (std::size_t i : {0u, 2u}) {
+    EXPECT_FALSE(bench.cage.supply(i).output()) << i;
+    EXPECT_EQ(bench.cage.supply(i).current_setpoint_A(), 0.0) << i;
+  }
+  EXPECT_TRUE(bench.cage.supply(1).output());  // what the bench could not reach keeps its state
+  bench.supplies[1]->start();                  // back (same port): the next safe state works
+  EXPECT_NO_THROW(cage.safe_state());
+  EXPECT_FALSE(bench.cage.supply(1).output());
+}
+
 }  // namespace
 }  // namespace hb::scpi
