@@ -14,8 +14,8 @@ namespace {
 
 class Cli : public BenchTest {};
 
-const char* const kCommands[] = {"run",  "resume", "check",   "fit", "runs",
-                                 "show", "report", "correct", "sim", "safe", "calibrate-coils"};
+const char* const kCommands[] = {"run",    "resume",  "check", "fit",  "runs",           "show",
+                                 "report", "correct", "sim",   "safe", "calibrate-coils"};
 
 TEST_F(Cli, ParseErrorsSpeakAsBenchAndSuggestTheNearestOption) {
   const auto r = bench("run r.json --seriall X");
