@@ -36,7 +36,6 @@ common::Json calibrate_coil_system(const Configuration& config, const std::strin
     c.cage["coil_matrix_nT_per_A"] = {{1.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}};
     c.cage["ambient_nT"] = {0.0, 0.0, 0.0};
   }
-  check_instrument_settings(c);
   const auto lease = InstrumentLease::take(db_path, "calibrating the coil system");
   InstrumentSet b = make_instruments(c);
   auto* cage = dynamic_cast<cage::SupplyCage*>(b.coil.get());

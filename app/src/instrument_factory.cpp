@@ -224,8 +224,9 @@ void check_instrument_settings(const Configuration& config, const InstrumentOpti
   check_magnetometer_uri(config);
   reference_endpoint(config);
   if (supply_cage(config)) {
+    // The calibration is not required here: `bench calibrate-coils` reads a configuration
+    // that has none yet. make_instruments() refuses a cage without one, before connecting.
     supplies_endpoints(config);
-    cage_calibration(config, sim::SimConfig{});
     if (config.power != "none")
       throw common::InputError(
           "power: a supply cage has no DUT relay: use 'none' and power the sensor yourself");

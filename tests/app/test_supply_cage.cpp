@@ -77,11 +77,20 @@ std::string cage_refusal(const std::string& text) {
 }
 
 TEST(SupplyCageBench, ConfigurationRefusals) {
-  EXPECT_NE(
-      cage_refusal(R"({"coil": "scpi-supplies://a:1,b:2,c:3", "magnetometer": "hmr2300:///dev/x",
-                        "power": "none"})")
-          .find("a supply cage needs its calibration"),
-      std::string::npos);
+  // Accepted without a calibration (calibrate-coils measures it), refused when made, before
+  // anything is connected.
+  const auto uncalibrated = app::configuration_from_json(
+      common::parse_json(R"({"coil": "scpi-supplies://127.0.0.1:1,127.0.0.1:2,127.0.0.1:3",
+                             "magnetometer": "hmr2300:///dev/null", "power": "none"})",
+                         "bench.json"),
+      "bench.json");
+  try {
+    app::make_instruments(uncalibrated);
+    ADD_FAILURE() << "made a supply cage without its calibration";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("a supply cage needs its calibration"), std::string::npos)
+        << e.what();
+  }
   EXPECT_NE(cage_refusal(R"({"coil": "scpi-supplies://a:1,b:2", "magnetometer": "hmr2300:///dev/x",
                         "power": "none"})")
                 .find("bench.json: coil: supplies URI"),

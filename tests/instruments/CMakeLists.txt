@@ -26,6 +26,12 @@ add_test(NAME Scpi.KillLeavesCurrentSafeClears
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scpi/pyvisa_client.py
                  --bench $<TARGET_FILE:bench> --source-dir ${PROJECT_SOURCE_DIR} --kill)
 set_tests_properties(Scpi.KillLeavesCurrentSafeClears PROPERTIES TIMEOUT 120)
+# bench calibrate-coils with the supplies over TCP and the reference over a serial line (socat
+# between a pseudo-terminal and the reference's port): the simulator's K found again.
+add_test(NAME Scpi.CalibrateCoilsWithASerialReference
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scpi/pyvisa_client.py
+                 --bench $<TARGET_FILE:bench> --calibrate-serial)
+set_tests_properties(Scpi.CalibrateCoilsWithASerialReference PROPERTIES TIMEOUT 120)
 # The quick recipe to its verdict on the cage over TCP: about 50 s of real time.
 add_test(NAME Scpi.QuickRecipeOverTcpOnTheCage
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scpi/pyvisa_client.py

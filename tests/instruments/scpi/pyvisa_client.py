@@ -10,6 +10,10 @@ through the coil's lag, and reads the error queue.
 while the supplies carry current; the current is left flowing (a supply has no watchdog),
 and `bench safe` then brings every supply to 0 A with its output off.
 
+--calibrate-serial: `bench calibrate-coils` measures the cage's K and ambient field with the
+supplies over TCP and the reference over a serial line (socat bridges a pseudo-terminal to the
+reference's port), and finds the simulator's truth within the uncertainties it states.
+
 --run: the quick recipe (without its power cycles: a cage has no DUT relay) runs to its
 verdict on the cage over TCP, in real time, and leaves every supply at 0 A and off.
 """
@@ -177,12 +181,50 @@ def kill_run(args, rm, tmp, supplies, link, config):
     assert_safe(rm, supplies)
 
 
+def calibrate_serial(args, rm, tmp, supplies, refmag, link, config):
+    tty = os.path.join(tmp, "refmag.tty")
+    bridge = subprocess.Popen(["socat", f"pty,link={tty},raw,echo=0", f"tcp:{refmag}"])
+    try:
+        deadline = time.time() + 5
+        while not os.path.exists(tty) and time.time() < deadline:
+            time.sleep(0.05)
+        cfg = dict(config)
+        cfg.update({"coil": "scpi-supplies://" + ",".join(supplies),
+                    "magnetometer": f"hmr2300://{link}?baud=9600&id=00", "power": "none",
+                    "reference_magnetometer": f"scpi-serial://{tty}?baud=115200"})
+        cfg_path = os.path.join(tmp, "bench.json")
+        with open(cfg_path, "w") as f:
+            json.dump(cfg, f)
+        r = subprocess.run([args.bench, "calibrate-coils", "--config", cfg_path, "--db",
+                            os.path.join(tmp, "bench.db"), "--settle", "0.1", "--samples", "2"],
+                           cwd=tmp, capture_output=True, text=True, timeout=100)
+        if r.returncode != 0:
+            fail(f"calibrate-coils: {r.returncode} {r.stdout} {r.stderr}")
+        out = json.loads(r.stdout)
+        if out["reference"]["serial"] != "SIM-REF-0001":
+            fail(f"the reference read over the serial line is {out['reference']}")
+        k, sk = out["cage"]["coil_matrix_nT_per_A"], out["sigma"]["coil_matrix_nT_per_A"]
+        a, sa = out["cage"]["ambient_nT"], out["sigma"]["ambient_nT"]
+        for i in range(3):
+            if abs(a[i] - AMBIENT[i]) > 5 * sa[i]:
+                fail(f"ambient {i}: {a[i]} ± {sa[i]}, truth {AMBIENT[i]}")
+            for j in range(3):
+                if abs(k[i][j] - K[i][j]) > 5 * sk[i][j]:
+                    fail(f"K[{i}][{j}]: {k[i][j]} ± {sk[i][j]}, truth {K[i][j]}")
+        print("K:", k)
+        assert_safe(rm, supplies)
+    finally:
+        bridge.terminate()
+        bridge.wait()
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--bench", required=True)
     ap.add_argument("--source-dir")
     ap.add_argument("--kill", action="store_true")
     ap.add_argument("--run", action="store_true")
+    ap.add_argument("--calibrate-serial", action="store_true")
     args = ap.parse_args()
     args.bench = os.path.abspath(args.bench)
     config = {"sim": {"cage": {"coil_matrix_nT_per_A": K, "ambient_nT": AMBIENT, "tau_s": TAU_S}}}
@@ -195,6 +237,8 @@ def main():
             rm = pyvisa.ResourceManager("@py")
             if args.kill:
                 kill_run(args, rm, tmp, supplies, link, config)
+            elif args.calibrate_serial:
+                calibrate_serial(args, rm, tmp, supplies, refmag, link, config)
             elif args.run:
                 full_run(args, rm, tmp, supplies, link, config)
             else:
