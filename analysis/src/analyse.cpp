@@ -411,6 +411,10 @@ std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
     const std::string name = calib::to_string(model);
     const auto result = calib::fit(model, observations, options);
     FitSummary fs = summary(result);
+    std::vector<Vec3> fit_fields;
+    for (const auto& o : observations)
+      if (o.role == calib::Role::fit) fit_fields.push_back(o.applied_nT);
+    fs.validity = validity_of(model, fit_fields);
     if (fs.noise) fs.noise->character = noise_character;
     fs.diagnostics.insert(fs.diagnostics.begin(), run_diagnostics.begin(), run_diagnostics.end());
     db::FitRecord f;

@@ -151,8 +151,21 @@ double reading_range_nT(const nlohmann::json& doc) {
   return instruments::kHmr2300.full_scale_nT();
 }
 
+std::optional<Validity> validity_from_document(const nlohmann::json& doc_in,
+                                               const std::string& file) {
+  const common::Json doc = doc_in;
+  const common::JsonReader r(doc, file);
+  try {
+    if (!r.is_object() || !r.has("validity")) return std::nullopt;
+    return Validity::from_json(r.at("validity"));
+  } catch (const common::JsonError& e) {
+    throw common::InputError(e.what());
+  }
+}
+
 void correct_csv(std::istream& in, const std::string& in_name, std::ostream& out,
-                 const calib::Calibration& cal, const CorrectionBudget* budget, double range_nT) {
+                 const calib::Calibration& cal, const CorrectionBudget* budget, double range_nT,
+                 const Validity* validity) {
   common::CsvReader csv(in, in_name);
   const auto& header = csv.header().fields;
   std::size_t col[3] = {0, 0, 0};
@@ -171,6 +184,7 @@ void correct_csv(std::istream& in, const std::string& in_name, std::ostream& out
   std::vector<std::string> added{"x_corr_nT", "y_corr_nT", "z_corr_nT"};
   if (budget)
     for (const char* c : {"x_U_nT", "y_U_nT", "z_U_nT"}) added.emplace_back(c);
+  if (validity) added.emplace_back("in_calibrated_range");
   const char delimiter = csv.delimiter();
   const std::string& line_end = csv.line_end();
   auto write_record = [&](const std::string& raw, std::size_t fields,
@@ -209,6 +223,7 @@ void correct_csv(std::istream& in, const std::string& in_name, std::ostream& out
       for (const auto& u :
            calib::correction_uncertainty(cal, budget->components, W, budget->reading))
         values.push_back(u.determined() ? fmt::format("{:.3f}", u.U) : std::string());
+    if (validity) values.emplace_back(validity->covers(B) ? "1" : "0");
     // The added numbers take the decimal mark of the readings, from the first written with a
     // comma on.
     if (decimal_comma)

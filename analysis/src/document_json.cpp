@@ -1,8 +1,12 @@
 #include "hb/analysis/document_json.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
+#include <fmt/format.h>
+
+#include "hb/calib/names.hpp"
 #include "hb/calib/uncertainty.hpp"
 #include "hb/common/errors.hpp"
 
@@ -238,6 +242,89 @@ using stored::read_mat;
 using stored::read_vec;
 using stored::vec_json;
 
+Validity validity_of(calib::Model model, const std::vector<Vec3>& fit_fields_nT) {
+  Validity v;
+  for (int j = 0; j < 3; ++j) {
+    auto& ranges = v.ranges_nT[static_cast<std::size_t>(j)];
+    if (model == calib::Model::affine) {
+      // The other axes' steps put 0 on this one: the line runs through it.
+      double lo = 0.0, hi = 0.0;
+      for (const auto& B : fit_fields_nT) {
+        lo = std::min(lo, B(j));
+        hi = std::max(hi, B(j));
+      }
+      if (lo < hi) ranges.emplace_back(lo, hi);
+      continue;
+    }
+    double neg_lo = 0.0, neg_hi = -std::numeric_limits<double>::infinity();
+    double pos_lo = std::numeric_limits<double>::infinity(), pos_hi = 0.0;
+    for (const auto& B : fit_fields_nT) {
+      // The paper models' lines are fitted on single-axis dwells only.
+      if ((B.array() != 0.0).count() != 1) continue;
+      if (B(j) < 0.0) {
+        neg_lo = std::min(neg_lo, B(j));
+        neg_hi = std::max(neg_hi, B(j));
+      } else if (B(j) > 0.0) {
+        pos_lo = std::min(pos_lo, B(j));
+        pos_hi = std::max(pos_hi, B(j));
+      }
+    }
+    if (std::isfinite(neg_hi)) ranges.emplace_back(neg_lo, neg_hi);
+    if (std::isfinite(pos_lo)) ranges.emplace_back(pos_lo, pos_hi);
+  }
+  return v;
+}
+
+bool Validity::covers(const Vec3& B_nT) const {
+  for (int j = 0; j < 3; ++j) {
+    bool inside = false;
+    for (const auto& [lo, hi] : ranges_nT[static_cast<std::size_t>(j)])
+      inside = inside || (B_nT(j) >= lo && B_nT(j) <= hi);
+    if (!inside) return false;
+  }
+  return true;
+}
+
+std::string Validity::text() const {
+  std::string out;
+  for (int j = 0; j < 3; ++j) {
+    std::string axis;
+    for (const auto& [lo, hi] : ranges_nT[static_cast<std::size_t>(j)])
+      axis += (axis.empty() ? "" : " and ") + fmt::format("{:g} to {:g}", lo, hi);
+    out += (j ? "; " : "") + std::string(calib::axis_name(j)) + ": " +
+           (axis.empty() ? "none" : axis + " nT");
+  }
+  return out;
+}
+
+nlohmann::json Validity::to_json() const {
+  nlohmann::json axes = nlohmann::json::object();
+  for (int j = 0; j < 3; ++j) {
+    nlohmann::json list = nlohmann::json::array();
+    for (const auto& [lo, hi] : ranges_nT[static_cast<std::size_t>(j)]) list.push_back({lo, hi});
+    axes[calib::axis_name(j)] = list;
+  }
+  return {{"ranges_nT", axes}};
+}
+
+Validity Validity::from_json(const common::JsonReader& j) {
+  Validity v;
+  j.object({"ranges_nT"});
+  const auto axes = j.at("ranges_nT");
+  axes.object({"x", "y", "z"});
+  for (int a = 0; a < 3; ++a) {
+    const auto list = axes.at(calib::axis_name(a));
+    for (std::size_t k = 0, n = list.array(false); k < n; ++k) {
+      const auto pair = list[k];
+      if (pair.array(false) != 2) pair.fail("must be [from, to]");
+      const double lo = pair[0].number(), hi = pair[1].number();
+      if (!(lo <= hi)) pair.fail("must be [from, to] with from <= to");
+      v.ranges_nT[static_cast<std::size_t>(a)].emplace_back(lo, hi);
+    }
+  }
+  return v;
+}
+
 nlohmann::json FitSummary::to_json() const {
   using nlohmann::json;
   json params = {{"B0_nT", vec_json(B0_nT)}, {"b_nT", vec_json(b_nT)}, {"A", mat_json(A)}};
@@ -284,6 +371,7 @@ nlohmann::json FitSummary::to_json() const {
         {"sd_nT", repeatability->sd_nT ? vec_json(*repeatability->sd_nT) : json()},
         {"dof", repeatability->dof ? json(*repeatability->dof) : json()},
         {"source", repeatability->source}};
+  if (validity) out["validity"] = validity->to_json();
   if (noise) {
     out["noise"] = {{"sample_sd_nT", vec_json(noise->sample_sd_nT)}, {"dof", noise->dof}};
     if (const auto& c = noise->character; c && c->sessions > 0) {
@@ -316,6 +404,7 @@ FitSummary FitSummary::from_json(const nlohmann::json& stored, const std::string
     if (const auto k = r.get("coverage_factors")) f.coverage_factors = stored::read_figures(*k);
     if (const auto d = r.get("degrees_of_freedom")) f.degrees_of_freedom = stored::read_figures(*d);
     if (const auto b = r.get("uncertainty_budget")) f.budget = stored::read_stored_budget(*b);
+    if (const auto v = r.get("validity")) f.validity = Validity::from_json(*v);
     if (const auto rep = r.get("repeatability")) {
       Repeatability x;
       if (const auto sd = rep->at("sd_nT"); !sd.json().is_null()) x.sd_nT = read_vec(sd);

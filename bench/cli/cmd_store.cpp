@@ -215,9 +215,12 @@ int correct(const CorrectArgs& a) {
   std::istream& in = a.in ? static_cast<std::istream&>(fin) : std::cin;
   const std::string in_name = a.in ? *a.in : "stdin";
   const double range_nT = analysis::reading_range_nT(doc);
+  const auto validity = analysis::validity_from_document(doc, source);
+  const analysis::Validity* where = validity ? &*validity : nullptr;
   if (!a.out) {
     // Row by row as they convert: a bad line stops the output there, with exit status 2.
-    analysis::correct_csv(in, in_name, std::cout, cal, budget ? &*budget : nullptr, range_nT);
+    analysis::correct_csv(in, in_name, std::cout, cal, budget ? &*budget : nullptr, range_nT,
+                          where);
     return kPassed;
   }
   // Into a file beside the output, renamed over it once every line converted: a bad line
@@ -232,7 +235,7 @@ int correct(const CorrectArgs& a) {
     if (target.has_parent_path()) std::filesystem::create_directories(target.parent_path());
     std::ofstream fout(partial, std::ios::binary | std::ios::trunc);
     if (!fout) throw common::InputError(*a.out + ": cannot write the file");
-    analysis::correct_csv(in, in_name, fout, cal, budget ? &*budget : nullptr, range_nT);
+    analysis::correct_csv(in, in_name, fout, cal, budget ? &*budget : nullptr, range_nT, where);
     fout.close();
     if (!fout) throw common::InputError(*a.out + ": write failed");
     std::filesystem::rename(partial, target);

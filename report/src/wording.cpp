@@ -61,6 +61,13 @@ std::vector<Row> certificate_rows(const Report& r) {
            (st.reference.due.empty() ? "" : ", due " + st.reference.due);
   rows.push_back({"Reference standard and traceability", ref});
   rows.push_back({"Conditions", environment_text(r)});
+  if (const auto& v = r.parameters.validity)
+    rows.push_back({"Calibrated range",
+                    "fields of " + v->text() +
+                        (r.parameters.b_ij_nT
+                             ? "; the correction subtracts every b in full, so a field near zero "
+                               "on an axis, and any outside these ranges, is not covered"
+                             : "; fields outside these ranges are not covered")});
   rows.push_back({"Method", std::string(kMethodReference) + ". Recipe " + run.recipe +
                                 " (SHA-256 " + run.recipe_sha256 + "), model " + r.model + "."});
   rows.push_back({"Software", "helmholtz-bench " + run.software_version});

@@ -362,6 +362,19 @@ TEST(Budget, StatedTermsMoveTheParametersAsTheirPhysicsDoes) {
   }
 }
 
+TEST(Budget, ALineOfTwoLevelsWithoutKnownNoiseIsNotDetermined) {
+  // Means without a sem (a sensor that read one unrounded value throughout) on two levels: no
+  // residual is left, so nothing tells the lines' noise.
+  testing::RunShape shape;
+  shape.levels_nT = {2000.0, 5000.0};
+  const FitResult r = fit(Model::paper, testing::make_run(testing::Truth{}, shape, nullptr));
+  EXPECT_TRUE(std::isinf(r.A_sigma(0, 0)));
+  bool said = false;
+  for (const auto& d : r.diagnostics) said = said || d.code == "not_determined";
+  EXPECT_TRUE(said);
+  EXPECT_TRUE(std::isnan(parameter_budget(r.calibration.A(), r.components).U.A(0, 0)));
+}
+
 TEST(Budget, OneZeroFieldSessionLeavesTheRepeatabilityUndeterminedUnlessTheStationGivesIt) {
   auto obs = referenced_run(0.0);
   obs.erase(obs.begin(), obs.begin() + 3);  // the sweeps' own session only

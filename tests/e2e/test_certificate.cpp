@@ -316,8 +316,11 @@ TEST_F(Certificate, CorrectReadsWhatASpreadsheetWrites) {
       "correct --serial SIM-0001 --db bench.db",
       "\xEF\xBB\xBFnote;x_nT;y_nT;z_nT\r\n\"two\r\nlines; one field\";278,7;2234,7;564,9\r\n");
   ASSERT_EQ(excel.exit_code, 0) << excel.err;
-  EXPECT_EQ(excel.out.rfind("\xEF\xBB\xBFnote;x_nT;y_nT;z_nT;x_corr_nT;y_corr_nT;z_corr_nT\r\n", 0),
-            0u)
+  EXPECT_EQ(
+      excel.out.rfind(
+          "\xEF\xBB\xBFnote;x_nT;y_nT;z_nT;x_corr_nT;y_corr_nT;z_corr_nT;in_calibrated_range\r\n",
+          0),
+      0u)
       << excel.out;
   std::string decimal_comma = tail.substr(0, tail.find('\n'));
   std::replace(decimal_comma.begin(), decimal_comma.end(), ',', ';');

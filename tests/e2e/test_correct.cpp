@@ -1,5 +1,6 @@
 // `bench correct` with the paper's own calibration on the paper's printed "measured" column
 // (docs/calibration.md "Golden checks", docs/calibration.md, the printed Table 1).
+#include <fmt/format.h>
 #include <Eigen/LU>
 #include <nlohmann/json.hpp>
 
@@ -123,6 +124,47 @@ TEST_F(Correct, StoredCalibrationOfASerialIsTheLatestCompletedRunsDocument) {
   const auto older = bench("correct --calibration " + quote(report_of("reports", 1).string()) +
                            " --in measured.csv");
   EXPECT_NE(by_serial.out, older.out);
+}
+
+TEST_F(Correct, TheCalibratedRangeIsStatedAndEachRowSaysWhetherItIsInIt) {
+  // quick.json sweeps each axis at +2000 and +5000 nT: that span per axis, and nothing else.
+  std::string text = slurp(repo("recipes/quick.json"));
+  text.replace(text.find("\"purpose\": \"check\""), 18, "\"purpose\": \"calibration\"");
+  spit(dir_ / "quick-calibration.json", text);
+  ASSERT_EQ(bench("run quick-calibration.json --db bench.db --quiet").exit_code, 0);
+  const auto doc_path = report_of("reports", 1).string();
+  const json doc = json::parse(slurp(doc_path));
+  const json expected = {
+      {"x", {{2000.0, 5000.0}}}, {"y", {{2000.0, 5000.0}}}, {"z", {{2000.0, 5000.0}}}};
+  EXPECT_EQ(doc.at("validity").at("ranges_nT"), expected) << doc.at("validity").dump();
+  EXPECT_NE(slurp(report_of("reports", 1, ".md")).find("Calibrated range"), std::string::npos);
+  // A reading of a field inside on every axis, one at zero field (the sensor's offset) and one
+  // with z negative, each made from the document's own parameters: 1, 0, 0.
+  Eigen::Matrix3d A;
+  Eigen::Vector3d B0, b;
+  for (int i = 0; i < 3; ++i) {
+    B0(i) = doc.at("parameters").at("B0_nT")[i];
+    b(i) = doc.at("parameters").at("b_nT")[i];
+    for (int j = 0; j < 3; ++j) A(i, j) = doc.at("parameters").at("A")[i][j];
+  }
+  auto reading = [&](const Eigen::Vector3d& B, bool with_b) {
+    const Eigen::Vector3d W = B0 + (with_b ? b : Eigen::Vector3d::Zero()) + A * B;
+    return fmt::format("{:.3f},{:.3f},{:.3f}\n", W(0), W(1), W(2));
+  };
+  const std::string csv = "x_nT,y_nT,z_nT\n" + reading({3000, 2500, 4000}, true) +
+                          reading({0, 0, 0}, false) + reading({3000, 2500, -4000}, true);
+  const auto r = bench("correct --calibration " + quote(doc_path), csv);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto rows = lines_of(r.out);
+  ASSERT_EQ(rows.size(), 4u) << r.out;
+  EXPECT_EQ(rows[0], "x_nT,y_nT,z_nT,x_corr_nT,y_corr_nT,z_corr_nT,in_calibrated_range");
+  EXPECT_EQ(rows[1].substr(rows[1].rfind(',') + 1), "1") << rows[1];
+  EXPECT_EQ(rows[2].substr(rows[2].rfind(',') + 1), "0") << rows[2];
+  EXPECT_EQ(rows[3].substr(rows[3].rfind(',') + 1), "0") << rows[3];
+  // A document without a validity (written by hand) gets no such column.
+  const auto hand =
+      bench("correct --calibration paper-calibration.json", "x_nT,y_nT,z_nT\n1,2,3\n");
+  EXPECT_EQ(lines_of(hand.out).at(0), "x_nT,y_nT,z_nT,x_corr_nT,y_corr_nT,z_corr_nT");
 }
 
 // What `bench correct` refuses of a reading, and the words: `stderr` of a run on `csv`.

@@ -13,6 +13,7 @@
 #include "hb/calib/design.hpp"
 #include "hb/calib/paper_data.hpp"
 #include "hb/common/errors.hpp"
+#include "hb/instruments/sensor_catalog.hpp"
 #include "hb/report/report.hpp"
 #include "hb/sequencer/recipe.hpp"
 #include "readable_text.hpp"
@@ -99,41 +100,23 @@ TEST_F(BudgetReport, TheFloorRecipeValidatesAfterAFreshPowerUpAndSaysSo) {
   }
 }
 
-// A sensor quieter than a count, with coils as quiet: every reading of a dwell is one count,
-// every sem 0, so the lines of 2 levels have no noise to go by. The run completes; the budget
-// says "not determined" (null), and every format shows it as such.
-TEST_F(BudgetReport, ANoiselessSensorCompletesWithFiguresNotDetermined) {
+// The same noiseless sensor read in counts, as a real one is: every dwell reads one count, and
+// its mean keeps the rounding of the field, q/√12, which the budget now carries instead of a
+// false precision of 0. A corrected vector's U holds at least its own reading's rounding.
+TEST_F(BudgetReport, ANoiselessSensorReadInCountsCarriesItsRounding) {
   const nlohmann::json sim = {{"sensor", {{"noise_nT", 0.0}, {"session_sigma_nT", 0.0}}},
                               {"coil", {{"noise_nT", 0.0}}}};
   const auto end = run_with("quick.json", sim);
   ASSERT_STREQ(common::to_string(end.status), "completed") << end.reason;
   const Report r = build_report(*store_, end.run_id, "");
   const auto doc = render_json(r);
-  EXPECT_TRUE(doc.at("expanded_uncertainties").at("A")[0][0].is_null()) << doc.dump();
-  EXPECT_TRUE(doc.at("uncertainties").at("A")[0][0].is_null());
-  bool said = false;
-  for (const auto& d : r.parameters.diagnostics) said = said || d.code == "not_determined";
-  EXPECT_TRUE(said);
+  ASSERT_FALSE(doc.at("uncertainties").at("A")[0][0].is_null()) << doc.dump();
   ASSERT_TRUE(r.validation);
-  // Without U the quick check's non-binary rule knows only the side of the limit each error
-  // is on: a conditional decision, never a plain pass.
-  EXPECT_EQ(r.validation->figures.rule, calib::DecisionRule::non_binary);
+  const double rounding = instruments::kHmr2300.nT_per_count / std::sqrt(12.0);
   for (const auto& v : r.validation->vectors) {
-    EXPECT_FALSE(v.U_nT);
-    const bool within = (v.error_nT.cwiseAbs().array() <= v.limit_per_axis_nT).all();
-    EXPECT_EQ(v.decision, within ? Decision::conditional_pass : Decision::conditional_fail);
+    ASSERT_TRUE(v.U_nT);
+    EXPECT_GT(v.U_nT->minCoeff(), 1.96 * rounding);
   }
-  EXPECT_NE(r.validation->figures.decision, Decision::pass);
-  EXPECT_NE(render_text(r).find("n/d"), std::string::npos);
-  EXPECT_FALSE(says_nan(render_text(r)));
-  for (const auto& [format, text] : readable_text(r, dir_.file("readable"))) {
-    EXPECT_FALSE(says_nan(text)) << format << ":\n" << text;
-    if (format != "json") {
-      EXPECT_NE(text.find("n/d"), std::string::npos) << format;
-    }
-  }
-  // And the stored document reads back, nulls and all.
-  EXPECT_NO_THROW(FitSummary::from_json(doc, "doc"));
 }
 
 TEST_F(BudgetReport, OneZeroFieldSessionLeavesTheReadingsUNotDetermined) {

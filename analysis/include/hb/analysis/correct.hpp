@@ -1,11 +1,13 @@
 #pragma once
 // Applying a calibration afterwards, as its user does: to readings in a CSV file.
 #include <iosfwd>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "hb/analysis/document.hpp"
 #include "hb/calib/calibration.hpp"
 #include "hb/calib/uncertainty.hpp"
 
@@ -32,16 +34,22 @@ CorrectionBudget correction_budget_from_document(const nlohmann::json& doc,
 // know). A reading beyond it is no reading the sensor can give.
 double reading_range_nT(const nlohmann::json& doc);
 
+// Where the document's calibration holds (its `validity`); none for a document without one
+// (written by hand, or by an older bench). InputError naming the file when it is malformed.
+std::optional<Validity> validity_from_document(const nlohmann::json& doc, const std::string& file);
+
 // Copies a CSV of readings (columns x_nT, y_nT, z_nT) to `out` a row at a time, in memory of
-// one row whatever the length, and adds x_corr_nT, y_corr_nT, z_corr_nT, and with a budget
+// one row whatever the length, and adds x_corr_nT, y_corr_nT, z_corr_nT, with a budget
 // x_U_nT, y_U_nT, z_U_nT: the expanded uncertainty (95 %) of each corrected component of one
-// reading taken after a fresh power-up, empty where not determined. The input's own columns
+// reading taken after a fresh power-up, empty where not determined, and with a validity
+// in_calibrated_range: 1 when every corrected component lies in a range the calibration's fit
+// dwells spanned, else 0. The input's own columns
 // go through byte for byte. A reading is a decimal number (no hex, inf or nan) within
 // ±`range_nT`; anything else stops it with InputError naming `in_name`, the line and the
 // column, its text escaped. Rows before the bad one have been written to `out` by then.
 void correct_csv(std::istream& in, const std::string& in_name, std::ostream& out,
                  const calib::Calibration& calibration, const CorrectionBudget* budget,
-                 double range_nT);
+                 double range_nT, const Validity* validity = nullptr);
 
 // The same into a string, readings within the HMR2300's range.
 std::string correct_csv(std::istream& in, const std::string& in_name,

@@ -3,16 +3,19 @@
 // uncertainty figures, the validation rows and the decision), as typed data. It is the
 // contract between the analysis, which writes it into the store, and the reports, which
 // read it back and render it.
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "hb/calib/noise.hpp"
 #include "hb/calib/types.hpp"
+#include "hb/common/json_reader.hpp"
 
 namespace hb::analysis {
 
@@ -75,6 +78,22 @@ struct NoiseFigures {
 };
 
 // What the analysis stores for each fit (the fits table's parameters_json), and reads back.
+// Where a calibration holds: per axis, the intervals of field its fit dwells spanned. The paper
+// models' correction subtracts every b_ij whatever the field, and b_ij was measured only with
+// a field on axis j, so each sign's span stands apart and fields near zero on an axis are
+// outside; the affine model is one line through every point, zero included.
+struct Validity {
+  std::array<std::vector<std::pair<double, double>>, 3> ranges_nT;
+  // Every component of a corrected field within a range of its axis (bounds included).
+  bool covers(const Vec3& B_nT) const;
+  // "x: −5000 to −500 and 500 to 5000 nT; y: …", for a person.
+  std::string text() const;
+  nlohmann::json to_json() const;
+  static Validity from_json(const common::JsonReader& j);
+};
+// From the applied fields of the fit dwells a model used.
+Validity validity_of(calib::Model model, const std::vector<Vec3>& fit_fields_nT);
+
 struct FitSummary {
   Vec3 B0_nT = Vec3::Zero();  // the offset o for an affine fit
   Vec3 b_nT = Vec3::Zero();
@@ -107,6 +126,7 @@ struct FitSummary {
   std::vector<BudgetSource> budget;
   std::optional<Repeatability> repeatability;
   std::optional<NoiseFigures> noise;
+  std::optional<Validity> validity;  // none in a fit stored before it was kept
 
   nlohmann::json to_json() const;
   static FitSummary from_json(const nlohmann::json& stored, const std::string& where);
