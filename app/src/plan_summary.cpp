@@ -22,6 +22,15 @@ namespace {
 
 using nlohmann::json;
 
+// The simulated bench's truth, as the configuration gives it.
+sim::SimConfig simulated(const Configuration& config) {
+  try {
+    return sim::sim_config_from_json(config.sim, config.source);
+  } catch (const common::JsonError& e) {
+    throw common::InputError(e.what());
+  }
+}
+
 // What the prediction assumes of the sensor: the simulated sensor's own truth on a simulated
 // bench; on a real one, the defaults of the simulated HMR2300 (5 nT noise, 3 nT power-up
 // repeatability, A = I), the repeatability replaced by the station's figure where it gives one.
@@ -32,12 +41,7 @@ std::pair<calib::NoiseModel, std::string> noise_model(const sequencer::Plan& pla
   const double q = facts ? facts->nT_per_count : 0.0;
   std::string source = "assumed: a typical HMR2300 (5 nT noise, 3 nT power-up repeatability)";
   if (config.magnetometer == "sim") {
-    sim::SimConfig sim;
-    try {
-      sim = sim::sim_config_from_json(config.sim, config.source);
-    } catch (const common::JsonError& e) {
-      throw common::InputError(e.what());
-    }
+    const sim::SimConfig sim = simulated(config);
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j)
         m.A(i, j) = sim.sensor.A[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)];
@@ -117,12 +121,7 @@ std::vector<std::string> plan_warnings(const sequencer::Plan& plan, const Config
   calib::Mat3 A = calib::Mat3::Identity(), b = calib::Mat3::Zero();
   double spread = 0.0;
   if (config.magnetometer == "sim") {
-    sim::SimConfig sim;
-    try {
-      sim = sim::sim_config_from_json(config.sim, config.source);
-    } catch (const common::JsonError& e) {
-      throw common::InputError(e.what());
-    }
+    const sim::SimConfig sim = simulated(config);
     for (std::size_t i = 0; i < 3; ++i) {
       B0(static_cast<int>(i)) = sim.sensor.B0_nT[i];
       for (std::size_t j = 0; j < 3; ++j) {
