@@ -152,6 +152,45 @@ std::vector<std::string> plan_warnings(const sequencer::Plan& plan, const Config
   return out;
 }
 
+std::optional<std::string> settling_shortfall(const sequencer::Plan& plan,
+                                              const Configuration& config) {
+  const sequencer::InstrumentTiming timing = instrument_timing(config);
+  const double tau = timing.coil_tau_s;
+  if (!(tau > 0.0)) return std::nullopt;
+  const sequencer::LabTimeEstimate estimate = sequencer::estimate_lab_time(plan, timing);
+  const calib::NoiseModel noise = noise_model(plan, config).first;
+  calib::Vec3 before = calib::Vec3::Zero();
+  for (const auto& s : plan.steps) {
+    if (s.kind == sequencer::StepKind::power_cycle) before = calib::Vec3::Zero();
+    if (s.kind != sequencer::StepKind::dwell) continue;
+    const calib::Vec3 field = calib::to_vec3(s.field_nT);
+    const calib::Vec3 jump = (field - before).cwiseAbs();
+    before = field;
+    const auto role = sequencer::calib_role(s.role);
+    if (!role || (*role != calib::Role::fit && *role != calib::Role::zero_field)) continue;
+    // The lag's error e(t) = Δ·e^(−t/τ), averaged over the dwell [t_s, t_s + T].
+    const double settle = estimate.settle_s[s.index];
+    const double T = static_cast<double>(s.samples) / plan.sensor.rate_hz;
+    const double share = tau / T * (1.0 - std::exp(-T / tau));
+    const calib::Vec3 sigma = calib::dwell_mean_variance(noise, s.samples).cwiseSqrt();
+    int axis = 0;
+    const calib::Vec3 tail = jump * share * std::exp(-settle / tau);
+    if ((tail.array() <= sigma.array()).all()) continue;
+    (tail.array() - sigma.array()).maxCoeff(&axis);
+    const double needed =
+        sigma(axis) > 0.0 ? tau * std::log(jump(axis) * share / sigma(axis)) : HUGE_VAL;
+    return fmt::format(
+        "{} ({}): the coils' lag (τ = {:g} s) leaves {:.2g} nT of the {:.0f} nT step on {} in the "
+        "dwell's mean after {:.1f} s of settling, more than the dwell's predicted uncertainty "
+        "{:.2g} nT; {}",
+        s.source, s.label, tau, tail(axis), jump(axis), calib::axis_name(axis), settle, sigma(axis),
+        std::isfinite(needed) ? fmt::format("give it a settle_s of at least {:.1f} s",
+                                            std::ceil(needed * 10.0) / 10.0)
+                              : std::string("a sensor without noise or rounding sees any tail"));
+  }
+  return std::nullopt;
+}
+
 nlohmann::json plan_summary(const RecipeFile& recipe, const Configuration& config) {
   const sequencer::Plan& plan = recipe.plan;
   json steps = json::array();

@@ -185,6 +185,12 @@ struct CheckArgs {
 int check(const CheckArgs& a) {
   const auto recipe = app::load_recipe(a.recipe);
   const auto config = app::load_configuration(a.config);
+  // A calibration's certificate would carry the bias; a check run, which certifies nothing,
+  // is told of it.
+  if (const auto why = app::settling_shortfall(recipe.plan, config)) {
+    if (recipe.plan.purpose == "calibration") throw common::InputError(a.recipe + ": " + *why);
+    std::cerr << "bench: warning: " << *why << "\n";
+  }
   for (const auto& w : app::plan_warnings(recipe.plan, config))
     std::cerr << "bench: warning: " << w << "\n";
   if (a.json) {

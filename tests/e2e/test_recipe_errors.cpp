@@ -94,6 +94,46 @@ TEST_F(RecipeErrors, CheckPrintsThePlanWithoutTouchingAnything) {
   EXPECT_FALSE(std::filesystem::exists(dir_ / "bench.db"));
 }
 
+TEST_F(RecipeErrors, CheckRefusesACalibrationWhoseSettlingWouldBiasItsFit) {
+  // Dwells of 12 samples after a short settle and a loose readback tolerance, on a bench whose
+  // coils lag with τ = 0.3 s and a sensor without noise: the lag's tail in a dwell's mean is
+  // several nT, above the q/√12 that rounding leaves there.
+  const std::string recipe = R"({ "recipe": "short", "format_version": 1, "description": "",
+    "sensor": { "model": "HMR2300R", "rate_hz": 10, "format": "ascii" },
+    "defaults": { "settle_s": SETTLE, "samples": 12, "field_tolerance_nT": 50 },
+    "limits": { "max_field_nT": 10000 },
+    "steps": [
+      { "zero_field": { "sessions": 2, "power_cycle": true, "duration_s": 3 } },
+      { "axis_sweep": { "axes": ["x", "y", "z"], "levels_nT": [2000, 5000] } } ],
+    "analysis": { "model": "paper" } })";
+  auto with_settle = [&](const std::string& settle) {
+    std::string text = recipe;
+    text.replace(text.find("SETTLE"), 6, settle);
+    return text;
+  };
+  spit(dir_ / "quiet.json",
+       R"({"coil": "sim", "magnetometer": "sim",
+           "sim": {"sensor": {"noise_nT": 0, "session_sigma_nT": 0}}})");
+  spit(dir_ / "short.json", with_settle("0.5"));
+  const auto refused = bench("check short.json --config quiet.json");
+  EXPECT_EQ(refused.exit_code, 2) << refused.out;
+  EXPECT_NE(refused.err.find("short.json: steps[1] (x = 2000 nT): the coils' lag (τ = 0.3 s)"),
+            std::string::npos)
+      << refused.err;
+  EXPECT_NE(refused.err.find("give it a settle_s of at least"), std::string::npos) << refused.err;
+  // With the settle it asks for, and a little more for the later steps, it is accepted.
+  spit(dir_ / "short.json", with_settle("2.5"));
+  const auto accepted = bench("check short.json --config quiet.json");
+  EXPECT_EQ(accepted.exit_code, 0) << accepted.err;
+  // A check run certifies nothing: told, not refused.
+  std::string check = with_settle("0.5");
+  check.replace(check.find("\"description\""), 0, "\"purpose\": \"check\", ");
+  spit(dir_ / "short.json", check);
+  const auto told = bench("check short.json --config quiet.json");
+  EXPECT_EQ(told.exit_code, 0) << told.err;
+  EXPECT_NE(told.err.find("bench: warning: steps[1]"), std::string::npos) << told.err;
+}
+
 TEST_F(RecipeErrors, UsageErrorsExitTwo) {
   EXPECT_EQ(bench("").exit_code, 2);
   EXPECT_EQ(bench("run").exit_code, 2);

@@ -81,6 +81,9 @@ def every_key_recipe():
         "recipe": "every-key",
         "format_version": 1,
         "description": "",
+        # A check: its settle times of 0 would bias a calibration's fit, which bench check
+        # refuses for a recipe that issues certificates, and only warns of for a check.
+        "purpose": "check",
         "sensor": {"model": "HMR2300", "rate_hz": 20, "format": "binary"},
         "defaults": {"settle_s": 0, "samples": 10, "field_tolerance_nT": 2.5},
         "limits": {"max_field_nT": 6000},
