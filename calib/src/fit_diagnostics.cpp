@@ -1,6 +1,10 @@
 // What a fit says about its data beside the numbers: pooled noise, repeats that disagree, the
 // zero-field sessions it had.
+#include <algorithm>
 #include <cstdio>
+#include <map>
+#include <tuple>
+#include <vector>
 
 #include "fit_parts.hpp"
 
@@ -24,11 +28,19 @@ void check_repeats(const std::vector<Observation>& observations, FitResult& r) {
   std::vector<const Observation*> fit;
   for (const Observation& o : observations)
     if (o.role == Role::fit && !o.applied_nT.isZero(0.0)) fit.push_back(&o);
-  for (std::size_t a = 0; a < fit.size(); ++a)
-    for (std::size_t b = a + 1; b < fit.size(); ++b) {
+  // Only dwells at the same field in the same power session are compared: grouped first, so a
+  // plan of many distinct fields costs its length, not its square.
+  std::map<std::tuple<double, double, double, int>, std::vector<std::size_t>> repeats;
+  for (std::size_t a = 0; a < fit.size(); ++a) {
+    const Vec3& f = fit[a]->applied_nT;
+    repeats[{f.x(), f.y(), f.z(), fit[a]->power_session}].push_back(a);
+  }
+  for (std::size_t a = 0; a < fit.size(); ++a) {
+    const Vec3& f = fit[a]->applied_nT;
+    const auto& same = repeats[{f.x(), f.y(), f.z(), fit[a]->power_session}];
+    for (auto it = std::upper_bound(same.begin(), same.end(), a); it != same.end(); ++it) {
       const Observation& x = *fit[a];
-      const Observation& y = *fit[b];
-      if (x.applied_nT != y.applied_nT || x.power_session != y.power_session) continue;
+      const Observation& y = *fit[*it];
       const Vec3 sd = (x.stats.sem_nT.cwiseAbs2() + y.stats.sem_nT.cwiseAbs2()).cwiseSqrt();
       if ((sd.array() <= 0.0).any()) continue;
       const Vec3 d = y.stats.mean_nT - x.stats.mean_nT;
@@ -41,6 +53,7 @@ void check_repeats(const std::vector<Observation>& observations, FitResult& r) {
                     x.applied_nT.x(), x.applied_nT.y(), x.applied_nT.z(), d.x(), d.y(), d.z(), z);
       r.diagnostics.push_back({"hysteresis", text, y.step});
     }
+  }
 }
 
 void common_diagnostics(const ZeroField& z, const std::vector<Point>& points,
