@@ -60,7 +60,12 @@ Plan RecipeParser::parse(const JsonReader& doc) {
   }
   const JsonReader steps = doc.at("steps");
   const std::size_t n = steps.array();
-  for (std::size_t i = 0; i < n; ++i) parse_step(steps[i]);
+  for (std::size_t i = 0; i < n; ++i) {
+    parse_step(steps[i]);
+    if (plan_.steps.size() > kMaxPlanSteps)
+      steps[i].fail("makes the plan longer than " + std::to_string(kMaxPlanSteps) +
+                    " steps, the most a recipe may have");
+  }
   int power_session = 0;
   for (std::size_t i = 0; i < plan_.steps.size(); ++i) {
     plan_.steps[i].index = i;

@@ -18,6 +18,9 @@ using common::JsonReader;
 inline constexpr std::size_t kMaxSamples = 1000000000;
 inline constexpr std::size_t kMaxSessions = 10000;
 inline constexpr std::size_t kMaxLevels = 10000;
+// A plan past this is refused: the station lists, checks and predicts every recipe of its
+// folder, and a plan of this many steps already runs for days.
+inline constexpr std::size_t kMaxPlanSteps = 100000;
 
 // What a dwell gets when neither the step nor the recipe's `defaults` say: the paper's 2 s
 // settle and 100 samples per level, and 5 nT, about one HMR2300 count (6.667 nT) of field
