@@ -119,6 +119,11 @@ struct RunArgs {
 
 int run(const RunArgs& a) {
   // Everything that can be refused is refused before an instrument moves or a run is stored.
+  for (const auto& [option, text] :
+       {std::pair{"--serial", a.serial.value_or("")}, std::pair{"--operator", a.operator_name},
+        std::pair{"--customer", a.customer}})
+    if (const std::string why = common::unsafe_text(text); !why.empty())
+      throw UsageError(std::string(option) + " cannot be used: " + why);
   const app::RecipeFile recipe = app::load_recipe(a.recipe);
   app::NewRun run;
   run.config = app::load_configuration(a.config);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include <fmt/format.h>
 
@@ -199,6 +200,38 @@ std::string nearest(const std::string& word, const std::vector<std::string>& can
   // A typo is a slip of a character or two, not another word.
   const std::size_t allowed = std::max<std::size_t>(1, std::min<std::size_t>(3, word.size() / 3));
   return best_d <= allowed ? best : "";
+}
+
+std::string unsafe_text(std::string_view text) {
+  for (std::size_t i = 0; i < text.size();) {
+    const auto b = static_cast<unsigned char>(text[i]);
+    std::size_t n = b < 0x80             ? 1
+                    : (b & 0xE0) == 0xC0 ? 2
+                    : (b & 0xF0) == 0xE0 ? 3
+                    : (b & 0xF8) == 0xF0 ? 4
+                                         : 0;
+    if (n == 0 || i + n > text.size()) return "it is not UTF-8 text";
+    char32_t c = n == 1 ? b : n == 2 ? b & 0x1F : n == 3 ? b & 0x0F : b & 0x07;
+    for (std::size_t k = 1; k < n; ++k) {
+      if (!continuation_byte(text[i + k])) return "it is not UTF-8 text";
+      c = (c << 6) | (static_cast<unsigned char>(text[i + k]) & 0x3F);
+    }
+    // Overlong forms and surrogates would let a refused character through in disguise.
+    constexpr char32_t kShortest[] = {0, 0, 0x80, 0x800, 0x10000};
+    if (c < kShortest[n] || c > 0x10FFFF || (c >= 0xD800 && c <= 0xDFFF))
+      return "it is not UTF-8 text";
+    const bool control = c < 0x20 || (c >= 0x7F && c <= 0x9F);
+    const bool separator = c == 0x2028 || c == 0x2029;
+    const bool bidi = c == 0x061C || c == 0x200E || c == 0x200F || (c >= 0x202A && c <= 0x202E) ||
+                      (c >= 0x2066 && c <= 0x2069);
+    if (control || separator || bidi)
+      return fmt::format("it contains U+{:04X}, {}", static_cast<std::uint32_t>(c),
+                         control     ? "a control character"
+                         : separator ? "a line or paragraph separator"
+                                     : "a bidirectional control");
+    i += n;
+  }
+  return "";
 }
 
 }  // namespace hb::common

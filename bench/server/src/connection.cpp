@@ -47,6 +47,18 @@ void Session::on_read(beast::error_code ec) {
                               too_big ? "request too large" : "malformed request: " + ec.message());
     return send(std::move(res));
   }
+  // Beast reads only chunked bodies; any other transfer coding would leave the body to be
+  // read as the next request, so it is refused and the connection closed (RFC 9112 6.1).
+  if (const auto te = parser_->get().find(http::field::transfer_encoding);
+      te != parser_->get().end() && (parser_->get().count(http::field::transfer_encoding) > 1 ||
+                                     lower(trim(std::string(te->value()))) != "chunked")) {
+    Request shape;
+    shape.version(11);
+    shape.keep_alive(false);
+    return send(error_response(
+        shape, 400,
+        "unsupported Transfer-Encoding '" + std::string(te->value()) + "' (only chunked is read)"));
+  }
   const Request req = parser_->release();
   auto outcome = router_.handle(req, shared_from_this());
   if (outcome.events) return start_events();

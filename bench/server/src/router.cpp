@@ -10,6 +10,7 @@
 #include "api.hpp"
 #include "assets.hpp"
 #include "connection.hpp"
+#include "hb/common/text.hpp"
 #include "hb/report/formats.hpp"
 
 namespace hb::server {
@@ -29,8 +30,8 @@ std::optional<int64_t> run_id_of(const std::string& s) {
   return id;
 }
 
-// A text field of a request body: absent, or a string within `max` characters without
-// control characters; `error` says what is wrong otherwise.
+// A text field of a request body: absent, or a string within `max` characters that can be
+// stored and shown as it is (common::unsafe_text); `error` says what is wrong otherwise.
 std::optional<std::string> text_field(const json& body, const char* key, std::size_t max,
                                       std::string& error) {
   const auto it = body.find(key);
@@ -42,8 +43,8 @@ std::optional<std::string> text_field(const json& body, const char* key, std::si
   std::string s = trim(it->get<std::string>());
   if (s.size() > max)
     error = fmt::format("{} must be at most {} characters", key, max);
-  else if (!printable_text(s))
-    error = std::string(key) + " must not contain control characters";
+  else if (const std::string why = common::unsafe_text(s); !why.empty())
+    error = std::string(key) + " cannot be used: " + why;
   return s;
 }
 

@@ -30,6 +30,12 @@ std::optional<Response> check_host(const Request& req, const Security& security)
   const auto it = req.find(http::field::host);
   if (it == req.end() || it->value().empty())
     return error_response(req, 400, "the request has no Host header");
+  // Two would leave open which one a proxy in front and this check each read.
+  if (req.count(http::field::host) > 1) {
+    auto res = error_response(req, 400, "the request has more than one Host header");
+    res.keep_alive(false);
+    return res;
+  }
   std::string host = lower(std::string(it->value()));
   std::string port;
   if (host.front() == '[') {
@@ -58,8 +64,10 @@ std::optional<Response> check_token(const Request& req, const Security& security
   const std::string_view given = it == req.end()
                                      ? std::string_view()
                                      : std::string_view(it->value().data(), it->value().size());
-  constexpr std::string_view kBearer = "Bearer ";
-  if (given.size() > kBearer.size() && given.substr(0, kBearer.size()) == kBearer &&
+  // The scheme's name is case-insensitive (RFC 9110 section 11.1): "bearer" is "Bearer".
+  constexpr std::string_view kBearer = "bearer ";
+  if (given.size() > kBearer.size() &&
+      lower(std::string(given.substr(0, kBearer.size()))) == kBearer &&
       same_secret(given.substr(kBearer.size()), *security.token))
     return std::nullopt;
   auto res =

@@ -44,4 +44,10 @@ std::string format_table(const std::vector<TextColumn>& columns,
 // or "" when none is near enough to be a likely typo.
 std::string nearest(const std::string& word, const std::vector<std::string>& candidates);
 
+// Why `text`, a name or a serial someone typed, cannot be stored and shown: "" when it can.
+// Refused are what is not UTF-8, control characters (C0, DEL, C1 such as U+0085), the line
+// and paragraph separators U+2028 and U+2029, and the bidirectional controls (U+202E and its
+// kin), which would break a report's table or a log's lines, or show a serial reversed.
+std::string unsafe_text(std::string_view text);
+
 }  // namespace hb::common

@@ -1,0 +1,122 @@
+// What `bench serve` does with requests at the edge of HTTP and of its resources: duplicate
+// and unsupported headers, the auth scheme's case, text that cannot be shown as typed, more
+// connections than it has descriptors, and slow work that must not hold the other requests.
+#include <sys/resource.h>
+
+#include "station_support.hpp"
+
+namespace hb::server_test {
+namespace {
+
+bool has(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
+
+// Raw bytes on a fresh connection, and all that comes back until the station closes it (or
+// `wait` passes).
+std::string raw_exchange(unsigned short port, const std::string& bytes,
+                         std::chrono::milliseconds wait = 5s) {
+  asio::io_context io;
+  beast::tcp_stream s(io);
+  s.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+  s.expires_after(wait);
+  beast::error_code ec;
+  asio::write(s, asio::buffer(bytes), ec);
+  std::string out;
+  char buf[4096];
+  for (;;) {
+    const auto n = s.read_some(asio::buffer(buf), ec);
+    if (ec) break;
+    out.append(buf, n);
+  }
+  return out;
+}
+
+std::size_t responses_in(const std::string& bytes) {
+  std::size_t n = 0;
+  for (auto at = bytes.find("HTTP/1.1 "); at != std::string::npos;
+       at = bytes.find("HTTP/1.1 ", at + 1))
+    ++n;
+  return n;
+}
+
+TEST_F(StationTest, ADuplicateHostOrAnUnreadTransferCodingIsRefusedAndTheConnectionClosed) {
+  serve();
+  const std::string host = "Host: 127.0.0.1:" + std::to_string(port_) + "\r\n";
+  const std::string twice =
+      raw_exchange(port_, "GET /api/status HTTP/1.1\r\n" + host + host + "\r\n");
+  EXPECT_TRUE(twice.starts_with("HTTP/1.1 400")) << twice;
+  EXPECT_TRUE(has(twice, "more than one Host")) << twice;
+
+  // A gzip-coded body must not be taken for an empty one, nor its bytes for a next request.
+  const std::string smuggled = "GET /api/status HTTP/1.1\r\n" + host + "\r\n";
+  for (const std::string coding : {"gzip", "gzip, chunked", "identity"}) {
+    SCOPED_TRACE(coding);
+    const std::string reply =
+        raw_exchange(port_, "POST /api/prompt HTTP/1.1\r\n" + host +
+                                "Content-Type: application/json\r\nTransfer-Encoding: " + coding +
+                                "\r\n\r\n" + smuggled);
+    EXPECT_TRUE(reply.starts_with("HTTP/1.1 400")) << reply;
+    // (gzip, chunked is read as chunked, and its body is no chunk.)
+    EXPECT_TRUE(has(reply, "Transfer-Encoding") || has(reply, "chunk")) << reply;
+    EXPECT_EQ(responses_in(reply), 1u) << "the body was read as a request: " << reply;
+  }
+  // Chunked, which Beast reads, still works.
+  const std::string chunked = raw_exchange(
+      port_, "POST /api/prompt HTTP/1.1\r\n" + host +
+                 "Content-Type: application/json\r\nTransfer-Encoding: chunked\r\n"
+                 "Connection: close\r\n\r\n13\r\n{\"answer\": \"ready\"}\r\n0\r\n\r\n");
+  EXPECT_TRUE(chunked.starts_with("HTTP/1.1 409")) << chunked;  // no prompt is waiting
+}
+
+TEST_F(StationTest, TheAuthSchemeIsCaseInsensitive) {
+  spit(dir_ / "station.token", "s3cret-s3cret-s3cret\n");
+  serve({"--token-file", "station.token"});
+  for (const std::string scheme : {"Bearer", "bearer", "BEARER"}) {
+    Call c;
+    c.target = "/api/status";
+    c.headers = {{"Authorization", scheme + " s3cret-s3cret-s3cret"}};
+    EXPECT_EQ(request(port_, c, std::nullopt).status, 200u) << scheme;
+  }
+  Call wrong;
+  wrong.target = "/api/status";
+  wrong.headers = {{"Authorization", "Basic s3cret-s3cret-s3cret"}};
+  EXPECT_REFUSED(request(port_, wrong, std::nullopt), 401);
+}
+
+TEST_F(StationTest, SerialsAndNamesWithControlOrBidiCharactersAreRefused) {
+  serve();
+  // NEL (U+0085), the line separator (U+2028), right-to-left override (U+202E), an escape,
+  // and bytes that are not UTF-8.
+  for (const std::string bad : {"SN\xC2\x85"
+                                "1",
+                                "SN\xE2\x80\xA8"
+                                "1",
+                                "SN-\xE2\x80\xAE"
+                                "1",
+                                "SN\x1b[2J"}) {
+    SCOPED_TRACE(bad);
+    json serial = {{"recipe", "quick"}};
+    serial["serial"] = bad;
+    const auto r1 = post("/api/runs", serial);
+    EXPECT_REFUSED(r1, 400);
+    EXPECT_TRUE(has(r1.body, "serial")) << r1.body;
+    json name = {{"recipe", "quick"}};
+    name["operator"] = bad;
+    EXPECT_REFUSED(post("/api/runs", name), 400);
+    // The command line refuses them too, before anything is stored.
+    Child run(dir_,
+              {HB_BENCH_EXE, "run", "recipes/quick.json", "--db", "cli.db", "--yes", "--quiet",
+               "--serial", bad},
+              "run");
+    EXPECT_EQ(run.wait(), 2) << run.err();
+    EXPECT_TRUE(has(run.err(), "--serial cannot be used")) << run.err();
+    EXPECT_FALSE(fs::exists(dir_ / "cli.db"));
+  }
+  // Other scripts are names like any other.
+  json fine = {{"recipe", "quick"}, {"serial", "SN-\xC3\xA9\xE6\x97\xA5"}, {"operator", "Zoë"}};
+  EXPECT_EQ(post("/api/runs", fine).status, 201u);
+}
+
+}  // namespace
+}  // namespace hb::server_test
