@@ -230,9 +230,26 @@ bool is_month(const std::string& s) {
 
 int latest_version() { return kMigrations.back().version; }
 
+namespace {
+
+// Whether a table of that name is on the search path, read from pg_class itself: to_regclass
+// asks the session's catalog cache, which may still remember "no such table" from before
+// another session's schema was committed (an advisory lock does not refresh it), and then two
+// benches syncing into an empty store at once took the new store for a foreign one.
+bool has_table(Conn& c, const char* op, const char* name) {
+  return c.exec(op,
+                "SELECT EXISTS (SELECT 1 FROM pg_catalog.pg_class t JOIN pg_catalog.pg_namespace n "
+                "ON n.oid = t.relnamespace WHERE t.relname = $1 AND "
+                "n.nspname = ANY (current_schemas(false)))",
+                Params().add(name))
+             .text(0, 0) == "t";
+}
+
+}  // namespace
+
 int schema_version(Conn& c) {
   constexpr const char* op = "schema_version";
-  if (c.exec(op, "SELECT to_regclass('schema_version') IS NULL").text(0, 0) == "t") return 0;
+  if (!has_table(c, op, "schema_version")) return 0;
   return static_cast<int>(
       c.exec(op, "SELECT coalesce(max(version), 0) FROM schema_version").integer(0, 0));
 }
@@ -255,7 +272,7 @@ int migrate(Conn& c) {
   version = schema_version(c);  // again under the lock: another bench may have migrated
   if (version > known) refuse_newer(version);
   if (version == 0) {
-    if (c.exec(op, "SELECT to_regclass('runs') IS NOT NULL").text(0, 0) == "t")
+    if (has_table(c, op, "runs"))
       throw DbError(op, c.display() +
                             ": the database has a table `runs` but no schema_version: it is not "
                             "a bench central store");

@@ -53,6 +53,19 @@ Conn::Conn(const std::string& uri, std::string display, std::vector<std::string>
   // Only the server's own notices would reach stderr otherwise ("relation exists, skipping").
   PQsetNoticeProcessor(
       c_, [](void*, const char*) {}, nullptr);
+  // Without limits a statement waits as long as another session holds a lock (a LOCK TABLE
+  // left open, a long migration), and the bench with it. Set only where nothing else did: the
+  // URI's options (`?options=-c%20lock_timeout%3D1min`), PGOPTIONS, or the server's own
+  // configuration for this database or role win.
+  Result unset = check("connect", PQexec(c_,
+                                         "SELECT name FROM pg_settings WHERE source = 'default' "
+                                         "AND name IN ('lock_timeout', 'statement_timeout')"));
+  for (int i = 0; i < unset.rows(); ++i) {
+    const std::string name(unset.text(i, 0));
+    exec("connect", "SELECT set_config($1, $2, false)",
+         Params().add(name).add(name == "lock_timeout" ? kDefaultLockTimeout
+                                                       : kDefaultStatementTimeout));
+  }
 }
 
 Conn::~Conn() {
@@ -74,6 +87,15 @@ void Conn::fail(const char* op, const std::string& why, const PGresult* r) const
   std::string state;
   if (r) {
     if (const char* s = PQresultErrorField(r, PG_DIAG_SQLSTATE)) state = s;
+  }
+  // A limit that ended the wait says which, and how to change it.
+  if (state == kLockNotAvailable || state == kQueryCanceled) {
+    const char* setting = state == kLockNotAvailable ? "lock_timeout" : "statement_timeout";
+    text +=
+        std::string(": gave up waiting (") +
+        (state == kLockNotAvailable ? "another session holds a lock on the central store's tables"
+                                    : "the statement ran longer than allowed") +
+        "; the URI's options=-c " + setting + "=... sets the limit)";
   }
   throw PgError(op, display_ + ": " + text, state);
 }

@@ -18,6 +18,14 @@ namespace hb::db::pg::detail {
 
 // The SQLSTATE of a unique violation: another sync stored the same run first.
 inline constexpr std::string_view kUniqueViolation = "23505";
+// A statement ended by lock_timeout, and by statement_timeout (or a cancel request).
+inline constexpr std::string_view kLockNotAvailable = "55P03";
+inline constexpr std::string_view kQueryCanceled = "57014";
+// What the central store's sessions wait at most, unless the URI, PGOPTIONS or the server
+// say otherwise: a lock another session holds, and one statement (the COPY of a long run's
+// samples included, which takes seconds).
+inline constexpr const char* kDefaultLockTimeout = "10s";
+inline constexpr const char* kDefaultStatementTimeout = "5min";
 
 // A DbError with the server's SQLSTATE, so a caller can tell a lost race from a failure.
 class PgError : public DbError {

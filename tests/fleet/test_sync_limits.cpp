@@ -1,0 +1,94 @@
+// bench sync at the limits of the central store: several benches creating it at once, and a
+// store whose tables another session keeps locked.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <fstream>
+#include <future>
+#include <thread>
+
+#include "fleet_support.hpp"
+
+namespace hb::fleet_test {
+namespace {
+
+class FleetSyncLimits : public FleetTest {};
+
+// Every first sync into an empty store creates its schema or waits for the one that does;
+// none takes the half-made store for another program's database.
+TEST_F(FleetSyncLimits, ConcurrentFirstSyncsIntoAnEmptyStoreAllSucceed) {
+  for (const char* db : {"a.db", "b.db", "c.db"})
+    ASSERT_EQ(calibrate(db, std::string("SN-") + db[0], db[0]).exit_code, 0);
+  for (int trial = 0; trial < 3; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const std::string uri = pg().create_database();
+    std::string script;
+    for (const char* db : {"a", "b", "c"})
+      script += quote(HB_BENCH_EXE) + " sync --to " + quote(uri) + " --db " + db + ".db >" + db +
+                ".out 2>" + db + ".err; echo $? >" + db + ".rc & ";
+    // The lock every bench takes to create the schema, held a moment here so that all three
+    // have looked for a schema before the first creates it: the order a loaded machine gives.
+    PGconn* holder = PQconnectdb(uri.c_str());
+    ASSERT_EQ(PQstatus(holder), CONNECTION_OK) << PQerrorMessage(holder);
+    PQclear(PQexec(holder, "BEGIN"));
+    PQclear(PQexec(holder, "SELECT pg_advisory_xact_lock(7239001)"));
+    std::thread release([holder] {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+      PQclear(PQexec(holder, "COMMIT"));
+    });
+    const auto all = shell(script + "wait");
+    release.join();
+    PQfinish(holder);
+    ASSERT_EQ(all.exit_code, 0);
+    for (const char* db : {"a", "b", "c"}) {
+      const std::string base = dir_ / db;
+      EXPECT_EQ(e2e::slurp(base + ".rc"), "0\n") << db << ": " << e2e::slurp(base + ".err");
+    }
+    EXPECT_EQ(pg().count(PgCluster::db_of(uri), "SELECT count(*) FROM runs"), 3);
+  }
+}
+
+// A session that holds a lock on the central tables makes a sync give up after its
+// lock_timeout (10 s unless the URI says otherwise) with exit 3 and the reason, instead of
+// waiting as long as the lock is held.
+TEST_F(FleetSyncLimits, ASyncGivesUpOnALockHeldElsewhereAndSaysWhy) {
+  ASSERT_EQ(calibrate("a.db", "SN-1", 1).exit_code, 0);
+  ASSERT_EQ(calibrate("b.db", "SN-2", 2).exit_code, 0);
+  ASSERT_EQ(sync("a.db").exit_code, 0);
+  PGconn* holder = PQconnectdb(uri_.c_str());
+  ASSERT_EQ(PQstatus(holder), CONNECTION_OK) << PQerrorMessage(holder);
+  PQclear(PQexec(holder, "BEGIN"));
+  PGresult* locked = PQexec(holder, "LOCK TABLE runs IN ACCESS EXCLUSIVE MODE");
+  ASSERT_EQ(PQresultStatus(locked), PGRES_COMMAND_OK) << PQerrorMessage(holder);
+  PQclear(locked);
+  // The lock is let go once the syncs below are done, or after 40 s whatever happens, so a
+  // sync that waits for it ends too.
+  std::promise<void> done;
+  std::thread release([holder, finished = done.get_future()] {
+    finished.wait_for(std::chrono::seconds(40));
+    PQclear(PQexec(holder, "ROLLBACK"));
+  });
+
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto s = sync("b.db");
+  const double took_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(s.exit_code, 3) << s.err;
+  EXPECT_NE(s.err.find("lock timeout"), std::string::npos) << s.err;
+  EXPECT_NE(s.err.find("another session holds a lock"), std::string::npos) << s.err;
+  EXPECT_LT(took_s, 25.0) << "the sync waited for the lock";
+  // The URI sets its own limit.
+  const auto quick =
+      bench("sync --to " + quote(uri_ + "&options=-c%20lock_timeout%3D1s") + " --db b.db");
+  EXPECT_EQ(quick.exit_code, 3) << quick.err;
+  EXPECT_NE(quick.err.find("lock timeout"), std::string::npos) << quick.err;
+
+  done.set_value();
+  release.join();
+  PQfinish(holder);
+  // Once the lock is gone the same sync goes through.
+  EXPECT_EQ(sync("b.db").exit_code, 0);
+}
+
+}  // namespace
+}  // namespace hb::fleet_test
