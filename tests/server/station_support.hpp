@@ -140,6 +140,7 @@ class Child {
     return false;
   }
   std::string err() const { return slurp(err_); }
+  pid_t pid() const { return pid_; }
 
  private:
   pid_t pid_ = -1;

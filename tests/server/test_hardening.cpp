@@ -2,6 +2,9 @@
 // and unsupported headers, the auth scheme's case, text that cannot be shown as typed, more
 // connections than it has descriptors, and slow work that must not hold the other requests.
 #include <sys/resource.h>
+#include <unistd.h>
+
+#include <sstream>
 
 #include "station_support.hpp"
 
@@ -116,6 +119,56 @@ TEST_F(StationTest, SerialsAndNamesWithControlOrBidiCharactersAreRefused) {
   // Other scripts are names like any other.
   json fine = {{"recipe", "quick"}, {"serial", "SN-\xC3\xA9\xE6\x97\xA5"}, {"operator", "Zoë"}};
   EXPECT_EQ(post("/api/runs", fine).status, 201u);
+}
+
+// The CPU seconds a process has used so far (user and system), from /proc.
+double cpu_s(pid_t pid) {
+  std::istringstream in(slurp("/proc/" + std::to_string(pid) + "/stat"));
+  std::string field;
+  // After the command's parenthesis: state is field 3, utime 14 and stime 15.
+  std::getline(in, field, ')');
+  std::vector<std::string> rest;
+  while (in >> field) rest.push_back(field);
+  if (rest.size() < 13) return -1.0;
+  return (std::stod(rest[11]) + std::stod(rest[12])) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+// With more idle connections than descriptors, the station sheds the idle ones for new
+// requests and waits between failed accepts instead of retrying them at once.
+TEST_F(StationTest, MoreConnectionsThanDescriptorsNeitherSpinNorStarveNewRequests) {
+  server_ = std::make_unique<Child>(
+      dir_,
+      std::vector<std::string>{"prlimit", "--nofile=100:100", HB_BENCH_EXE, "serve", "--db",
+                               "bench.db", "--recipes", "recipes", "--report-dir", "reports",
+                               "--listen", "127.0.0.1:0"},
+      "serve");
+  const std::string line = server_->first_line();
+  ASSERT_EQ(line.rfind("serving http://", 0), 0u) << line << server_->err();
+  port_ = static_cast<unsigned short>(std::stoi(line.substr(line.rfind(':') + 1)));
+  ASSERT_EQ(get("/api/status").status, 200u);
+
+  asio::io_context io;
+  std::vector<std::unique_ptr<tcp::socket>> idle;
+  for (int i = 0; i < 150; ++i) {
+    auto s = std::make_unique<tcp::socket>(io);
+    s->connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port_));
+    idle.push_back(std::move(s));
+  }
+  std::this_thread::sleep_for(300ms);
+  const double before = cpu_s(server_->pid());
+  const auto t0 = std::chrono::steady_clock::now();
+  std::this_thread::sleep_for(1s);
+  const double busy = (cpu_s(server_->pid()) - before) /
+                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_LT(busy, 0.3) << "the station used " << busy * 100
+                       << " % of a core holding idle connections";
+  for (int i = 0; i < 5; ++i) {
+    const auto t = std::chrono::steady_clock::now();
+    EXPECT_EQ(get("/api/status").status, 200u);
+    const double took_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+    EXPECT_LT(took_s, 2.0) << "request " << i << " waited " << took_s << " s";
+  }
 }
 
 }  // namespace

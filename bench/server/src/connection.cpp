@@ -1,5 +1,8 @@
 #include "connection.hpp"
 
+#include <sys/resource.h>
+
+#include <algorithm>
 #include <boost/asio/write.hpp>
 #include <chrono>
 
@@ -20,9 +23,83 @@ constexpr auto kRequestTimeout = std::chrono::seconds(30);
 constexpr auto kKeepAlive = std::chrono::seconds(15);
 constexpr auto kStalledWrite = std::chrono::seconds(60);
 
+// The descriptors kept for everything but connections: the database and its journal, the
+// instruments, report fonts and files, the pipes of the run; and an accept that fails for
+// want of one waits this long at first, up to kMaxBackoff, instead of being retried at once
+// (the pending connection stays in the backlog, so an immediate retry fails again, at once).
+constexpr std::size_t kReservedDescriptors = 32;
+constexpr std::size_t kMaxConnections = 4096;
+constexpr auto kFirstBackoff = std::chrono::milliseconds(10);
+constexpr auto kMaxBackoff = std::chrono::milliseconds(500);
+
 }  // namespace
 
+std::size_t connection_cap() {
+  rlimit limit{};
+  if (getrlimit(RLIMIT_NOFILE, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY)
+    return kMaxConnections;
+  const auto n = static_cast<std::size_t>(limit.rlim_cur);
+  const std::size_t reserved = std::max(kReservedDescriptors, n / 8);
+  return std::clamp<std::size_t>(n > reserved ? n - reserved : 0, 4, kMaxConnections);
+}
+
+void Connections::remove(const Session* s) {
+  std::erase_if(open_, [s](const std::weak_ptr<Session>& w) {
+    const auto p = w.lock();
+    return !p || p.get() == s;
+  });
+}
+
+bool Connections::shed_oldest_idle() {
+  std::shared_ptr<Session> oldest;
+  for (const auto& w : open_) {
+    const auto p = w.lock();
+    if (p && p->idle() && (!oldest || p->idle_since() < oldest->idle_since())) oldest = p;
+  }
+  if (!oldest) return false;
+  oldest->close();
+  return true;
+}
+
+void Listener::accept() {
+  // One I/O thread: every connection runs on it, so none needs a strand.
+  acceptor_.async_accept([self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
+    self->on_accept(ec, std::move(socket));
+  });
+}
+
+void Listener::on_accept(beast::error_code ec, tcp::socket socket) {
+  if (ec == asio::error::operation_aborted || !acceptor_.is_open()) return;
+  if (ec) {
+    // Out of descriptors (EMFILE, ENFILE) or another passing failure: an idle connection
+    // makes room, and the next try waits a little longer each time.
+    connections_->shed_oldest_idle();
+    backoff_ = std::min<std::chrono::milliseconds>(
+        kMaxBackoff, backoff_.count() == 0 ? kFirstBackoff : backoff_ * 2);
+    retry_.expires_after(backoff_);
+    retry_.async_wait([self = shared_from_this()](beast::error_code wait_ec) {
+      if (!wait_ec) self->accept();
+    });
+    return;
+  }
+  backoff_ = std::chrono::milliseconds(0);
+  if (connections_->size() >= connections_->cap() && !connections_->shed_oldest_idle()) {
+    // Every connection is busy or a page's live feed: the new one goes, not a working one.
+    beast::error_code close_ec;
+    socket.close(close_ec);
+  } else {
+    auto session = std::make_shared<Session>(std::move(socket), router_, connections_);
+    connections_->add(session);
+    session->start();
+  }
+  accept();
+}
+
+Session::~Session() { connections_->remove(this); }
+
 void Session::read_request() {
+  idle_ = true;
+  idle_since_ = std::chrono::steady_clock::now();
   parser_.emplace();
   parser_->body_limit(kMaxBody);
   parser_->header_limit(kMaxHeader);
@@ -33,6 +110,7 @@ void Session::read_request() {
 }
 
 void Session::on_read(beast::error_code ec) {
+  idle_ = false;
   if (ec == http::error::end_of_stream || ec == beast::error::timeout ||
       ec == asio::error::connection_reset || ec == asio::error::operation_aborted)
     return close();
@@ -87,6 +165,7 @@ void Session::close() {
   beast::error_code ec;
   stream_.socket().shutdown(tcp::socket::shutdown_both, ec);
   stream_.socket().close(ec);
+  connections_->remove(this);
 }
 
 void Session::start_events() {

@@ -9,9 +9,11 @@
 #include <boost/asio/steady_timer.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
+#include <chrono>
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "event_hub.hpp"
 #include "http_message.hpp"
@@ -23,10 +25,43 @@ namespace asio = boost::asio;
 namespace beast = boost::beast;
 using tcp = asio::ip::tcp;
 
+class Session;
+
+// The station's open connections, so that it never holds more than its descriptors allow:
+// at the cap the one idle the longest (a kept-alive connection waiting for its next request)
+// is closed for the new one. Shared by the listener and every session, which outlive each
+// other in no fixed order.
+class Connections {
+ public:
+  explicit Connections(std::size_t cap) : cap_(cap) {}
+  std::size_t cap() const { return cap_; }
+  std::size_t size() const { return open_.size(); }
+  void add(const std::shared_ptr<Session>& s) { open_.push_back(s); }
+  void remove(const Session* s);
+  // Closes the connection idle the longest; false when none is idle.
+  bool shed_oldest_idle();
+
+ private:
+  std::size_t cap_;
+  std::vector<std::weak_ptr<Session>> open_;
+};
+
+// How many connections a station with this process's descriptor limit may hold: the rest
+// are kept for its database, reports, instruments and the accept itself.
+std::size_t connection_cap();
+
 class Session : public std::enable_shared_from_this<Session> {
  public:
-  Session(tcp::socket socket, Router& router) : stream_(std::move(socket)), router_(router) {}
+  Session(tcp::socket socket, Router& router, std::shared_ptr<Connections> connections)
+      : stream_(std::move(socket)), router_(router), connections_(std::move(connections)) {}
+  ~Session();
   void start() { read_request(); }
+  // Waiting for a request of which nothing has come yet, since `idle_since()`.
+  bool idle() const {
+    return idle_ && !closed_ && buffer_.size() == 0 && parser_ && !parser_->got_some();
+  }
+  std::chrono::steady_clock::time_point idle_since() const { return idle_since_; }
+  void close();
 
   // A response that comes from another thread (the run's start), sent from the I/O thread.
   void send_later(Response res) {
@@ -40,7 +75,6 @@ class Session : public std::enable_shared_from_this<Session> {
  private:
   void read_request();
   void on_read(beast::error_code ec);
-  void close();
   void wake();
   void drain();
   void keep_alive();
@@ -48,6 +82,9 @@ class Session : public std::enable_shared_from_this<Session> {
 
   beast::tcp_stream stream_;
   Router& router_;
+  std::shared_ptr<Connections> connections_;
+  bool idle_ = false;
+  std::chrono::steady_clock::time_point idle_since_{};
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
   std::shared_ptr<Response> response_;
@@ -65,7 +102,11 @@ class Session : public std::enable_shared_from_this<Session> {
 
 class Listener : public std::enable_shared_from_this<Listener> {
  public:
-  Listener(asio::io_context& io, Router& router) : acceptor_(io), router_(router) {}
+  Listener(asio::io_context& io, Router& router, std::size_t cap = connection_cap())
+      : acceptor_(io),
+        retry_(io),
+        router_(router),
+        connections_(std::make_shared<Connections>(cap)) {}
 
   void listen(const tcp::endpoint& endpoint) {
     acceptor_.open(endpoint.protocol());
@@ -74,22 +115,21 @@ class Listener : public std::enable_shared_from_this<Listener> {
     acceptor_.listen(asio::socket_base::max_listen_connections);
   }
   tcp::endpoint local_endpoint() const { return acceptor_.local_endpoint(); }
-  void accept() {
-    // One I/O thread: every connection runs on it, so none needs a strand.
-    acceptor_.async_accept([self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
-      if (ec == asio::error::operation_aborted) return;
-      if (!ec) std::make_shared<Session>(std::move(socket), self->router_)->start();
-      self->accept();
-    });
-  }
+  void accept();
   void stop() {
     beast::error_code ec;
     acceptor_.close(ec);
+    retry_.cancel();
   }
 
  private:
+  void on_accept(beast::error_code ec, tcp::socket socket);
+
   tcp::acceptor acceptor_;
+  asio::steady_timer retry_;
+  std::chrono::milliseconds backoff_{0};
   Router& router_;
+  std::shared_ptr<Connections> connections_;
 };
 
 }  // namespace hb::server
