@@ -285,6 +285,14 @@ std::unique_ptr<db::RunReader> open_store_reader(
   return std::make_unique<db::Store>(open_store(path, notice));
 }
 
+std::unique_ptr<db::RunReader> open_another_reader(const std::string& path) {
+  try {
+    return std::make_unique<db::Store>(db::Store::open(path));
+  } catch (const db::DbError& e) {
+    throw common::InputError(path + ": cannot use it as the bench database: " + e.what());
+  }
+}
+
 void set_sync_hook(RunHooks& hooks, db::Store& store, const std::string& db_path,
                    const std::optional<std::string>& sync_to, const Configuration& config) {
   const std::string uri = sync_to ? *sync_to : config.station.sync_to.value_or("");

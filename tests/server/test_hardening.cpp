@@ -4,6 +4,7 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <sstream>
 
 #include "station_support.hpp"
@@ -169,6 +170,97 @@ TEST_F(StationTest, MoreConnectionsThanDescriptorsNeitherSpinNorStarveNewRequest
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
     EXPECT_LT(took_s, 2.0) << "request " << i << " waited " << took_s << " s";
   }
+}
+
+// A recipe of about `steps` plan steps (sweeps of distinct levels on every axis).
+json long_recipe(std::size_t steps) {
+  json r = json::parse(slurp(repo("recipes/quick.json")));
+  r["recipe"] = "long";
+  r["limits"]["max_field_nT"] = 1e6;
+  json sweeps = json::array();
+  for (std::size_t from = 1; from <= steps / 3; from += 10000)
+    sweeps.push_back(
+        {{"axis_sweep",
+          {{"axes", {"x", "y", "z"}},
+           {"levels_nT",
+            {{"from", from}, {"to", std::min(steps / 3, from + 9999)}, {"step", 1}}}}}});
+  r["steps"] = json::array({r["steps"][0]});
+  for (const auto& s : sweeps) r["steps"].push_back(s);
+  return r;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Listing a folder with a long recipe and rendering reports happen beside the I/O thread:
+// the status stays prompt meanwhile, and the folder's recipes are read again only when they
+// change.
+TEST_F(StationTest, SlowListingsAndRendersDoNotHoldOtherRequests) {
+  spit(dir_ / "recipes/long.json", long_recipe(60000).dump());
+  serve();
+  const auto start = post("/api/runs", {{"recipe", "quick"}});
+  ASSERT_EQ(start.status, 201u) << start.body;
+  const int64_t id = start.j()["id"].get<int64_t>();
+  wait_run_end(id);
+
+  Reply listing;
+  double listing_s = 0.0;
+  const auto t0 = std::chrono::steady_clock::now();
+  std::thread lister([&] {
+    listing = get("/api/recipes");
+    listing_s = seconds_since(t0);
+  });
+  std::this_thread::sleep_for(200ms);
+  const auto t1 = std::chrono::steady_clock::now();
+  EXPECT_EQ(get("/api/status").status, 200u);
+  const double status_s = seconds_since(t1);
+  lister.join();
+  EXPECT_LT(status_s, 0.5) << "the status waited for the recipe listing (" << listing_s << " s)";
+  ASSERT_EQ(listing.status, 200u) << listing.body.substr(0, 500);
+  const json list = listing.j();
+  bool found = false;
+  for (const auto& r : list["recipes"])
+    if (r["name"] == "long") {
+      found = true;
+      EXPECT_TRUE(r["plan"].is_object()) << r["error"];
+      EXPECT_GT(r["plan"]["steps"].size(), 59000u);
+    }
+  EXPECT_TRUE(found);
+  EXPECT_EQ(list["default"], "long");  // no calibration here: the first recipe that loads
+
+  // Unchanged files are not loaded again; a changed one is.
+  const auto t2 = std::chrono::steady_clock::now();
+  EXPECT_EQ(get("/api/recipes").j()["recipes"].size(), list["recipes"].size());
+  const double again_s = seconds_since(t2);
+  EXPECT_LT(again_s, listing_s / 2)
+      << "the second listing took " << again_s << " s, the first " << listing_s << " s";
+  auto quick = json::parse(slurp(dir_ / "recipes/quick.json"));
+  quick["description"] = "changed";
+  spit(dir_ / "recipes/quick.json", quick.dump());
+  for (const auto& r : get("/api/recipes").j()["recipes"])
+    if (r["name"] == "quick") {
+      EXPECT_EQ(r["plan"]["description"], "changed");
+    }
+
+  // Twenty PDFs at once.
+  std::vector<std::thread> renders;
+  std::atomic<int> pdfs{0};
+  for (int i = 0; i < 20; ++i)
+    renders.emplace_back([&] {
+      const auto r = get("/api/runs/" + std::to_string(id) + "/report.pdf");
+      if (r.status == 200u && r.body.starts_with("%PDF")) ++pdfs;
+    });
+  std::this_thread::sleep_for(20ms);
+  double worst_s = 0.0;
+  for (int i = 0; i < 10; ++i) {
+    const auto t = std::chrono::steady_clock::now();
+    EXPECT_EQ(get("/api/status").status, 200u);
+    worst_s = std::max(worst_s, seconds_since(t));
+  }
+  for (auto& t : renders) t.join();
+  EXPECT_EQ(pdfs, 20);
+  EXPECT_LT(worst_s, 0.25) << "a status request waited " << worst_s << " s for the renders";
 }
 
 }  // namespace

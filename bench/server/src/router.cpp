@@ -10,6 +10,7 @@
 #include "api.hpp"
 #include "assets.hpp"
 #include "connection.hpp"
+#include "hb/app/session.hpp"
 #include "hb/common/text.hpp"
 #include "hb/report/formats.hpp"
 
@@ -134,11 +135,7 @@ Outcome Router::api(const Request& req, const std::vector<std::string>& seg,
   }
   if (n == 2 && seg[1] == "recipes") {
     if (!get) return not_allowed("GET");
-    const json recipes = station_.recipes();
-    return {json_response(req, 200,
-                          {{"folder", station_.options().recipes_dir},
-                           {"recipes", recipes},
-                           {"default", station_.default_recipe(recipes)}})};
+    return recipes(req, session);
   }
   if (n == 2 && seg[1] == "events") {
     if (!get) return not_allowed("GET");
@@ -166,13 +163,50 @@ Outcome Router::api(const Request& req, const std::vector<std::string>& seg,
     }
     if (n == 4 && seg[3].starts_with("report.")) {
       if (!get) return not_allowed("GET");
-      return {report(req, *id, seg[3].substr(7))};
+      return later(report_workers_, req, session,
+                   [this, id = *id, format = seg[3].substr(7)](const Request& r) {
+                     const auto store = app::open_another_reader(station_.options().db_path);
+                     return report(r, id, format, *store);
+                   });
     }
   }
   return {error_response(req, 404, "no such endpoint: " + std::string(url.path()))};
 }
 
+Outcome Router::later(WorkerPool& pool, const Request& req, const std::shared_ptr<Session>& session,
+                      std::function<Response(const Request&)> work) {
+  auto job = [req, session, work = std::move(work)] {
+    Response res;
+    try {
+      res = work(req);
+    } catch (const std::exception& e) {
+      res = error_response(req, 500, e.what());
+    }
+    session->send_later(std::move(res));
+  };
+  if (!pool.post(std::move(job))) {
+    auto res = error_response(req, 503, "the station is busy with such requests: try again");
+    res.set(http::field::retry_after, "1");
+    return {std::move(res)};
+  }
+  return {std::nullopt, true};
+}
+
 // --- handlers ---
+
+Outcome Router::recipes(const Request& req, const std::shared_ptr<Session>& session) {
+  return later(recipe_worker_, req, session, [this](const Request& r) {
+    const auto list = station_.recipes();
+    // The items are written out already; the answer is put together around them.
+    std::string body =
+        "{\"folder\":" +
+        json(station_.options().recipes_dir).dump(-1, ' ', false, json::error_handler_t::replace) +
+        ",\"recipes\":[";
+    for (std::size_t i = 0; i < list.size(); ++i) body += (i ? "," : "") + list[i]->item;
+    body += "],\"default\":" + station_.default_recipe(list).dump() + "}\n";
+    return make_response(r, http::status::ok, "application/json; charset=utf-8", std::move(body));
+  });
+}
 
 Response Router::status(const Request& req) {
   json j = station_.status();
@@ -242,16 +276,17 @@ Response Router::run(const Request& req, int64_t id) {
   return json_response(req, 200, *detail);
 }
 
-Response Router::report(const Request& req, int64_t id, const std::string& format) {
+Response Router::report(const Request& req, int64_t id, const std::string& format,
+                        db::RunReader& store) {
   if (!report::find_format(format))
     return error_response(req, 404,
                           "no report format '" + format + "' (" + report::format_names() + ")");
-  if (!store_.run(id)) return error_response(req, 404, fmt::format("run {}: no such run", id));
-  const auto r = render_report(store_, id, format);
+  if (!store.run(id)) return error_response(req, 404, fmt::format("run {}: no such run", id));
+  const auto r = render_report(store, id, format);
   if (!r)
     return error_response(req, 404,
                           fmt::format("run {} has no report: it has no fit (status {})", id,
-                                      common::to_string(store_.run(id)->status)));
+                                      common::to_string(store.run(id)->status)));
   auto res = make_response(req, http::status::ok, r->content_type, r->body);
   // A report shows what operators typed: whatever it holds, it runs nothing.
   res.set("Content-Security-Policy",

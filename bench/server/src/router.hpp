@@ -4,6 +4,7 @@
 // wants the token too, when the station has one.
 #include <boost/url/url_view.hpp>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -16,6 +17,7 @@
 #include "http_message.hpp"
 #include "run_coordinator.hpp"
 #include "security.hpp"
+#include "worker_pool.hpp"
 
 namespace hb::server {
 
@@ -50,7 +52,13 @@ class Router {
   Outcome start_run(const Request& req, const nlohmann::json& body,
                     const std::shared_ptr<Session>& session);
   Response run(const Request& req, int64_t id);
-  Response report(const Request& req, int64_t id, const std::string& format);
+  Outcome recipes(const Request& req, const std::shared_ptr<Session>& session);
+  // Reads from `store`: the report is rendered on a worker, with a connection of its own.
+  Response report(const Request& req, int64_t id, const std::string& format, db::RunReader& store);
+  // `work` run on `pool`, its response sent on `session` when done; 503 at once when too
+  // many such requests wait already.
+  Outcome later(WorkerPool& pool, const Request& req, const std::shared_ptr<Session>& session,
+                std::function<Response(const Request&)> work);
   Response abort(const Request& req, int64_t id, const nlohmann::json& body);
   Response prompt(const Request& req, const nlohmann::json& body);
   Response asset(const Request& req, const std::string& path);
@@ -59,6 +67,11 @@ class Router {
   EventHub& hub_;
   db::RunReader& store_;
   Security security_;
+  // Last, so they stop (their running jobs finished) before anything those jobs use goes.
+  // One thread reads the recipes folder (a second listing would only wait for the first's
+  // cache); two render reports, 32 waiting at most.
+  WorkerPool recipe_worker_{1, 16};
+  WorkerPool report_workers_{2, 32};
 };
 
 }  // namespace hb::server

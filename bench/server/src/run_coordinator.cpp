@@ -319,7 +319,7 @@ std::optional<fs::path> RunCoordinator::recipe_path(const std::string& requested
   return file;
 }
 
-json RunCoordinator::recipes() const {
+std::vector<std::shared_ptr<const RunCoordinator::RecipeEntry>> RunCoordinator::recipes() const {
   std::vector<std::string> names;
   std::error_code ec;
   for (const auto& entry : fs::directory_iterator(options_.recipes_dir, ec)) {
@@ -329,34 +329,73 @@ json RunCoordinator::recipes() const {
     if (recipe_path(name)) names.push_back(name);
   }
   std::sort(names.begin(), names.end());
-  json out = json::array();
+  std::lock_guard listing(listing_mutex_);
+  std::map<std::string, std::shared_ptr<const RecipeEntry>> before, seen;
+  {
+    std::lock_guard lock(cache_mutex_);
+    before = recipe_cache_;
+  }
+  std::vector<std::shared_ptr<const RecipeEntry>> out;
   for (const auto& name : names) {
     const auto path = recipe_path(name);
     if (!path) continue;
+    const auto modified = fs::last_write_time(*path, ec);
+    const auto size = ec ? 0 : fs::file_size(*path, ec);
+    auto cached = before.find(path->string());
+    if (!ec && cached != before.end() && cached->second->name == name &&
+        cached->second->modified == modified && cached->second->size == size) {
+      seen.insert(*cached);
+      out.push_back(cached->second);
+      continue;
+    }
+    auto e = std::make_shared<RecipeEntry>();
+    e->name = name;
+    e->modified = modified;
+    e->size = size;
     json item = {{"name", name}, {"file", path->filename().string()}};
     try {
-      item["plan"] = app::plan_summary(app::load_recipe(path->string()), options_.config);
+      auto recipe = std::make_shared<const app::RecipeFile>(app::load_recipe(path->string()));
+      item["plan"] = app::plan_summary(*recipe, options_.config);
       item["error"] = nullptr;
-    } catch (const std::exception& e) {
+      e->loads = true;
+      e->purpose = recipe->plan.purpose;
+      e->recipe = std::move(recipe);
+    } catch (const std::exception& ex) {
       // Listed all the same: the technician sees why it cannot be started.
       item["plan"] = nullptr;
-      item["error"] = e.what();
+      item["error"] = ex.what();
     }
-    out.push_back(item);
+    e->item = item.dump(-1, ' ', false, json::error_handler_t::replace);
+    if (!ec) seen[path->string()] = e;
+    out.push_back(std::move(e));
   }
+  std::lock_guard lock(cache_mutex_);
+  recipe_cache_ = std::move(seen);  // files gone from the folder are forgotten
   return out;
 }
 
-json RunCoordinator::default_recipe(const json& recipes) const {
-  const auto loads = [](const json& r) { return r["plan"].is_object(); };
+json RunCoordinator::default_recipe(
+    const std::vector<std::shared_ptr<const RecipeEntry>>& recipes) const {
   if (const auto& wanted = options_.config.station.default_recipe)
     for (const auto& r : recipes)
-      if (r["name"] == *wanted && loads(r)) return r["name"];
+      if (r->name == *wanted && r->loads) return r->name;
   for (const auto& r : recipes)
-    if (loads(r) && r["plan"].value("purpose", "") == "calibration") return r["name"];
+    if (r->loads && r->purpose == "calibration") return r->name;
   for (const auto& r : recipes)
-    if (loads(r)) return r["name"];
+    if (r->loads) return r->name;
   return nullptr;
+}
+
+std::shared_ptr<const app::RecipeFile> RunCoordinator::cached_recipe(const fs::path& path) const {
+  std::error_code ec;
+  const auto modified = fs::last_write_time(path, ec);
+  const auto size = ec ? 0 : fs::file_size(path, ec);
+  if (ec) return nullptr;
+  std::lock_guard lock(cache_mutex_);
+  const auto it = recipe_cache_.find(path.string());
+  if (it == recipe_cache_.end() || it->second->modified != modified || it->second->size != size)
+    return nullptr;
+  return it->second->recipe;
 }
 
 std::optional<Reply> RunCoordinator::start_run(const StartRequest& request,
@@ -371,7 +410,8 @@ std::optional<Reply> RunCoordinator::start_run(const StartRequest& request,
   check.instruments.sim_speed = options_.sim_speed;
   check.report_dir = options_.report_dir;
   try {
-    recipe = std::make_shared<const app::RecipeFile>(app::load_recipe(path->string()));
+    recipe = cached_recipe(*path);
+    if (!recipe) recipe = std::make_shared<const app::RecipeFile>(app::load_recipe(path->string()));
     app::check_new_run(*recipe, check);
   } catch (const common::InputError& e) {
     return refusal(400, e.what());

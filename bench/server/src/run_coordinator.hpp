@@ -57,14 +57,28 @@ class RunCoordinator {
   nlohmann::json status() const;
   const CoordinatorOptions& options() const { return options_; }
 
+  // One recipe of the folder as GET /api/recipes lists it: `item` is its JSON ({name, file,
+  // plan, error}), already written out, since a long plan's is megabytes.
+  struct RecipeEntry {
+    std::string name;
+    bool loads = false;
+    std::string purpose;
+    std::string item;
+    std::shared_ptr<const app::RecipeFile> recipe;  // null when it does not load
+    std::filesystem::file_time_type modified{};
+    std::uintmax_t size = 0;
+  };
   // The recipes folder: every `*.json` but schemas, by file stem, with its plan (or why it
-  // does not load).
-  nlohmann::json recipes() const;
+  // does not load). A file is loaded, checked and predicted again only when its modification
+  // time or size changed: a long recipe costs its seconds once, not on every call. Slow on
+  // the first call: not for the I/O thread.
+  std::vector<std::shared_ptr<const RecipeEntry>> recipes() const;
   // The one of `recipes` the page's picker opens on: the configuration's station.default_recipe
   // when it is one of them and loads, else the first calibration that loads, else the first
   // recipe that loads; null when none does. Never a check by accident: the folder's first
   // recipe by name may well be a fault-injection check.
-  nlohmann::json default_recipe(const nlohmann::json& recipes) const;
+  nlohmann::json default_recipe(
+      const std::vector<std::shared_ptr<const RecipeEntry>>& recipes) const;
   // The file of the recipe called `name`, only ever inside the recipes folder: a plain name
   // ([A-Za-z0-9._-], not starting with a dot) whose file, links resolved, lies in the folder.
   std::optional<std::filesystem::path> recipe_path(const std::string& name) const;
@@ -113,6 +127,8 @@ class RunCoordinator {
     std::chrono::steady_clock::time_point last_progress_wall{};
   };
 
+  // The folder's recipe at `path` as the last listing loaded it, if the file is unchanged.
+  std::shared_ptr<const app::RecipeFile> cached_recipe(const std::filesystem::path& path) const;
   void run_thread(StartRequest request, std::shared_ptr<const app::RecipeFile> recipe,
                   std::function<void(Reply)> done);
   sequencer::PromptAnswer ask(const std::string& message);
@@ -143,6 +159,12 @@ class RunCoordinator {
   bool stopped_by_shutdown_ = false;
   std::function<void(bool)> on_shutdown_;
   std::thread thread_;
+
+  // The folder's recipes as last read, by file path; one listing at a time, so a second one
+  // finds the first's work done.
+  mutable std::mutex listing_mutex_;
+  mutable std::mutex cache_mutex_;  // held only to read or replace the map, never while loading
+  mutable std::map<std::string, std::shared_ptr<const RecipeEntry>> recipe_cache_;
 };
 
 }  // namespace hb::server

@@ -40,6 +40,9 @@ std::unique_ptr<db::RunReader> open_reader(
 // when it does not exist yet (the station's, which shows an empty history on a new bench).
 std::unique_ptr<db::RunReader> open_store_reader(
     const std::string& path, const std::function<void(const std::string&)>& notice = {});
+// One more connection to a bench database this process has opened already with one of the
+// above (its dead runs dealt with there), for another thread: a store serves one thread.
+std::unique_ptr<db::RunReader> open_another_reader(const std::string& path);
 
 // A recipe loaded for running: its plan and its exact text, stored with its SHA-256.
 struct RecipeFile {
