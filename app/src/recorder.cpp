@@ -27,7 +27,7 @@ Recorder::~Recorder() {
 }
 
 void Recorder::finish() {
-  if (batched_) store_.end_batch();
+  if (batched_) write([&] { store_.end_batch(); });
 }
 
 std::string Recorder::now() const { return clock_.wall_time_iso(clock_.now_s()); }
@@ -37,14 +37,14 @@ void Recorder::step_started(const sequencer::PlannedStep& step,
   if (batched_) {
     // What came before is committed before a prompt waits for a person.
     if (step.kind == sequencer::StepKind::prompt) {
-      store_.end_batch();
+      write([&] { store_.end_batch(); });
     } else if (!store_.in_batch()) {
-      store_.begin_batch();
+      write([&] { store_.begin_batch(); });
     }
   }
   pending_.clear();
   seq_ = 0;
-  store_.start_step(run_id_, static_cast<int>(step.index), readback_nT, now());
+  write([&] { store_.start_step(run_id_, static_cast<int>(step.index), readback_nT, now()); });
   step_open_ = true;
   last_flush_s_ = clock_.now_s();
   tell_live([&](sequencer::RunObserver& o) { o.step_started(step, readback_nT); });
@@ -68,14 +68,16 @@ void Recorder::samples(const sequencer::PlannedStep& step,
 
 void Recorder::flush(int idx) {
   if (pending_.empty()) return;
-  store_.append_samples(run_id_, idx, pending_);
+  write([&] { store_.append_samples(run_id_, idx, pending_); });
   pending_.clear();
   last_flush_s_ = clock_.now_s();
 }
 
 void Recorder::step_completed(const sequencer::PlannedStep& step,
                               const std::optional<sequencer::Vec3>& readback_nT) {
-  store_.complete_step(run_id_, static_cast<int>(step.index), pending_, readback_nT, now());
+  write([&] {
+    store_.complete_step(run_id_, static_cast<int>(step.index), pending_, readback_nT, now());
+  });
   pending_.clear();
   step_open_ = false;
   tell_live([&](sequencer::RunObserver& o) { o.step_completed(step, readback_nT); });
@@ -84,20 +86,21 @@ void Recorder::step_completed(const sequencer::PlannedStep& step,
 void Recorder::step_failed(const sequencer::PlannedStep& step, const std::string& reason) {
   const int idx = static_cast<int>(step.index);
   // A step that failed before it started (during settling) has nothing to keep.
-  if (!step_open_) store_.start_step(run_id_, idx, std::nullopt, now());
+  if (!step_open_) write([&] { store_.start_step(run_id_, idx, std::nullopt, now()); });
   flush(idx);
-  store_.fail_step(run_id_, idx, reason, now());
+  write([&] { store_.fail_step(run_id_, idx, reason, now()); });
   step_open_ = false;
   tell_live([&](sequencer::RunObserver& o) { o.step_failed(step, reason); });
 }
 
 void Recorder::event(common::EventKind kind, const std::string& message) {
-  store_.add_event(run_id_, kind, message, now());
+  write([&] { store_.add_event(run_id_, kind, message, now()); });
   tell_live([&](sequencer::RunObserver& o) { o.event(kind, message); });
 }
 
 void Recorder::environment(double celsius, const std::string& message) {
-  store_.add_event(run_id_, common::EventKind::environment, message, now(), celsius);
+  write(
+      [&] { store_.add_event(run_id_, common::EventKind::environment, message, now(), celsius); });
   tell_live([&](sequencer::RunObserver& o) { o.environment(celsius, message); });
 }
 

@@ -117,6 +117,34 @@ std::optional<std::string> publish_report(db::Store& store, int64_t run_id,
   }
 }
 
+// The disk holding the database filled up mid-run: the sequencer has made the bench safe and
+// every sample committed so far is kept, so the run is interrupted, not failed, and can be
+// resumed once there is room. The row says so if the disk allows the write; otherwise it stays
+// `running` without its lease, and the next command that opens the database marks it.
+RunEnd end_on_full_disk(Execution& e, const std::string& ended, const RunHooks& hooks) {
+  RunEnd end;
+  end.run_id = e.run_id;
+  end.status = common::RunStatus::interrupted;
+  end.reason = "the disk holding the database is full";
+  bool marked = true;
+  try {
+    e.store.finish_run(e.run_id, end.status, end.reason, ended);
+  } catch (const db::DbError& err) {
+    if (!err.disk_full()) throw;
+    marked = false;
+  }
+  e.lease.release_and_remove();
+  say(hooks.err,
+      fmt::format("bench: run {} stopped: the disk holding {} is full. The bench was made safe "
+                  "(field to zero, output off) and every sample recorded so far is kept; the run "
+                  "is {}. Free some space, then `bench resume {} --db {}` continues it from the "
+                  "step it stopped in.",
+                  e.run_id, e.db_path,
+                  marked ? "marked interrupted" : "marked interrupted by the next bench command",
+                  e.run_id, e.db_path));
+  return end;
+}
+
 // Runs the plan from `first_step`, then ends the run row: on completion after the analysis
 // (so a crash during it leaves the run to be resumed, not a completed run without a fit),
 // otherwise with the outcome and its reason. Releases the lease once the row is final.
@@ -137,13 +165,23 @@ RunEnd execute(Execution& e, const RunHooks& hooks) {
                                              e.bench.power.get(), *e.bench.clock};
     result = sequencer::run_plan(e.plan, instruments, recorder, options);
   }
-  recorder.finish();
-  if (hooks.measured) hooks.measured();
+  try {
+    recorder.finish();
+  } catch (const db::DbError& err) {
+    // The last batch did not fit: it is lost, what was committed before is kept.
+    if (!err.disk_full()) throw;
+    if (result.outcome == sequencer::RunOutcome::completed) {
+      result.outcome = sequencer::RunOutcome::failed;
+      result.reason = err.what();
+    }
+  }
   // Lab time: a simulated run's times follow its virtual clock, as its samples' do.
   const std::string ended = e.bench.clock->wall_time_iso(e.bench.clock->now_s());
 
   RunEnd end;
   end.run_id = e.run_id;
+  if (recorder.disk_full()) return end_on_full_disk(e, ended, hooks);
+  if (hooks.measured) hooks.measured();
   if (result.outcome != sequencer::RunOutcome::completed) {
     end.status = sequencer::run_status(result.outcome);
     end.reason = result.reason;
@@ -252,6 +290,28 @@ void check_sensor(const sequencer::Plan& plan, const instruments::Identity& sens
 
 }  // namespace
 
+namespace {
+
+void interrupt_dead_runs(db::Store& store, const std::string& path,
+                         const std::function<void(const std::string&)>& notice) {
+  try {
+    for (const auto& r : store.interrupt_dead_runs(now_iso()))
+      if (notice)
+        notice(fmt::format("run {} ({}) was interrupted: {}; `bench resume {}` continues it", r.id,
+                           r.dut_serial, r.reason.value_or("process died"), r.id));
+  } catch (const db::DbError& e) {
+    // A full disk must not keep anyone from reading the runs: the dead ones are marked by the
+    // first command that finds room.
+    if (!e.disk_full()) throw;
+    if (notice)
+      notice(path +
+             ": the disk is full: runs whose process died are marked interrupted once there is "
+             "room");
+  }
+}
+
+}  // namespace
+
 db::Store open_store(const std::string& path,
                      const std::function<void(const std::string&)>& notice) {
   auto store = [&] {
@@ -261,10 +321,7 @@ db::Store open_store(const std::string& path,
       throw common::InputError(path + ": cannot use it as the bench database: " + e.what());
     }
   }();
-  for (const auto& r : store.interrupt_dead_runs(now_iso()))
-    if (notice)
-      notice(fmt::format("run {} ({}) was interrupted: {}; `bench resume {}` continues it", r.id,
-                         r.dut_serial, r.reason.value_or("process died"), r.id));
+  interrupt_dead_runs(store, path, notice);
   return store;
 }
 
@@ -277,7 +334,27 @@ db::Store open_existing_store(const std::string& path,
 std::unique_ptr<db::RunReader> open_reader(const std::string& name,
                                            const std::function<void(const std::string&)>& notice) {
   if (is_central_uri(name)) return open_central_reader(name);
-  return std::make_unique<db::Store>(open_existing_store(name, notice));
+  if (!std::filesystem::exists(name)) throw common::NotFoundError(name + ": no such database");
+  try {
+    auto store = std::make_unique<db::Store>(db::Store::open(name));
+    interrupt_dead_runs(*store, name, notice);
+    return store;
+  } catch (const db::DbError& e) {
+    const auto refuse = [&] {
+      return common::InputError(name + ": cannot use it as the bench database: " + e.what());
+    };
+    // Without room for its -shm file or a write, the file is still read, without writing.
+    if (!e.disk_full() && !e.io_error()) throw refuse();
+    try {
+      auto store = std::make_unique<db::Store>(db::Store::open_read_only(name));
+      if (notice)
+        notice(name + ": cannot write beside it (" + e.detail() +
+               "; a full disk?): reading it without writing");
+      return store;
+    } catch (const db::DbError&) {
+      throw refuse();
+    }
+  }
 }
 
 std::unique_ptr<db::RunReader> open_store_reader(

@@ -32,6 +32,48 @@ void configure_sqlite() {
 
 }  // namespace
 
+Store Store::open_read_only(const std::string& path) {
+  configure_sqlite();
+  auto impl = std::make_unique<Impl>();
+  constexpr const char* op = "open";
+  try {
+    // Without transactions in a WAL file, everything is in the file itself, which is then read
+    // as it is (immutable: no lock, no -wal or -shm file). Otherwise SQLite keeps the WAL's
+    // index in memory when the locking mode is exclusive before the first read
+    // (sqlite.org/wal.html, section 8), though it may still need to make the -wal file.
+    std::error_code ec;
+    const auto wal_size = std::filesystem::file_size(path + "-wal", ec);
+    const bool whole = ec || wal_size == 0;
+    std::string uri = "file:";
+    for (const char c : path) {
+      if (c == '%' || c == '?' || c == '#') {
+        constexpr const char* kHex = "0123456789abcdef";
+        const auto b = static_cast<unsigned char>(c);
+        uri += {'%', kHex[b >> 4], kHex[b & 0xf]};
+      } else {
+        uri += c;
+      }
+    }
+    if (whole) uri += "?immutable=1";
+    int rc = sqlite3_open_v2(uri.c_str(), &impl->db,
+                             SQLITE_OPEN_READONLY | SQLITE_OPEN_NOMUTEX | SQLITE_OPEN_URI, nullptr);
+    if (impl->db == nullptr) throw DbError(op, sqlite3_errstr(rc), rc);
+    sqlite3_extended_result_codes(impl->db, 1);
+    if (rc != SQLITE_OK) detail::throw_sqlite(impl->db, op, rc);
+    sqlite3_busy_timeout(impl->db, kBusyTimeout_ms);
+    if (!whole) detail::exec(impl->db, op, "PRAGMA locking_mode = EXCLUSIVE");
+    const int version = detail::file_version(impl->db, op);
+    const int known = detail::migrations().back().version;
+    if (version != known)
+      throw DbError(op, "the file has schema version " + std::to_string(version) + ", not " +
+                            std::to_string(known) + ", and cannot be migrated without writing");
+    impl->path = path;
+  } catch (const DbError& e) {
+    throw DbError(e.operation(), path + ": " + e.detail(), e.code());
+  }
+  return Store(std::move(impl));
+}
+
 Store Store::open(const std::string& path) {
   configure_sqlite();
   auto impl = std::make_unique<Impl>();

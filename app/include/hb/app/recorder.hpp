@@ -36,6 +36,8 @@ class Recorder final : public sequencer::RunObserver {
   // Commits what a batched run recorded; call it once the run has ended. The destructor does
   // too, when it was not called.
   void finish();
+  // A write found the disk full: the run stopped for that, not for the bench.
+  bool disk_full() const { return disk_full_; }
   ~Recorder() override;
   Recorder(const Recorder&) = delete;
   Recorder& operator=(const Recorder&) = delete;
@@ -44,6 +46,16 @@ class Recorder final : public sequencer::RunObserver {
   std::string now() const;
   void flush(int idx);
   void tell_live(const std::function<void(sequencer::RunObserver&)>& call);
+  // Runs a write of the store, noting a full disk before the error goes on to the sequencer.
+  template <class Write>
+  void write(Write&& w) {
+    try {
+      w();
+    } catch (const db::DbError& e) {
+      if (e.disk_full()) disk_full_ = true;
+      throw;
+    }
+  }
 
   db::Store& store_;
   int64_t run_id_;
@@ -54,6 +66,7 @@ class Recorder final : public sequencer::RunObserver {
   bool step_open_ = false;
   double last_flush_s_ = 0.0;
   const bool batched_;  // the clock's waits take no real time
+  bool disk_full_ = false;
 };
 
 // The planned steps as store rows.

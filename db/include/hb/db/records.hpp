@@ -31,6 +31,11 @@ class DbError : public std::runtime_error {
   const std::string& operation() const { return operation_; }
   const std::string& detail() const { return detail_; }
   int code() const { return code_; }
+  // SQLite found no room on the disk (SQLITE_FULL): what was committed before is intact.
+  bool disk_full() const { return (code_ & 0xff) == 13; }
+  // Reading or writing the file or its -wal and -shm companions failed (SQLITE_IOERR): on a
+  // full disk, the -shm file that cannot be made.
+  bool io_error() const { return (code_ & 0xff) == 10; }
 
  private:
   std::string operation_;

@@ -28,6 +28,11 @@ class Store final : public RunReader {
   // Opens or creates the file, sets WAL, foreign keys, synchronous=NORMAL and a 5 s busy
   // timeout, and applies pending migrations in one transaction.
   static Store open(const std::string& path);
+  // Opens an existing, up-to-date file for reading only, writing nothing beside it either: the
+  // WAL index is kept in this process's memory instead of the -shm file, so a database on a
+  // full disk can still be read. Meanwhile no other process may write to the file (it waits
+  // for the 5 s busy timeout, then fails), so it is for short reads of a disk without room.
+  static Store open_read_only(const std::string& path);
 
   // A moved-from Store may only be assigned to or destroyed.
   Store(Store&&) noexcept;
