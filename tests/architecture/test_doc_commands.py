@@ -176,6 +176,10 @@ MESSAGES_NOT_RUN = {
     ("docs/fleet.md", "bench: run 2 ("): "needs a PostgreSQL server holding another run",
     ("docs/fleet.md", "bench: 1 run not synced"): "needs a PostgreSQL server holding another run",
     ("docs/fleet.md", "bench: run 1 (5b0e"): "needs a PostgreSQL server holding another run",
+    ("docs/storage.md", "bench: run 1 stopped: the disk holding"):
+        "needs a disk that fills up mid-run (tests/e2e/test_disk_full.cpp mounts one)",
+    ("docs/storage.md", "bench: bench.db: cannot write beside it"):
+        "needs a full disk (tests/e2e/test_disk_full.cpp mounts one)",
 }
 
 # Paths of the pages that name places outside the folder a command runs in, and what they
