@@ -6,12 +6,21 @@
 //   bench_station_load --in-process --recipe hmr2300-paper.json   # unpaced, CPU-bound
 //
 // Options: --recipe FILE (in recipes/), --clients N (20), --in-process, --repeat N (1).
+//
+//   bench_station_load --status-under-load  # /api/status while slow answers are being made
+//
+// With --status-under-load: the recipes folder also holds a recipe of --long-steps N plan
+// steps (99 990); after one quick run, /api/recipes is asked for (its first listing checks
+// and predicts the long recipe) while --pdfs N (20) PDF reports of the run are rendered at
+// once; meanwhile /api/status is asked every 20 ms. Prints the listing's time, a second
+// listing's (from the cache), and the status latencies (median, 99th percentile, largest).
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <boost/asio/connect.hpp>
 #include <boost/asio/ip/tcp.hpp>
@@ -20,6 +29,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -158,6 +168,74 @@ double timed_run(unsigned short port, const std::string& recipe) {
   return wall;
 }
 
+json long_recipe(std::size_t steps) {
+  json r = json::parse(std::ifstream(std::string(HB_SOURCE_DIR) + "/recipes/quick.json"));
+  r.erase("$schema");
+  r["recipe"] = "long";
+  r["limits"]["max_field_nT"] = 1e6;
+  json kept = json::array({r["steps"][0]});
+  const std::size_t per_axis = steps / 3;
+  for (std::size_t from = 1; from <= per_axis; from += 10000)
+    kept.push_back({{"axis_sweep",
+                     {{"axes", {"x", "y", "z"}},
+                      {"levels_nT",
+                       {{"from", from}, {"to", std::min(per_axis, from + 9999)}, {"step", 1}}}}}});
+  kept.push_back(r["steps"][2]);
+  r["steps"] = kept;
+  return r;
+}
+
+double since_s(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// The status latencies while a first listing and `pdfs` renders are under way.
+void status_under_load(unsigned short port, int pdfs) {
+  const json started =
+      json::parse(http(port, "POST", "/api/runs", json{{"recipe", "quick"}}.dump()));
+  if (!started.contains("id")) throw std::runtime_error("the run did not start: " + started.dump());
+  const std::string report =
+      "/api/runs/" + std::to_string(started["id"].get<long long>()) + "/report.pdf";
+  while (json::parse(http(port, "GET", "/api/status"))["state"] != "idle")
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+
+  std::atomic<bool> done{false};
+  double listing_s = 0.0;
+  std::vector<std::thread> load;
+  load.emplace_back([&] {
+    const auto t0 = Clock::now();
+    http(port, "GET", "/api/recipes");
+    listing_s = since_s(t0);
+  });
+  for (int i = 0; i < pdfs; ++i) load.emplace_back([&] { http(port, "GET", report); });
+  std::vector<double> latencies;
+  std::thread watcher([&] {
+    while (!done) {
+      const auto t0 = Clock::now();
+      http(port, "GET", "/api/status");
+      latencies.push_back(since_s(t0));
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  });
+  for (auto& t : load) t.join();
+  done = true;
+  watcher.join();
+  const auto t1 = Clock::now();
+  http(port, "GET", "/api/recipes");
+  const double again_s = since_s(t1);
+  std::sort(latencies.begin(), latencies.end());
+  const auto at = [&](double q) {
+    return latencies.empty() ? 0.0
+                             : latencies[std::min(latencies.size() - 1,
+                                                  static_cast<std::size_t>(q * latencies.size()))];
+  };
+  std::printf(
+      "first /api/recipes %.2f s, second %.2f s; %d PDFs; /api/status over %zu requests: median "
+      "%.1f ms, p99 %.1f ms, max %.1f ms\n",
+      listing_s, again_s, pdfs, latencies.size(), at(0.5) * 1e3, at(0.99) * 1e3,
+      latencies.empty() ? 0.0 : latencies.back() * 1e3);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -165,6 +243,9 @@ int main(int argc, char** argv) {
   int clients = 20;
   bool in_process = false;
   int repeat = 1;
+  bool under_load = false;
+  std::size_t long_steps = 99990;
+  int pdfs = 20;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--recipe" && i + 1 < argc)
@@ -175,8 +256,16 @@ int main(int argc, char** argv) {
       repeat = std::stoi(argv[++i]);
     else if (a == "--in-process")
       in_process = true;
+    else if (a == "--status-under-load")
+      under_load = in_process = true;
+    else if (a == "--long-steps" && i + 1 < argc)
+      long_steps = std::stoul(argv[++i]);
+    else if (a == "--pdfs" && i + 1 < argc)
+      pdfs = std::stoi(argv[++i]);
     else {
-      std::fprintf(stderr, "usage: %s [--recipe FILE] [--clients N] [--in-process] [--repeat N]\n",
+      std::fprintf(stderr,
+                   "usage: %s [--recipe FILE] [--clients N] [--in-process] [--repeat N] "
+                   "[--status-under-load [--long-steps N] [--pdfs N]]\n",
                    argv[0]);
       return 2;
     }
@@ -186,6 +275,11 @@ int main(int argc, char** argv) {
   fs::create_directories(dir / "recipes");
   fs::copy_file(std::string(HB_SOURCE_DIR) + "/recipes/" + recipe, dir / "recipes" / recipe);
   const std::string name = fs::path(recipe).stem().string();
+  if (under_load) {
+    if (recipe != "quick.json")
+      fs::copy_file(std::string(HB_SOURCE_DIR) + "/recipes/quick.json", dir / "recipes/quick.json");
+    std::ofstream(dir / "recipes/long.json") << long_recipe(long_steps).dump();
+  }
 
   std::unique_ptr<Child> sim;
   std::vector<std::string> serve = {HB_BENCH_EXE,   "serve",    "--listen",  "127.0.0.1:0",
@@ -215,6 +309,11 @@ int main(int argc, char** argv) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
 
+  if (under_load) {
+    status_under_load(port, pdfs);
+    fs::remove_all(dir);
+    return 0;
+  }
   std::printf("recipe %s, %s, %d pages reading + 1 that never reads\n", recipe.c_str(),
               in_process ? "in-process simulated bench, unpaced"
                          : "real drivers against bench sim, real time",
