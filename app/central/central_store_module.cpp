@@ -58,7 +58,7 @@ std::unique_ptr<db::RunReader> open_reader(const std::string& uri) {
 }
 
 const central_module::Functions kFunctions{central_module::kVersion, check_uri, sync_runs,
-                                           open_reader};
+                                           open_reader, pg::cancel_all_sessions};
 
 }  // namespace
 }  // namespace hb::app

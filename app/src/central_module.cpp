@@ -2,6 +2,7 @@
 #include <unistd.h>
 
 #include <array>
+#include <atomic>
 #include <filesystem>
 #include <mutex>
 #include <system_error>
@@ -56,13 +57,22 @@ const Functions* load(std::string& why) {
 
 }  // namespace
 
+namespace {
+std::atomic<bool> g_loaded{false};
+}  // namespace
+
 const Functions& functions() {
   static std::once_flag once;
   static const Functions* loaded = nullptr;
   static std::string why;
-  std::call_once(once, [] { loaded = load(why); });
+  std::call_once(once, [] {
+    loaded = load(why);
+    g_loaded = loaded != nullptr;
+  });
   if (loaded == nullptr) throw CentralStoreError(why);
   return *loaded;
 }
+
+bool loaded() { return g_loaded; }
 
 }  // namespace hb::app::central_module

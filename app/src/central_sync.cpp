@@ -76,6 +76,10 @@ void sync_after_run(db::Store& store, const std::string& db_path, int64_t run_id
   }
 }
 
+void cancel_central_work() {
+  if (central_module::loaded()) central_module::functions().cancel_all();
+}
+
 std::unique_ptr<db::RunReader> open_central_reader(const std::string& uri) {
   return central_module::functions().open_reader(uri);
 }

@@ -2,6 +2,8 @@
 // store whose tables another session keeps locked.
 #include <gtest/gtest.h>
 
+#include <signal.h>
+
 #include <chrono>
 #include <fstream>
 #include <future>
@@ -88,6 +90,72 @@ TEST_F(FleetSyncLimits, ASyncGivesUpOnALockHeldElsewhereAndSaysWhy) {
   PQfinish(holder);
   // Once the lock is gone the same sync goes through.
   EXPECT_EQ(sync("b.db").exit_code, 0);
+}
+
+// A station whose finished run cannot be synced (a lock held on the central store) goes back
+// to idle when the sync gives up, and a signal while it waits ends the station at once.
+TEST_F(FleetSyncLimits, TheStationIsNotHeldByASyncThatWaits) {
+  std::filesystem::create_directories(dir_ / "recipes");
+  std::filesystem::copy_file(repo("recipes/quick.json"), dir_ / "recipes/quick.json");
+  e2e::spit(dir_ / "bench.json", json{{"station", {{"sync_to", uri_}}}}.dump());
+  ASSERT_EQ(calibrate("a.db", "SN-1", 1).exit_code, 0);
+  ASSERT_EQ(sync("a.db").exit_code, 0);  // the schema exists, so a lock on runs holds a sync
+  PGconn* holder = PQconnectdb(uri_.c_str());
+  ASSERT_EQ(PQstatus(holder), CONNECTION_OK) << PQerrorMessage(holder);
+  PQclear(PQexec(holder, "BEGIN"));
+  PQclear(PQexec(holder, "LOCK TABLE runs IN ACCESS EXCLUSIVE MODE"));
+
+  const auto started = shell("(" + quote(HB_BENCH_EXE) +
+                             " serve --listen 127.0.0.1:0 --db bench.db --recipes recipes "
+                             "--report-dir reports --config bench.json >serve.out 2>serve.err & "
+                             "echo $! >serve.pid)");
+  ASSERT_EQ(started.exit_code, 0);
+  std::string url;
+  for (int i = 0; i < 200 && url.empty(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    const std::string out = e2e::slurp(dir_ / "serve.out");
+    if (const auto at = out.find("http://"); at != std::string::npos && out.back() == '\n')
+      url = out.substr(at, out.find('\n', at) - at);
+  }
+  ASSERT_FALSE(url.empty()) << e2e::slurp(dir_ / "serve.err");
+  const pid_t pid = std::stoi(e2e::slurp(dir_ / "serve.pid"));
+  auto status = [&] { return shell("curl -s " + quote(url + "api/status")).out; };
+  ASSERT_EQ(shell("curl -s -X POST -H 'Content-Type: application/json' -d '{\"recipe\": "
+                  "\"quick\"}' " +
+                  quote(url + "api/runs"))
+                .exit_code,
+            0);
+  // Measured, analysed, then the sync waits for the lock: the station says analysing.
+  bool analysing = false;
+  for (int i = 0; i < 200 && !analysing; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    analysing = status().find("\"state\":\"analysing\"") != std::string::npos;
+  }
+  ASSERT_TRUE(analysing) << status();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  ASSERT_NE(status().find("\"state\":\"analysing\""), std::string::npos) << status();
+
+  const auto t0 = std::chrono::steady_clock::now();
+  kill(pid, SIGTERM);
+  bool gone = false;
+  while (!gone && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(30)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    gone = kill(pid, 0) != 0 ||
+           e2e::slurp("/proc/" + std::to_string(pid) + "/stat").find(") Z") != std::string::npos;
+  }
+  const double took_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  PQclear(PQexec(holder, "ROLLBACK"));
+  PQfinish(holder);
+  EXPECT_TRUE(gone);
+  EXPECT_LT(took_s, 3.0) << "the station took " << took_s << " s to end\n"
+                         << e2e::slurp(dir_ / "serve.err");
+  // The run is stored complete; its failed sync is on it, for the next sync to retry.
+  EXPECT_EQ(sqlite_count(dir_ / "bench.db", "SELECT count(*) FROM runs WHERE status = 'completed'"),
+            1);
+  EXPECT_EQ(
+      sqlite_count(dir_ / "bench.db", "SELECT count(*) FROM events WHERE kind = 'sync_failed'"), 1);
+  EXPECT_EQ(sync("bench.db").exit_code, 0);
 }
 
 }  // namespace

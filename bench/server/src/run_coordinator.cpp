@@ -584,6 +584,7 @@ Reply RunCoordinator::answer_prompt(const std::string& answer, const std::string
 }
 
 void RunCoordinator::shutdown(std::function<void(bool)> done) {
+  bool analysing = false;
   {
     std::lock_guard lock(mutex_);
     shutting_down_ = true;
@@ -596,9 +597,13 @@ void RunCoordinator::shutdown(std::function<void(bool)> done) {
         state_ = State::stopping;
         if (live_) live_->phase = "stopping";
       }
+      analysing = state_ == State::analysing;
       done = nullptr;
     }
   }
+  // The bench is safe and the run stored; a sync to the central store must not hold the
+  // station's end (it fails, is logged on the run, and the next sync retries it).
+  if (analysing) app::cancel_central_work();
   prompt_cv_.notify_all();
   if (done) {
     monitor_.stop();

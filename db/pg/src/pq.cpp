@@ -1,10 +1,43 @@
 #include "pq.hpp"
 
+#include "hb/db/pg/central.hpp"
+
+#include <algorithm>
+#include <atomic>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <mutex>
+#include <vector>
+
+namespace hb::db::pg {
+
+namespace {
+
+// The connections of the process, so that a stopping program can cancel what they do.
+std::mutex g_connections_mutex;
+std::vector<detail::Conn*> g_connections;
+std::atomic<bool> g_cancelled{false};
+
+}  // namespace
+
+void cancel_all_sessions() {
+  g_cancelled = true;
+  std::lock_guard lock(g_connections_mutex);
+  for (detail::Conn* c : g_connections) c->cancel();
+}
+
+}  // namespace hb::db::pg
 
 namespace hb::db::pg::detail {
+
+bool sessions_cancelled() { return g_cancelled; }
+
+void Conn::cancel() {
+  // PQcancel is made to be called while another thread waits in the connection.
+  char why[256];
+  if (cancel_) PQcancel(cancel_, why, sizeof why);
+}
 
 int64_t Result::integer(int row, int col) const {
   const auto t = text(row, col);
@@ -50,6 +83,11 @@ Conn::Conn(const std::string& uri, std::string display, std::vector<std::string>
       trimmed.pop_back();
     throw DbError("connect", display_ + ": cannot connect: " + trimmed);
   }
+  {
+    std::lock_guard lock(g_connections_mutex);
+    cancel_ = PQgetCancel(c_);
+    g_connections.push_back(this);
+  }
   // Only the server's own notices would reach stderr otherwise ("relation exists, skipping").
   PQsetNoticeProcessor(
       c_, [](void*, const char*) {}, nullptr);
@@ -69,6 +107,11 @@ Conn::Conn(const std::string& uri, std::string display, std::vector<std::string>
 }
 
 Conn::~Conn() {
+  {
+    std::lock_guard lock(g_connections_mutex);
+    std::erase(g_connections, this);
+    if (cancel_) PQfreeCancel(cancel_);
+  }
   if (c_) PQfinish(c_);
 }
 
@@ -89,7 +132,9 @@ void Conn::fail(const char* op, const std::string& why, const PGresult* r) const
     if (const char* s = PQresultErrorField(r, PG_DIAG_SQLSTATE)) state = s;
   }
   // A limit that ended the wait says which, and how to change it.
-  if (state == kLockNotAvailable || state == kQueryCanceled) {
+  if (g_cancelled) {
+    text += ": stopped, the program is shutting down";
+  } else if (state == kLockNotAvailable || state == kQueryCanceled) {
     const char* setting = state == kLockNotAvailable ? "lock_timeout" : "statement_timeout";
     text +=
         std::string(": gave up waiting (") +
@@ -102,6 +147,8 @@ void Conn::fail(const char* op, const std::string& why, const PGresult* r) const
 
 Result Conn::check(const char* op, PGresult* r) {
   Result res(r);
+  // A cancel that came between two statements ends the next one too.
+  if (g_cancelled) fail(op, "cancelled", r);
   const auto status = PQresultStatus(r);
   if (status == PGRES_COMMAND_OK || status == PGRES_TUPLES_OK || status == PGRES_COPY_IN)
     return res;

@@ -94,6 +94,8 @@ class Conn {
   void copy_end(const char* op);
 
   std::string scrub(std::string message) const;
+  // Asks the server to cancel the statement in progress (thread-safe).
+  void cancel();
   const std::string& display() const { return display_; }
   PGconn* get() const { return c_; }
 
@@ -102,10 +104,14 @@ class Conn {
   Result check(const char* op, PGresult* r);
 
   PGconn* c_ = nullptr;
+  PGcancel* cancel_ = nullptr;  // for cancel_all_sessions, from another thread
   std::string display_;
   std::vector<std::string> secrets_;
   std::unordered_set<std::string> prepared_;
 };
+
+// Whether cancel_all_sessions was called: every statement then fails at once.
+bool sessions_cancelled();
 
 // One transaction on a connection; rolled back unless committed (also on an exception).
 class Tx {

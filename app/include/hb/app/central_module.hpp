@@ -12,7 +12,7 @@
 namespace hb::app::central_module {
 
 // Bumped whenever Functions changes, so a stale module is refused rather than called.
-inline constexpr int kVersion = 1;
+inline constexpr int kVersion = 2;
 
 // Each throws what the function of the same name in central_sync.hpp documents.
 struct Functions {
@@ -21,12 +21,15 @@ struct Functions {
   SyncSummary (*sync_runs)(const std::string& db_path, const std::string& uri,
                            const std::string& station) = nullptr;
   std::unique_ptr<db::RunReader> (*open_reader)(const std::string& uri) = nullptr;
+  void (*cancel_all)() = nullptr;
 };
 
 // The module's functions, loaded once per process: from the program's own folder (the build
 // tree) or from ../lib/helmholtz-bench beside it (an installed bench). CentralStoreError
 // when it is missing or of another version.
 const Functions& functions();
+// Whether functions() has loaded the module already (without loading it).
+bool loaded();
 
 // The module's one exported symbol.
 inline constexpr const char* kEntryPoint = "hb_central_functions";

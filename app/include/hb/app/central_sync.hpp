@@ -42,6 +42,11 @@ std::string summary_line(const SyncSummary& s);
 SyncSummary sync_runs(const std::string& db_path, const std::string& uri,
                       const std::string& station);
 
+// Stops every central-store session of the process at once and refuses new ones (a sync in
+// progress fails, saying so): for a program that is stopping. Nothing when no central store
+// was ever named.
+void cancel_central_work();
+
 // The continuous sync after run `run_id` ended: like sync_runs, but it never throws. A failure
 // or a refusal of this run is logged as a `sync_failed` event on it (so the next sync, which
 // retries everything not yet synced, carries the record along) and told on `err`.

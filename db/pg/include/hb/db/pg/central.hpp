@@ -38,6 +38,11 @@ inline bool is_central_uri(const std::string& name) {
 // A name libpq cannot parse is a UriError (its message redacted too).
 std::string redact_uri(const std::string& uri);
 
+// Ends what every central-store session of this process is doing (a statement in progress is
+// cancelled by the server) and refuses new ones: for a program that is stopping and must not
+// wait for a sync.
+void cancel_all_sessions();
+
 class CentralStore final : public RunReader {
  public:
   // The central schema version this code writes; a database at a higher one is refused.
