@@ -16,3 +16,9 @@ add_test(NAME Fleet.Central COMMAND test_fleet --gtest_filter=-FleetKill.*)
 add_test(NAME Fleet.Kill COMMAND test_fleet --gtest_filter=FleetKill.*)
 set_tests_properties(Fleet.Central Fleet.Kill PROPERTIES TIMEOUT 300)
 set_tests_properties(Fleet.Kill PROPERTIES LABELS slow)
+# Concurrent first syncs on a pg_virtualenv cluster, whose commits are as slow as a real
+# server's (the test cluster's, without fsync, seldom let the race show).
+add_test(NAME Fleet.ConcurrentFirstSync
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/concurrent_first_sync.sh $<TARGET_FILE:bench>
+                 ${PROJECT_SOURCE_DIR}/recipes/quick.json)
+set_tests_properties(Fleet.ConcurrentFirstSync PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)

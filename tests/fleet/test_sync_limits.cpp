@@ -17,7 +17,9 @@ namespace {
 class FleetSyncLimits : public FleetTest {};
 
 // Every first sync into an empty store creates its schema or waits for the one that does;
-// none takes the half-made store for another program's database.
+// none takes the half-made store for another program's database. (On this test cluster,
+// which commits without fsync, the race seldom shows; concurrent_first_sync.sh runs the same
+// on a pg_virtualenv cluster, where it did in most trials.)
 TEST_F(FleetSyncLimits, ConcurrentFirstSyncsIntoAnEmptyStoreAllSucceed) {
   for (const char* db : {"a.db", "b.db", "c.db"})
     ASSERT_EQ(calibrate(db, std::string("SN-") + db[0], db[0]).exit_code, 0);
@@ -28,15 +30,16 @@ TEST_F(FleetSyncLimits, ConcurrentFirstSyncsIntoAnEmptyStoreAllSucceed) {
     for (const char* db : {"a", "b", "c"})
       script += quote(HB_BENCH_EXE) + " sync --to " + quote(uri) + " --db " + db + ".db >" + db +
                 ".out 2>" + db + ".err; echo $? >" + db + ".rc & ";
-    // The lock every bench takes to create the schema, held a moment here so that all three
-    // have looked for a schema before the first creates it: the order a loaded machine gives.
+    // Another session in the middle of creating a table the benches look for when they
+    // start: they must not remember its absence once the first of them made the schema.
+    // (Under load one bench's first look falls within another's creating transaction.)
     PGconn* holder = PQconnectdb(uri.c_str());
     ASSERT_EQ(PQstatus(holder), CONNECTION_OK) << PQerrorMessage(holder);
     PQclear(PQexec(holder, "BEGIN"));
-    PQclear(PQexec(holder, "SELECT pg_advisory_xact_lock(7239001)"));
+    PQclear(PQexec(holder, "CREATE TABLE schema_version (version integer)"));
     std::thread release([holder] {
       std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-      PQclear(PQexec(holder, "COMMIT"));
+      PQclear(PQexec(holder, "ROLLBACK"));
     });
     const auto all = shell(script + "wait");
     release.join();
