@@ -71,3 +71,26 @@ TEST(Nearest, ASlipOfACharacterOrTwoButNotAnotherWord) {
 
 }  // namespace
 }  // namespace hb::common
+
+namespace hb::common {
+namespace {
+
+TEST(UnsafeText, RefusesControlSeparatorAndBidiCharactersAndWhatIsNotUtf8) {
+  EXPECT_EQ(unsafe_text("SN-4711 Zoë 日本"), "");
+  EXPECT_EQ(unsafe_text(""), "");
+  EXPECT_NE(unsafe_text("SN\n1").find("U+000A, a control character"), std::string::npos);
+  EXPECT_NE(unsafe_text("SN\x7f").find("U+007F"), std::string::npos);
+  EXPECT_NE(unsafe_text("SN\xC2\x85").find("U+0085, a control character"), std::string::npos);
+  EXPECT_NE(unsafe_text("SN\xE2\x80\xA8").find("U+2028, a line or paragraph separator"),
+            std::string::npos);
+  EXPECT_NE(unsafe_text("SN\xE2\x80\xAE").find("U+202E, a bidirectional control"),
+            std::string::npos);
+  EXPECT_NE(unsafe_text("SN\xE2\x81\xA6").find("U+2066"), std::string::npos);
+  EXPECT_EQ(unsafe_text("SN\xFF"), "it is not UTF-8 text");
+  EXPECT_EQ(unsafe_text("SN\xC0\x8A"), "it is not UTF-8 text");      // an overlong newline
+  EXPECT_EQ(unsafe_text("SN\xE2\x80"), "it is not UTF-8 text");      // cut short
+  EXPECT_EQ(unsafe_text("SN\xED\xA0\x80"), "it is not UTF-8 text");  // a surrogate
+}
+
+}  // namespace
+}  // namespace hb::common
