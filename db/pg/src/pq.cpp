@@ -1,10 +1,43 @@
 #include "pq.hpp"
 
+#include "hb/db/pg/central.hpp"
+
+#include <algorithm>
+#include <atomic>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <mutex>
+#include <vector>
+
+namespace hb::db::pg {
+
+namespace {
+
+// The connections of the process, so that a stopping program can cancel what they do.
+std::mutex g_connections_mutex;
+std::vector<detail::Conn*> g_connections;
+std::atomic<bool> g_cancelled{false};
+
+}  // namespace
+
+void cancel_all_sessions() {
+  g_cancelled = true;
+  std::lock_guard lock(g_connections_mutex);
+  for (detail::Conn* c : g_connections) c->cancel();
+}
+
+}  // namespace hb::db::pg
 
 namespace hb::db::pg::detail {
+
+bool sessions_cancelled() { return g_cancelled; }
+
+void Conn::cancel() {
+  // PQcancel is made to be called while another thread waits in the connection.
+  char why[256];
+  if (cancel_) PQcancel(cancel_, why, sizeof why);
+}
 
 int64_t Result::integer(int row, int col) const {
   const auto t = text(row, col);
@@ -50,12 +83,35 @@ Conn::Conn(const std::string& uri, std::string display, std::vector<std::string>
       trimmed.pop_back();
     throw DbError("connect", display_ + ": cannot connect: " + trimmed);
   }
+  {
+    std::lock_guard lock(g_connections_mutex);
+    cancel_ = PQgetCancel(c_);
+    g_connections.push_back(this);
+  }
   // Only the server's own notices would reach stderr otherwise ("relation exists, skipping").
   PQsetNoticeProcessor(
       c_, [](void*, const char*) {}, nullptr);
+  // Without limits a statement waits as long as another session holds a lock (a LOCK TABLE
+  // left open, a long migration), and the bench with it. Set only where nothing else did: the
+  // URI's options (`?options=-c%20lock_timeout%3D1min`), PGOPTIONS, or the server's own
+  // configuration for this database or role win.
+  Result unset = check("connect", PQexec(c_,
+                                         "SELECT name FROM pg_settings WHERE source = 'default' "
+                                         "AND name IN ('lock_timeout', 'statement_timeout')"));
+  for (int i = 0; i < unset.rows(); ++i) {
+    const std::string name(unset.text(i, 0));
+    exec("connect", "SELECT set_config($1, $2, false)",
+         Params().add(name).add(name == "lock_timeout" ? kDefaultLockTimeout
+                                                       : kDefaultStatementTimeout));
+  }
 }
 
 Conn::~Conn() {
+  {
+    std::lock_guard lock(g_connections_mutex);
+    std::erase(g_connections, this);
+    if (cancel_) PQfreeCancel(cancel_);
+  }
   if (c_) PQfinish(c_);
 }
 
@@ -75,11 +131,24 @@ void Conn::fail(const char* op, const std::string& why, const PGresult* r) const
   if (r) {
     if (const char* s = PQresultErrorField(r, PG_DIAG_SQLSTATE)) state = s;
   }
+  // A limit that ended the wait says which, and how to change it.
+  if (g_cancelled) {
+    text += ": stopped, the program is shutting down";
+  } else if (state == kLockNotAvailable || state == kQueryCanceled) {
+    const char* setting = state == kLockNotAvailable ? "lock_timeout" : "statement_timeout";
+    text +=
+        std::string(": gave up waiting (") +
+        (state == kLockNotAvailable ? "another session holds a lock on the central store's tables"
+                                    : "the statement ran longer than allowed") +
+        "; the URI's options=-c " + setting + "=... sets the limit)";
+  }
   throw PgError(op, display_ + ": " + text, state);
 }
 
 Result Conn::check(const char* op, PGresult* r) {
   Result res(r);
+  // A cancel that came between two statements ends the next one too.
+  if (g_cancelled) fail(op, "cancelled", r);
   const auto status = PQresultStatus(r);
   if (status == PGRES_COMMAND_OK || status == PGRES_TUPLES_OK || status == PGRES_COPY_IN)
     return res;
