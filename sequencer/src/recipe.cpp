@@ -60,11 +60,17 @@ Plan RecipeParser::parse(const JsonReader& doc) {
   }
   const JsonReader steps = doc.at("steps");
   const std::size_t n = steps.array();
+  std::size_t cycles = 0, counted = 0;
   for (std::size_t i = 0; i < n; ++i) {
     parse_step(steps[i]);
     if (plan_.steps.size() > kMaxPlanSteps)
       steps[i].fail("makes the plan longer than " + std::to_string(kMaxPlanSteps) +
                     " steps, the most a recipe may have");
+    for (; counted < plan_.steps.size(); ++counted)
+      if (plan_.steps[counted].kind == StepKind::power_cycle) ++cycles;
+    if (cycles > kMaxPowerCycles)
+      steps[i].fail("makes the plan power-cycle the sensor more than " +
+                    std::to_string(kMaxPowerCycles) + " times, the most a recipe may");
   }
   int power_session = 0;
   for (std::size_t i = 0; i < plan_.steps.size(); ++i) {

@@ -21,6 +21,10 @@ inline constexpr std::size_t kMaxLevels = 10000;
 // A plan past this is refused: the station lists, checks and predicts every recipe of its
 // folder, and a plan of this many steps already runs for days.
 inline constexpr std::size_t kMaxPlanSteps = 100000;
+// The prediction fits the plan once per power session and axis (how each session's offset
+// reaches the validation), so its time grows with sessions × steps; 200 power cycles (the
+// paper makes 10) keep it linear in the steps, a second or two at the step limit.
+inline constexpr std::size_t kMaxPowerCycles = 200;
 
 // What a dwell gets when neither the step nor the recipe's `defaults` say: the paper's 2 s
 // settle and 100 samples per level, and 5 nT, about one HMR2300 count (6.667 nT) of field

@@ -2,7 +2,6 @@
 // prediction, in time proportional to the plan's length (docs/recipes.md).
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -49,12 +48,10 @@ TEST(PlanSummary, ALongPlanIsPredictedInLinearTime) {
   recipe.text = long_recipe(60000);
   recipe.plan = sequencer::load_recipe_text(recipe.text, recipe.path);
   ASSERT_GT(recipe.plan.steps.size(), 59000u);
-  const auto t0 = std::chrono::steady_clock::now();
+  // How long it takes is measured by the benchmark (benchmarks/bench_check.cpp: 10 k and
+  // 100 k steps); here only that a plan of that length is predicted at all.
   const json summary = plan_summary(recipe, Configuration{});
-  const double took_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_TRUE(summary.at("predicted").contains("uncertainties")) << summary.at("predicted");
-  EXPECT_LT(took_s, 10.0) << "a 60 000-step plan's summary took " << took_s << " s";
 }
 
 TEST(PlanSummary, APlanPastTheStepLimitIsRefusedNamingTheLimit) {
@@ -67,6 +64,26 @@ TEST(PlanSummary, APlanPastTheStepLimitIsRefusedNamingTheLimit) {
     EXPECT_NE(what.find("steps["), std::string::npos) << what;
   }
   EXPECT_NO_THROW(sequencer::load_recipe_text(long_recipe(99000), "ok.json"));
+}
+
+TEST(PlanSummary, APlanOfMorePowerCyclesThanTheLimitIsRefusedNamingIt) {
+  auto cycles = [](int n) {
+    return R"({"recipe": "cycles", "format_version": 1,
+      "sensor": {"model": "HMR2300R", "rate_hz": 10, "format": "ascii"},
+      "steps": [{"zero_field": {"sessions": )" +
+           std::to_string(n) + R"(, "power_cycle": true, "samples": 10}},
+                {"axis_sweep": {"axes": ["x", "y", "z"], "levels_nT": [2000, 5000]}}]})";
+  };
+
+  EXPECT_NO_THROW(sequencer::load_recipe_text(cycles(200), "ok.json"));
+  try {
+    sequencer::load_recipe_text(cycles(201), "cycles.json");
+    FAIL() << "201 power cycles were accepted";
+  } catch (const sequencer::RecipeError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "cycles.json: steps[0]: makes the plan power-cycle the sensor more than 200 times, "
+              "the most a recipe may");
+  }
 }
 
 }  // namespace

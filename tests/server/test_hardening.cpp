@@ -4,7 +4,10 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <chrono>
+#include <mutex>
 #include <sstream>
 
 #include "station_support.hpp"
@@ -204,19 +207,24 @@ TEST_F(StationTest, SlowListingsAndRendersDoNotHoldOtherRequests) {
   const int64_t id = start.j()["id"].get<int64_t>();
   wait_run_end(id);
 
+  // Not a time limit but an order: a status asked for while the listing is under way is
+  // answered before the listing is, however fast or slow the machine.
+  using Clock = std::chrono::steady_clock;
   Reply listing;
   double listing_s = 0.0;
-  const auto t0 = std::chrono::steady_clock::now();
+  Clock::time_point listing_end;
+  const auto t0 = Clock::now();
   std::thread lister([&] {
     listing = get("/api/recipes");
+    listing_end = Clock::now();
     listing_s = seconds_since(t0);
   });
   std::this_thread::sleep_for(200ms);
-  const auto t1 = std::chrono::steady_clock::now();
   EXPECT_EQ(get("/api/status").status, 200u);
-  const double status_s = seconds_since(t1);
+  const auto status_end = Clock::now();
   lister.join();
-  EXPECT_LT(status_s, 0.5) << "the status waited for the recipe listing (" << listing_s << " s)";
+  EXPECT_LT(status_end, listing_end)
+      << "the status waited for the recipe listing (" << listing_s << " s)";
   ASSERT_EQ(listing.status, 200u) << listing.body.substr(0, 500);
   const json list = listing.j();
   bool found = false;
@@ -244,23 +252,25 @@ TEST_F(StationTest, SlowListingsAndRendersDoNotHoldOtherRequests) {
     }
 
   // Twenty PDFs at once.
+  // Twenty renders on two workers take many times one; ten status requests among them are all
+  // answered before the renders are done.
   std::vector<std::thread> renders;
   std::atomic<int> pdfs{0};
+  std::mutex ends_mutex;
+  Clock::time_point last_render;
   for (int i = 0; i < 20; ++i)
     renders.emplace_back([&] {
       const auto r = get("/api/runs/" + std::to_string(id) + "/report.pdf");
       if (r.status == 200u && r.body.starts_with("%PDF")) ++pdfs;
+      const std::lock_guard lock(ends_mutex);
+      last_render = std::max(last_render, Clock::now());
     });
   std::this_thread::sleep_for(20ms);
-  double worst_s = 0.0;
-  for (int i = 0; i < 10; ++i) {
-    const auto t = std::chrono::steady_clock::now();
-    EXPECT_EQ(get("/api/status").status, 200u);
-    worst_s = std::max(worst_s, seconds_since(t));
-  }
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(get("/api/status").status, 200u);
+  const auto statuses_end = Clock::now();
   for (auto& t : renders) t.join();
   EXPECT_EQ(pdfs, 20);
-  EXPECT_LT(worst_s, 0.25) << "a status request waited " << worst_s << " s for the renders";
+  EXPECT_LT(statuses_end, last_render) << "the status requests waited for the renders";
 }
 
 }  // namespace
