@@ -151,7 +151,9 @@ TEST_F(FleetSyncLimits, TheStationIsNotHeldByASyncThatWaits) {
   PQclear(PQexec(holder, "ROLLBACK"));
   PQfinish(holder);
   EXPECT_TRUE(gone);
-  EXPECT_LT(took_s, 3.0) << "the station took " << took_s << " s to end\n"
+  // Without the cancel it ends only when the lock times out (10 s); with it, in a moment. Half
+  // that is the line, a margin for a loaded or sanitized build.
+  EXPECT_LT(took_s, 5.0) << "the station took " << took_s << " s to end\n"
                          << e2e::slurp(dir_ / "serve.err");
   // The run is stored complete; its failed sync is on it, for the next sync to retry.
   EXPECT_EQ(sqlite_count(dir_ / "bench.db", "SELECT count(*) FROM runs WHERE status = 'completed'"),

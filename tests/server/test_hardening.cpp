@@ -237,12 +237,10 @@ TEST_F(StationTest, SlowListingsAndRendersDoNotHoldOtherRequests) {
   EXPECT_TRUE(found);
   EXPECT_EQ(list["default"], "long");  // no calibration here: the first recipe that loads
 
-  // Unchanged files are not loaded again; a changed one is.
-  const auto t2 = std::chrono::steady_clock::now();
-  EXPECT_EQ(get("/api/recipes").j()["recipes"].size(), list["recipes"].size());
-  const double again_s = seconds_since(t2);
-  EXPECT_LT(again_s, listing_s / 2)
-      << "the second listing took " << again_s << " s, the first " << listing_s << " s";
+  // Unchanged files give the same listing again (from the cache: how much faster is the
+  // benchmark's to say, bench_station_load --status-under-load); a changed one is read anew.
+  const json again = get("/api/recipes").j();
+  EXPECT_EQ(again, list);
   auto quick = json::parse(slurp(dir_ / "recipes/quick.json"));
   quick["description"] = "changed";
   spit(dir_ / "recipes/quick.json", quick.dump());
