@@ -47,6 +47,25 @@ std::size_t responses_in(const std::string& bytes) {
   return n;
 }
 
+// A request body is read as strictly as a file: a repeated key would start the recipe of its
+// last value unseen, and nesting past a few levels is no request the station takes.
+TEST_F(StationTest, ARequestBodyWithARepeatedKeyOrDeepNestingIsRefused) {
+  serve();
+  Call dup;
+  dup.method = http::verb::post;
+  dup.target = "/api/runs";
+  dup.body = R"({"recipe": "nope", "recipe": "quick"})";
+  const auto r = call(dup);
+  EXPECT_EQ(r.status, 400u) << r.body;
+  EXPECT_NE(r.body.find("duplicate key 'recipe'"), std::string::npos) << r.body;
+  Call deep = dup;
+  deep.body = R"({"recipe": "quick", "x": )" + std::string(20, '[') + std::string(20, ']') + "}";
+  const auto d = call(deep);
+  EXPECT_EQ(d.status, 400u) << d.body;
+  EXPECT_NE(d.body.find("nesting deeper than 8 levels"), std::string::npos) << d.body;
+  EXPECT_EQ(get("/api/status").j()["state"], "idle");
+}
+
 TEST_F(StationTest, ADuplicateHostOrAnUnreadTransferCodingIsRefusedAndTheConnectionClosed) {
   serve();
   const std::string host = "Host: 127.0.0.1:" + std::to_string(port_) + "\r\n";

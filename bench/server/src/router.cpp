@@ -11,6 +11,7 @@
 #include "assets.hpp"
 #include "connection.hpp"
 #include "hb/app/session.hpp"
+#include "hb/common/json_reader.hpp"
 #include "hb/common/text.hpp"
 #include "hb/report/formats.hpp"
 
@@ -109,11 +110,17 @@ Outcome Router::api(const Request& req, const std::vector<std::string>& seg,
   };
   // A mutating request must say it is JSON: a form of another site cannot send that without
   // the browser asking this station first (CORS), which it never allows.
+  // Through the bench's own reader, as every file is: a duplicate key is refused (the last
+  // would otherwise win unseen), and so is nesting past a few levels, which no request needs.
+  std::string refused;
   auto body = [&]() -> std::optional<json> {
     if (req.body().empty()) return json::object();
+    common::JsonLimits limits;
+    limits.max_depth = 8;
     try {
-      return json::parse(req.body());
-    } catch (const json::exception&) {
+      return json(common::parse_json(req.body(), "the body", limits));
+    } catch (const common::JsonError& e) {
+      refused = e.reason();
       return std::nullopt;
     }
   };
@@ -123,7 +130,7 @@ Outcome Router::api(const Request& req, const std::vector<std::string>& seg,
                              "a " + std::string(req.method_string()) +
                                  " request must be Content-Type: application/json")};
     const auto j = body();
-    if (!j) return {error_response(req, 400, "the body is not JSON")};
+    if (!j) return {error_response(req, 400, "the body is not acceptable JSON: " + refused)};
     if (!j->is_object()) return {error_response(req, 400, "the body must be a JSON object")};
     return call(*j);
   };
