@@ -65,6 +65,11 @@ long peak_rss_kB() {
 }
 
 TEST(CorrectStream, HalfAMillionRowsTakeTheMemoryOfOne) {
+#if defined(__SANITIZE_ADDRESS__)
+  // AddressSanitizer keeps freed memory in quarantine (256 MB by default) so a use after free
+  // is caught: the peak then says nothing of what the correction holds.
+  GTEST_SKIP() << "peak memory is not the program's own under AddressSanitizer";
+#endif
   // B = A^-1 (W - B0) with A = 2 I and B0 = (10, 20, 30) nT.
   const calib::Mat3 A = 2.0 * calib::Mat3::Identity();
   const auto cal = calib::Calibration::affine(calib::Vec3(10, 20, 30), A);

@@ -117,10 +117,12 @@ const FaultCase kCases[] = {
      {{"fault", "modbus_exception"}, {"at_s", 6.0}, {"count", 3}, {"code", 4}},
      true,
      "exception 4"},
+    // The listener refuses new connections and resets the open one: which of the two the
+    // driver meets last depends on timing, so either is the recorded cause.
     {"refuse_connections",
      {{"fault", "refuse_connections"}, {"at_s", 6.0}, {"for_s", 3.0}},
      true,
-     "refused"},
+     "refused|reset by peer"},
     {"latch_fault",
      {{"fault", "latch_fault"}, {"at_s", 6.0}, {"bits", 8}},
      true,
@@ -221,7 +223,15 @@ TEST_P(FaultMatrix, EndsRecoveredOrSafeWithTheCauseRecorded) {
   if (c.persistent) {
     EXPECT_EQ(r.exit_code, 3) << r.out << r.err;
     EXPECT_EQ(status, "failed");
-    EXPECT_NE(reason.find(c.cause), std::string::npos) << reason;
+    // `cause` may name alternatives, separated by '|'.
+    const std::string causes = c.cause;
+    bool named = false;
+    for (std::size_t from = 0; from <= causes.size();) {
+      const std::size_t bar = std::min(causes.find('|', from), causes.size());
+      named = named || reason.find(causes.substr(from, bar - from)) != std::string::npos;
+      from = bar + 1;
+    }
+    EXPECT_TRUE(named) << "the reason names none of '" << c.cause << "': " << reason;
     EXPECT_EQ(q.text("SELECT count(*) FROM events WHERE kind = 'failed'"), "1");
     EXPECT_EQ(q.text("SELECT count(*) FROM steps WHERE status = 'failed'"), "1");
   } else {

@@ -263,7 +263,8 @@ TEST_F(StationTest, SlowListingsAndRendersDoNotHoldOtherRequests) {
   auto quick = json::parse(slurp(dir_ / "recipes/quick.json"));
   quick["description"] = "changed";
   spit(dir_ / "recipes/quick.json", quick.dump());
-  for (const auto& r : get("/api/recipes").j()["recipes"])
+  const json relisted = get("/api/recipes").j();
+  for (const auto& r : relisted["recipes"])
     if (r["name"] == "quick") {
       EXPECT_EQ(r["plan"]["description"], "changed");
     }
