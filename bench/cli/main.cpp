@@ -49,7 +49,8 @@ int main(int argc, char** argv) {
   app.footer(
       "Exit status: 0 passed (or conditional pass), 1 validation failed (or conditional fail), 2 "
       "bad input or usage, 3 instrument "
-      "fault, abort or central store failure, 4 sensor saturated.\nbench help COMMAND (or bench COMMAND --help) tells "
+      "fault, abort or central store failure, 4 sensor saturated.\nbench help COMMAND (or bench "
+      "COMMAND --help) tells "
       "more.");
 
   Commands commands;
