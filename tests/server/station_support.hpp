@@ -176,6 +176,27 @@ struct Call {
   std::map<std::string, std::string> headers;
 };
 
+// Raw bytes on a fresh connection, and all that comes back until the station closes it (or
+// `wait` passes); with `read_reply` false, nothing is read.
+inline std::string raw_exchange(unsigned short port, const std::string& bytes,
+                                bool read_reply = true, std::chrono::milliseconds wait = 5s) {
+  asio::io_context io;
+  beast::tcp_stream s(io);
+  s.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+  s.expires_after(wait);
+  beast::error_code ec;
+  asio::write(s, asio::buffer(bytes), ec);
+  std::string out;
+  if (!read_reply) return out;
+  char buf[4096];
+  for (;;) {
+    const auto n = s.read_some(asio::buffer(buf), ec);
+    if (ec) break;
+    out.append(buf, n);
+  }
+  return out;
+}
+
 // One request on a fresh connection, as a Beast client.
 inline Reply request(unsigned short port, const Call& c, const std::optional<std::string>& token) {
   asio::io_context io;

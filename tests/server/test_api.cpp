@@ -639,24 +639,6 @@ TEST_F(StationTest, AHostThatIsNotTheStationsIsRefused) {
   EXPECT_REFUSED(call(none), 400);
 }
 
-// Raw bytes on a fresh connection, and whatever comes back before it closes.
-std::string raw(unsigned short port, const std::string& bytes, bool read_reply = true) {
-  asio::io_context io;
-  tcp::socket s(io);
-  s.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
-  beast::error_code ec;
-  asio::write(s, asio::buffer(bytes), ec);
-  std::string out;
-  if (!read_reply) return out;
-  char buf[4096];
-  for (;;) {
-    const auto n = s.read_some(asio::buffer(buf), ec);
-    if (ec) break;
-    out.append(buf, n);
-  }
-  return out;
-}
-
 TEST_F(StationTest, BadRequestsAndBrowsersThatComeAndGoNeverDisturbARun) {
   serve({"--sim-speed", "20"});
   const int64_t id = started(post("/api/runs", {{"recipe", "quick"}}));
@@ -667,18 +649,19 @@ TEST_F(StationTest, BadRequestsAndBrowsersThatComeAndGoNeverDisturbARun) {
   ASSERT_TRUE(gone->wait_event("status", 5s));
   gone.reset();
   std::vector<std::string> replies;
-  replies.push_back(raw(port_, "this is not HTTP\r\n\r\n"));
+  replies.push_back(raw_exchange(port_, "this is not HTTP\r\n\r\n"));
+  replies.push_back(raw_exchange(
+      port_, "GET / HTTP/1.1\r\n" + host + "X-Big: " + std::string(40000, 'x') + "\r\n\r\n"));
   replies.push_back(
-      raw(port_, "GET / HTTP/1.1\r\n" + host + "X-Big: " + std::string(40000, 'x') + "\r\n\r\n"));
+      raw_exchange(port_, "POST /api/runs HTTP/1.1\r\n" + host +
+                              "Content-Type: application/json\r\nContent-Length: 1000000\r\n\r\n" +
+                              std::string(100000, '{')));
   replies.push_back(
-      raw(port_, "POST /api/runs HTTP/1.1\r\n" + host +
-                     "Content-Type: application/json\r\nContent-Length: 1000000\r\n\r\n" +
-                     std::string(100000, '{')));
-  replies.push_back(raw(port_,
-                        "POST /api/prompt HTTP/1.1\r\n" + host +
-                            "Content-Type: application/json\r\nContent-Length: 5\r\n\r\n{\"an",
-                        false));
-  replies.push_back(raw(port_, "GET /api/status HTTP/1.1\r\n" + host + "Conn", false));
+      raw_exchange(port_,
+                   "POST /api/prompt HTTP/1.1\r\n" + host +
+                       "Content-Type: application/json\r\nContent-Length: 5\r\n\r\n{\"an",
+                   false));
+  replies.push_back(raw_exchange(port_, "GET /api/status HTTP/1.1\r\n" + host + "Conn", false));
   for (int i = 0; i < 5; ++i) {
     Feed brief(port_);
     brief.wait_event("progress", 2s);

@@ -19,26 +19,6 @@ bool has(const std::string& s, const std::string& part) {
   return s.find(part) != std::string::npos;
 }
 
-// Raw bytes on a fresh connection, and all that comes back until the station closes it (or
-// `wait` passes).
-std::string raw_exchange(unsigned short port, const std::string& bytes,
-                         std::chrono::milliseconds wait = 5s) {
-  asio::io_context io;
-  beast::tcp_stream s(io);
-  s.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
-  s.expires_after(wait);
-  beast::error_code ec;
-  asio::write(s, asio::buffer(bytes), ec);
-  std::string out;
-  char buf[4096];
-  for (;;) {
-    const auto n = s.read_some(asio::buffer(buf), ec);
-    if (ec) break;
-    out.append(buf, n);
-  }
-  return out;
-}
-
 std::size_t responses_in(const std::string& bytes) {
   std::size_t n = 0;
   for (auto at = bytes.find("HTTP/1.1 "); at != std::string::npos;
