@@ -25,7 +25,10 @@ void configure_sqlite() {
   static const bool configured = [] {
     // SQLITE_MISUSE when SQLite was already initialised (another user in this process): the
     // default then stays, which is only slower.
-    return sqlite3_config(SQLITE_CONFIG_PAGECACHE, nullptr, 0, 0) == SQLITE_OK;
+    // Without memory statistics, which nothing here reads, SQLite takes no global lock
+    // around each of its allocations.
+    return sqlite3_config(SQLITE_CONFIG_PAGECACHE, nullptr, 0, 0) == SQLITE_OK &&
+           sqlite3_config(SQLITE_CONFIG_MEMSTATUS, 0) == SQLITE_OK;
   }();
   (void)configured;
 }
@@ -106,6 +109,11 @@ Store Store::open(const std::string& path) {
     // In WAL mode NORMAL loses no committed data on a crash of the program, only possibly
     // the last transactions on a power loss, and never corrupts the file.
     detail::exec(impl->db, op, "PRAGMA synchronous = NORMAL");
+    // Every write of the store is a savepoint inside a batch of a virtual run, and a
+    // savepoint journals each page it changes. In a file, that doubled the writes of a run;
+    // in memory it costs a run's changed pages at most, and it is only ever needed to undo
+    // a failed call, never after a crash.
+    detail::exec(impl->db, op, "PRAGMA temp_store = MEMORY");
     detail::migrate(impl->db);
     std::error_code ec;
     const auto canonical = std::filesystem::canonical(path, ec);
