@@ -9,6 +9,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <unordered_map>
 
 #include <fmt/format.h>
@@ -396,6 +397,15 @@ std::string to_svg(const Plot& plot, double w, double h) {
   cairo_surface_destroy(surface);
   if (status != CAIRO_STATUS_SUCCESS)
     throw std::runtime_error(std::string("figure: ") + cairo_status_to_string(status));
+  // Cairo names the drawing's group after a count of every surface the process has made, so
+  // the same figure came out with another id after other drawings, or beside a PDF laid out
+  // on another thread. Nothing refers to the id: one name makes a figure's bytes its own.
+  constexpr std::string_view kGroup = "<g id=\"surface";
+  if (const auto at = out.find(kGroup); at != std::string::npos) {
+    const auto digits = at + kGroup.size();
+    const auto end = out.find('"', digits);
+    if (end != std::string::npos) out.replace(digits, end - digits, "1");
+  }
   return out;
 }
 
