@@ -1,6 +1,7 @@
 #include "hb/app/report_files.hpp"
 
 #include <algorithm>
+#include <future>
 
 #include "hb/app/files.hpp"
 #include "hb/report/formats.hpp"
@@ -25,10 +26,23 @@ std::string report_file_base(const report::Report& r, const std::string& dir) {
   return dir + "/" + serial + "/" + serial + "_" + date + "_" + r.run.uuid.substr(0, 8);
 }
 
-std::string write_report_files(const report::Report& r, const std::string& dir) {
+std::string write_report_files(const report::Report& r, const std::string& dir,
+                               report::RenderThread* ahead) {
   const std::string base = report_file_base(r, dir);
-  for (const auto& format : report::formats())
-    write_new_file(base + "." + std::string(format.extension), format.render(r));
+  std::future<std::string> rendered;
+  // Waits for the other thread before `r` can go, whatever is thrown here meanwhile.
+  struct Wait {
+    std::future<std::string>& f;
+    ~Wait() {
+      if (f.valid()) f.wait();
+    }
+  } wait{rendered};
+  if (ahead) rendered = ahead->render(r);
+  for (const auto& format : report::formats()) {
+    const std::string file = base + "." + std::string(format.extension);
+    const bool elsewhere = ahead && &format == &ahead->format();
+    write_new_file(file, elsewhere ? rendered.get() : format.render(r));
+  }
   return base;
 }
 

@@ -21,6 +21,8 @@
 #include "hb/instruments/sensor_catalog.hpp"
 #include "hb/instruments/types.hpp"
 #include "hb/report/fonts.hpp"
+#include "hb/report/formats.hpp"
+#include "hb/report/render_thread.hpp"
 #include "hb/report/report.hpp"
 #include "hb/sequencer/recipe.hpp"
 
@@ -97,7 +99,7 @@ Analysed analyse(db::Store& store, int64_t run_id, const analysis::AnalysisInput
 std::optional<std::string> publish_report(db::Store& store, int64_t run_id,
                                           const std::string& report_dir, const RunHooks& hooks,
                                           const std::vector<analysis::RecordedDwell>* dwells,
-                                          bool table) {
+                                          bool table, report::RenderThread* ahead = nullptr) {
   try {
     const auto run = store.run(run_id);
     if (run && run->status == common::RunStatus::completed && run->purpose == "calibration" &&
@@ -114,7 +116,7 @@ std::optional<std::string> publish_report(db::Store& store, int64_t run_id,
                                          : report::build_report(store, run_id, "");
     if (table) *hooks.out << report::render_text(report, hooks.text_width);
     if (report_dir.empty()) return std::nullopt;
-    const std::string base = write_report_files(report, report_dir);
+    const std::string base = write_report_files(report, report_dir, ahead);
     say(hooks.out, "\nReport for " + report.serial +
                        (report.certificate ? ", certificate " + report.certificate->number : "") +
                        ": " + base + ".pdf (also .html, .md, .json)");
@@ -161,8 +163,13 @@ RunEnd end_on_full_disk(Execution& e, const std::string& ended, const RunHooks& 
 // (so a crash during it leaves the run to be resumed, not a completed run without a fit),
 // otherwise with the outcome and its reason. Releases the lease once the row is final.
 RunEnd execute(Execution& e, const RunHooks& hooks) {
-  // A run and a resumed one alike: Pango loads the fonts while the run measures.
-  if (!e.report_dir.empty()) report::start_loading_fonts();
+  // A run and a resumed one alike: Pango loads the fonts while the run measures, on this
+  // thread and on the one that will lay out the PDF beside it.
+  std::optional<report::RenderThread> pdf;
+  if (!e.report_dir.empty()) {
+    report::start_loading_fonts();
+    pdf.emplace(*report::find_format("pdf"));
+  }
   Recorder recorder(e.store, e.run_id, *e.bench.clock, hooks.live);
   sequencer::RunOptions options;
   options.first_step = e.first_step;
@@ -220,7 +227,8 @@ RunEnd execute(Execution& e, const RunHooks& hooks) {
   // After the row is final, so the reports say what the store says: status, end, verdict. One
   // report, for the table on the terminal and every file.
   if (analysed.fitted)
-    end.report_base = publish_report(e.store, e.run_id, e.report_dir, hooks, &dwells, true);
+    end.report_base = publish_report(e.store, e.run_id, e.report_dir, hooks, &dwells, true,
+                                     pdf ? &*pdf : nullptr);
   if (const auto c = e.store.certificate(e.run_id)) end.certificate = c->number;
   return end;
 }

@@ -3,15 +3,31 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
 
 #include "hb/app/report_files.hpp"
 #include "hb/common/errors.hpp"
+#include "hb/report/formats.hpp"
+#include "hb/report/render_thread.hpp"
 #include "hb/report/report.hpp"
 #include "readable_text.hpp"
 #include "run_fixture.hpp"
 
 namespace hb::test {
 namespace {
+
+// A file's bytes; a PDF's creation time, to the second, left out.
+std::string file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream bytes;
+  bytes << in.rdbuf();
+  std::string s = bytes.str();
+  if (const auto at = s.find("/CreationDate ("); at != std::string::npos)
+    s.erase(at, s.find(')', at) - at);
+  return s;
+}
 
 class ReportTest : public RunFixtureTest {
  protected:
@@ -81,6 +97,48 @@ TEST_F(ReportTest, ReportFilesGoUnderTheSerialsFolder) {
   for (const char* ext : {".json", ".md", ".html"})
     EXPECT_TRUE(std::filesystem::exists(base + ext)) << base << ext;
   EXPECT_NE(base.find("SIM-0001"), std::string::npos);
+}
+
+// The PDF laid out on a thread of its own is the PDF this thread lays out, byte for byte, and
+// the files written with one are the files written without: the HTML's figures too, though
+// the other thread draws at the same time and this one has drawn the same figures before.
+TEST_F(ReportTest, ARenderThreadWritesTheSameFilesAsThisThread) {
+  const auto end = run(*store_, quick_calibration());
+  const Report r = build_report(*store_, end.run_id, "");
+  const Format& pdf = *find_format("pdf");
+  RenderThread ahead(pdf);
+  const std::string base = write_report_files(r, dir_.file("with"), &ahead);
+  const std::string plain = write_report_files(r, dir_.file("without"));
+  for (const auto& format : formats()) {
+    const std::string ext = "." + std::string(format.extension);
+    EXPECT_EQ(file_bytes(base + ext), file_bytes(plain + ext)) << ext;
+  }
+  EXPECT_EQ(file_bytes(base + ".pdf").rfind("%PDF-", 0), 0u);
+}
+
+std::string refuse(const Report&) { throw InputError("no room for this page"); }
+
+// What a render on the other thread throws reaches the caller as it was; a thread that was
+// never asked ends with its owner; and it renders one report only.
+TEST_F(ReportTest, ARenderThreadPassesItsErrorOnAndEndsWhenNotAsked) {
+  const Report r;
+  const Format failing{"x", "x", "text/plain", false, &refuse};
+  {
+    RenderThread ahead(failing);
+    auto result = ahead.render(r);
+    EXPECT_THROW(
+        {
+          try {
+            result.get();
+          } catch (const InputError& e) {
+            EXPECT_STREQ(e.what(), "no room for this page");
+            throw;
+          }
+        },
+        InputError);
+    EXPECT_THROW(ahead.render(r), std::logic_error);
+  }
+  { RenderThread idle(*find_format("pdf")); }
 }
 
 TEST_F(ReportTest, TheHistoryIsTheSerialsCompletedCalibrationsOldestFirst) {

@@ -5,6 +5,7 @@
 
 #include "hb/analysis/station_profile.hpp"
 #include "hb/db/records.hpp"
+#include "hb/report/render_thread.hpp"
 #include "hb/report/report.hpp"
 
 namespace hb::app {
@@ -20,7 +21,9 @@ std::string certificate_prefix(const analysis::StationProfile& station, const db
 // the extension.
 std::string report_file_base(const report::Report& r, const std::string& dir);
 // Writes the report in every format at report_file_base(); a file that exists already is
-// never overwritten (InputError). Returns the path without the extension.
-std::string write_report_files(const report::Report& r, const std::string& dir);
+// never overwritten (InputError). Returns the path without the extension. `ahead`, when
+// given, renders its format meanwhile; the files are the same either way.
+std::string write_report_files(const report::Report& r, const std::string& dir,
+                               report::RenderThread* ahead = nullptr);
 
 }  // namespace hb::app
