@@ -32,7 +32,7 @@ double reference_age_years(const StationProfile& station, const std::string& dat
 
 StationProfile station_from_json(const JsonReader& j) {
   j.object({"id", "name", "lab", "reference", "reference_magnetometer", "uncertainty",
-            "recalibration_interval_days", "sync_to", "default_recipe"});
+            "recalibration_interval_days", "sync_to", "default_recipe", "coil_calibration"});
   StationProfile s;
   if (const auto v = j.get("id")) s.id = v->string(true);
   if (const auto v = j.get("name")) s.name = v->string();
@@ -108,6 +108,7 @@ StationProfile station_from_json(const JsonReader& j) {
     s.recalibration_interval_days = static_cast<int>(v->integer(1, 100000));
   if (const auto v = j.get("sync_to")) s.sync_to = v->string(true);
   if (const auto v = j.get("default_recipe")) s.default_recipe = v->string(true);
+  if (const auto v = j.get("coil_calibration")) s.coil_calibration = v->string(true);
   return s;
 }
 
@@ -150,6 +151,7 @@ common::Json to_json(const StationProfile& s) {
   if (j["id"] == "") j.erase("id");
   if (s.sync_to) j["sync_to"] = *s.sync_to;
   if (s.default_recipe) j["default_recipe"] = *s.default_recipe;
+  if (s.coil_calibration) j["coil_calibration"] = *s.coil_calibration;
   return j;
 }
 

@@ -10,6 +10,7 @@
 
 #include "hb/analysis/analyse.hpp"
 #include "hb/app/central_sync.hpp"
+#include "hb/app/coil_calibration.hpp"
 #include "hb/app/files.hpp"
 #include "hb/app/instrument_lease.hpp"
 #include "hb/app/recorder.hpp"
@@ -476,9 +477,12 @@ void check_new_run(const RecipeFile& recipe, const NewRun& run) {
         recipe.path + ": the recipe power-cycles the sensor, but the DUT power switch is 'none'");
 }
 
-RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
+RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& new_run,
                   const RunHooks& hooks) {
   const sequencer::Plan& plan = recipe.plan;
+  // A supply cage's fields are set through the coil calibration the station names.
+  NewRun run = new_run;
+  apply_coil_calibration(store, run.config, now_iso());
   check_new_run(recipe, run);
   // Declared before the instruments, so it is released only after they are closed.
   std::optional<InstrumentLease> bench_lease;
@@ -513,6 +517,7 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
   r.started_at = bench.clock->wall_time_iso(bench.clock->now_s());
   r.owner_pid = static_cast<int64_t>(getpid());
   auto started = store.start_run(r, to_step_records(plan));
+  record_traceability(store, started.id, run.config);
   const analysis::AnalysisInputs inputs = analysis_inputs(plan, run.config.station, r.started_at);
   store.set_analysis_inputs(analysis::to_record(started.id, inputs));
   if (hooks.started) hooks.started(started.id);

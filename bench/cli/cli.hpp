@@ -2,6 +2,7 @@
 // The `bench` command line: one function per command adds its subcommand and what it does.
 // Each command returns the process exit status.
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -35,9 +36,23 @@ using Commands = std::vector<Command>;
 void add_run_commands(CLI::App& app, Commands& commands);    // run, resume, check, fit
 void add_store_commands(CLI::App& app, Commands& commands);  // runs, show, report, correct
 void add_sim_command(CLI::App& app, Commands& commands);     // sim
-void add_safe_command(CLI::App& app, Commands& commands);    // safe, calibrate-coils
-void add_serve_command(CLI::App& app, Commands& commands);   // serve
-void add_sync_command(CLI::App& app, Commands& commands);    // sync
+void add_safe_command(CLI::App& app, Commands& commands);    // safe, calibrate-coils, trace
+
+// `bench run` and `bench check` of a coil-system recipe (cmd_cage.cpp).
+struct CoilRecipeArgs {
+  std::string recipe;
+  std::optional<std::string> config;
+  std::string db;
+  std::optional<std::string> coil;
+  std::string operator_name;
+  std::optional<unsigned long long> seed;
+  std::string report_dir;
+  double sim_speed = 0.0;
+};
+int run_coil_system(const CoilRecipeArgs& a);
+int check_coil_system(const std::string& recipe, const std::optional<std::string>& config);
+void add_serve_command(CLI::App& app, Commands& commands);  // serve
+void add_sync_command(CLI::App& app, Commands& commands);   // sync
 
 // --db FILE, read from $BENCH_DB when not given, ./bench.db otherwise.
 CLI::Option* add_db_option(CLI::App& command, std::string& db);

@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "cli.hpp"
+#include "hb/app/coil_calibration.hpp"
 #include "hb/app/files.hpp"
 #include "hb/app/instrument_factory.hpp"
 #include "hb/app/plan_summary.hpp"
@@ -124,6 +125,9 @@ int run(const RunArgs& a) {
         std::pair{"--customer", a.customer}})
     if (const std::string why = common::unsafe_text(text); !why.empty())
       throw UsageError(std::string(option) + " cannot be used: " + why);
+  if (app::is_coil_system_recipe(a.recipe))
+    return run_coil_system({a.recipe, a.config, a.db, a.coil, a.operator_name, a.seed,
+                            a.report_dir, a.sim_speed});
   const app::RecipeFile recipe = app::load_recipe(a.recipe);
   app::NewRun run;
   run.config = app::load_configuration(a.config);
@@ -188,6 +192,7 @@ struct CheckArgs {
 };
 
 int check(const CheckArgs& a) {
+  if (app::is_coil_system_recipe(a.recipe)) return check_coil_system(a.recipe, a.config);
   const auto recipe = app::load_recipe(a.recipe);
   const auto config = app::load_configuration(a.config);
   // A calibration's certificate would carry the bias; a check run, which certifies nothing,

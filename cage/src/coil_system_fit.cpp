@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <stdexcept>
+#include <utility>
 
 namespace hb::cage {
 
@@ -52,12 +53,26 @@ CoilSystemPoint measure(SupplyCage& cage, instruments::ReferenceMagnetometer& re
                         instruments::Clock& clock, const CoilSystemSweep& sweep) {
   clock.sleep_for(sweep.settle_s);
   CoilSystemPoint p;
-  for (std::size_t s = 0; s < sweep.samples; ++s) {
-    const Vec3 b = reference.read_field_nT();
-    const Vec3 i = cage.read_current_A();
+  p.samples = sweep.samples;
+  const double n = static_cast<double>(sweep.samples);
+  std::vector<std::pair<Vec3, Vec3>> readings;  // field, current
+  for (std::size_t s = 0; s < sweep.samples; ++s)
+    readings.emplace_back(reference.read_field_nT(), cage.read_current_A());
+  for (const auto& [b, i] : readings)
     for (std::size_t a = 0; a < 3; ++a) {
-      p.field_nT[a] += b[a] / static_cast<double>(sweep.samples);
-      p.current_A[a] += i[a] / static_cast<double>(sweep.samples);
+      p.field_nT[a] += b[a] / n;
+      p.current_A[a] += i[a] / n;
+    }
+  // Two passes: the spread is small beside the mean (0.2 nT in 90 000 nT).
+  if (sweep.samples > 1) {
+    for (const auto& [b, i] : readings)
+      for (std::size_t a = 0; a < 3; ++a) {
+        p.field_sd_nT[a] += (b[a] - p.field_nT[a]) * (b[a] - p.field_nT[a]) / (n - 1);
+        p.current_sd_A[a] += (i[a] - p.current_A[a]) * (i[a] - p.current_A[a]) / (n - 1);
+      }
+    for (std::size_t a = 0; a < 3; ++a) {
+      p.field_sd_nT[a] = std::sqrt(p.field_sd_nT[a]);
+      p.current_sd_A[a] = std::sqrt(p.current_sd_A[a]);
     }
   }
   return p;
@@ -86,6 +101,8 @@ std::vector<CoilSystemPoint> sweep_coil_system(SupplyCage& cage,
                                                           static_cast<double>(sweep.levels - 1));
         cage.set_currents_A(current);
         points.push_back(measure(cage, reference, clock, sweep));
+        points.back().axis = axis;
+        points.back().set_A = current[axis];
       }
       cage.set_currents_A({0.0, 0.0, 0.0});
     }

@@ -31,8 +31,8 @@ Vec3 multiply(const Mat3& m, const Vec3& v) {
 
 CageConfig cage_config_from_json(const common::JsonReader& j) {
   using common::Bound;
-  j.object(
-      {"coil_matrix_nT_per_A", "ambient_nT", "current_limit_A", "ramp_A_per_s", "compliance_V"});
+  j.object({"coil_matrix_nT_per_A", "ambient_nT", "current_limit_A", "ramp_A_per_s", "compliance_V",
+            "current_readback_rel"});
   CageConfig c;
   if (j.has("coil_matrix_nT_per_A") != j.has("ambient_nT"))
     j.fail(
@@ -53,6 +53,10 @@ CageConfig cage_config_from_json(const common::JsonReader& j) {
     c.limits.current_limit_A = v->number(Bound::positive);
   if (const auto v = j.get("ramp_A_per_s")) c.limits.ramp_A_per_s = v->number(Bound::positive);
   if (const auto v = j.get("compliance_V")) c.limits.compliance_V = v->number(Bound::positive);
+  if (const auto v = j.get("current_readback_rel")) {
+    c.current_readback_rel = v->number(Bound::non_negative);
+    if (c.current_readback_rel >= 0.1) v->fail("must be below 0.1 (10 %)");
+  }
   return c;
 }
 

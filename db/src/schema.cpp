@@ -222,8 +222,46 @@ ALTER TABLE analysis_inputs ADD COLUMN temperature_offset_nT_per_C REAL NOT NULL
 ALTER TABLE analysis_inputs ADD COLUMN temperature_range_C REAL NOT NULL DEFAULT 0;
 )sql";
 
-constexpr std::array<Migration, 7> kMigrations{
-    {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}, {7, kV7}}};
+// Version 8: a supply cage's coil-system calibrations (docs/cage.md). The sweep's levels with
+// what the reference and the supplies' readback gave; the calibration's document with its
+// number, station and due date, a number of a series of its own in `certificates`; and what
+// each run rests on (the coil calibration and the reference magnetometer's certificate), which
+// `bench trace` follows back from a standard found out of tolerance.
+constexpr const char* kV8 = R"sql(
+CREATE TABLE coil_points (
+  run_id INTEGER NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
+  idx INTEGER NOT NULL CHECK (idx >= 0),
+  axis INTEGER NOT NULL CHECK (axis IN (0, 1, 2)),
+  set_A REAL NOT NULL,
+  samples INTEGER NOT NULL,
+  current_x_A REAL NOT NULL, current_y_A REAL NOT NULL, current_z_A REAL NOT NULL,
+  current_sd_x_A REAL NOT NULL, current_sd_y_A REAL NOT NULL, current_sd_z_A REAL NOT NULL,
+  field_x_nT REAL NOT NULL, field_y_nT REAL NOT NULL, field_z_nT REAL NOT NULL,
+  field_sd_x_nT REAL NOT NULL, field_sd_y_nT REAL NOT NULL, field_sd_z_nT REAL NOT NULL,
+  PRIMARY KEY (run_id, idx)
+);
+CREATE TABLE coil_calibrations (
+  run_id INTEGER PRIMARY KEY REFERENCES runs (id) ON DELETE CASCADE,
+  number TEXT NOT NULL UNIQUE,
+  station_id TEXT NOT NULL,
+  calibrated_at TEXT NOT NULL,
+  due TEXT NOT NULL,
+  reference_certificate TEXT NOT NULL,
+  document_json TEXT NOT NULL
+);
+CREATE TABLE run_traceability (
+  run_id INTEGER PRIMARY KEY REFERENCES runs (id) ON DELETE CASCADE,
+  coil_calibration TEXT,
+  reference_certificate TEXT
+);
+CREATE INDEX run_traceability_coil ON run_traceability (coil_calibration);
+CREATE INDEX run_traceability_reference ON run_traceability (reference_certificate);
+INSERT INTO station (key, value) VALUES ('last coil calibration', 0);
+INSERT INTO station (key, value) VALUES ('last simulated coil calibration', 0);
+)sql";
+
+constexpr std::array<Migration, 8> kMigrations{
+    {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}, {7, kV7}, {8, kV8}}};
 
 int latest(std::span<const Migration> list) { return list.empty() ? 0 : list.back().version; }
 

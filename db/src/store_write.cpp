@@ -136,8 +136,11 @@ CertificateRecord Store::issue_certificate(int64_t run_id, const std::string& pr
   if (!impl_->run_status(op, run_id))
     throw DbError(op, "there is no run " + std::to_string(run_id));
   // The series' counter first, the number from it; the counter only ever goes up.
-  const char* counter =
-      series == CertificateSeries::simulated ? "last simulated certificate" : "last certificate";
+  const char* counter = series == CertificateSeries::simulated ? "last simulated certificate"
+                        : series == CertificateSeries::coil_system ? "last coil calibration"
+                        : series == CertificateSeries::simulated_coil_system
+                            ? "last simulated coil calibration"
+                            : "last certificate";
   {
     Use q(impl_->stmt(op, "UPDATE station SET value = CAST(value AS INTEGER) + 1 WHERE key = ?"),
           op);

@@ -81,6 +81,15 @@ json certificate_json(const Report& r) {
     env["ambient_temperature_C"] = *r.ambient_temperature_C;
     env["recorded"] = r.ambient_temperature_recorded;
   }
+  json reference = {{"description", st.reference.description},
+                    {"coil_controller", identity_json(r.run.coil)},
+                    {"certificate", st.reference.certificate},
+                    {"calibrated", st.reference.calibrated},
+                    {"due", st.reference.due}};
+  // A supply cage's chain: the coil-system calibration, and the reference it was made with.
+  if (st.coil_calibration) reference["coil_calibration"] = *st.coil_calibration;
+  if (st.reference_magnetometer)
+    reference["reference_magnetometer_certificate"] = st.reference_magnetometer->certificate;
   return {
       {"number", c.number},
       {"simulated", r.simulated},
@@ -104,12 +113,7 @@ json certificate_json(const Report& r) {
         {"recipe", r.run.recipe},
         {"recipe_sha256", r.run.recipe_sha256},
         {"software", r.run.software_version}}},
-      {"reference_standard",
-       {{"description", st.reference.description},
-        {"coil_controller", identity_json(r.run.coil)},
-        {"certificate", st.reference.certificate},
-        {"calibrated", st.reference.calibrated},
-        {"due", st.reference.due}}},
+      {"reference_standard", reference},
       {"environment", env},
       {"decision_rule", decision_rule_text(r)},
       {"conformity", conformity_statement(r)}};

@@ -16,6 +16,7 @@
 #include "hb/report/report.hpp"
 #include "hb/report/verdict.hpp"
 #include "numbers.hpp"
+#include "pdf_document.hpp"
 #include "wording.hpp"
 
 namespace hb::report {
@@ -426,6 +427,88 @@ std::string render_pdf(const Report& r) {
                        fmt::format("{}{} · sensor {} · page {} of {}",
                                    r.simulated ? std::string(wording::kSimulated) + " · " : "", id,
                                    r.serial, page + 1, pages),
+                       kSmall, kMargin, kPageH - kMargin - 8.0, kContentW, kDim, true);
+    cairo_show_page(cr);
+  }
+  cairo_destroy(cr);
+  cairo_surface_finish(surface);
+  const cairo_status_t status = cairo_surface_status(surface);
+  cairo_surface_destroy(surface);
+  if (status != CAIRO_STATUS_SUCCESS)
+    throw std::runtime_error(std::string("PDF: ") + cairo_status_to_string(status));
+  return out;
+}
+
+}  // namespace hb::report
+
+namespace hb::report {
+
+namespace {
+
+std::vector<Block> plain_document(const PdfDocument& d) {
+  std::vector<Block> out;
+  const std::string lab = d.lab, number = d.number;
+  std::string kind = d.kind;
+  for (char& c : kind) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  out.push_back({[=](cairo_t* cr) {
+                   return std::max(figures::text_height(cr, lab, kBody, kContentW * 0.55), 34.0) +
+                          8.0;
+                 },
+                 [=](cairo_t* cr, double y) {
+                   figures::draw_text(cr, lab, kBody, kMargin, y, kContentW * 0.55);
+                   figures::draw_text(cr, kind, kTitle, kMargin + kContentW * 0.45, y,
+                                      kContentW * 0.55, kBlack, false);
+                   figures::draw_text(cr, number, kHeading, kMargin + kContentW * 0.45, y + 20.0,
+                                      kContentW * 0.55);
+                 }});
+  out.push_back(banner(d.banner, d.banner_ok ? kPassColour : kFailColour));
+  if (d.simulated)
+    out.push_back(text_block(wording::simulated_notice(), kBold, kFailColour, 8.0));
+  out.push_back(table({0.27, 0.73}, d.facts, false));
+  for (const auto& s : d.sections) {
+    out.push_back(heading(s.heading));
+    if (!s.text.empty()) out.push_back(text_block(s.text, kBody));
+    if (!s.rows.empty()) out.push_back(table(s.widths, s.rows, true, s.note.empty() ? 8.0 : 2.0));
+    if (!s.note.empty()) out.push_back(text_block(s.note, kSmall, kDim, 8.0));
+  }
+  if (!d.performed_by.empty()) {
+    Report r;
+    r.run.operator_name = d.performed_by;
+    out.push_back(signatures(r));
+    out.push_back(text_block(
+        "This certificate may be reproduced only in full. The results relate only to the item "
+        "calibrated, at the time of its calibration.",
+        kSmall, kDim));
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string render_pdf_document(const PdfDocument& d) {
+  const auto blocks = plain_document(d);
+  std::string out;
+  cairo_surface_t* surface = cairo_pdf_surface_create_for_stream(append, &out, kPageW, kPageH);
+  cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_TITLE, d.title.c_str());
+  cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_CREATOR, d.creator.c_str());
+  if (!d.author.empty())
+    cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_AUTHOR, d.author.c_str());
+  cairo_t* cr = cairo_create(surface);
+  std::vector<double> heights;
+  const auto page_of = paginate(cr, blocks, heights);
+  const int pages = page_of.empty() ? 1 : page_of.back() + 1;
+  std::size_t k = 0;
+  for (int page = 0; page < pages; ++page) {
+    if (d.simulated) simulated_marks(cr);
+    double y = kMargin;
+    for (; k < blocks.size() && page_of[k] == page; ++k) {
+      blocks[k].draw(cr, y);
+      y += heights[k];
+    }
+    figures::draw_text(cr,
+                       fmt::format("{}{} · page {} of {}",
+                                   d.simulated ? std::string(wording::kSimulated) + " · " : "",
+                                   d.footer, page + 1, pages),
                        kSmall, kMargin, kPageH - kMargin - 8.0, kContentW, kDim, true);
     cairo_show_page(cr);
   }

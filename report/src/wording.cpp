@@ -29,6 +29,21 @@ std::string simulated_notice() {
          "sensor.";
 }
 
+namespace {
+
+// A supply cage's fields rest on its coil-system calibration, and that on the reference
+// magnetometer's certificate: both named, so a recall of either finds this certificate.
+std::string coil_traceability(const analysis::StationProfile& st) {
+  if (!st.coil_calibration) return "";
+  std::string s = "; fields set through the coil-system calibration " + *st.coil_calibration;
+  if (st.reference_magnetometer)
+    s += ", made with the reference magnetometer of certificate " +
+         st.reference_magnetometer->certificate + " (due " + st.reference_magnetometer->due + ")";
+  return s;
+}
+
+}  // namespace
+
 std::vector<Row> certificate_rows(const Report& r) {
   const RunInfo& run = r.run;
   const analysis::StationProfile& st = r.station;
@@ -59,6 +74,7 @@ std::vector<Row> certificate_rows(const Report& r) {
     ref += "; its calibration certificate " + st.reference.certificate +
            (st.reference.calibrated.empty() ? "" : " of " + st.reference.calibrated) +
            (st.reference.due.empty() ? "" : ", due " + st.reference.due);
+  ref += coil_traceability(st);
   rows.push_back({"Reference standard and traceability", ref});
   rows.push_back({"Conditions", environment_text(r)});
   if (const auto& v = r.parameters.validity)

@@ -55,6 +55,7 @@ NOT_RUN = {
         "needs a lab's PostgreSQL server and its 118 runs",
     ("docs/fleet.md", "bench sync [--to"): "a synopsis: placeholders, not a command",
     ("docs/cage.md", "bench calibrate-coils [--config"): "a synopsis: placeholders, not a command",
+    ("docs/cage.md", "bench trace NUMBER"): "a synopsis: placeholders, not a command",
     ("docs/fleet.md", "bench report --serial HMR-0042 --db postgresql://"):
         "needs a lab's PostgreSQL server",
     ("docs/recipes.md", "bench check RECIPE"): "a synopsis: placeholders, not a command",
@@ -79,6 +80,7 @@ FILES_FROM_THE_PAGE = {
     ("docs/recipes.md", "demo-all-kinds.json"): '"recipe": "demo-all-kinds"',
     ("docs/simulation.md", "dut-4711.json"): '"serial": "DUT-4711"',
     ("docs/cage.md", "sim-cage.json"): '"coil": "sim-supplies"',
+    ("docs/cage.md", "certified-cage.json"): '"due": "2099-06-30"',
 }
 
 # Pages also list messages without the command that prints them: ```text blocks of

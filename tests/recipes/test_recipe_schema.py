@@ -369,14 +369,21 @@ class Checker:
     def part_shipped(self):
         folder = os.path.join(self.source_dir, "recipes")
         recipes = sorted(f for f in os.listdir(folder)
-                         if f.endswith(".json") and f != "recipe.schema.json")
+                         if f.endswith(".json") and not f.endswith(".schema.json"))
         if not recipes:
             self.fail("shipped recipes", f"no recipe found in {folder}")
         for file in recipes:
             path = os.path.join(folder, file)
             with open(path, encoding="utf-8") as f:
                 doc = json.load(f)
-            errors = self.schema_errors(doc)
+            # A coil-system recipe names its own schema; a DUT recipe is checked under the
+            # recipe schema whatever it names.
+            if doc.get("$schema") == "./coil-system.schema.json":
+                with open(os.path.join(folder, "coil-system.schema.json"), encoding="utf-8") as f:
+                    errors = sorted(Draft202012Validator(json.load(f)).iter_errors(doc),
+                                    key=lambda e: [str(p) for p in e.path])
+            else:
+                errors = self.schema_errors(doc)
             if errors:
                 self.fail(f"{file} is valid under the schema",
                           "; ".join(f"{list(e.path)}: {e.message}" for e in errors))

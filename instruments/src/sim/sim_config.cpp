@@ -55,9 +55,11 @@ void read_cage(const JsonReader& j, CageTruth& c) {
 }
 
 void read_reference(const JsonReader& j, ReferenceTruth& r) {
-  j.object({"serial", "noise_nT"});
+  j.object({"serial", "noise_nT", "offset_nT", "scale_error_rel"});
   if (const auto v = j.get("serial")) r.serial = v->string(true);
   if (const auto v = j.get("noise_nT")) r.noise_nT = v->number(Bound::non_negative);
+  if (const auto v = j.get("offset_nT")) r.offset_nT = vec3(*v);
+  if (const auto v = j.get("scale_error_rel")) r.scale_error_rel = vec3(*v);
 }
 
 FaultSpec read_fault(const JsonReader& j) {

@@ -124,6 +124,8 @@ Vec3 SimCage::field_nT(double t_s) {
 
 Vec3 SimCage::reference_reading_nT() {
   Vec3 b = field_nT(clock_.now_s());
+  for (std::size_t i = 0; i < 3; ++i)
+    b[i] = (1.0 + reference_.scale_error_rel[i]) * b[i] + reference_.offset_nT[i];
   std::lock_guard lock(mutex_);
   std::normal_distribution<double> noise(0.0, reference_.noise_nT);
   if (reference_.noise_nT > 0.0)

@@ -78,6 +78,9 @@ struct StationProfile {
   // The recipe (its file stem) the operator station's picker opens on; without it, the first
   // calibration recipe of the folder.
   std::optional<std::string> default_recipe;
+  // The number of the supply cage's coil-system calibration (docs/cage.md) a run on this bench
+  // sets its fields through and traces them to.
+  std::optional<std::string> coil_calibration;
 
   bool operator==(const StationProfile&) const = default;
 };

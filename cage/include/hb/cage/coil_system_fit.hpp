@@ -12,10 +12,17 @@
 
 namespace hb::cage {
 
-// One level of a sweep: the currents measured (MEAS:CURR?) and the reference's mean reading.
+// One level of a sweep: the currents measured (MEAS:CURR?) and the reference's mean reading,
+// with the readings' standard deviations within the level (what the budget's noise terms are
+// estimated from) and which supply was swept to what current.
 struct CoilSystemPoint {
   Vec3 current_A{};
   Vec3 field_nT{};
+  Vec3 current_sd_A{};
+  Vec3 field_sd_nT{};
+  std::size_t samples = 1;
+  std::size_t axis = 0;
+  double set_A = 0.0;
 };
 
 struct CoilSystemFit {

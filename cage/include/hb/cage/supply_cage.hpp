@@ -39,11 +39,14 @@ struct CageLimits {
 };
 
 // The `cage` object of the configuration (docs/cage.md): {"coil_matrix_nT_per_A": 3×3,
-// "ambient_nT": [3], "current_limit_A", "ramp_A_per_s", "compliance_V"}. The calibration is
-// optional (both keys or neither); unknown keys are refused.
+// "ambient_nT": [3], "current_limit_A", "ramp_A_per_s", "compliance_V", "current_readback_rel"}.
+// The calibration is optional (both keys or neither); unknown keys are refused.
 struct CageConfig {
   std::optional<CageCalibration> calibration;
   CageLimits limits;
+  // Standard uncertainty of the supplies' current readback as a gain (relative), for the
+  // coil-system calibration's budget: the datasheet's readback accuracy over √3.
+  double current_readback_rel = 0.0;
 };
 CageConfig cage_config_from_json(const common::JsonReader& j);
 

@@ -162,7 +162,8 @@ struct AnalysisInputsRecord {
 
 // Certificates of runs on simulated instruments are counted apart, so the lab's own series
 // has no gaps for them and a simulated number can never pass for a real one.
-enum class CertificateSeries { calibration, simulated };
+// A supply cage's coil-system calibrations are numbered in series of their own (schema 8).
+enum class CertificateSeries { calibration, simulated, coil_system, simulated_coil_system };
 
 struct CertificateRecord {
   int64_t sequence = 0;  // assigned by issue_certificate: monotonic, never reused

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "hb/db/coil_records.hpp"
 #include "hb/db/lease.hpp"
 #include "hb/db/reader.hpp"
 #include "hb/db/records.hpp"
@@ -152,6 +153,19 @@ class Store final : public RunReader {
   // Commits the batch; nothing when none is open (also after a failure that rolled it back).
   void end_batch();
   bool in_batch() const;
+
+  // A supply cage's coil-system calibration (schema 8, store_coils.cpp): its sweep's levels,
+  // its document (once per run), and the standards a run rests on.
+  void add_coil_points(int64_t run_id, const std::vector<CoilPointRecord>& points);
+  std::vector<CoilPointRecord> coil_points(int64_t run_id);
+  void set_coil_calibration(const CoilCalibrationRecord& calibration);
+  std::optional<CoilCalibrationRecord> coil_calibration(const std::string& number);
+  std::optional<CoilCalibrationRecord> coil_calibration_of_run(int64_t run_id);
+  void set_run_traceability(const RunTraceabilityRecord& t);
+  std::optional<RunTraceabilityRecord> run_traceability(int64_t run_id);
+  // Every run with a certificate that rests on `number`, a coil calibration or a reference
+  // certificate, directly or through a coil calibration made with it; by certificate number.
+  std::vector<TracedCertificate> trace(const std::string& number);
 
   // SQLite's `PRAGMA integrity_check` plus `foreign_key_check`; "ok" when both are clean.
   std::string integrity_check();

@@ -72,6 +72,10 @@ struct CageTruth {
 struct ReferenceTruth {
   std::string serial = "SIM-REF-0001";
   double noise_nT = 0.2;  // white, per axis per reading
+  // Its own calibration error, what its certificate's uncertainty covers: a reading is
+  // (1 + scale_error_rel) · B + offset_nT per axis, plus the noise.
+  Vec3 offset_nT{0.0, 0.0, 0.0};
+  Vec3 scale_error_rel{0.0, 0.0, 0.0};
 };
 
 struct SimConfig {
