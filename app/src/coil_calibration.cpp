@@ -94,13 +94,38 @@ std::string write_coil_reports(const report::CoilSystemCertificate& c, const std
 
 }  // namespace
 
-bool is_coil_system_recipe(const std::string& path) {
+bool is_coil_system_recipe_text(const std::string& text) {
   try {
-    const Json j = common::parse_json(common::read_text_file(path), path);
+    const Json j = common::parse_json(text, "recipe");
     return j.is_object() && j.contains("kind") && j["kind"] == "coil-system";
   } catch (const std::exception&) {
     return false;  // not ours to explain: the DUT recipe loader reads it and says why
   }
+}
+
+bool is_coil_system_recipe(const std::string& path) {
+  try {
+    return is_coil_system_recipe_text(common::read_text_file(path));
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+std::optional<std::string> coil_system_report(const std::string& db_path, int64_t run_id,
+                                              const std::string& format) {
+  if (is_central_uri(db_path) || !std::filesystem::exists(db_path)) return std::nullopt;
+  db::Store store = db::Store::open(db_path);
+  const auto record = store.coil_calibration_of_run(run_id);
+  const auto run = store.run(run_id);
+  if (!record || !run) return std::nullopt;
+  const auto c = report::coil_system_certificate(*run, *record);
+  if (format == "pdf") return report::render_coil_system_pdf(c);
+  if (format == "json") return report::render_coil_system_json(c);
+  if (format == "md") return report::render_coil_system_md(c);
+  throw common::InputError("run " + std::to_string(run_id) +
+                           " is a coil-system calibration: its certificate is rendered as pdf, "
+                           "json or md, not " +
+                           format);
 }
 
 CoilSystemRecipe load_coil_system_recipe(const std::string& path) {

@@ -547,6 +547,11 @@ RunEnd resume_run(db::Store& store, const Resumption& a, const RunHooks& hooks) 
   const std::string source = fmt::format("run {}'s stored recipe", a.run_id);
   if (sha256_hex(r->recipe_text) != r->recipe_sha256)
     throw common::InputError(source + " does not match its stored SHA-256: refusing to resume");
+  if (is_coil_system_recipe_text(r->recipe_text))
+    throw common::InputError(fmt::format(
+        "run {} is a coil-system calibration: a sweep cut short is not resumed (the supplies "
+        "were made safe); run its recipe again",
+        a.run_id));
   sequencer::Plan plan;
   try {
     plan = sequencer::load_recipe_text(r->recipe_text, source);

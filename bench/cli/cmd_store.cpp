@@ -12,6 +12,7 @@
 #include "cli.hpp"
 #include "hb/analysis/correct.hpp"
 #include "hb/app/central_sync.hpp"
+#include "hb/app/coil_calibration.hpp"
 #include "hb/app/files.hpp"
 #include "hb/common/errors.hpp"
 #include "hb/common/json_reader.hpp"
@@ -166,9 +167,13 @@ int report(const ReportArgs& a) {
     throw UsageError("report: a " + std::string(format.name) +
                      " is binary and would garble the terminal: give --out FILE, or --out - to "
                      "write it to standard output anyway");
-  const auto r =
-      report::build_report(store, resolve_run(store, a.serial, a.run, a.recipe), a.model);
-  const std::string text = format.render(r);
+  // A coil-system calibration has a certificate of its own.
+  const auto coil =
+      a.run ? app::coil_system_report(a.db, *a.run, std::string(format.name)) : std::nullopt;
+  const std::string text =
+      coil ? *coil
+           : format.render(report::build_report(
+                 store, resolve_run(store, a.serial, a.run, a.recipe), a.model));
   if (a.out && *a.out != "-")
     app::write_file_text(*a.out, text);
   else

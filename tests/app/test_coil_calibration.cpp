@@ -103,6 +103,11 @@ TEST_F(CoilCalibrationTest, TheRecipeRecoversTheHiddenMatrixAndAmbientField) {
   std::string head(5, '\0');
   pdf.read(head.data(), 5);
   EXPECT_EQ(head, "%PDF-");
+  // `bench report --run` renders the same certificate again from the store.
+  const auto again = app::coil_system_report(db_path(), end.run_id, "json");
+  ASSERT_TRUE(again);
+  EXPECT_EQ(nlohmann::json::parse(*again)["coil_system"]["number"], end.number);
+  EXPECT_THROW(app::coil_system_report(db_path(), end.run_id, "html"), common::InputError);
 }
 
 TEST_F(CoilCalibrationTest, TheBudgetNamesEveryTermAndTheReferenceDominatesTheDiagonal) {

@@ -29,6 +29,7 @@ struct CoilSystemRecipe {
 // True for a file whose top-level "kind" is "coil-system"; false for anything else, a file
 // that does not parse included (the DUT recipe loader then says why).
 bool is_coil_system_recipe(const std::string& path);
+bool is_coil_system_recipe_text(const std::string& text);
 CoilSystemRecipe load_coil_system_recipe(const std::string& path);  // InputError
 // `bench check`: the plan in words and its lab time, from the cage's ramp.
 std::string coil_system_plan_text(const CoilSystemRecipe& recipe, const Configuration& config);
@@ -67,6 +68,12 @@ void apply_coil_calibration(db::Store& store, Configuration& config, const std::
 // certificate (the coil calibration's, else the reference magnetometer's or the station
 // reference's).
 void record_traceability(db::Store& store, int64_t run_id, const Configuration& config);
+
+// The certificate of run `run_id` in `format` ("pdf", "json" or "md") when the run is a
+// coil-system calibration of the bench database `db_path`; nothing for any other run or store.
+// InputError for another format.
+std::optional<std::string> coil_system_report(const std::string& db_path, int64_t run_id,
+                                              const std::string& format);
 
 struct TracedCertificate {
   std::string number;
