@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -13,6 +14,7 @@
 #include "hb/app/files.hpp"
 #include "hb/app/instrument_lease.hpp"
 #include "hb/app/report_files.hpp"
+#include "hb/app/session.hpp"
 #include "hb/cage/coil_system_budget.hpp"
 #include "hb/common/errors.hpp"
 #include "hb/common/version.hpp"
@@ -345,8 +347,72 @@ void record_traceability(db::Store& store, int64_t run_id, const Configuration& 
   if (t.coil_calibration || t.reference_certificate) store.set_run_traceability(t);
 }
 
+namespace {
+
+// What a run rests on, read from the configuration it stored: a supply cage's coil
+// calibration and the reference magnetometer's certificate, else the station reference's.
+struct Rests {
+  std::optional<std::string> coil_calibration;
+  std::optional<std::string> reference;
+};
+
+Rests rests_of(const db::RunRecord& run) {
+  Rests r;
+  Json config;
+  try {
+    config = Json::parse(run.config_json);
+  } catch (const std::exception&) {
+    return r;  // a run stored without a readable configuration rests on nothing named
+  }
+  if (!config.contains("station") || !config["station"].is_object()) return r;
+  const Json& st = config["station"];
+  const auto text = [](const Json& o, const char* key) -> std::optional<std::string> {
+    if (o.is_object() && o.contains(key) && o[key].is_string() &&
+        !o[key].get<std::string>().empty())
+      return o[key].get<std::string>();
+    return std::nullopt;
+  };
+  r.coil_calibration = text(st, "coil_calibration");
+  if (st.contains("reference_magnetometer"))
+    r.reference = text(st["reference_magnetometer"], "certificate");
+  if (!r.reference && st.contains("reference")) r.reference = text(st["reference"], "certificate");
+  if (is_coil_system_recipe_text(run.recipe_text)) r.coil_calibration.reset();
+  return r;
+}
+
+// The same list as the bench database's query, from any store's runs: the fleet's central
+// store holds every run with its configuration and certificate, not the bench's tables of
+// what each run rests on.
+std::vector<TracedCertificate> trace_runs(db::RunReader& reader, const std::string& number) {
+  const auto runs = reader.runs(std::nullopt);
+  std::vector<std::string> standards{number};
+  for (const auto& run : runs)
+    if (is_coil_system_recipe_text(run.recipe_text) && rests_of(run).reference == number)
+      if (const auto c = reader.certificate(run.id)) standards.push_back(c->number);
+  const auto is_standard = [&](const std::optional<std::string>& n) {
+    return n && std::find(standards.begin(), standards.end(), *n) != standards.end();
+  };
+  std::vector<TracedCertificate> out;
+  for (const auto& run : runs) {
+    const Rests r = rests_of(run);
+    if (!is_standard(r.coil_calibration) && !is_standard(r.reference)) continue;
+    if (const auto c = reader.certificate(run.id))
+      out.push_back({c->number, run.id, run.dut_serial, run.recipe_name, c->issued_at,
+                     r.coil_calibration.value_or(r.reference.value_or(""))});
+  }
+  std::sort(out.begin(), out.end(),
+            [](const auto& a, const auto& b) { return a.number < b.number; });
+  return out;
+}
+
+}  // namespace
+
 std::vector<TracedCertificate> trace_certificates(const std::string& db_path,
                                                   const std::string& number) {
+  if (is_central_uri(db_path)) {
+    const auto reader = open_reader(db_path);
+    return trace_runs(*reader, number);
+  }
   if (!std::filesystem::exists(db_path))
     throw common::NotFoundError(db_path + ": no such database");
   db::Store store = db::Store::open(db_path);

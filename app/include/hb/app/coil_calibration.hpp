@@ -84,7 +84,9 @@ struct TracedCertificate {
   std::string via;
 };
 // Every certificate resting on `number` (a coil calibration or a reference certificate) in the
-// bench database `db_path`. NotFoundError for a database that does not exist.
+// bench database `db_path` (what each run recorded when it started), or in the fleet's central
+// store `postgresql://…` (from the configuration each run stored). NotFoundError for a
+// database that does not exist.
 std::vector<TracedCertificate> trace_certificates(const std::string& db_path,
                                                   const std::string& number);
 
