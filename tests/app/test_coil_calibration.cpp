@@ -274,5 +274,27 @@ TEST_F(CoilCalibrationTest, ADutRunRefusesACoilCalibrationPastDueOfAnotherStatio
   EXPECT_EQ(store.runs().size(), 1u);
 }
 
+TEST_F(CoilCalibrationTest, TheSimulatedAmbientFieldDriftsAsConfigured) {
+  // A 30 nT swing over a day: at a quarter period the field is half the swing above its mean,
+  // at three quarters half below; the reference and the DUT both see it.
+  const auto config = app::configuration_from_json(
+      common::parse_json(R"({"coil": "sim-supplies", "magnetometer": "sim",
+          "reference_magnetometer": "sim", "sim": {"cage": {"ambient_nT": [18500, -2400, 44300],
+          "ambient_drift": {"swing_nT": [30, 0, 10], "period_s": 86400}},
+          "reference": {"noise_nT": 0}}})",
+                         "drift.json"),
+      "drift.json");
+  auto b = app::make_instruments(config);
+  b.coil->set_output(false);
+  b.clock->sleep_for(86400.0 / 4);
+  const auto high = b.reference->read_field_nT();
+  b.clock->sleep_for(86400.0 / 2);
+  const auto low = b.reference->read_field_nT();
+  EXPECT_NEAR(high[0] - low[0], 30.0, 1e-6);
+  EXPECT_NEAR(high[1] - low[1], 0.0, 1e-6);
+  EXPECT_NEAR(high[2] - low[2], 10.0, 1e-6);
+  EXPECT_NEAR(0.5 * (high[0] + low[0]), 18500.0, 1e-6);
+}
+
 }  // namespace
 }  // namespace hb::test

@@ -46,12 +46,19 @@ void read_coil(const JsonReader& j, CoilParams& c) {
 }
 
 void read_cage(const JsonReader& j, CageTruth& c) {
-  j.object({"coil_matrix_nT_per_A", "ambient_nT", "tau_s", "resistance_ohm", "current_noise_A"});
+  j.object({"coil_matrix_nT_per_A", "ambient_nT", "tau_s", "resistance_ohm", "current_noise_A",
+            "ambient_drift"});
   if (const auto v = j.get("coil_matrix_nT_per_A")) c.coil_matrix_nT_per_A = mat3(*v);
   if (const auto v = j.get("ambient_nT")) c.ambient_nT = vec3(*v);
   if (const auto v = j.get("tau_s")) c.tau_s = v->number(Bound::positive);
   if (const auto v = j.get("resistance_ohm")) c.resistance_ohm = v->number(Bound::positive);
   if (const auto v = j.get("current_noise_A")) c.current_noise_A = v->number(Bound::non_negative);
+  if (const auto d = j.get("ambient_drift")) {
+    d->object({"swing_nT", "period_s", "noise_nT"});
+    if (const auto v = d->get("swing_nT")) c.drift_swing_nT = v->vec3(Bound::non_negative);
+    if (const auto v = d->get("period_s")) c.drift_period_s = v->number(Bound::positive);
+    if (const auto v = d->get("noise_nT")) c.drift_noise_nT = v->number(Bound::non_negative);
+  }
 }
 
 void read_reference(const JsonReader& j, ReferenceTruth& r) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace hb::sim {
 
@@ -119,6 +120,13 @@ Vec3 SimCage::field_nT(double t_s) {
   Vec3 b = truth_.ambient_nT;
   for (std::size_t i = 0; i < 3; ++i)
     for (std::size_t j = 0; j < 3; ++j) b[i] += truth_.coil_matrix_nT_per_A[i][j] * current[j];
+  const double swing = std::sin(2.0 * std::numbers::pi * t_s / truth_.drift_period_s);
+  for (std::size_t i = 0; i < 3; ++i) b[i] += 0.5 * truth_.drift_swing_nT[i] * swing;
+  if (truth_.drift_noise_nT > 0.0) {
+    std::lock_guard lock(mutex_);
+    std::normal_distribution<double> noise(0.0, truth_.drift_noise_nT);
+    for (double& x : b) x += noise(rng_);
+  }
   return b;
 }
 

@@ -66,6 +66,12 @@ struct CageTruth {
   double resistance_ohm = 4.0;        // of each coil, for MEAS:VOLT?
   double current_noise_A = 2e-6;      // rms of MEAS:CURR? per reading
   double supply_max_current_A = 3.0;  // what a supply accepts at all (-222 beyond)
+  // The ambient field's drift, as an unshielded cage sees the Earth's field move: a swing of
+  // drift_swing_nT peak to peak per axis over drift_period_s (a day by default), in phase on
+  // every axis from t = 0, plus white noise of drift_noise_nT on every evaluation.
+  Vec3 drift_swing_nT{0.0, 0.0, 0.0};
+  double drift_period_s = 86400.0;
+  double drift_noise_nT = 0.0;
 };
 
 // Truth of the simulated reference magnetometer at the cage's centre.
