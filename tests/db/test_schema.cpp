@@ -76,15 +76,14 @@ TEST(DbSchema, VersionFiveTakesTheTemperatureOfEarlierEnvironmentEventsOnce) {
   {
     // A version-4 file: the log entry is all it has of the temperature.
     RawDb raw(path);
-    ASSERT_EQ(
-        raw.exec(
-            "DROP TABLE coil_points; DROP TABLE coil_calibrations; DROP TABLE run_traceability; "
-            "DROP TABLE analysis_inputs; ALTER TABLE events DROP COLUMN value; "
-            "ALTER TABLE validations DROP COLUMN decision; "
-            "ALTER TABLE validations DROP COLUMN decision_rule; "
-            "DELETE FROM station WHERE key <> 'id'; "
-            "DELETE FROM schema_version WHERE version >= 5"),
-        SQLITE_OK);
+    ASSERT_EQ(raw.exec("DROP TABLE coil_points; DROP TABLE coil_calibrations; "
+                       "DROP TABLE run_traceability; "
+                       "DROP TABLE analysis_inputs; ALTER TABLE events DROP COLUMN value; "
+                       "ALTER TABLE validations DROP COLUMN decision; "
+                       "ALTER TABLE validations DROP COLUMN decision_rule; "
+                       "DELETE FROM station WHERE key <> 'id'; "
+                       "DELETE FROM schema_version WHERE version >= 5"),
+              SQLITE_OK);
     ASSERT_EQ(raw.exec("INSERT INTO events (run_id, at, kind, message) VALUES "
                        "(1, 't', 'environment', 'ambient temperature -3.25 °C (answered by "
                        "Grace at 2026-01-01T00:00:00.000Z)'), "

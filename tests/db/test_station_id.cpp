@@ -60,14 +60,13 @@ TEST(DbStation, AFileOfTheVersionBeforeGetsAnIdWhenOpened) {
     // What a bench of a release before the station id wrote: version 3, no station table
     // (and nothing of the versions after it).
     RawDb raw(path);
-    ASSERT_EQ(
-        raw.exec(
-            "DROP TABLE coil_points; DROP TABLE coil_calibrations; DROP TABLE run_traceability; "
-            "DROP TABLE analysis_inputs; ALTER TABLE events DROP COLUMN value; "
-            "ALTER TABLE validations DROP COLUMN decision; "
-            "ALTER TABLE validations DROP COLUMN decision_rule; "
-            "DROP TABLE station; DELETE FROM schema_version WHERE version >= 4"),
-        SQLITE_OK);
+    ASSERT_EQ(raw.exec("DROP TABLE coil_points; DROP TABLE coil_calibrations; "
+                       "DROP TABLE run_traceability; "
+                       "DROP TABLE analysis_inputs; ALTER TABLE events DROP COLUMN value; "
+                       "ALTER TABLE validations DROP COLUMN decision; "
+                       "ALTER TABLE validations DROP COLUMN decision_rule; "
+                       "DROP TABLE station; DELETE FROM schema_version WHERE version >= 4"),
+              SQLITE_OK);
     EXPECT_EQ(raw.integer("SELECT max(version) FROM schema_version"), 3);
   }
   Store store = Store::open(path);
