@@ -10,6 +10,7 @@
 
 #include "hb/analysis/analyse.hpp"
 #include "hb/app/central_sync.hpp"
+#include "hb/app/coil_calibration.hpp"
 #include "hb/app/files.hpp"
 #include "hb/app/instrument_lease.hpp"
 #include "hb/app/recorder.hpp"
@@ -484,9 +485,12 @@ void check_new_run(const RecipeFile& recipe, const NewRun& run) {
         recipe.path + ": the recipe power-cycles the sensor, but the DUT power switch is 'none'");
 }
 
-RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
+RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& new_run,
                   const RunHooks& hooks) {
   const sequencer::Plan& plan = recipe.plan;
+  // A supply cage's fields are set through the coil calibration the station names.
+  NewRun run = new_run;
+  apply_coil_calibration(store, run.config, now_iso());
   check_new_run(recipe, run);
   // Declared before the instruments, so it is released only after they are closed.
   std::optional<InstrumentLease> bench_lease;
@@ -521,6 +525,7 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
   r.started_at = bench.clock->wall_time_iso(bench.clock->now_s());
   r.owner_pid = static_cast<int64_t>(getpid());
   auto started = store.start_run(r, to_step_records(plan));
+  record_traceability(store, started.id, run.config);
   const analysis::AnalysisInputs inputs = analysis_inputs(plan, run.config.station, r.started_at);
   store.set_analysis_inputs(analysis::to_record(started.id, inputs));
   if (hooks.started) hooks.started(started.id);
@@ -550,6 +555,11 @@ RunEnd resume_run(db::Store& store, const Resumption& a, const RunHooks& hooks) 
   const std::string source = fmt::format("run {}'s stored recipe", a.run_id);
   if (sha256_hex(r->recipe_text) != r->recipe_sha256)
     throw common::InputError(source + " does not match its stored SHA-256: refusing to resume");
+  if (is_coil_system_recipe_text(r->recipe_text))
+    throw common::InputError(fmt::format(
+        "run {} is a coil-system calibration: a sweep cut short is not resumed (the supplies "
+        "were made safe); run its recipe again",
+        a.run_id));
   sequencer::Plan plan;
   try {
     plan = sequencer::load_recipe_text(r->recipe_text, source);
