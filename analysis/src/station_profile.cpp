@@ -32,7 +32,8 @@ double reference_age_years(const StationProfile& station, const std::string& dat
 
 StationProfile station_from_json(const JsonReader& j) {
   j.object({"id", "name", "lab", "reference", "reference_magnetometer", "uncertainty",
-            "recalibration_interval_days", "sync_to", "default_recipe"});
+            "recalibration_interval_days", "sync_to", "default_recipe", "approval",
+            "check_standards", "check_interval_days", "recalibration_from_history"});
   StationProfile s;
   if (const auto v = j.get("id")) s.id = v->string(true);
   if (const auto v = j.get("name")) s.name = v->string();
@@ -108,6 +109,16 @@ StationProfile station_from_json(const JsonReader& j) {
     s.recalibration_interval_days = static_cast<int>(v->integer(1, 100000));
   if (const auto v = j.get("sync_to")) s.sync_to = v->string(true);
   if (const auto v = j.get("default_recipe")) s.default_recipe = v->string(true);
+  if (const auto v = j.get("approval"))
+    s.approval_required = v->choice({"required", "none"}) == "required";
+  if (const auto v = j.get("check_standards")) {
+    const std::size_t n = v->array(false);
+    for (std::size_t i = 0; i < n; ++i) s.check_standards.push_back((*v)[i].string(true));
+  }
+  if (const auto v = j.get("check_interval_days"))
+    s.check_interval_days = static_cast<int>(v->integer(1, 100000));
+  if (const auto v = j.get("recalibration_from_history"))
+    s.recalibration_from_history = v->boolean();
   return s;
 }
 
@@ -150,6 +161,10 @@ common::Json to_json(const StationProfile& s) {
   if (j["id"] == "") j.erase("id");
   if (s.sync_to) j["sync_to"] = *s.sync_to;
   if (s.default_recipe) j["default_recipe"] = *s.default_recipe;
+  if (s.approval_required) j["approval"] = "required";
+  if (!s.check_standards.empty()) j["check_standards"] = s.check_standards;
+  if (s.check_interval_days) j["check_interval_days"] = *s.check_interval_days;
+  if (s.recalibration_from_history) j["recalibration_from_history"] = true;
   return j;
 }
 

@@ -22,7 +22,13 @@ std::string report_file_base(const report::Report& r, const std::string& dir) {
   std::string date = r.run.started.substr(0, std::min<std::size_t>(10, r.run.started.size()));
   date.erase(std::remove(date.begin(), date.end(), '-'), date.end());
   const std::string serial = safe_file_name(r.serial);
-  return dir + "/" + serial + "/" + serial + "_" + date + "_" + r.run.uuid.substr(0, 8);
+  // A draft and each amendment get names of their own, so the issued certificate's files
+  // never meet a draft's or an earlier certificate's.
+  std::string tail;
+  if (r.certificate && r.certificate->amendment > 0)
+    tail += "_A" + std::to_string(r.certificate->amendment);
+  if (r.certificate && r.certificate->draft()) tail += "_draft";
+  return dir + "/" + serial + "/" + serial + "_" + date + "_" + r.run.uuid.substr(0, 8) + tail;
 }
 
 std::string write_report_files(const report::Report& r, const std::string& dir) {

@@ -10,6 +10,7 @@
 
 #include "hb/analysis/analyse.hpp"
 #include "hb/app/central_sync.hpp"
+#include "hb/app/certificates.hpp"
 #include "hb/app/files.hpp"
 #include "hb/app/instrument_lease.hpp"
 #include "hb/app/recorder.hpp"
@@ -99,15 +100,7 @@ std::optional<std::string> publish_report(db::Store& store, int64_t run_id,
                                           const std::vector<analysis::RecordedDwell>* dwells,
                                           bool table) {
   try {
-    const auto run = store.run(run_id);
-    if (run && run->status == common::RunStatus::completed && run->purpose == "calibration" &&
-        !store.certificate(run_id)) {
-      const bool simulated = report::simulated_run(report::run_info(*run));
-      store.issue_certificate(
-          run_id, certificate_prefix(stored_config(*run).station, *run, store.book(), simulated),
-          simulated ? db::CertificateSeries::simulated : db::CertificateSeries::calibration,
-          now_iso());
-    }
+    certify_run(store, run_id, now_iso());
     table = table && hooks.out != nullptr;
     if (report_dir.empty() && !table) return std::nullopt;
     const report::Report report = dwells ? report::build_report(store, run_id, "", *dwells)

@@ -32,12 +32,13 @@ struct Command {
 };
 using Commands = std::vector<Command>;
 
-void add_run_commands(CLI::App& app, Commands& commands);    // run, resume, check, fit
-void add_store_commands(CLI::App& app, Commands& commands);  // runs, show, report, correct
-void add_sim_command(CLI::App& app, Commands& commands);     // sim
-void add_safe_command(CLI::App& app, Commands& commands);    // safe, calibrate-coils
-void add_serve_command(CLI::App& app, Commands& commands);   // serve
-void add_sync_command(CLI::App& app, Commands& commands);    // sync
+void add_run_commands(CLI::App& app, Commands& commands);      // run, resume, check, fit
+void add_store_commands(CLI::App& app, Commands& commands);    // runs, show, report, correct
+void add_sim_command(CLI::App& app, Commands& commands);       // sim
+void add_safe_command(CLI::App& app, Commands& commands);      // safe, calibrate-coils
+void add_serve_command(CLI::App& app, Commands& commands);     // serve
+void add_sync_command(CLI::App& app, Commands& commands);      // sync
+void add_quality_commands(CLI::App& app, Commands& commands);  // approve, chart, interval, compare
 
 // --db FILE, read from $BENCH_DB when not given, ./bench.db otherwise.
 CLI::Option* add_db_option(CLI::App& command, std::string& db);

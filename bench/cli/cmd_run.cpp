@@ -9,12 +9,14 @@
 #include <fmt/format.h>
 
 #include "cli.hpp"
+#include "hb/app/certificates.hpp"
 #include "hb/app/files.hpp"
 #include "hb/app/instrument_factory.hpp"
 #include "hb/app/plan_summary.hpp"
 #include "hb/app/session.hpp"
 #include "hb/common/errors.hpp"
 #include "hb/common/text.hpp"
+#include "hb/report/report.hpp"
 #include "hb/report/verdict.hpp"
 #include "progress_display.hpp"
 #include "terminal.hpp"
@@ -226,13 +228,32 @@ int check(const CheckArgs& a) {
   return kPassed;
 }
 
-int fit(const std::string& db_path, long long run, const std::vector<std::string>& models) {
+std::string amended_by(const std::string& by) {
+  if (!by.empty()) return by;
+  const char* user = std::getenv("USER");
+  return user ? user : "";
+}
+
+struct FitArgs {
+  long long run = 0;
+  std::vector<std::string> models;
+  std::string db;
+  std::optional<std::string> amend;  // the reason for an amended certificate
+  std::string by;                    // who amends it; $USER when not given
+  std::string report_dir = "reports";
+};
+
+int fit(const FitArgs& a) {
+  const std::string& db_path = a.db;
+  const long long run = a.run;
+  const std::vector<std::string>& models = a.models;
   auto store = app::open_existing_store(db_path, notice);
   const auto r = store.run(run);
   if (!r) throw common::NotFoundError(fmt::format("run {}: no such run in {}", run, db_path));
   if (r->status != common::RunStatus::completed)
     throw common::InputError(
         fmt::format("run {} is {}, not completed", run, common::to_string(r->status)));
+  app::check_reanalysis(store, run, a.amend);
   // The run's own estimator and station terms, with the models asked for.
   auto inputs = app::stored_analysis_inputs(store, *r);
   inputs.models.clear();
@@ -245,7 +266,21 @@ int fit(const std::string& db_path, long long run, const std::vector<std::string
   app::RunHooks hooks;
   hooks.out = &std::cout;
   hooks.err = &std::cerr;
-  const auto end = app::analyse_and_report(store, run, inputs, "", hooks);
+  // An amendment's results are printed once it is made: until then the report states the
+  // certificate it replaces, on the analysis that one was issued on.
+  if (a.amend) hooks.out = nullptr;
+  auto end = app::analyse_and_report(store, run, inputs, "", hooks);
+  if (a.amend && end.fitted) {
+    const auto made =
+        app::amend_certificate(store, run, *a.amend, amended_by(a.by), app::now_iso());
+    std::cout << fmt::format("certificate {} {}: replaces certificate {} ({})\n", made.number,
+                             made.status == "draft" ? "drafted, awaiting approval" : "issued",
+                             *made.replaces, *a.amend);
+    end.certificate = made.number;
+    hooks.out = &std::cout;
+    std::cout << report::render_text(report::build_report(store, run, models.front()));
+    if (!a.report_dir.empty()) end.report_base = app::publish(store, run, a.report_dir, hooks);
+  }
   // As a run ends, one line with the verdict: this fit's, of the model asked for first.
   const report::Verdict verdict = !end.fitted    ? report::Verdict::no_fit
                                   : end.decision ? report::decision_verdict(*end.decision)
@@ -323,11 +358,6 @@ void add_run_commands(CLI::App& app, Commands& commands) {
   c_check->add_flag("--json", check_args->json, "The plan as JSON, for programs");
   commands.push_back({c_check, [check_args] { return check(*check_args); }});
 
-  struct FitArgs {
-    long long run = 0;
-    std::vector<std::string> models;
-    std::string db;
-  };
   auto fit_args = std::make_shared<FitArgs>();
   auto* c_fit =
       app.add_subcommand("fit", "Re-analyse a stored run (adds fit rows, never overwrites)");
@@ -336,8 +366,14 @@ void add_run_commands(CLI::App& app, Commands& commands) {
       ->required()
       ->check(CLI::IsMember(model_names()));
   add_db_option(*c_fit, fit_args->db);
-  commands.push_back(
-      {c_fit, [fit_args] { return fit(fit_args->db, fit_args->run, fit_args->models); }});
+  c_fit->add_option("--amend", fit_args->amend,
+                    "Issue an amended certificate, for this reason, replacing the issued one");
+  c_fit->add_option("--by", fit_args->by, "Who amends the certificate (default: $USER)");
+  c_fit
+      ->add_option("--report-dir", fit_args->report_dir,
+                   "Folder for the amended certificate's reports")
+      ->capture_default_str();
+  commands.push_back({c_fit, [fit_args] { return fit(*fit_args); }});
 }
 
 }  // namespace hb::cli

@@ -16,6 +16,7 @@
 #include "hb/common/errors.hpp"
 #include "hb/common/json_reader.hpp"
 #include "hb/common/text.hpp"
+#include "hb/report/certificates.hpp"
 #include "hb/report/export.hpp"
 #include "hb/report/formats.hpp"
 #include "hb/report/report.hpp"
@@ -89,10 +90,10 @@ int show(const std::string& db_path, long long run_id) {
   const auto fits = store.fits(run_id);
   row("verdict", std::string(report::verdict_word(report::run_verdict(store, run_id))) +
                      (fits.empty() ? "" : " (model " + fits.front().model + ")"));
-  const auto certificate = store.certificate(run_id);
-  row("certificate", certificate ? fmt::format("{}, issued {}", certificate->number,
-                                               certificate->issued_at.substr(0, 10))
-                                 : std::string("-"));
+  const auto certificates = report::certificate_chain(store, run_id);
+  if (certificates.empty()) row("certificate", "-");
+  for (auto c = certificates.rbegin(); c != certificates.rend(); ++c)
+    row(c == certificates.rbegin() ? "certificate" : "", report::certificate_line(*c));
   row("DUT", fmt::format("{} ({} {}, firmware {})", r->dut_serial, r->mag_model, r->mag_serial,
                          r->mag_firmware));
   row("controller", fmt::format("{} {} ({})", r->coil_model, r->coil_serial, r->coil_firmware));
@@ -153,6 +154,7 @@ struct ReportArgs {
   std::string format = "md";
   std::optional<std::string> out;
   std::string model;
+  std::optional<std::string> certificate;  // one of the run's certificates, not its current
 };
 
 int report(const ReportArgs& a) {
@@ -166,8 +168,9 @@ int report(const ReportArgs& a) {
     throw UsageError("report: a " + std::string(format.name) +
                      " is binary and would garble the terminal: give --out FILE, or --out - to "
                      "write it to standard output anyway");
-  const auto r =
-      report::build_report(store, resolve_run(store, a.serial, a.run, a.recipe), a.model);
+  const int64_t run = resolve_run(store, a.serial, a.run, a.recipe);
+  const auto r = a.certificate ? report::build_certificate_report(store, run, *a.certificate)
+                               : report::build_report(store, run, a.model);
   const std::string text = format.render(r);
   if (a.out && *a.out != "-")
     app::write_file_text(*a.out, text);
@@ -332,6 +335,8 @@ void add_store_commands(CLI::App& app, Commands& commands) {
                        "writes to stdout anyway)");
   c_report->add_option("--model", rep->model, "Model (default: the run's primary model)")
       ->check(CLI::IsMember(model_names()));
+  c_report->add_option("--certificate", rep->certificate,
+                       "One of the run's certificates, as it stands (e.g. a superseded one)");
   add_db_option(*c_report, rep->db)->description(kReaderDb);
   commands.push_back({c_report, [rep] { return report(*rep); }});
 

@@ -60,6 +60,7 @@ int main(int argc, char** argv) {
   add_safe_command(app, commands);
   add_serve_command(app, commands);
   add_sync_command(app, commands);
+  add_quality_commands(app, commands);
   auto help_topic = std::make_shared<std::string>();
   auto* c_help = app.add_subcommand("help", "Show the help of bench or of one command");
   c_help->add_option("command", *help_topic, "A command");

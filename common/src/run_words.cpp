@@ -23,7 +23,7 @@ constexpr std::array<std::pair<StepStatus, const char*>, 5> kStepStatuses{{
     {StepStatus::skipped, "skipped"},
 }};
 
-constexpr std::array<std::pair<EventKind, const char*>, 18> kEventKinds{{
+constexpr std::array<std::pair<EventKind, const char*>, 20> kEventKinds{{
     {EventKind::completed, "completed"},
     {EventKind::failed, "failed"},
     {EventKind::aborted, "aborted"},
@@ -42,6 +42,8 @@ constexpr std::array<std::pair<EventKind, const char*>, 18> kEventKinds{{
     {EventKind::report_failed, "report_failed"},
     {EventKind::sync_failed, "sync_failed"},
     {EventKind::live_view, "live-view"},
+    {EventKind::certificate, "certificate"},
+    {EventKind::out_of_control, "out-of-control"},
 }};
 
 template <class E, std::size_t N>

@@ -222,8 +222,27 @@ ALTER TABLE analysis_inputs ADD COLUMN temperature_offset_nT_per_C REAL NOT NULL
 ALTER TABLE analysis_inputs ADD COLUMN temperature_range_C REAL NOT NULL DEFAULT 0;
 )sql";
 
-constexpr std::array<Migration, 7> kMigrations{
-    {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}, {7, kV7}}};
+// Version 8: the life of a certificate after its number, for a lab that reviews before it
+// issues and amends rather than rewrites: each draft, issue and amendment one row, appended
+// and never changed, so a status is read from the rows and a synced copy only gains rows. A
+// certificate of before has none: it was issued when it was numbered.
+constexpr const char* kV8 = R"sql(
+CREATE TABLE certificate_log (
+  id INTEGER PRIMARY KEY,
+  run_id INTEGER NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
+  number TEXT NOT NULL,
+  action TEXT NOT NULL CHECK (action IN ('draft', 'issue')),
+  at TEXT NOT NULL,
+  person TEXT NOT NULL DEFAULT '',
+  fit_id INTEGER,
+  amends TEXT,
+  reason TEXT NOT NULL DEFAULT ''
+);
+CREATE INDEX certificate_log_run ON certificate_log (run_id);
+)sql";
+
+constexpr std::array<Migration, 8> kMigrations{
+    {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}, {7, kV7}, {8, kV8}}};
 
 int latest(std::span<const Migration> list) { return list.empty() ? 0 : list.back().version; }
 

@@ -155,6 +155,31 @@ std::optional<CertificateRecord> Store::certificate(int64_t run_id) {
   return c;
 }
 
+std::vector<CertificateLogRecord> Store::certificate_log(int64_t run_id) {
+  constexpr const char* op = "certificate_log";
+  Use q(impl_->stmt(op,
+                    "SELECT id, run_id, number, action, at, person, fit_id, amends, reason "
+                    "FROM certificate_log WHERE run_id = ? ORDER BY id"),
+        op);
+  q->bind(run_id);
+  std::vector<CertificateLogRecord> out;
+  while (q->step()) {
+    Row r(*q);
+    CertificateLogRecord e;
+    e.id = r.integer();
+    e.run_id = r.integer();
+    e.number = r.text();
+    e.action = r.text();
+    e.at = r.text();
+    e.person = r.text();
+    e.fit_id = r.opt_integer();
+    e.amends = r.opt_text();
+    e.reason = r.text();
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
 std::vector<StepRecord> Store::steps(int64_t run_id) {
   constexpr const char* op = "steps";
   Use q(impl_->stmt(op, "SELECT " HB_STEP_COLUMNS " FROM steps WHERE run_id = ? ORDER BY idx"), op);

@@ -128,6 +128,41 @@ int64_t Store::add_validation(const ValidationRecord& v) {
   return sqlite3_last_insert_rowid(impl_->db);
 }
 
+namespace {
+
+// The next number of a series, counted on from its last: the counter only ever goes up, so a
+// number is never given twice. Inside the caller's transaction.
+// A template only so that it need not name the store's private Impl.
+template <class Impl>
+std::string next_certificate_number(Impl& impl, const char* op, const std::string& prefix,
+                                    CertificateSeries series) {
+  const char* counter =
+      series == CertificateSeries::simulated ? "last simulated certificate" : "last certificate";
+  {
+    Use q(impl.stmt(op, "UPDATE station SET value = CAST(value AS INTEGER) + 1 WHERE key = ?"), op);
+    q->bind(std::string(counter)).run();
+  }
+  Use q(impl.stmt(op, "SELECT CAST(value AS INTEGER) FROM station WHERE key = ?"), op);
+  q->bind(std::string(counter));
+  if (!q->step()) throw DbError(op, std::string("the station table has no '") + counter + "'");
+  char digits[32];
+  std::snprintf(digits, sizeof digits, "%06lld", static_cast<long long>(Row(*q).integer()));
+  return prefix + digits;
+}
+
+template <class Impl>
+int64_t insert_log(Impl& impl, const char* op, const CertificateLogRecord& e) {
+  Use q(impl.stmt(op,
+                  "INSERT INTO certificate_log (run_id, number, action, at, person, fit_id, "
+                  "amends, reason) VALUES (?, ?, ?, ?, ?, ?, ?, ?)"),
+        op);
+  q->bind(e.run_id).bind(e.number).bind(e.action).bind(e.at).bind(e.person).bind(e.fit_id);
+  q->bind(e.amends).bind(e.reason).run();
+  return sqlite3_last_insert_rowid(impl.db);
+}
+
+}  // namespace
+
 CertificateRecord Store::issue_certificate(int64_t run_id, const std::string& prefix,
                                            CertificateSeries series, const std::string& issued_at) {
   constexpr const char* op = "issue_certificate";
@@ -135,37 +170,34 @@ CertificateRecord Store::issue_certificate(int64_t run_id, const std::string& pr
   if (auto existing = certificate(run_id)) return *existing;
   if (!impl_->run_status(op, run_id))
     throw DbError(op, "there is no run " + std::to_string(run_id));
-  // The series' counter first, the number from it; the counter only ever goes up.
-  const char* counter =
-      series == CertificateSeries::simulated ? "last simulated certificate" : "last certificate";
+  const std::string number = next_certificate_number(*impl_, op, prefix, series);
   {
-    Use q(impl_->stmt(op, "UPDATE station SET value = CAST(value AS INTEGER) + 1 WHERE key = ?"),
+    Use q(impl_->stmt(op, "INSERT INTO certificates (run_id, number, issued_at) VALUES (?, ?, ?)"),
           op);
-    q->bind(std::string(counter)).run();
-  }
-  int64_t number = 0;
-  {
-    Use q(impl_->stmt(op, "SELECT CAST(value AS INTEGER) FROM station WHERE key = ?"), op);
-    q->bind(std::string(counter));
-    if (!q->step()) throw DbError(op, std::string("the station table has no '") + counter + "'");
-    number = Row(*q).integer();
-  }
-  {
-    Use q(impl_->stmt(op,
-                      "INSERT INTO certificates (run_id, number, issued_at) "
-                      "VALUES (?, 'pending-' || ?, ?)"),
-          op);
-    q->bind(run_id).bind(run_id).bind(issued_at).run();
+    q->bind(run_id).bind(number).bind(issued_at).run();
   }
   const int64_t sequence = sqlite3_last_insert_rowid(impl_->db);
-  char digits[32];
-  std::snprintf(digits, sizeof digits, "%06lld", static_cast<long long>(number));
-  {
-    Use q(impl_->stmt(op, "UPDATE certificates SET number = ? WHERE sequence = ?"), op);
-    q->bind(prefix + digits).bind(sequence).run();
-  }
   tx.commit();
-  return CertificateRecord{sequence, run_id, prefix + digits, issued_at};
+  return CertificateRecord{sequence, run_id, number, issued_at};
+}
+
+CertificateLogRecord Store::amend_certificate(const std::string& prefix, CertificateSeries series,
+                                              CertificateLogRecord entry) {
+  constexpr const char* op = "amend_certificate";
+  Transaction tx(impl_->db, op);
+  if (!certificate(entry.run_id))
+    throw DbError(op, "run " + std::to_string(entry.run_id) + " has no certificate to amend");
+  entry.number = next_certificate_number(*impl_, op, prefix, series);
+  entry.id = insert_log(*impl_, op, entry);
+  tx.commit();
+  return entry;
+}
+
+int64_t Store::log_certificate(const CertificateLogRecord& entry) {
+  constexpr const char* op = "log_certificate";
+  if (entry.action != "draft" && entry.action != "issue")
+    throw DbError(op, "a certificate is drafted or issued, not '" + entry.action + "'");
+  return insert_log(*impl_, op, entry);
 }
 
 void Store::set_analysis_inputs(const AnalysisInputsRecord& in) {

@@ -15,6 +15,7 @@
 #include "hb/calib/uncertainty.hpp"
 #include "hb/common/errors.hpp"
 #include "hb/instruments/simulator_identity.hpp"
+#include "hb/report/certificates.hpp"
 #include "hb/report/report.hpp"
 
 namespace hb::report {
@@ -179,19 +180,69 @@ std::vector<ReadingUncertainty> reading_uncertainties(const Report& r,
   return out;
 }
 
+// The certificate a report states: `number`, else the run's current one.
+std::optional<CertificateState> chosen_certificate(db::RunReader& store, int64_t run_id,
+                                                   const std::optional<std::string>& number) {
+  const auto chain = certificate_chain(store, run_id);
+  if (!number) return chain.empty() ? std::nullopt : std::optional(chain.back());
+  for (const auto& c : chain)
+    if (c.number == *number) return c;
+  throw common::NotFoundError(fmt::format("run {} has no certificate {}", run_id, *number));
+}
+
+CertificateInfo certificate_info(const CertificateState& c, const db::RunRecord& run,
+                                 const analysis::StationProfile& station) {
+  CertificateInfo info;
+  info.number = c.number;
+  info.issued_at = c.issued_at;
+  info.calibration_date = date_of(run.ended_at.value_or(run.started_at));
+  if (station.recalibration_interval_days)
+    info.recalibration_date = add_days(info.calibration_date, *station.recalibration_interval_days);
+  info.status = to_string(c.status);
+  info.approved_by = c.approved_by;
+  info.amends = c.amends;
+  info.amend_reason = c.amend_reason;
+  info.superseded_by = c.superseded_by;
+  info.amendment = c.amendment;
+  return info;
+}
+
 // `dwells`: the run's completed dwells when the caller has read them, else read here.
+// `number`: the certificate to state, else the run's current one.
 Report build(db::RunReader& store, int64_t run_id, const std::string& model_in,
-             const std::vector<analysis::RecordedDwell>* dwells) {
+             const std::vector<analysis::RecordedDwell>* dwells,
+             const std::optional<std::string>& number = std::nullopt) {
   const auto run = store.run(run_id);
   if (!run) throw common::NotFoundError(fmt::format("run {}: no such run", run_id));
-  const auto fits = store.fits(run_id);
+  const auto certificate = chosen_certificate(store, run_id, number);
+  // An issued certificate states the analysis it was issued on, whatever was fitted after.
+  const std::optional<int64_t> pin = certificate ? certificate->fit_id : std::nullopt;
+  std::vector<db::FitRecord> fits = store.fits(run_id);
+  std::erase_if(fits, [&](const db::FitRecord& f) { return pin && f.id > *pin; });
   if (fits.empty())
     throw common::NotFoundError(fmt::format("run {} ({}): no calibration has been fitted for it",
                                             run_id, common::to_string(run->status)));
+  std::vector<db::ValidationRecord> validations;
+  if (pin) {
+    validations = store.validations(run_id);
+    std::erase_if(validations, [&](const db::ValidationRecord& v) { return v.fit_id > *pin; });
+  }
+  auto latest_fit = [&](const std::string& model) -> std::optional<db::FitRecord> {
+    if (!pin) return store.latest_fit(run_id, model);
+    for (auto it = fits.rbegin(); it != fits.rend(); ++it)
+      if (it->model == model) return *it;
+    return std::nullopt;
+  };
+  auto latest_validation = [&](const std::string& model) -> std::optional<db::ValidationRecord> {
+    if (!pin) return store.latest_validation(run_id, model);
+    for (auto it = validations.rbegin(); it != validations.rend(); ++it)
+      if (it->model == model) return *it;
+    return std::nullopt;
+  };
   Report r;
   r.serial = run->dut_serial;
   r.model = model_in.empty() ? fits.front().model : model_in;
-  const auto fit = store.latest_fit(run_id, r.model);
+  const auto fit = latest_fit(r.model);
   if (!fit)
     throw common::NotFoundError(fmt::format("run {}: no fit of model '{}'", run_id, r.model));
   const std::string where = fmt::format("run {}'s fit {}", run_id, fit->id);
@@ -201,20 +252,19 @@ Report build(db::RunReader& store, int64_t run_id, const std::string& model_in,
   r.fit_created_at = fit->created_at;
   r.fit_software_version = fit->software_version;
   r.run = run_info(*run);
-  if (const auto v = store.latest_validation(run_id, r.model))
-    r.validation = validation_of(*v, where);
+  if (const auto v = latest_validation(r.model)) r.validation = validation_of(*v, where);
   // The run's other models, side by side (latest fit of each).
   std::map<std::string, bool> seen;
   for (const auto& f : fits) {
     if (seen[f.model]) continue;
     seen[f.model] = true;
     ModelComparison c{f.model, std::nullopt, std::nullopt, std::nullopt, false};
-    const auto latest = store.latest_fit(run_id, f.model);
+    const auto latest = latest_fit(f.model);
     const auto stored =
         analysis::FitSummary::from_json(nlohmann::json::parse(latest->parameters_json),
                                         fmt::format("run {}'s fit {}", run_id, latest->id));
     c.loo_cv_rms_nT = stored.loo_cv_rms_nT;
-    if (const auto v = store.latest_validation(run_id, f.model)) {
+    if (const auto v = latest_validation(f.model)) {
       const analysis::Validation stored_validation = validation_of(*v, where);
       c.validation = stored_validation.figures;
       c.validation_rms_nT =
@@ -277,16 +327,7 @@ Report build(db::RunReader& store, int64_t run_id, const std::string& model_in,
       r.ambient_temperature_recorded = e.message;
     }
   }
-  if (const auto c = store.certificate(run_id)) {
-    CertificateInfo info;
-    info.number = c->number;
-    info.issued_at = c->issued_at;
-    info.calibration_date = date_of(run->ended_at.value_or(run->started_at));
-    if (r.station.recalibration_interval_days)
-      info.recalibration_date =
-          add_days(info.calibration_date, *r.station.recalibration_interval_days);
-    r.certificate = info;
-  }
+  if (certificate) r.certificate = certificate_info(*certificate, *run, r.station);
   r.simulated = simulated_run(r.run);
   std::vector<Vec3> fields{Vec3::Zero()};
   if (r.validation && !r.validation->vectors.empty())
@@ -303,6 +344,10 @@ Report build(db::RunReader& store, int64_t run_id, const std::string& model_in,
 
 Report build_report(db::RunReader& store, int64_t run_id, const std::string& model) {
   return build(store, run_id, model, nullptr);
+}
+
+Report build_certificate_report(db::RunReader& store, int64_t run_id, const std::string& number) {
+  return build(store, run_id, "", nullptr, number);
 }
 
 Report build_report(db::RunReader& store, int64_t run_id, const std::string& model,

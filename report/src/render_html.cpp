@@ -95,6 +95,18 @@ std::string simulated_mark(const Report& r) {
       wording::kSimulated, esc(wording::simulated_notice()));
 }
 
+// A draft's or a superseded certificate's word, on screen and on every printed page, and its
+// notice first under the title's header.
+std::string status_mark(const Report& r) {
+  const std::string mark = wording::status_mark(r);
+  const std::string notice = wording::status_notice(r);
+  std::string out;
+  if (!mark.empty())
+    out += fmt::format("<div class=\"status-mark\" aria-hidden=\"true\">{}</div>", esc(mark));
+  if (!notice.empty()) out += fmt::format("<p class=\"status\">{}</p>", esc(notice));
+  return out;
+}
+
 const char* kStyle = R"css(
 body{font-family:"DejaVu Sans",sans-serif;max-width:1500px;margin:1em auto;padding:0 2em;color:#222;
   font-size:10pt}
@@ -118,6 +130,9 @@ figcaption{font-size:9pt;color:#444}
 p.simulated{font-size:12pt;font-weight:bold;color:#b00020;border:2px solid #b00020;padding:.3em .6em}
 .simulated-mark{position:fixed;top:40%;left:0;right:0;text-align:center;font-size:96pt;
   font-weight:bold;color:rgba(176,0,32,.10);transform:rotate(-30deg);pointer-events:none;z-index:1}
+p.status{font-size:12pt;font-weight:bold;color:#a15c00;border:2px solid #a15c00;padding:.3em .6em}
+.status-mark{position:fixed;top:18%;left:0;right:0;text-align:center;font-size:110pt;
+  font-weight:bold;color:rgba(161,92,0,.13);transform:rotate(-30deg);pointer-events:none;z-index:1}
 .signatures{display:flex;gap:12mm;margin-top:2em}.signatures div{flex:1;border-top:1px solid #222;
   padding-top:2px;font-size:9pt}
 .note{font-size:8pt;color:#555}
@@ -143,8 +158,8 @@ std::string header(const Report& r) {
       "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{} {}</title>"
       "<style>{}</style></head><body>{}<header><div class=\"lab\">{}</div>{}</header>"
       "<h1>{}: sensor {}</h1><div class=\"banner {}\">{}</div>",
-      esc(title(r)), esc(r.serial), kStyle, simulated_mark(r), lab, number, esc(title(r)),
-      esc(r.serial), cls, v);
+      esc(title(r)), esc(r.serial), kStyle, simulated_mark(r) + status_mark(r), lab, number,
+      esc(title(r)), esc(r.serial), cls, v);
 }
 
 std::string facts(const Report& r) {

@@ -84,7 +84,13 @@ json certificate_json(const Report& r) {
   return {
       {"number", c.number},
       {"simulated", r.simulated},
-      {"issued", c.issued_at},
+      {"issued", c.draft() ? json(nullptr) : json(c.issued_at)},
+      {"status", c.status},
+      {"approved_by", c.approved_by.empty() ? json(nullptr) : json(c.approved_by)},
+      {"approved_at", c.approved_by.empty() ? json(nullptr) : json(c.issued_at)},
+      {"amends", c.amends ? json(*c.amends) : json(nullptr)},
+      {"amendment_reason", c.amends ? json(c.amend_reason) : json(nullptr)},
+      {"superseded_by", c.superseded_by ? json(*c.superseded_by) : json(nullptr)},
       {"calibration_date", c.calibration_date},
       {"recalibration_date", c.recalibration_date.empty() ? nlohmann::json(nullptr)
                                                           : nlohmann::json(c.recalibration_date)},

@@ -331,6 +331,8 @@ std::vector<Block> document(const Report& r) {
   std::vector<Block> blocks = header_blocks(r);
   if (r.simulated)
     blocks.push_back(text_block(wording::simulated_notice(), kBold, kFailColour, 8.0));
+  if (const std::string notice = wording::status_notice(r); !notice.empty())
+    blocks.push_back(text_block(notice, kBold, {0.63, 0.36, 0.0}, 8.0));
   blocks.push_back(facts(r));
   for (auto& b : results(r)) blocks.push_back(std::move(b));
   for (auto& b : validation(r)) blocks.push_back(std::move(b));
@@ -388,6 +390,19 @@ void simulated_marks(cairo_t* cr) {
                      "DejaVu Sans Bold 9", kMargin, 18.0, kContentW, kFailColour, true);
 }
 
+// A draft's or a superseded certificate's word across the upper page, where the simulated
+// mark is not, and its line in the top margin.
+void status_marks(cairo_t* cr, const std::string& mark) {
+  cairo_save(cr);
+  cairo_translate(cr, kPageW / 2, kPageH * 0.3);
+  cairo_rotate(cr, -0.55);
+  figures::draw_text(cr, mark, "DejaVu Sans Bold 110", -kPageW, -70.0, 2 * kPageW,
+                     {0.97, 0.92, 0.85}, true);
+  cairo_restore(cr);
+  figures::draw_text(cr, mark + " · not a valid certificate", "DejaVu Sans Bold 9", kMargin, 30.0,
+                     kContentW, {0.63, 0.36, 0.0}, true);
+}
+
 cairo_status_t append(void* closure, const unsigned char* data, unsigned int length) {
   static_cast<std::string*>(closure)->append(reinterpret_cast<const char*>(data), length);
   return CAIRO_STATUS_SUCCESS;
@@ -414,18 +429,20 @@ std::string render_pdf(const Report& r) {
   const int pages = page_of.empty() ? 1 : page_of.back() + 1;
   const std::string id =
       r.certificate ? "Certificate " + r.certificate->number : "Run " + std::to_string(r.run.id);
+  const std::string mark = wording::status_mark(r);
   std::size_t k = 0;
   for (int page = 0; page < pages; ++page) {
     if (r.simulated) simulated_marks(cr);
+    if (!mark.empty()) status_marks(cr, mark);
     double y = kMargin;
     for (; k < blocks.size() && page_of[k] == page; ++k) {
       blocks[k].draw(cr, y);
       y += heights[k];
     }
     figures::draw_text(cr,
-                       fmt::format("{}{} · sensor {} · page {} of {}",
-                                   r.simulated ? std::string(wording::kSimulated) + " · " : "", id,
-                                   r.serial, page + 1, pages),
+                       fmt::format("{}{}{} · sensor {} · page {} of {}",
+                                   r.simulated ? std::string(wording::kSimulated) + " · " : "",
+                                   mark.empty() ? "" : mark + " · ", id, r.serial, page + 1, pages),
                        kSmall, kMargin, kPageH - kMargin - 8.0, kContentW, kDim, true);
     cairo_show_page(cr);
   }

@@ -395,6 +395,7 @@ std::string md_provenance(const Report& r) {
 
 std::string render_text(const Report& r, std::size_t width) {
   std::string out = r.simulated ? wording::simulated_notice() + "\n\n" : "";
+  if (const std::string notice = wording::status_notice(r); !notice.empty()) out += notice + "\n\n";
   out += text_parameters(r, width);
   if (!r.validation)
     return out + "  (no validation steps in this run)\n" +
@@ -408,6 +409,8 @@ std::string render_markdown(const Report& r) {
   std::string out =
       fmt::format("# {}: sensor {}\n\n", md_escape(wording::title(r)), md_escape(r.serial));
   if (r.simulated) out += "> **" + md_escape(wording::simulated_notice()) + "**\n\n";
+  if (const std::string notice = wording::status_notice(r); !notice.empty())
+    out += "> **" + md_escape(notice) + "**\n\n";
   out += fmt::format("**Result: {}** (model `{}`, run {} of {})\n\n",
                      r.validation ? decision_word(r.validation->figures.decision)
                                   : std::string(verdict_word(Verdict::not_validated)),

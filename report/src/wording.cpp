@@ -29,6 +29,33 @@ std::string simulated_notice() {
          "sensor.";
 }
 
+std::string status_mark(const Report& r) {
+  if (!r.certificate) return "";
+  if (r.certificate->draft()) return "DRAFT";
+  if (r.certificate->superseded_by) return "SUPERSEDED";
+  return "";
+}
+
+std::string status_notice(const Report& r) {
+  if (!r.certificate) return "";
+  const CertificateInfo& c = *r.certificate;
+  std::string replaces =
+      c.amends ? fmt::format("Amended certificate: replaces certificate {}{}.", *c.amends,
+                             c.amend_reason.empty() ? "" : " (" + c.amend_reason + ")")
+               : "";
+  if (c.draft())
+    return fmt::format(
+        "DRAFT: awaiting approval, not issued. This certificate is not valid until "
+        "a named person of the laboratory approves it.{}",
+        replaces.empty() ? "" : " " + replaces);
+  if (c.superseded_by)
+    return fmt::format(
+        "SUPERSEDED: replaced by certificate {}. This certificate is no longer "
+        "valid; use certificate {}.",
+        *c.superseded_by, *c.superseded_by);
+  return replaces;
+}
+
 std::vector<Row> certificate_rows(const Report& r) {
   const RunInfo& run = r.run;
   const analysis::StationProfile& st = r.station;
@@ -42,7 +69,17 @@ std::vector<Row> certificate_rows(const Report& r) {
   rows.push_back({"Customer", run.customer.empty() ? "-" : run.customer});
   if (r.certificate) {
     rows.push_back({"Date of calibration", r.certificate->calibration_date});
-    rows.push_back({"Date of issue", r.certificate->issued_at.substr(0, 10)});
+    const CertificateInfo& c = *r.certificate;
+    rows.push_back({"Date of issue", c.draft() ? std::string("not issued (draft awaiting approval)")
+                                               : c.issued_at.substr(0, 10)});
+    std::string status = c.status;
+    if (c.superseded_by) status += ", replaced by certificate " + *c.superseded_by;
+    rows.push_back({"Status", status});
+    if (!c.approved_by.empty())
+      rows.push_back({"Approved by", c.approved_by + ", " + c.issued_at.substr(0, 10)});
+    if (c.amends)
+      rows.push_back({"Amends", "replaces certificate " + *c.amends +
+                                    (c.amend_reason.empty() ? "" : ": " + c.amend_reason)});
     if (!r.certificate->recalibration_date.empty())
       rows.push_back({"Recommended recalibration", r.certificate->recalibration_date});
   } else {

@@ -19,6 +19,13 @@ std::string title(const Report& r);
 inline constexpr const char* kSimulated = "SIMULATED";
 std::string simulated_notice();
 
+// A certificate that is not simply issued says so on every page: "DRAFT" until it is
+// approved, "SUPERSEDED" once an amended one replaces it; "" otherwise. The notice says what
+// the word means, and for an amended certificate which one it replaces and why ("" when there
+// is nothing to say).
+std::string status_mark(const Report& r);
+std::string status_notice(const Report& r);
+
 struct Row {
   std::string label, value;
 };

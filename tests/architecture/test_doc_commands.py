@@ -201,7 +201,7 @@ TMP = "/tmp/"  # the reader's scratch folder: the command's own temporary folder
 VARYING = [
     ("UUID", re.compile(r"\b[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}\b"),
      "<uuid>"),
-    ("REPORT_FILE_DATE_AND_UUID8", re.compile(r"_\d{8}_[0-9a-f]{8}\b"), "_<date>_<uuid8>"),
+    ("REPORT_FILE_DATE_AND_UUID8", re.compile(r"_\d{8}_[0-9a-f]{8}(?![0-9a-f])"), "_<date>_<uuid8>"),
     ("TIMESTAMP", re.compile(r"\b\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d(\.\d+)?Z"), "<timestamp>"),
     ("LISTING_MINUTE", re.compile(r"\b\d{4}-\d\d-\d\d \d\d:\d\d\b"), "<yyyy-mm-dd hh:mm>"),
     ("DATE", re.compile(r"\b\d{4}-\d\d-\d\d\b"), "<yyyy-mm-dd>"),

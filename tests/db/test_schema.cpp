@@ -76,7 +76,8 @@ TEST(DbSchema, VersionFiveTakesTheTemperatureOfEarlierEnvironmentEventsOnce) {
   {
     // A version-4 file: the log entry is all it has of the temperature.
     RawDb raw(path);
-    ASSERT_EQ(raw.exec("DROP TABLE analysis_inputs; ALTER TABLE events DROP COLUMN value; "
+    ASSERT_EQ(raw.exec("DROP TABLE certificate_log; "
+                       "DROP TABLE analysis_inputs; ALTER TABLE events DROP COLUMN value; "
                        "ALTER TABLE validations DROP COLUMN decision; "
                        "ALTER TABLE validations DROP COLUMN decision_rule; "
                        "DELETE FROM station WHERE key <> 'id'; "
@@ -131,7 +132,8 @@ TEST(DbSchema, VersionSixReadsEarlierValidationsAsSimpleAcceptanceAndNumbersOn) 
     // What a version-5 bench wrote: `passed` alone, simple acceptance, and certificate
     // sequence 7 as the certificates table's AUTOINCREMENT numbered it.
     RawDb raw(path);
-    ASSERT_EQ(raw.exec("ALTER TABLE analysis_inputs DROP COLUMN mounting_alignment_deg; "
+    ASSERT_EQ(raw.exec("DROP TABLE certificate_log; "
+                       "ALTER TABLE analysis_inputs DROP COLUMN mounting_alignment_deg; "
                        "ALTER TABLE analysis_inputs DROP COLUMN homogeneity_rel; "
                        "ALTER TABLE analysis_inputs DROP COLUMN coil_drift_rel_per_year; "
                        "ALTER TABLE analysis_inputs DROP COLUMN reference_age_years; "
@@ -265,6 +267,56 @@ TEST(DbSchema, IntegrityCheckIsOkAndReportsAnOrphanSample) {
   const std::string report = store.integrity_check();
   EXPECT_NE(report, "ok");
   EXPECT_NE(report.find("samples"), std::string::npos) << report;
+}
+
+// Version 8 adds the steps of a certificate's life. A file of version 7 gets the table empty:
+// its certificates have no steps logged, which reads as issued when numbered; the steps
+// logged from then on come back in order, and a step that is neither a draft nor an issue is
+// refused.
+TEST(DbSchema, VersionEightLogsTheStepsOfACertificatesLife) {
+  TempDir dir;
+  const std::string path = dir.file("bench.db");
+  int64_t id = 0;
+  {
+    Store store = Store::open(path);
+    id = store.create_run(make_run("u-1", "SN1", "2026-01-01T00:00:00Z"));
+    store.finish_run(id, common::RunStatus::completed, "", "2026-01-01T01:00:00.000Z");
+    store.issue_certificate(id, "X-", CertificateSeries::calibration, "t0");
+  }
+  {
+    RawDb raw(path);
+    ASSERT_EQ(raw.exec("DROP TABLE certificate_log; DELETE FROM schema_version WHERE version >= 8"),
+              SQLITE_OK);
+  }
+  Store store = Store::open(path);
+  EXPECT_EQ(store.schema_version(), Store::latest_schema_version());
+  EXPECT_TRUE(store.certificate_log(id).empty());
+  CertificateLogRecord issue;
+  issue.run_id = id;
+  issue.number = "X-000001";
+  issue.action = "issue";
+  issue.at = "t1";
+  issue.person = "Ada";
+  issue.fit_id = 3;
+  store.log_certificate(issue);
+  CertificateLogRecord amendment;
+  amendment.run_id = id;
+  amendment.action = "draft";
+  amendment.at = "t2";
+  amendment.amends = "X-000001";
+  amendment.reason = "typo";
+  const auto made = store.amend_certificate("X-", CertificateSeries::calibration, amendment);
+  EXPECT_EQ(made.number, "X-000002");  // the series counts on, never the same number twice
+  const auto log = store.certificate_log(id);
+  ASSERT_EQ(log.size(), 2u);
+  EXPECT_EQ(log[0].person, "Ada");
+  EXPECT_EQ(log[0].fit_id, 3);
+  EXPECT_EQ(log[1].number, "X-000002");
+  EXPECT_EQ(log[1].amends, "X-000001");
+  EXPECT_EQ(log[1].reason, "typo");
+  EXPECT_FALSE(log[1].fit_id);
+  issue.action = "withdraw";
+  EXPECT_THROW(store.log_certificate(issue), DbError);
 }
 
 }  // namespace

@@ -369,11 +369,11 @@ TEST_F(FleetSync, TheCentralSchemaIsVersionedAndANewerOneRefused) {
 
   ASSERT_EQ(sync("a.db").exit_code, 0);
   EXPECT_EQ(pg_text("SELECT string_agg(version::text, ',' ORDER BY version) FROM schema_version"),
-            "1,2,3,4");
+            "1,2,3,4,5");
   pg().exec(db_, "INSERT INTO schema_version (version) VALUES (99)");
   const auto newer = sync("a.db");
   EXPECT_EQ(newer.exit_code, 3);
-  EXPECT_NE(newer.err.find("schema version 99 but this software knows versions up to 4"),
+  EXPECT_NE(newer.err.find("schema version 99 but this software knows versions up to 5"),
             std::string::npos)
       << newer.err;
   const auto read = bench("runs --db " + quote(uri_));

@@ -566,4 +566,28 @@ std::vector<ValidationRecord> CentralStore::validations(int64_t run_id) {
   return out;
 }
 
+std::vector<CertificateLogRecord> CentralStore::certificate_log(int64_t run_id) {
+  const Result r =
+      impl_->conn->prepared("certificate_log", "certificate_log",
+                            "SELECT id, run_id, number, action, at, person, fit_id, amends, reason "
+                            "FROM certificate_log WHERE run_id = $1 ORDER BY id",
+                            Params().add(run_id));
+  std::vector<CertificateLogRecord> out;
+  for (int i = 0; i < r.rows(); ++i) {
+    Cols c(r, i);
+    CertificateLogRecord e;
+    e.id = c.integer();
+    e.run_id = c.integer();
+    e.number = c.text();
+    e.action = c.text();
+    e.at = c.text();
+    e.person = c.text();
+    e.fit_id = c.opt_integer();
+    e.amends = c.opt_text();
+    e.reason = c.text();
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
 }  // namespace hb::db::pg

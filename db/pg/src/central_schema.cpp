@@ -201,7 +201,24 @@ ALTER TABLE validations ADD COLUMN decision text;
 UPDATE validations SET decision = CASE WHEN passed THEN 'pass' ELSE 'fail' END;
 )sql";
 
-constexpr std::array<Migration, 4> kMigrations{{{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}}};
+// Version 5: what the benches' schema version 8 added, each step of a certificate's life
+// (drafted, issued, amended), appended on the bench and copied like its events.
+constexpr const char* kV5 = R"sql(
+CREATE TABLE certificate_log (
+  run_id bigint NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
+  id bigint NOT NULL,
+  number text NOT NULL,
+  action text NOT NULL CHECK (action IN ('draft', 'issue')),
+  at text COLLATE "C" NOT NULL,
+  person text NOT NULL DEFAULT '',
+  fit_id bigint,
+  amends text,
+  reason text NOT NULL DEFAULT '',
+  PRIMARY KEY (run_id, id)
+);
+)sql";
+
+constexpr std::array<Migration, 5> kMigrations{{{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}}};
 
 // Any constant, the same in every bench: migrations of one database never run side by side.
 constexpr const char* kMigrationLock = "SELECT pg_advisory_xact_lock(7239001)";

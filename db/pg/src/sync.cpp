@@ -43,13 +43,15 @@ struct Table {
 // In the order rows are written (a validation needs its fit); deleted in reverse. `run_id`
 // is replaced by the central id. A certificate is issued once the run has completed, so a run
 // synced in between gains it later, as it would a fit.
-constexpr std::array<Table, 5> kTables{{
+constexpr std::array<Table, 6> kTables{{
     {"steps", "SELECT * FROM steps WHERE run_id = ?1 ORDER BY idx", Part::record, "id"},
     {"fits", "SELECT * FROM fits WHERE run_id = ?1 ORDER BY id", Part::annotation, nullptr},
     {"validations", "SELECT * FROM validations WHERE run_id = ?1 ORDER BY id", Part::annotation,
      nullptr},
     {"events", "SELECT * FROM events WHERE run_id = ?1 ORDER BY id", Part::annotation, nullptr},
     {"certificates", "SELECT * FROM certificates WHERE run_id = ?1 ORDER BY sequence",
+     Part::annotation, nullptr},
+    {"certificate_log", "SELECT * FROM certificate_log WHERE run_id = ?1 ORDER BY id",
      Part::annotation, nullptr},
 }};
 

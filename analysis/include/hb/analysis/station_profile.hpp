@@ -4,6 +4,7 @@
 // object of the configuration file (docs/configuration.md).
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "hb/common/json_reader.hpp"
 
@@ -73,6 +74,16 @@ struct StationProfile {
   // date. None by default: a lab states a recalibration date only where its customer agreed
   // to one (ISO/IEC 17025, 7.8.4.3).
   std::optional<int> recalibration_interval_days;
+  // The lab's quality system (docs/quality.md). `approval`: a completed calibration's
+  // certificate is a draft until a named approver issues it. `check_standards`: the serials of
+  // the lab's check sensors, whose runs feed control charts and gate the calibrations of other
+  // serials; `check_interval_days`: how long a check standard may go unrun before a warning.
+  // `recalibration_from_history`: the recommended recalibration date follows the interval
+  // the serial's own history supports (bench interval), where it has enough of one.
+  bool approval_required = false;
+  std::vector<std::string> check_standards;
+  std::optional<int> check_interval_days;
+  bool recalibration_from_history = false;
   // Sync each finished run to the fleet's central store (a postgresql:// URI).
   std::optional<std::string> sync_to;
   // The recipe (its file stem) the operator station's picker opens on; without it, the first

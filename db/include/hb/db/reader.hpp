@@ -33,6 +33,8 @@ class RunReader {
   virtual std::vector<HistoryRecord> history(const std::string& dut_serial,
                                              const std::string& model, std::size_t limit) = 0;
   virtual std::optional<CertificateRecord> certificate(int64_t run_id) = 0;
+  // The steps of the run's certificates' lives, in order; none for a store that keeps none.
+  virtual std::vector<CertificateLogRecord> certificate_log(int64_t /*run_id*/) { return {}; }
   virtual std::vector<StepRecord> steps(int64_t run_id) = 0;               // by idx
   virtual std::vector<SampleRecord> samples(int64_t run_id, int idx) = 0;  // by seq
   virtual int64_t count_samples(int64_t run_id, bool valid_only) = 0;
@@ -42,6 +44,8 @@ class RunReader {
   virtual std::vector<FitRecord> fits(int64_t run_id) = 0;  // in insertion order
   virtual std::optional<ValidationRecord> latest_validation(int64_t run_id,
                                                             const std::string& model) = 0;
+  // Every validation of a run, in insertion order.
+  virtual std::vector<ValidationRecord> validations(int64_t run_id) = 0;
 };
 
 }  // namespace hb::db

@@ -171,6 +171,22 @@ struct CertificateRecord {
   std::string issued_at;
 };
 
+// One step of a certificate's life (schema version 8), append-only so that a synced copy only
+// ever gains rows: a number drafted (awaiting approval) or issued, by whom, certifying the
+// run's fits up to `fit_id`; an amendment names the number it replaces and why. A certificate
+// with no such row was issued when it was numbered (files of before, or no approval step).
+struct CertificateLogRecord {
+  int64_t id = 0;  // assigned by log_certificate: the order of the steps
+  int64_t run_id = 0;
+  std::string number;
+  std::string action;  // "draft" | "issue"
+  std::string at;
+  std::string person;                 // who approved it; empty for an issue without approval
+  std::optional<int64_t> fit_id;      // the run's last fit when it was drafted or issued
+  std::optional<std::string> amends;  // the number it replaces
+  std::string reason;                 // why it was amended
+};
+
 // A run as a listing shows it: no recipe text, no configuration, the primary model's verdict.
 struct RunSummary {
   int64_t id = 0;

@@ -100,6 +100,13 @@ class Store final : public RunReader {
   // each series counts on from its last number even when certificates are deleted.
   CertificateRecord issue_certificate(int64_t run_id, const std::string& prefix,
                                       CertificateSeries series, const std::string& issued_at);
+  // A further number of `series` for the run (an amended certificate), `prefix` + the next
+  // number, logged with `entry` (its number is filled in) in one transaction.
+  CertificateLogRecord amend_certificate(const std::string& prefix, CertificateSeries series,
+                                         CertificateLogRecord entry);
+  // Appends one step of a certificate's life; returns its id.
+  int64_t log_certificate(const CertificateLogRecord& entry);
+  std::vector<CertificateLogRecord> certificate_log(int64_t run_id) override;
   // The file's book: six hex digits drawn once, when the file got schema version 6, which
   // a configured station's certificate numbers carry so that two files never share one.
   std::string book();
@@ -134,7 +141,7 @@ class Store final : public RunReader {
 
   // Every validation of a run, in insertion order (what a copy of the run needs; a report
   // reads only the latest).
-  std::vector<ValidationRecord> validations(int64_t run_id);
+  std::vector<ValidationRecord> validations(int64_t run_id) override;
 
   // The bench's station id (docs/fleet.md): generated once when the file was created, or the
   // one set_station_id stored. Every run of this file reports it.

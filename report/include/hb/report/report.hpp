@@ -79,11 +79,20 @@ struct HistoryPoint {
 // The certificate of a completed calibration (its number is stored and never reused).
 struct CertificateInfo {
   std::string number;
-  std::string issued_at;         // ISO 8601 time of the first issue
+  std::string issued_at;         // ISO 8601 time of the issue; empty for a draft
   std::string calibration_date;  // YYYY-MM-DD: the day the run ended
   // YYYY-MM-DD, the station's interval after the calibration; empty when the station states
   // no interval.
   std::string recalibration_date;
+  // Its life (certificates.hpp): "draft", "issued" or "superseded"; who approved it; the
+  // number it replaces and why; the number that replaced it.
+  std::string status = "issued";
+  std::string approved_by;
+  std::optional<std::string> amends;
+  std::string amend_reason;
+  std::optional<std::string> superseded_by;
+  int amendment = 0;  // 0 for the run's first certificate, then 1, 2, … for its amendments
+  bool draft() const { return status == "draft"; }
 };
 
 struct InstrumentIdentity {
@@ -159,6 +168,10 @@ inline constexpr std::size_t kHistoryLength = 20;
 // The report of the latest fit of `model` of a run (its primary model when empty).
 // NotFoundError for an unknown run or an absent fit.
 Report build_report(db::RunReader& store, int64_t run_id, const std::string& model);
+// The report of the run as one of its certificates (a number of certificate_chain()) states
+// it: the analysis it certifies and that certificate's status. NotFoundError for a number the
+// run was never given.
+Report build_certificate_report(db::RunReader& store, int64_t run_id, const std::string& number);
 // The same from the run's completed dwells as analysis::recorded_dwells() read them (the
 // analysis of a run that is then reported reads every sample once, not twice).
 Report build_report(db::RunReader& store, int64_t run_id, const std::string& model,

@@ -87,7 +87,8 @@ class CentralStore final : public RunReader {
   std::vector<FitRecord> fits(int64_t run_id) override;
   std::optional<ValidationRecord> latest_validation(int64_t run_id,
                                                     const std::string& model) override;
-  std::vector<ValidationRecord> validations(int64_t run_id);
+  std::vector<ValidationRecord> validations(int64_t run_id) override;
+  std::vector<CertificateLogRecord> certificate_log(int64_t run_id) override;
 
   struct Impl;
   Impl& impl() { return *impl_; }
