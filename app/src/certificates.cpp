@@ -3,7 +3,9 @@
 #include <fmt/format.h>
 
 #include "hb/app/configuration.hpp"
+#include "hb/app/files.hpp"
 #include "hb/app/report_files.hpp"
+#include "hb/app/session.hpp"
 #include "hb/common/errors.hpp"
 #include "hb/report/certificates.hpp"
 #include "hb/report/report.hpp"
@@ -99,6 +101,14 @@ CertificateChange approve_certificate(db::Store& store, int64_t run_id, const st
                               c.amends ? "; it replaces certificate " + *c.amends : ""),
                   at);
   return {run_id, c.number, "issued", c.amends};
+}
+
+CertificateChange approve_in_database(const std::string& db_path, int64_t run_id,
+                                      const std::string& by, const std::string& report_dir) {
+  auto store = open_existing_store(db_path, {});
+  const auto made = approve_certificate(store, run_id, by, now_iso());
+  if (!report_dir.empty()) publish(store, run_id, report_dir, {});
+  return made;
 }
 
 void check_reanalysis(db::Store& store, int64_t run_id,

@@ -31,7 +31,10 @@ int serve(const ServeArgs& a) {
   o.db_path = a.db;
   o.recipes_dir = a.recipes;
   o.report_dir = a.report_dir;
-  if (a.token_file) o.token = server::read_token_file(*a.token_file);
+  if (a.token_file) {
+    o.users = server::read_station_users(*a.token_file);
+    if (o.users.empty()) o.token = server::read_token_file(*a.token_file);
+  }
   o.sim_speed = a.sim_speed;
   o.seed = a.seed;
   return server::serve(o, [](const std::string& url) {

@@ -1,5 +1,7 @@
 #include "api.hpp"
 
+#include "hb/report/certificates.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cctype>
@@ -54,12 +56,16 @@ json passed_of(const Verdict& v) {
 
 json summary(db::RunReader& store, const db::RunRecord& r) {
   const Verdict v = verdict_of(store, r);
-  const auto certificate = store.certificate(r.id);
+  const auto chain = report::certificate_chain(store, r.id);
+  const auto certificate =
+      chain.empty() ? std::nullopt : std::optional<report::CertificateState>(chain.back());
   return {{"id", r.id},
           {"serial", r.dut_serial},
           {"recipe", r.recipe_name},
           {"purpose", r.purpose},
           {"certificate", certificate ? json(certificate->number) : json(nullptr)},
+          {"certificate_status",
+           certificate ? json(report::to_string(certificate->status)) : json(nullptr)},
           {"status", common::to_string(r.status)},
           {"reason", opt(r.reason)},
           {"passed", passed_of(v)},

@@ -51,7 +51,7 @@ int serve(const ServeOptions& o, const std::function<void(const std::string& url
     throw common::InputError("--listen " + o.listen + ": cannot resolve '" + listen.host +
                              "': " + ec.message());
   const tcp::endpoint endpoint = found.begin()->endpoint();
-  if (!endpoint.address().is_loopback() && !o.token)
+  if (!endpoint.address().is_loopback() && !o.token && o.users.empty())
     throw common::InputError(
         "--listen " + o.listen +
         " is not a loopback address: anyone who can reach it could run "
@@ -73,6 +73,7 @@ int serve(const ServeOptions& o, const std::function<void(const std::string& url
   asio::io_context io(1);
   Security security;
   security.token = o.token;
+  security.users = o.users;
   Router router(station, hub, *store, security);
   auto listener = std::make_shared<Listener>(io, router);
   try {

@@ -10,6 +10,7 @@
 #include "api.hpp"
 #include "assets.hpp"
 #include "connection.hpp"
+#include "hb/app/certificates.hpp"
 #include "hb/app/session.hpp"
 #include "hb/common/json_reader.hpp"
 #include "hb/common/text.hpp"
@@ -168,6 +169,10 @@ Outcome Router::api(const Request& req, const std::vector<std::string>& seg,
       if (!post) return not_allowed("POST");
       return mutating([&](const json& j) { return Outcome{abort(req, *id, j)}; });
     }
+    if (n == 4 && seg[3] == "approve") {
+      if (!post) return not_allowed("POST");
+      return mutating([&](const json&) { return approve(req, *id, session); });
+    }
     if (n == 4 && seg[3].starts_with("report.")) {
       if (!get) return not_allowed("GET");
       return later(report_workers_, req, session,
@@ -178,6 +183,34 @@ Outcome Router::api(const Request& req, const std::vector<std::string>& seg,
     }
   }
   return {error_response(req, 404, "no such endpoint: " + std::string(url.path()))};
+}
+
+Outcome Router::approve(const Request& req, int64_t id, const std::shared_ptr<Session>& session) {
+  const StationUser* user = user_of(req, security_);
+  if (!user || user->role != "approver")
+    return {error_response(
+        req, 403,
+        user ? user->name + " is an operator: only an approver may approve a certificate"
+             : "only an approver may approve a certificate: the station's token file names "
+               "each person with a role (TOKEN approver NAME)")};
+  const std::string by = user->name;
+  return later(report_workers_, req, session, [this, id, by](const Request& r) {
+    try {
+      const auto made = app::approve_in_database(station_.options().db_path, id, by,
+                                                 station_.options().report_dir);
+      return json_response(
+          r, 200,
+          json{{"run", id},
+               {"certificate", made.number},
+               {"status", made.status},
+               {"approved_by", by},
+               {"replaces", made.replaces ? json(*made.replaces) : json(nullptr)}});
+    } catch (const common::NotFoundError& e) {
+      return error_response(r, 404, e.what());
+    } catch (const common::InputError& e) {
+      return error_response(r, 400, e.what());
+    }
+  });
 }
 
 Outcome Router::later(WorkerPool& pool, const Request& req, const std::shared_ptr<Session>& session,
@@ -217,7 +250,7 @@ Outcome Router::recipes(const Request& req, const std::shared_ptr<Session>& sess
 
 Response Router::status(const Request& req) {
   json j = station_.status();
-  j["station"]["token"] = security_.token.has_value();
+  j["station"]["token"] = security_.token.has_value() || !security_.users.empty();
   j["station"]["clients"] = hub_.clients();
   return json_response(req, 200, j);
 }

@@ -60,6 +60,9 @@ class Router {
   Outcome later(WorkerPool& pool, const Request& req, const std::shared_ptr<Session>& session,
                 std::function<Response(const Request&)> work);
   Response abort(const Request& req, int64_t id, const nlohmann::json& body);
+  // An approver's approval of the run's draft certificate (403 for anyone else), with its
+  // reports written on a report worker.
+  Outcome approve(const Request& req, int64_t id, const std::shared_ptr<Session>& session);
   Response prompt(const Request& req, const nlohmann::json& body);
   Response asset(const Request& req, const std::string& path);
 

@@ -58,17 +58,38 @@ std::optional<Response> check_host(const Request& req, const Security& security)
   return std::nullopt;
 }
 
-std::optional<Response> check_token(const Request& req, const Security& security) {
-  if (!security.token) return std::nullopt;
+namespace {
+
+// The bearer token a request carries, or none.
+std::optional<std::string_view> bearer(const Request& req) {
   const auto it = req.find(http::field::authorization);
-  const std::string_view given = it == req.end()
-                                     ? std::string_view()
-                                     : std::string_view(it->value().data(), it->value().size());
+  if (it == req.end()) return std::nullopt;
+  const std::string_view given(it->value().data(), it->value().size());
   // The scheme's name is case-insensitive (RFC 9110 section 11.1): "bearer" is "Bearer".
   constexpr std::string_view kBearer = "bearer ";
-  if (given.size() > kBearer.size() &&
-      lower(std::string(given.substr(0, kBearer.size()))) == kBearer &&
-      same_secret(given.substr(kBearer.size()), *security.token))
+  if (given.size() <= kBearer.size() ||
+      lower(std::string(given.substr(0, kBearer.size()))) != kBearer)
+    return std::nullopt;
+  return given.substr(kBearer.size());
+}
+
+}  // namespace
+
+const StationUser* user_of(const Request& req, const Security& security) {
+  const auto given = bearer(req);
+  if (!given) return nullptr;
+  const StationUser* found = nullptr;
+  // Every token compared, so the time taken says nothing of which one matched.
+  for (const auto& u : security.users)
+    if (same_secret(*given, u.token)) found = &u;
+  return found;
+}
+
+std::optional<Response> check_token(const Request& req, const Security& security) {
+  if (!security.token && security.users.empty()) return std::nullopt;
+  const auto it = req.find(http::field::authorization);
+  const auto given = bearer(req);
+  if (given && ((security.token && same_secret(*given, *security.token)) || user_of(req, security)))
     return std::nullopt;
   auto res =
       error_response(req, 401,
@@ -133,6 +154,35 @@ std::string read_token_file(const std::string& path) {
     throw common::InputError("--token-file " + path +
                              ": the token must be one word of printable characters");
   return line;
+}
+
+std::vector<StationUser> read_station_users(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw common::InputError("--token-file " + path + ": cannot read it");
+  std::vector<StationUser> users;
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    line = trim(line);
+    if (line.empty() || line.front() == '#') continue;
+    const auto first = line.find(' ');
+    // One word: the file of a single token, read by read_token_file.
+    if (first == std::string::npos && users.empty()) return {};
+    const auto where = "--token-file " + path + ":" + std::to_string(n);
+    if (first == std::string::npos) throw common::InputError(where + ": a line is TOKEN ROLE NAME");
+    const auto second = line.find(' ', first + 1);
+    StationUser u;
+    u.token = line.substr(0, first);
+    u.role = second == std::string::npos ? "" : line.substr(first + 1, second - first - 1);
+    u.name = second == std::string::npos ? "" : trim(line.substr(second + 1));
+    if (u.token.size() < 16 || !printable_text(u.token))
+      throw common::InputError(where + ": the token must be at least 16 printable characters");
+    if (u.role != "operator" && u.role != "approver")
+      throw common::InputError(where + ": the role is operator or approver, not '" + u.role + "'");
+    if (u.name.empty())
+      throw common::InputError(where + ": the line names nobody (TOKEN ROLE NAME)");
+    users.push_back(u);
+  }
+  return users;
 }
 
 }  // namespace hb::server

@@ -7,12 +7,14 @@
 #include <set>
 #include <string>
 
+#include "hb/server/server.hpp"
 #include "http_message.hpp"
 
 namespace hb::server {
 
 struct Security {
   std::optional<std::string> token;
+  std::vector<StationUser> users;
   std::set<std::string> hosts;  // names and addresses of this station, lower case, no port
   unsigned short port = 0;
 };
@@ -21,6 +23,8 @@ struct Security {
 std::optional<Response> check_host(const Request& req, const Security& security);
 // A refusal (401) unless the request carries the station's token, when it has one.
 std::optional<Response> check_token(const Request& req, const Security& security);
+// The person whose token the request carries; none for the station's single token or none.
+const StationUser* user_of(const Request& req, const Security& security);
 // The request says its body is JSON (Content-Type: application/json).
 bool is_json(const Request& req);
 

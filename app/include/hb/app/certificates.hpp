@@ -25,6 +25,11 @@ void certify_run(db::Store& store, int64_t run_id, const std::string& at);
 CertificateChange approve_certificate(db::Store& store, int64_t run_id, const std::string& by,
                                       const std::string& at);
 
+// approve_certificate on the database at `db_path`, then the issued certificate's reports in
+// `report_dir` (none when empty): what a front end without a store of its own calls.
+CertificateChange approve_in_database(const std::string& db_path, int64_t run_id,
+                                      const std::string& by, const std::string& report_dir);
+
 // Whether a re-analysis of the run may go ahead: an issued certificate is never changed
 // under its number, so without an amendment reason it is refused; with one, only an issued
 // certificate can be amended.

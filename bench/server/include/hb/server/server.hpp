@@ -5,10 +5,19 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "hb/app/configuration.hpp"
 
 namespace hb::server {
+
+// A person a station's token file names: their token, and what they may do. An operator runs
+// the bench; an approver may also approve draft certificates.
+struct StationUser {
+  std::string token;
+  std::string role;  // "operator" | "approver"
+  std::string name;
+};
 
 struct ServeOptions {
   std::string listen = "127.0.0.1:8080";  // HOST:PORT; port 0 takes a free one
@@ -19,6 +28,9 @@ struct ServeOptions {
   // The secret every API request must carry as `Authorization: Bearer TOKEN`; without one
   // the station listens on loopback addresses only.
   std::optional<std::string> token;
+  // Or tokens of named people with their roles: any of them admits a request, and the one
+  // given says who asks (an approval needs an approver's).
+  std::vector<StationUser> users;
   double sim_speed = 0.0;
   std::optional<std::uint64_t> seed;
 };
@@ -33,5 +45,9 @@ int serve(const ServeOptions& options, const std::function<void(const std::strin
 // The token of a --token-file: its first line, trimmed; InputError when it is missing, empty
 // or shorter than 16 characters (a guessable token protects nothing).
 std::string read_token_file(const std::string& path);
+// The people of a token file with a line per person, `TOKEN ROLE NAME` (the name may hold
+// spaces; `#` lines are comments); none for a file of one token alone, which read_token_file
+// reads. InputError for a line that is neither, a short token or an unknown role.
+std::vector<StationUser> read_station_users(const std::string& path);
 
 }  // namespace hb::server
