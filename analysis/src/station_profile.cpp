@@ -33,7 +33,8 @@ double reference_age_years(const StationProfile& station, const std::string& dat
 StationProfile station_from_json(const JsonReader& j) {
   j.object({"id", "name", "lab", "reference", "reference_magnetometer", "uncertainty",
             "recalibration_interval_days", "sync_to", "default_recipe", "approval",
-            "check_standards", "check_interval_days", "recalibration_from_history"});
+            "check_standards", "check_interval_days", "recalibration_from_history",
+            "control_limits"});
   StationProfile s;
   if (const auto v = j.get("id")) s.id = v->string(true);
   if (const auto v = j.get("name")) s.name = v->string();
@@ -119,6 +120,19 @@ StationProfile station_from_json(const JsonReader& j) {
     s.check_interval_days = static_cast<int>(v->integer(1, 100000));
   if (const auto v = j.get("recalibration_from_history"))
     s.recalibration_from_history = v->boolean();
+  if (const auto v = j.get("control_limits")) {
+    if (!v->is_object()) v->fail("must be an object of serials");
+    for (const auto& [serial, per_json] : v->json().items()) {
+      const auto per = v->at(serial);
+      if (!per.is_object()) per.fail("must be an object of parameters");
+      for (const auto& [name, limit_json] : per_json.items()) {
+        const auto l = per.at(name);
+        l.object({"center", "sigma"});
+        s.control_limits[serial][name] = {l.at("center").number(),
+                                          l.at("sigma").number(Bound::positive)};
+      }
+    }
+  }
   return s;
 }
 
@@ -165,6 +179,9 @@ common::Json to_json(const StationProfile& s) {
   if (!s.check_standards.empty()) j["check_standards"] = s.check_standards;
   if (s.check_interval_days) j["check_interval_days"] = *s.check_interval_days;
   if (s.recalibration_from_history) j["recalibration_from_history"] = true;
+  for (const auto& [serial, per] : s.control_limits)
+    for (const auto& [name, l] : per)
+      j["control_limits"][serial][name] = {{"center", l.center}, {"sigma", l.sigma}};
   return j;
 }
 

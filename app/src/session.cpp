@@ -13,6 +13,7 @@
 #include "hb/app/certificates.hpp"
 #include "hb/app/files.hpp"
 #include "hb/app/instrument_lease.hpp"
+#include "hb/app/quality_gate.hpp"
 #include "hb/app/recorder.hpp"
 #include "hb/app/report_files.hpp"
 #include "hb/calib/types.hpp"
@@ -91,6 +92,33 @@ Analysed analyse(db::Store& store, int64_t run_id, const analysis::AnalysisInput
       !a.decision || analysis::conforms(*a.decision) ? Verdict::passed : Verdict::validation_failed;
   if (!saturation.steps.empty()) a.verdict = Verdict::saturated;
   return a;
+}
+
+// A calibration of a serial that is not a check standard passes the quality gate: refused
+// while a check standard is out of control, unless accepted with a reason. Returns what the
+// run's log is to say: the acceptance, and check standards that are overdue.
+std::vector<std::string> pass_quality_gate(db::Store& store, const NewRun& run,
+                                           const sequencer::Plan& plan, const std::string& serial) {
+  const auto& station = run.config.station;
+  if (plan.purpose != "calibration" || station.check_standards.empty()) return {};
+  if (std::find(station.check_standards.begin(), station.check_standards.end(), serial) !=
+      station.check_standards.end())
+    return {};
+  const GateState gate = gate_state(store, station, now_iso());
+  std::vector<std::string> notes;
+  if (!gate.open()) {
+    std::string what;
+    for (const auto& o : gate.out_of_control) what += (what.empty() ? "" : "; ") + describe(o);
+    if (!run.accept_out_of_control)
+      throw OutOfControlError(what +
+                              ". Calibrations wait until it is back in control; "
+                              "--accept-out-of-control REASON goes ahead regardless, on record");
+    notes.push_back(fmt::format("accepted by {}: {} (while {})",
+                                run.accepted_by.empty() ? "-" : run.accepted_by,
+                                *run.accept_out_of_control, what));
+  }
+  for (const auto& o : gate.overdue) notes.push_back("overdue: " + o);
+  return notes;
 }
 
 // publish(), building the report once for the files and, with `table`, the validation table
@@ -498,6 +526,7 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
   r.mag_serial = mag_id.serial;
   r.mag_firmware = mag_id.firmware;
   r.dut_serial = run.serial ? *run.serial : mag_id.serial;
+  const std::vector<std::string> gate_notes = pass_quality_gate(store, run, plan, r.dut_serial);
   r.operator_name = run.operator_name;
   r.customer = run.customer;
   r.purpose = plan.purpose;
@@ -509,6 +538,13 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& run,
   const analysis::AnalysisInputs inputs = analysis_inputs(plan, run.config.station, r.started_at);
   store.set_analysis_inputs(analysis::to_record(started.id, inputs));
   if (hooks.started) hooks.started(started.id);
+  for (const auto& note : gate_notes) {
+    const bool accepted = note.rfind("accepted", 0) == 0;
+    say(hooks.err, "bench: " + note);
+    store.add_event(started.id,
+                    accepted ? common::EventKind::out_of_control : common::EventKind::warning, note,
+                    r.started_at);
+  }
 
   say(hooks.err,
       fmt::format("run {} ({}): recipe '{}', sensor {} {}, {} steps, ~{} of lab time", started.id,

@@ -1,14 +1,17 @@
 // bench approve / chart / interval / compare: the lab's quality system (docs/quality.md).
+#include <algorithm>
 #include <iostream>
 #include <memory>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "cli.hpp"
 #include "hb/app/certificates.hpp"
 #include "hb/app/files.hpp"
 #include "hb/app/session.hpp"
 #include "hb/common/errors.hpp"
+#include "hb/report/control_charts.hpp"
 
 namespace hb::cli {
 
@@ -43,6 +46,43 @@ int approve(const ApproveArgs& a) {
   return kPassed;
 }
 
+struct ChartArgs {
+  std::string serial;
+  std::string param;
+  std::string format = "json";
+  std::optional<std::string> out;
+  std::string db;
+  std::optional<std::string> config;
+};
+
+report::FrozenLimits frozen_limits(const std::optional<std::string>& config,
+                                   const std::string& serial) {
+  const auto station = app::load_configuration(config).station;
+  const auto it = station.control_limits.find(serial);
+  return it == station.control_limits.end() ? report::FrozenLimits{} : it->second;
+}
+
+int chart(const ChartArgs& a) {
+  if (!a.param.empty() &&
+      std::find(report::chart_parameters().begin(), report::chart_parameters().end(), a.param) ==
+          report::chart_parameters().end())
+    throw UsageError(fmt::format("chart: no parameter '{}' ({})", a.param,
+                                 fmt::join(report::chart_parameters(), ", ")));
+  if (a.format == "pdf" && !a.out) throw UsageError("chart: a pdf needs --out FILE");
+  auto reader = app::open_reader(a.db, notice);
+  const auto charts =
+      report::build_control_charts(*reader, a.serial, frozen_limits(a.config, a.serial));
+  const std::string text = a.format == "json"
+                               ? report::control_charts_json(charts, a.param).dump(2) + "\n"
+                           : a.format == "svg" ? report::render_control_charts_svg(charts, a.param)
+                                               : report::render_control_charts_pdf(charts, a.param);
+  if (a.out && *a.out != "-")
+    app::write_file_text(*a.out, text);
+  else
+    std::cout << text;
+  return kPassed;
+}
+
 }  // namespace
 
 void add_quality_commands(CLI::App& app, Commands& commands) {
@@ -57,6 +97,20 @@ void add_quality_commands(CLI::App& app, Commands& commands) {
       ->capture_default_str();
   add_db_option(*c_approve, approved->db);
   commands.push_back({c_approve, [approved] { return approve(*approved); }});
+
+  auto charted = std::make_shared<ChartArgs>();
+  auto* c_chart = app.add_subcommand(
+      "chart", "Control charts of a check standard: individuals, moving range, rules broken");
+  c_chart->add_option("--serial", charted->serial, "The check standard's serial")->required();
+  c_chart->add_option("--param", charted->param, "One parameter (default: every one)");
+  c_chart->add_option("--format", charted->format, "json, svg or pdf")
+      ->check(CLI::IsMember({"json", "svg", "pdf"}))
+      ->capture_default_str();
+  c_chart->add_option("--out", charted->out, "Write to FILE (default: standard output)");
+  c_chart->add_option("--config", charted->config,
+                      "Bench configuration whose station.control_limits freeze the limits");
+  add_db_option(*c_chart, charted->db);
+  commands.push_back({c_chart, [charted] { return chart(*charted); }});
 }
 
 }  // namespace hb::cli

@@ -117,6 +117,8 @@ struct RunArgs {
   bool yes = false;
   bool quiet = false;
   double sim_speed = 0.0;
+  std::optional<std::string> accept_out_of_control;
+  std::string by;
 };
 
 int run(const RunArgs& a) {
@@ -135,6 +137,8 @@ int run(const RunArgs& a) {
   run.serial = a.serial;
   run.operator_name = a.operator_name;
   run.customer = a.customer;
+  run.accept_out_of_control = a.accept_out_of_control;
+  run.accepted_by = a.by.empty() ? terminal_operator(a.operator_name) : a.by;
   run.db_path = a.db;
   run.report_dir = a.report_dir;
   app::check_new_run(recipe, run);
@@ -311,6 +315,9 @@ void add_run_commands(CLI::App& app, Commands& commands) {
   add_db_option(*c_run, run_args->db);
   c_run->add_option("--serial", run_args->serial, "DUT serial (default: read from the sensor)");
   c_run->add_option("--operator", run_args->operator_name, "Operator name stored with the run");
+  c_run->add_option("--accept-out-of-control", run_args->accept_out_of_control,
+                    "Calibrate while a check standard is out of control, for this reason");
+  c_run->add_option("--by", run_args->by, "Who accepts that (default: the operator, else $USER)");
   c_run->add_option("--customer", run_args->customer,
                     "Whom the calibration is for (on its certificate)");
   c_run->add_option("--seed", run_args->seed, "Seed of the simulated bench");

@@ -58,6 +58,7 @@ NOT_RUN = {
     ("docs/fleet.md", "bench report --serial HMR-0042 --db postgresql://"):
         "needs a lab's PostgreSQL server",
     ("docs/recipes.md", "bench check RECIPE"): "a synopsis: placeholders, not a command",
+    ("docs/quality.md", "bench chart --serial SN"): "a synopsis: placeholders, not a command",
     ("docs/recipes.md", "jsonschema -i recipes/quick.json"):
         "runs `jsonschema`, a tool the test machine need not have; the same "
         "`bench check recipes/quick.json` is checked with its output at the top of the page",
@@ -190,6 +191,8 @@ MESSAGES_NOT_RUN = {
         "needs a disk that fills up mid-run (tests/e2e/test_disk_full.cpp mounts one)",
     ("docs/storage.md", "bench: bench.db: cannot write beside it"):
         "needs a full disk (tests/e2e/test_disk_full.cpp mounts one)",
+    ("docs/quality.md", "bench: check standard CHK-1 is out of control"):
+        "needs 21 runs of a check standard (tests/e2e/test_check_standards.cpp makes them)",
 }
 
 # Paths of the pages that name places outside the folder a command runs in, and what they

@@ -2,10 +2,12 @@
 // The station: the laboratory and the bench a calibration is made on, the reference standard
 // the coil system is traced to, and the Type-B terms of its uncertainty budget. The `station`
 // object of the configuration file (docs/configuration.md).
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "hb/analysis/control_chart.hpp"
 #include "hb/common/json_reader.hpp"
 
 namespace hb::analysis {
@@ -84,6 +86,9 @@ struct StationProfile {
   std::vector<std::string> check_standards;
   std::optional<int> check_interval_days;
   bool recalibration_from_history = false;
+  // Frozen control limits the lab states, by check standard's serial and parameter
+  // (`control_limits: {SN: {B0_x_nT: {center, sigma}}}`), instead of the first runs'.
+  std::map<std::string, std::map<std::string, ChartLimits>> control_limits;
   // Sync each finished run to the fleet's central store (a postgresql:// URI).
   std::optional<std::string> sync_to;
   // The recipe (its file stem) the operator station's picker opens on; without it, the first

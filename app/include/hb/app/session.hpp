@@ -99,6 +99,10 @@ struct RunEnd {
 
 struct NewRun {
   Configuration config;
+  // Goes ahead while a check standard is out of control (hb/app/quality_gate.hpp): why, and
+  // who says so; both are recorded in the run's log.
+  std::optional<std::string> accept_out_of_control;
+  std::string accepted_by;
   InstrumentOptions instruments;
   std::optional<std::string> serial;  // else the sensor's own
   std::string operator_name;

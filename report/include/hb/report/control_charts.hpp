@@ -1,0 +1,61 @@
+#pragma once
+// The control charts of a check standard (docs/quality.md): every completed run of its serial,
+// oldest first, gives one point per parameter (its primary model's latest fit and validation),
+// charted by analysis::control_chart; drawn with the reports' own plotting code.
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "hb/analysis/control_chart.hpp"
+#include "hb/db/reader.hpp"
+
+namespace hb::report {
+
+struct ChartPoint {
+  int64_t run = 0;
+  std::string started;
+  double value = 0.0;
+  std::optional<double> U;  // the parameter's expanded uncertainty in that run, where known
+};
+
+struct ParameterChart {
+  std::string name;   // B0_x_nT, scale_x, nonorth_yz_deg, validation_rms_nT, …
+  std::string label;  // for a person, with the unit
+  std::vector<ChartPoint> points;
+  analysis::ControlChart chart;
+};
+
+struct ControlCharts {
+  std::string serial;
+  std::vector<ParameterChart> parameters;
+  // The serial's latest run breaks no rule on any parameter (true while no limits are set).
+  bool in_control = true;
+  std::optional<int64_t> latest_run;
+  std::optional<std::string> latest_started;
+};
+
+// The parameters every chart set has, in order: B0 per axis, the scales, the
+// non-orthogonality angles and the validation's rms error.
+const std::vector<std::string>& chart_parameters();
+
+// Frozen limits by parameter name, for the serial (a lab's stated baseline).
+using FrozenLimits = std::map<std::string, analysis::ChartLimits>;
+
+// NotFoundError when the serial has no completed run with a fit.
+ControlCharts build_control_charts(db::RunReader& store, const std::string& serial,
+                                   const FrozenLimits& frozen = {});
+
+// {"serial", "in_control", "latest_run", "parameters": {NAME: {"center", "ucl", "lcl",
+// "sigma", "frozen", "baseline_runs", "points": [{"run", "started", "value", "U"}],
+// "violations": [{"run", "rule"}]}}}; `only`: that parameter alone.
+nlohmann::json control_charts_json(const ControlCharts& c, const std::string& only = "");
+// The individuals and moving-range charts of each parameter (or of `only`), stacked.
+std::string render_control_charts_svg(const ControlCharts& c, const std::string& only = "");
+// A4 pages, two parameters to a page.
+std::string render_control_charts_pdf(const ControlCharts& c, const std::string& only = "");
+
+}  // namespace hb::report

@@ -1,0 +1,289 @@
+#include "hb/report/control_charts.hpp"
+
+#include <cairo-pdf.h>
+#include <cairo-svg.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include "figures/plot.hpp"
+#include "hb/analysis/document.hpp"
+#include "hb/analysis/document_json.hpp"
+#include "hb/calib/uncertainty.hpp"
+#include "hb/common/errors.hpp"
+
+namespace hb::report {
+
+namespace {
+
+struct Reading {
+  std::string name, label;
+};
+
+const std::vector<Reading>& readings() {
+  static const std::vector<Reading> r = {{"B0_x_nT", "B0 x (nT)"},
+                                         {"B0_y_nT", "B0 y (nT)"},
+                                         {"B0_z_nT", "B0 z (nT)"},
+                                         {"scale_x", "scale x"},
+                                         {"scale_y", "scale y"},
+                                         {"scale_z", "scale z"},
+                                         {"nonorth_yz_deg", "non-orthogonality yz (°)"},
+                                         {"nonorth_zx_deg", "non-orthogonality zx (°)"},
+                                         {"nonorth_xy_deg", "non-orthogonality xy (°)"},
+                                         {"validation_rms_nT", "validation rms error (nT)"}};
+  return r;
+}
+
+// One run's values by parameter, with their U where the fit gives one.
+std::map<std::string, std::pair<double, std::optional<double>>> values_of(
+    const analysis::FitSummary& f, const std::optional<db::ValidationRecord>& v,
+    const std::string& where) {
+  std::map<std::string, std::pair<double, std::optional<double>>> out;
+  const auto U = analysis::expanded_or_2sigma(f);
+  const char* axes[] = {"x", "y", "z"};
+  const char* pairs[] = {"yz", "zx", "xy"};
+  analysis::Decomposition d;
+  if (f.decomposition) {
+    d = *f.decomposition;
+  } else {
+    const auto c = calib::decompose(f.A);
+    d = {c.scale, c.non_orthogonality_deg, c.misalignment_deg};
+  }
+  for (int i = 0; i < 3; ++i) {
+    out[fmt::format("B0_{}_nT", axes[i])] = {f.B0_nT[i], std::optional<double>(U.B0_nT[i])};
+    std::optional<double> u_scale, u_angle;
+    if (U.decomposition) {
+      u_scale = U.decomposition->scale[i];
+      u_angle = U.decomposition->non_orthogonality_deg[i];
+    }
+    out[fmt::format("scale_{}", axes[i])] = {d.scale[i], u_scale};
+    out[fmt::format("nonorth_{}_deg", pairs[i])] = {d.non_orthogonality_deg[i], u_angle};
+  }
+  if (v) {
+    const auto rows =
+        analysis::stored::validation_rows_from_json(nlohmann::json::parse(v->vectors_json), where);
+    if (!rows.empty()) {
+      double sum = 0.0;
+      for (const auto& r : rows) sum += r.error_nT.squaredNorm();
+      out["validation_rms_nT"] = {std::sqrt(sum / static_cast<double>(rows.size())), std::nullopt};
+    }
+  }
+  return out;
+}
+
+std::vector<const ParameterChart*> chosen(const ControlCharts& c, const std::string& only) {
+  std::vector<const ParameterChart*> out;
+  for (const auto& p : c.parameters)
+    if (only.empty() || p.name == only) out.push_back(&p);
+  if (out.empty())
+    throw common::InputError("no parameter '" + only + "' to chart (" +
+                             fmt::format("{}", fmt::join(chart_parameters(), ", ")) + ")");
+  return out;
+}
+
+// The individuals chart and the moving-range chart of one parameter.
+std::pair<figures::Plot, figures::Plot> plots_of(const ParameterChart& p,
+                                                 const std::string& serial) {
+  figures::Plot ind;
+  ind.title = fmt::format("{}: {} (individuals)", serial, p.label);
+  ind.x = {"run (oldest first)", true};
+  ind.y = {p.label, false};
+  figures::Series line{"value", figures::kAxisColours[2], figures::Series::Style::line, {}, {}, {}};
+  figures::Series flagged{
+      "rule broken", figures::kLimit, figures::Series::Style::points, {}, {}, {}};
+  figures::Series ewma{"EWMA", {0.55, 0.40, 0.70}, figures::Series::Style::line, {}, {}, {}};
+  for (std::size_t i = 0; i < p.points.size(); ++i) {
+    const double n = static_cast<double>(i + 1);
+    line.x.push_back(n);
+    line.y.push_back(p.points[i].value);
+    if (!p.chart.rules_at(i).empty()) {
+      flagged.x.push_back(n);
+      flagged.y.push_back(p.points[i].value);
+    }
+    if (i < p.chart.ewma.size()) {
+      ewma.x.push_back(n);
+      ewma.y.push_back(p.chart.ewma[i]);
+    }
+  }
+  figures::Series dots{"", figures::kAxisColours[2], figures::Series::Style::points, line.x, line.y,
+                       {}};
+  ind.series = {line, dots};
+  if (!ewma.x.empty()) ind.series.push_back(ewma);
+  if (!flagged.x.empty()) ind.series.push_back(flagged);
+  figures::Plot mr;
+  mr.title = fmt::format("{}: {} (moving range)", serial, p.label);
+  mr.x = {"run (oldest first)", true};
+  mr.y = {"moving range", false};
+  figures::Series range{"moving range", figures::kGrey, figures::Series::Style::line, {}, {}, {}};
+  for (std::size_t i = 0; i < p.chart.moving_range.size(); ++i) {
+    range.x.push_back(static_cast<double>(i + 2));
+    range.y.push_back(p.chart.moving_range[i]);
+  }
+  mr.series = {range};
+  if (p.chart.limits) {
+    const auto& l = *p.chart.limits;
+    const std::string from = p.chart.frozen ? "frozen" : "first 20 runs";
+    ind.lines = {{l.center, "center (" + from + ")", figures::kGrey, false},
+                 {p.chart.ucl(), "UCL +3σ", figures::kLimit, true},
+                 {p.chart.lcl(), "LCL −3σ", figures::kLimit, true},
+                 {l.center + 2.0 * l.sigma, "±2σ", {0.85, 0.6, 0.3}, true},
+                 {l.center - 2.0 * l.sigma, "", {0.85, 0.6, 0.3}, true}};
+    mr.lines = {{p.chart.mr_center, "mean MR", figures::kGrey, false},
+                {p.chart.mr_ucl, "UCL", figures::kLimit, true}};
+  }
+  return {ind, mr};
+}
+
+cairo_status_t append(void* closure, const unsigned char* data, unsigned int length) {
+  static_cast<std::string*>(closure)->append(reinterpret_cast<const char*>(data), length);
+  return CAIRO_STATUS_SUCCESS;
+}
+
+std::string finish(cairo_surface_t* surface, cairo_t* cr, std::string& out) {
+  cairo_destroy(cr);
+  cairo_surface_finish(surface);
+  const cairo_status_t status = cairo_surface_status(surface);
+  cairo_surface_destroy(surface);
+  if (status != CAIRO_STATUS_SUCCESS)
+    throw std::runtime_error(std::string("control chart: ") + cairo_status_to_string(status));
+  return out;
+}
+
+}  // namespace
+
+const std::vector<std::string>& chart_parameters() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n;
+    for (const auto& r : readings()) n.push_back(r.name);
+    return n;
+  }();
+  return names;
+}
+
+ControlCharts build_control_charts(db::RunReader& store, const std::string& serial,
+                                   const FrozenLimits& frozen) {
+  ControlCharts c;
+  c.serial = serial;
+  auto runs = store.runs(serial);  // newest first
+  std::map<std::string, ParameterChart> by_name;
+  for (const auto& r : readings()) by_name[r.name] = ParameterChart{r.name, r.label, {}, {}};
+  for (auto it = runs.rbegin(); it != runs.rend(); ++it) {
+    if (it->status != common::RunStatus::completed) continue;
+    const auto fits = store.fits(it->id);
+    if (fits.empty()) continue;
+    const std::string model = fits.front().model;
+    const auto fit = store.latest_fit(it->id, model);
+    const std::string where = fmt::format("run {}'s fit", it->id);
+    const auto summary =
+        analysis::FitSummary::from_json(nlohmann::json::parse(fit->parameters_json), where);
+    const auto values = values_of(summary, store.latest_validation(it->id, model), where);
+    for (const auto& [name, value] : values)
+      by_name[name].points.push_back({it->id, it->started_at, value.first, value.second});
+    c.latest_run = it->id;
+    c.latest_started = it->started_at;
+  }
+  if (!c.latest_run)
+    throw common::NotFoundError("serial " + serial + ": no completed run with a fit to chart");
+  for (const auto& r : readings()) {
+    ParameterChart p = by_name[r.name];
+    std::vector<double> v;
+    for (const auto& pt : p.points) v.push_back(pt.value);
+    const auto f = frozen.find(r.name);
+    p.chart = analysis::control_chart(
+        v, f == frozen.end() ? std::nullopt : std::optional<analysis::ChartLimits>(f->second));
+    // A validation error that shrinks is no fault of the bench: only its rise is watched.
+    if (r.name == "validation_rms_nT" && p.chart.limits) {
+      const double center = p.chart.limits->center;
+      std::erase_if(p.chart.violations, [&](const analysis::ChartViolation& x) {
+        return p.chart.values[x.index] < center ||
+               (x.rule == "ewma" && p.chart.ewma[x.index] < center);
+      });
+    }
+    if (!p.points.empty() && p.points.back().run == *c.latest_run &&
+        !p.chart.rules_at(p.points.size() - 1).empty())
+      c.in_control = false;
+    c.parameters.push_back(std::move(p));
+  }
+  return c;
+}
+
+nlohmann::json control_charts_json(const ControlCharts& c, const std::string& only) {
+  using nlohmann::json;
+  json params = json::object();
+  for (const ParameterChart* p : chosen(c, only)) {
+    json points = json::array();
+    for (const auto& pt : p->points)
+      points.push_back({{"run", pt.run},
+                        {"started", pt.started},
+                        {"value", pt.value},
+                        {"U", pt.U ? json(*pt.U) : json(nullptr)}});
+    json violations = json::array();
+    for (const auto& v : p->chart.violations)
+      violations.push_back({{"run", p->points[v.index].run}, {"rule", v.rule}});
+    const bool set = p->chart.limits.has_value();
+    params[p->name] = {{"label", p->label},
+                       {"center", set ? json(p->chart.limits->center) : json(nullptr)},
+                       {"sigma", set ? json(p->chart.limits->sigma) : json(nullptr)},
+                       {"ucl", set ? json(p->chart.ucl()) : json(nullptr)},
+                       {"lcl", set ? json(p->chart.lcl()) : json(nullptr)},
+                       {"frozen", p->chart.frozen},
+                       {"baseline_runs", p->chart.baseline_points},
+                       {"points", points},
+                       {"violations", violations}};
+  }
+  return {{"serial", c.serial},
+          {"in_control", c.in_control},
+          {"latest_run", c.latest_run ? json(*c.latest_run) : json(nullptr)},
+          {"parameters", params}};
+}
+
+std::string render_control_charts_svg(const ControlCharts& c, const std::string& only) {
+  const auto params = chosen(c, only);
+  constexpr double kW = 640, kIndH = 260, kMrH = 170;
+  const double h = static_cast<double>(params.size()) * (kIndH + kMrH);
+  std::string out;
+  cairo_surface_t* surface = cairo_svg_surface_create_for_stream(append, &out, kW, h);
+  cairo_svg_surface_restrict_to_version(surface, CAIRO_SVG_VERSION_1_1);
+  cairo_t* cr = cairo_create(surface);
+  cairo_set_source_rgb(cr, 1, 1, 1);
+  cairo_paint(cr);
+  double y = 0;
+  for (const ParameterChart* p : params) {
+    const auto [ind, mr] = plots_of(*p, c.serial);
+    figures::draw(cr, ind, 0, y, kW, kIndH);
+    figures::draw(cr, mr, 0, y + kIndH, kW, kMrH);
+    y += kIndH + kMrH;
+  }
+  return finish(surface, cr, out);
+}
+
+std::string render_control_charts_pdf(const ControlCharts& c, const std::string& only) {
+  const auto params = chosen(c, only);
+  constexpr double kPageW = 595.28, kPageH = 841.89, kMargin = 40;
+  constexpr double kW = kPageW - 2 * kMargin, kIndH = 220, kMrH = 130;
+  std::string out;
+  cairo_surface_t* surface = cairo_pdf_surface_create_for_stream(append, &out, kPageW, kPageH);
+  cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_TITLE,
+                                 ("Control charts of check standard " + c.serial).c_str());
+  cairo_t* cr = cairo_create(surface);
+  for (std::size_t i = 0; i < params.size(); i += 2) {
+    figures::draw_text(cr,
+                       fmt::format("Control charts · check standard {} · {} · page {} of {}",
+                                   c.serial, c.in_control ? "in control" : "OUT OF CONTROL",
+                                   i / 2 + 1, (params.size() + 1) / 2),
+                       "DejaVu Sans 9", kMargin, 18, kW, {0.3, 0.3, 0.3}, false);
+    for (std::size_t k = i; k < std::min(params.size(), i + 2); ++k) {
+      const double y = kMargin + static_cast<double>(k - i) * (kIndH + kMrH + 20);
+      const auto [ind, mr] = plots_of(*params[k], c.serial);
+      figures::draw(cr, ind, kMargin, y, kW, kIndH);
+      figures::draw(cr, mr, kMargin, y + kIndH, kW, kMrH);
+    }
+    cairo_show_page(cr);
+  }
+  return finish(surface, cr, out);
+}
+
+}  // namespace hb::report
