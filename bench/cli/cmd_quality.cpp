@@ -83,6 +83,22 @@ int chart(const ChartArgs& a) {
   return kPassed;
 }
 
+struct IntervalArgs {
+  std::string serial;
+  std::string format = "text";
+  std::string db;
+};
+
+int interval(const IntervalArgs& a) {
+  auto reader = app::open_reader(a.db, notice);
+  const auto p = report::history_interval(*reader, a.serial);
+  if (a.format == "json")
+    std::cout << report::interval_json(p, a.serial).dump(2) << "\n";
+  else
+    std::cout << report::interval_text(p, a.serial);
+  return kPassed;
+}
+
 }  // namespace
 
 void add_quality_commands(CLI::App& app, Commands& commands) {
@@ -111,6 +127,16 @@ void add_quality_commands(CLI::App& app, Commands& commands) {
                       "Bench configuration whose station.control_limits freeze the limits");
   add_db_option(*c_chart, charted->db);
   commands.push_back({c_chart, [charted] { return chart(*charted); }});
+
+  auto iv = std::make_shared<IntervalArgs>();
+  auto* c_interval = app.add_subcommand(
+      "interval", "Propose a recalibration interval from a serial's calibration history");
+  c_interval->add_option("--serial", iv->serial, "The serial")->required();
+  c_interval->add_option("--format", iv->format, "text or json")
+      ->check(CLI::IsMember({"text", "json"}))
+      ->capture_default_str();
+  add_db_option(*c_interval, iv->db);
+  commands.push_back({c_interval, [iv] { return interval(*iv); }});
 }
 
 }  // namespace hb::cli

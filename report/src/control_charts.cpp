@@ -3,7 +3,9 @@
 #include <cairo-pdf.h>
 #include <cairo-svg.h>
 
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -208,6 +210,92 @@ ControlCharts build_control_charts(db::RunReader& store, const std::string& seri
     c.parameters.push_back(std::move(p));
   }
   return c;
+}
+
+namespace {
+
+// Days since 1970 of an ISO 8601 UTC time, with its fraction.
+std::optional<double> days_of(const std::string& iso) {
+  int y = 0;
+  unsigned mo = 0, d = 0, h = 0, mi = 0;
+  double s = 0;
+  if (std::sscanf(iso.c_str(), "%4d-%2u-%2uT%2u:%2u:%lf", &y, &mo, &d, &h, &mi, &s) < 3)
+    return std::nullopt;
+  const std::chrono::year_month_day ymd{std::chrono::year{y}, std::chrono::month{mo},
+                                        std::chrono::day{d}};
+  if (!ymd.ok()) return std::nullopt;
+  return static_cast<double>(std::chrono::sys_days{ymd}.time_since_epoch().count()) +
+         (h * 3600.0 + mi * 60.0 + s) / 86400.0;
+}
+
+}  // namespace
+
+analysis::IntervalProposal history_interval(db::RunReader& store, const std::string& serial,
+                                            std::optional<int64_t> up_to_run) {
+  std::map<std::string, std::vector<analysis::DriftPoint>> points;
+  auto runs = store.runs(serial);  // newest first
+  bool reached = !up_to_run;
+  for (const auto& run : runs) {
+    if (!reached && run.id == *up_to_run) reached = true;
+    if (!reached || run.status != common::RunStatus::completed || run.purpose != "calibration")
+      continue;
+    const auto fits = store.fits(run.id);
+    const auto t = days_of(run.started_at);
+    if (fits.empty() || !t) continue;
+    const auto fit = store.latest_fit(run.id, fits.front().model);
+    const std::string where = fmt::format("run {}'s fit", run.id);
+    const auto summary =
+        analysis::FitSummary::from_json(nlohmann::json::parse(fit->parameters_json), where);
+    for (const auto& [name, value] : values_of(summary, std::nullopt, where))
+      if (value.second && *value.second > 0)
+        points[name].push_back({*t, value.first, *value.second});
+  }
+  return analysis::propose_interval(points);
+}
+
+std::string interval_text(const analysis::IntervalProposal& p, const std::string& serial) {
+  std::string out;
+  std::size_t n = 0;
+  for (const auto& d : p.parameters) n = std::max(n, d.n);
+  out += fmt::format("serial {}: {} calibrations over {:.0f} days\n", serial, n, p.span_days);
+  for (const auto& d : p.parameters) {
+    if (d.n < analysis::kIntervalMinCalibrations) continue;
+    out += fmt::format("  {:<16} drift {:+.4g} per day (± {:.2g}), U {:.4g}: ", d.name,
+                       d.slope_per_day, d.slope_se, d.U);
+    out += d.days_to_U ? fmt::format("reaches U in {:.0f} days\n", std::floor(*d.days_to_U))
+                       : std::string("no significant drift\n");
+  }
+  if (n < analysis::kIntervalMinCalibrations)
+    out += fmt::format("proposed interval: none (fewer than {} calibrations)\n",
+                       analysis::kIntervalMinCalibrations);
+  else if (p.days)
+    out += fmt::format(
+        "proposed interval: {:.0f} days, set by {}: the time its drift takes to use up the "
+        "uncertainty it is certified with\n",
+        std::floor(*p.days), p.limiting);
+  else
+    out += fmt::format(
+        "proposed interval: none from drift (no parameter drifts significantly); the history "
+        "supports at least its span, {:.0f} days\n",
+        p.span_days);
+  return out;
+}
+
+nlohmann::json interval_json(const analysis::IntervalProposal& p, const std::string& serial) {
+  using nlohmann::json;
+  json params = json::object();
+  for (const auto& d : p.parameters)
+    params[d.name] = {{"calibrations", d.n},
+                      {"drift_per_day", d.slope_per_day},
+                      {"drift_se_per_day", d.slope_se},
+                      {"U", d.U},
+                      {"significant", d.significant},
+                      {"days_to_U", d.days_to_U ? json(*d.days_to_U) : json(nullptr)}};
+  return {{"serial", serial},
+          {"span_days", p.span_days},
+          {"interval_days", p.days ? json(std::floor(*p.days)) : json(nullptr)},
+          {"limiting", p.days ? json(p.limiting) : json(nullptr)},
+          {"parameters", params}};
 }
 
 nlohmann::json control_charts_json(const ControlCharts& c, const std::string& only) {

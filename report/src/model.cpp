@@ -16,6 +16,7 @@
 #include "hb/common/errors.hpp"
 #include "hb/instruments/simulator_identity.hpp"
 #include "hb/report/certificates.hpp"
+#include "hb/report/control_charts.hpp"
 #include "hb/report/report.hpp"
 
 namespace hb::report {
@@ -327,7 +328,16 @@ Report build(db::RunReader& store, int64_t run_id, const std::string& model_in,
       r.ambient_temperature_recorded = e.message;
     }
   }
-  if (certificate) r.certificate = certificate_info(*certificate, *run, r.station);
+  if (certificate) {
+    r.certificate = certificate_info(*certificate, *run, r.station);
+    // Only where the lab says so, and only when the history proposes one.
+    if (r.station.recalibration_from_history) {
+      const auto p = history_interval(store, run->dut_serial, run_id);
+      if (p.days)
+        r.certificate->recalibration_date =
+            add_days(r.certificate->calibration_date, static_cast<int>(std::floor(*p.days)));
+    }
+  }
   r.simulated = simulated_run(r.run);
   std::vector<Vec3> fields{Vec3::Zero()};
   if (r.validation && !r.validation->vectors.empty())

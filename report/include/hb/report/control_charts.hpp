@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hb/analysis/control_chart.hpp"
+#include "hb/analysis/interval.hpp"
 #include "hb/db/reader.hpp"
 
 namespace hb::report {
@@ -57,5 +58,14 @@ nlohmann::json control_charts_json(const ControlCharts& c, const std::string& on
 std::string render_control_charts_svg(const ControlCharts& c, const std::string& only = "");
 // A4 pages, two parameters to a page.
 std::string render_control_charts_pdf(const ControlCharts& c, const std::string& only = "");
+
+// The recalibration interval the serial's completed calibrations support (their primary
+// model's latest fits, by the day each run started), B0, the scales and the
+// non-orthogonality angles each against its U; up to `up_to_run` when given.
+analysis::IntervalProposal history_interval(db::RunReader& store, const std::string& serial,
+                                            std::optional<int64_t> up_to_run = std::nullopt);
+// The proposal and its reasons, in lines for a person.
+std::string interval_text(const analysis::IntervalProposal& p, const std::string& serial);
+nlohmann::json interval_json(const analysis::IntervalProposal& p, const std::string& serial);
 
 }  // namespace hb::report
