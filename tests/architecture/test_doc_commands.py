@@ -59,6 +59,7 @@ NOT_RUN = {
         "needs a lab's PostgreSQL server",
     ("docs/recipes.md", "bench check RECIPE"): "a synopsis: placeholders, not a command",
     ("docs/quality.md", "bench chart --serial SN"): "a synopsis: placeholders, not a command",
+    ("docs/quality.md", "bench interval --serial SN"): "a synopsis: placeholders, not a command",
     ("docs/recipes.md", "jsonschema -i recipes/quick.json"):
         "runs `jsonschema`, a tool the test machine need not have; the same "
         "`bench check recipes/quick.json` is checked with its output at the top of the page",
