@@ -7,6 +7,7 @@
 #include <fmt/ranges.h>
 
 #include "cli.hpp"
+#include "hb/app/central_sync.hpp"
 #include "hb/app/certificates.hpp"
 #include "hb/app/files.hpp"
 #include "hb/app/session.hpp"
@@ -99,6 +100,25 @@ int interval(const IntervalArgs& a) {
   return kPassed;
 }
 
+struct CompareArgs {
+  std::string serial;
+  std::string format = "text";
+  std::string db;
+};
+
+int compare(const CompareArgs& a) {
+  auto reader = app::open_reader(a.db, notice);
+  const auto c = report::compare_benches(*reader, a.serial);
+  if (c.benches.empty())
+    throw common::NotFoundError("serial " + a.serial + ": no completed run in " +
+                                app::store_name(a.db));
+  if (a.format == "json")
+    std::cout << report::comparison_json(c).dump(2) << "\n";
+  else
+    std::cout << report::comparison_text(c);
+  return c.any_flagged() ? kValidationFailed : kPassed;
+}
+
 }  // namespace
 
 void add_quality_commands(CLI::App& app, Commands& commands) {
@@ -137,6 +157,16 @@ void add_quality_commands(CLI::App& app, Commands& commands) {
       ->capture_default_str();
   add_db_option(*c_interval, iv->db);
   commands.push_back({c_interval, [iv] { return interval(*iv); }});
+
+  auto cmp = std::make_shared<CompareArgs>();
+  auto* c_compare = app.add_subcommand(
+      "compare", "Compare a travelling sensor's results between benches (En numbers)");
+  c_compare->add_option("--serial", cmp->serial, "The travelling sensor's serial")->required();
+  c_compare->add_option("--format", cmp->format, "text or json")
+      ->check(CLI::IsMember({"text", "json"}))
+      ->capture_default_str();
+  add_db_option(*c_compare, cmp->db)->description("The central store (postgresql://…), or FILE");
+  commands.push_back({c_compare, [cmp] { return compare(*cmp); }});
 }
 
 }  // namespace hb::cli

@@ -3,6 +3,7 @@
 #include <cairo-pdf.h>
 #include <cairo-svg.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -296,6 +297,78 @@ nlohmann::json interval_json(const analysis::IntervalProposal& p, const std::str
           {"interval_days", p.days ? json(std::floor(*p.days)) : json(nullptr)},
           {"limiting", p.days ? json(p.limiting) : json(nullptr)},
           {"parameters", params}};
+}
+
+bool BenchComparison::any_flagged() const {
+  return std::any_of(numbers.begin(), numbers.end(), [](const EnNumber& e) { return e.flagged(); });
+}
+
+BenchComparison compare_benches(db::RunReader& store, const std::string& serial) {
+  BenchComparison c;
+  c.serial = serial;
+  std::vector<std::map<std::string, std::pair<double, std::optional<double>>>> values;
+  for (const auto& run : store.runs(serial)) {  // newest first: the first of each bench
+    if (run.status != common::RunStatus::completed) continue;
+    const bool seen = std::any_of(c.benches.begin(), c.benches.end(),
+                                  [&](const BenchResult& b) { return b.station == run.station; });
+    const auto fits = store.fits(run.id);
+    if (seen || fits.empty()) continue;
+    const auto fit = store.latest_fit(run.id, fits.front().model);
+    const std::string where = fmt::format("run {}'s fit", run.id);
+    values.push_back(values_of(
+        analysis::FitSummary::from_json(nlohmann::json::parse(fit->parameters_json), where),
+        std::nullopt, where));
+    c.benches.push_back({run.station, run.id, run.started_at});
+  }
+  for (std::size_t i = 0; i < c.benches.size(); ++i)
+    for (std::size_t j = i + 1; j < c.benches.size(); ++j)
+      for (const auto& name : chart_parameters()) {
+        const auto a = values[i].find(name), b = values[j].find(name);
+        if (a == values[i].end() || b == values[j].end() || !a->second.second || !b->second.second)
+          continue;
+        EnNumber e{name, i, j, b->second.first - a->second.first, 0.0, 0.0};
+        e.U = std::hypot(*a->second.second, *b->second.second);
+        if (e.U <= 0) continue;
+        e.En = std::abs(e.difference) / e.U;
+        c.numbers.push_back(e);
+      }
+  return c;
+}
+
+std::string comparison_text(const BenchComparison& c) {
+  std::string out = fmt::format("serial {}: latest completed run on {} bench{}\n", c.serial,
+                                c.benches.size(), c.benches.size() == 1 ? "" : "es");
+  for (const auto& b : c.benches)
+    out += fmt::format("  {}: run {} of {}\n", b.station, b.run, b.started);
+  if (c.benches.size() < 2) return out + "nothing to compare: one bench only\n";
+  out += fmt::format("{:<18} {:<24} {:>12} {:>12} {:>7}\n", "parameter", "benches", "difference",
+                     "U", "En");
+  for (const auto& e : c.numbers)
+    out += fmt::format("{:<18} {:<24} {:>12.4g} {:>12.4g} {:>7.2f}{}\n", e.parameter,
+                       c.benches[e.first].station + " / " + c.benches[e.second].station,
+                       e.difference, e.U, e.En, e.flagged() ? "  |En| > 1" : "");
+  const auto flagged = std::count_if(c.numbers.begin(), c.numbers.end(),
+                                     [](const EnNumber& e) { return e.flagged(); });
+  return out + (flagged ? fmt::format("{} of {} comparisons disagree (|En| > 1)\n", flagged,
+                                      c.numbers.size())
+                        : fmt::format("the benches agree: every |En| <= 1 ({} comparisons)\n",
+                                      c.numbers.size()));
+}
+
+nlohmann::json comparison_json(const BenchComparison& c) {
+  using nlohmann::json;
+  json benches = json::array(), numbers = json::array();
+  for (const auto& b : c.benches)
+    benches.push_back({{"station", b.station}, {"run", b.run}, {"started", b.started}});
+  for (const auto& e : c.numbers)
+    numbers.push_back({{"parameter", e.parameter},
+                       {"first", c.benches[e.first].station},
+                       {"second", c.benches[e.second].station},
+                       {"difference", e.difference},
+                       {"U", e.U},
+                       {"En", e.En},
+                       {"flagged", e.flagged()}});
+  return {{"serial", c.serial}, {"benches", benches}, {"en", numbers}, {"agree", !c.any_flagged()}};
 }
 
 nlohmann::json control_charts_json(const ControlCharts& c, const std::string& only) {

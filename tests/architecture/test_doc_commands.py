@@ -60,6 +60,7 @@ NOT_RUN = {
     ("docs/recipes.md", "bench check RECIPE"): "a synopsis: placeholders, not a command",
     ("docs/quality.md", "bench chart --serial SN"): "a synopsis: placeholders, not a command",
     ("docs/quality.md", "bench interval --serial SN"): "a synopsis: placeholders, not a command",
+    ("docs/quality.md", "bench compare --serial SN"): "a synopsis, and it needs PostgreSQL",
     ("docs/recipes.md", "jsonschema -i recipes/quick.json"):
         "runs `jsonschema`, a tool the test machine need not have; the same "
         "`bench check recipes/quick.json` is checked with its output at the top of the page",

@@ -1,6 +1,9 @@
 // The certificate's life read from the central store: a draft synced, then approved and
 // amended on the bench, reads there as the bench reads it after each sync, the superseded
 // certificate included.
+#include <cmath>
+#include <set>
+
 #include <nlohmann/json.hpp>
 
 #include "fleet_support.hpp"
@@ -61,6 +64,45 @@ TEST_F(FleetQuality, DraftApprovalAndSupersessionReadTheSameFromTheCentralStore)
   EXPECT_NE(md.out.find("SUPERSEDED: replaced by certificate " + c["number"].get<std::string>()),
             std::string::npos)
       << md.out;
+}
+
+// A travelling check sensor measured on two benches synced to one central store. Bench B's
+// x coil makes 0.5 % more field than its constant says: the sensor's x output then reads 0.5 %
+// more per commanded nT there, which on the simulated bench is the sensor's first column of A
+// scaled by 1.005 (what the fit of a biased bench sees). Only scale_x may disagree.
+TEST_F(FleetQuality, EnNumbersFlagTheParameterABiasedCoilConstantMoves) {
+  const std::vector<std::vector<double>> A = {
+      {0.9599, -0.0209, -0.0065}, {0.0020, 0.9476, -0.0040}, {0.0011, 0.0561, 0.9657}};
+  auto bench_config = [&](const std::string& id, double x_gain) {
+    auto a = A;
+    for (auto& row : a) row[0] *= x_gain;
+    json c = {{"station", {{"id", id}}}, {"sim", {{"sensor", {{"serial", "TRAVEL-1"}, {"A", a}}}}}};
+    e2e::spit(dir_ / (id + ".json"), c.dump());
+    return id + ".json";
+  };
+  const std::string cal = quick_calibration();
+  ASSERT_EQ(calibrate("a.db", "TRAVEL-1", 11, bench_config("cage-a", 1.0), cal).exit_code, 0);
+  ASSERT_EQ(calibrate("b.db", "TRAVEL-1", 12, bench_config("cage-b", 1.005), cal).exit_code, 0);
+  ASSERT_EQ(sync("a.db").exit_code, 0);
+  ASSERT_EQ(sync("b.db").exit_code, 0);
+  const auto r = bench("compare --serial TRAVEL-1 --format json --db " + quote(uri_));
+  EXPECT_EQ(r.exit_code, 1) << r.err;  // a disagreement is a failed comparison
+  const json j = json::parse(r.out);
+  ASSERT_EQ(j["benches"].size(), 2u) << j.dump(2);
+  std::set<std::string> flagged;
+  double en_scale_x = 0;
+  for (const auto& e : j["en"]) {
+    if (e["flagged"]) flagged.insert(e["parameter"]);
+    if (e["parameter"] == "scale_x") en_scale_x = e["En"];
+  }
+  EXPECT_EQ(flagged, std::set<std::string>{"scale_x"}) << j.dump(2);
+  EXPECT_GT(std::abs(en_scale_x), 1.0);
+  const auto text = bench("compare --serial TRAVEL-1 --db " + quote(uri_));
+  EXPECT_NE(text.out.find("1 of "), std::string::npos) << text.out;
+  // One bench alone has nothing to compare, and agrees with itself.
+  const auto alone = bench("compare --serial TRAVEL-1 --db a.db");
+  EXPECT_EQ(alone.exit_code, 0);
+  EXPECT_NE(alone.out.find("nothing to compare"), std::string::npos) << alone.out;
 }
 
 }  // namespace

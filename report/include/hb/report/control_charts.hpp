@@ -2,6 +2,7 @@
 // The control charts of a check standard (docs/quality.md): every completed run of its serial,
 // oldest first, gives one point per parameter (its primary model's latest fit and validation),
 // charted by analysis::control_chart; drawn with the reports' own plotting code.
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <optional>
@@ -67,5 +68,30 @@ analysis::IntervalProposal history_interval(db::RunReader& store, const std::str
 // The proposal and its reasons, in lines for a person.
 std::string interval_text(const analysis::IntervalProposal& p, const std::string& serial);
 nlohmann::json interval_json(const analysis::IntervalProposal& p, const std::string& serial);
+
+// A travelling sensor's latest completed run on each bench, compared parameter by parameter:
+// En = |x₁ − x₂| / √(U₁² + U₂²) for every pair of benches, |En| > 1 flagged.
+struct BenchResult {
+  std::string station;
+  int64_t run = 0;
+  std::string started;
+};
+struct EnNumber {
+  std::string parameter;
+  std::size_t first = 0, second = 0;  // indices into BenchComparison::benches
+  double difference = 0.0;            // second − first
+  double U = 0.0;                     // √(U₁² + U₂²)
+  double En = 0.0;
+  bool flagged() const { return std::abs(En) > 1.0; }
+};
+struct BenchComparison {
+  std::string serial;
+  std::vector<BenchResult> benches;  // by station id
+  std::vector<EnNumber> numbers;
+  bool any_flagged() const;
+};
+BenchComparison compare_benches(db::RunReader& store, const std::string& serial);
+std::string comparison_text(const BenchComparison& c);
+nlohmann::json comparison_json(const BenchComparison& c);
 
 }  // namespace hb::report
