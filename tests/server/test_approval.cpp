@@ -61,5 +61,31 @@ TEST_F(StationApproval, AFileOfOneTokenStillServesButApprovesNothing) {
   EXPECT_EQ(get("/api/runs/1").j()["certificate_status"], "draft");
 }
 
+// The quality card's API: the draft is listed until it is approved; a check standard never
+// run is said to be; its chart is SVG, and a serial with no run has none.
+TEST_F(StationApproval, TheQualityStateListsDraftsAndTheCheckStandards) {
+  draft_run();
+  spit(dir_ / "station.json", R"({"station": {"check_standards": ["CHK-9"]}})");
+  spit(dir_ / "users.token", "fedcba9876543210fedc approver Ada Approver\n");
+  serve({"--token-file", "users.token", "--config", "station.json"});
+  token_ = "fedcba9876543210fedc";
+  json q = get("/api/quality").j();
+  ASSERT_EQ(q["drafts"].size(), 1u) << q.dump();
+  EXPECT_EQ(q["drafts"][0]["run"], 1);
+  EXPECT_TRUE(q["gate"]["open"]);
+  EXPECT_EQ(q["gate"]["never_run"], json::array({"CHK-9"}));
+  EXPECT_TRUE(q["check_standards"][0]["in_control"].is_null());
+  // The calibrated sensor's own chart, though it is no check standard: one run, no limits.
+  const auto svg = get("/api/quality/chart.svg?serial=SIM-0001&param=B0_x_nT");
+  ASSERT_EQ(svg.status, 200u) << svg.body;
+  EXPECT_EQ(svg.header("content-type"), "image/svg+xml");
+  EXPECT_TRUE(mentions(svg.body, "<svg"));
+  EXPECT_REFUSED(get("/api/quality/chart.svg?serial=CHK-9"), 404);
+  EXPECT_REFUSED(get("/api/quality/chart.svg?serial=SIM-0001&param=nope"), 400);
+  ASSERT_EQ(post("/api/runs/1/approve", json::object()).status, 200u);
+  q = get("/api/quality").j();
+  EXPECT_TRUE(q["drafts"].empty()) << q.dump();
+}
+
 }  // namespace
 }  // namespace hb::server_test

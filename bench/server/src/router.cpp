@@ -11,10 +11,13 @@
 #include "assets.hpp"
 #include "connection.hpp"
 #include "hb/app/certificates.hpp"
+#include "hb/app/files.hpp"
 #include "hb/app/session.hpp"
 #include "hb/common/json_reader.hpp"
 #include "hb/common/text.hpp"
+#include "hb/report/control_charts.hpp"
 #include "hb/report/formats.hpp"
+#include "quality.hpp"
 
 namespace hb::server {
 
@@ -152,6 +155,38 @@ Outcome Router::api(const Request& req, const std::vector<std::string>& seg,
   if (n == 2 && seg[1] == "prompt") {
     if (!post) return not_allowed("POST");
     return mutating([&](const json& j) { return Outcome{prompt(req, j)}; });
+  }
+  if (n >= 2 && seg[1] == "quality") {
+    if (!get) return not_allowed("GET");
+    if (n == 2)
+      return later(report_workers_, req, session, [this](const Request& r) {
+        const auto store = app::open_another_reader(station_.options().db_path);
+        return json_response(
+            r, 200, quality_state(*store, station_.options().config.station, app::now_iso()));
+      });
+    if (n == 3 && seg[2] == "chart.svg") {
+      std::string serial, param;
+      for (const auto& p : url.params()) {
+        if (p.key == "serial")
+          serial = p.value;
+        else if (p.key == "param")
+          param = p.value;
+        else
+          return {error_response(
+              req, 400,
+              "unknown query parameter '" + std::string(p.key) + "' (known: serial, param)")};
+      }
+      const auto& names = report::chart_parameters();
+      if (!param.empty() && std::find(names.begin(), names.end(), param) == names.end())
+        return {error_response(req, 400, "no parameter '" + param + "' to chart")};
+      return later(report_workers_, req, session, [this, serial, param](const Request& r) {
+        const auto store = app::open_another_reader(station_.options().db_path);
+        const auto svg =
+            quality_chart_svg(*store, station_.options().config.station, serial, param);
+        if (!svg) return error_response(r, 404, "serial " + serial + ": no run to chart");
+        return make_response(r, http::status::ok, "image/svg+xml", *svg);
+      });
+    }
   }
   if (n >= 2 && seg[1] == "runs") {
     if (n == 2) {
