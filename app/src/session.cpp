@@ -10,9 +10,11 @@
 
 #include "hb/analysis/analyse.hpp"
 #include "hb/app/central_sync.hpp"
+#include "hb/app/certificates.hpp"
 #include "hb/app/coil_calibration.hpp"
 #include "hb/app/files.hpp"
 #include "hb/app/instrument_lease.hpp"
+#include "hb/app/quality_gate.hpp"
 #include "hb/app/recorder.hpp"
 #include "hb/app/report_files.hpp"
 #include "hb/calib/types.hpp"
@@ -95,6 +97,33 @@ Analysed analyse(db::Store& store, int64_t run_id, const analysis::AnalysisInput
   return a;
 }
 
+// A calibration of a serial that is not a check standard passes the quality gate: refused
+// while a check standard is out of control, unless accepted with a reason. Returns what the
+// run's log is to say: the acceptance, and check standards that are overdue.
+std::vector<std::string> pass_quality_gate(db::Store& store, const NewRun& run,
+                                           const sequencer::Plan& plan, const std::string& serial) {
+  const auto& station = run.config.station;
+  if (plan.purpose != "calibration" || station.check_standards.empty()) return {};
+  if (std::find(station.check_standards.begin(), station.check_standards.end(), serial) !=
+      station.check_standards.end())
+    return {};
+  const GateState gate = gate_state(store, station, now_iso());
+  std::vector<std::string> notes;
+  if (!gate.open()) {
+    std::string what;
+    for (const auto& o : gate.out_of_control) what += (what.empty() ? "" : "; ") + describe(o);
+    if (!run.accept_out_of_control)
+      throw OutOfControlError(what +
+                              ". Calibrations wait until it is back in control; "
+                              "--accept-out-of-control REASON goes ahead regardless, on record");
+    notes.push_back(fmt::format("accepted by {}: {} (while {})",
+                                run.accepted_by.empty() ? "-" : run.accepted_by,
+                                *run.accept_out_of_control, what));
+  }
+  for (const auto& o : gate.overdue) notes.push_back("overdue: " + o);
+  return notes;
+}
+
 // publish(), building the report once for the files and, with `table`, the validation table
 // on hooks.out; from the run's completed dwells when the caller has read them.
 std::optional<std::string> publish_report(db::Store& store, int64_t run_id,
@@ -102,15 +131,7 @@ std::optional<std::string> publish_report(db::Store& store, int64_t run_id,
                                           const std::vector<analysis::RecordedDwell>* dwells,
                                           bool table, report::RenderThread* ahead = nullptr) {
   try {
-    const auto run = store.run(run_id);
-    if (run && run->status == common::RunStatus::completed && run->purpose == "calibration" &&
-        !store.certificate(run_id)) {
-      const bool simulated = report::simulated_run(report::run_info(*run));
-      store.issue_certificate(
-          run_id, certificate_prefix(stored_config(*run).station, *run, store.book(), simulated),
-          simulated ? db::CertificateSeries::simulated : db::CertificateSeries::calibration,
-          now_iso());
-    }
+    certify_run(store, run_id, now_iso());
     table = table && hooks.out != nullptr;
     if (report_dir.empty() && !table) return std::nullopt;
     const report::Report report = dwells ? report::build_report(store, run_id, "", *dwells)
@@ -517,6 +538,7 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& new_
   r.mag_serial = mag_id.serial;
   r.mag_firmware = mag_id.firmware;
   r.dut_serial = run.serial ? *run.serial : mag_id.serial;
+  const std::vector<std::string> gate_notes = pass_quality_gate(store, run, plan, r.dut_serial);
   r.operator_name = run.operator_name;
   r.customer = run.customer;
   r.purpose = plan.purpose;
@@ -529,6 +551,13 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& new_
   const analysis::AnalysisInputs inputs = analysis_inputs(plan, run.config.station, r.started_at);
   store.set_analysis_inputs(analysis::to_record(started.id, inputs));
   if (hooks.started) hooks.started(started.id);
+  for (const auto& note : gate_notes) {
+    const bool accepted = note.rfind("accepted", 0) == 0;
+    say(hooks.err, "bench: " + note);
+    store.add_event(started.id,
+                    accepted ? common::EventKind::out_of_control : common::EventKind::warning, note,
+                    r.started_at);
+  }
 
   say(hooks.err,
       fmt::format("run {} ({}): recipe '{}', sensor {} {}, {} steps, ~{} of lab time", started.id,

@@ -33,10 +33,13 @@ struct Command {
 };
 using Commands = std::vector<Command>;
 
-void add_run_commands(CLI::App& app, Commands& commands);    // run, resume, check, fit
-void add_store_commands(CLI::App& app, Commands& commands);  // runs, show, report, correct
-void add_sim_command(CLI::App& app, Commands& commands);     // sim
-void add_safe_command(CLI::App& app, Commands& commands);    // safe, calibrate-coils, trace
+void add_run_commands(CLI::App& app, Commands& commands);      // run, resume, check, fit
+void add_store_commands(CLI::App& app, Commands& commands);    // runs, show, report, correct
+void add_sim_command(CLI::App& app, Commands& commands);       // sim
+void add_safe_command(CLI::App& app, Commands& commands);      // safe, calibrate-coils, trace
+void add_serve_command(CLI::App& app, Commands& commands);     // serve
+void add_sync_command(CLI::App& app, Commands& commands);      // sync
+void add_quality_commands(CLI::App& app, Commands& commands);  // approve, chart, interval, compare
 
 // `bench run` and `bench check` of a coil-system recipe (cmd_cage.cpp).
 struct CoilRecipeArgs {
@@ -51,8 +54,6 @@ struct CoilRecipeArgs {
 };
 int run_coil_system(const CoilRecipeArgs& a);
 int check_coil_system(const std::string& recipe, const std::optional<std::string>& config);
-void add_serve_command(CLI::App& app, Commands& commands);  // serve
-void add_sync_command(CLI::App& app, Commands& commands);   // sync
 
 // --db FILE, read from $BENCH_DB when not given, ./bench.db otherwise.
 CLI::Option* add_db_option(CLI::App& command, std::string& db);

@@ -260,8 +260,27 @@ INSERT INTO station (key, value) VALUES ('last coil calibration', 0);
 INSERT INTO station (key, value) VALUES ('last simulated coil calibration', 0);
 )sql";
 
-constexpr std::array<Migration, 8> kMigrations{
-    {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}, {7, kV7}, {8, kV8}}};
+// Version 9: the life of a certificate after its number, for a lab that reviews before it
+// issues and amends rather than rewrites: each draft, issue and amendment one row, appended
+// and never changed, so a status is read from the rows and a synced copy only gains rows. A
+// certificate of before has none: it was issued when it was numbered.
+constexpr const char* kV9 = R"sql(
+CREATE TABLE certificate_log (
+  id INTEGER PRIMARY KEY,
+  run_id INTEGER NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
+  number TEXT NOT NULL,
+  action TEXT NOT NULL CHECK (action IN ('draft', 'issue')),
+  at TEXT NOT NULL,
+  person TEXT NOT NULL DEFAULT '',
+  fit_id INTEGER,
+  amends TEXT,
+  reason TEXT NOT NULL DEFAULT ''
+);
+CREATE INDEX certificate_log_run ON certificate_log (run_id);
+)sql";
+
+constexpr std::array<Migration, 9> kMigrations{
+    {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}, {7, kV7}, {8, kV8}, {9, kV9}}};
 
 int latest(std::span<const Migration> list) { return list.empty() ? 0 : list.back().version; }
 

@@ -59,6 +59,9 @@ NOT_RUN = {
     ("docs/fleet.md", "bench report --serial HMR-0042 --db postgresql://"):
         "needs a lab's PostgreSQL server",
     ("docs/recipes.md", "bench check RECIPE"): "a synopsis: placeholders, not a command",
+    ("docs/quality.md", "bench chart --serial SN"): "a synopsis: placeholders, not a command",
+    ("docs/quality.md", "bench interval --serial SN"): "a synopsis: placeholders, not a command",
+    ("docs/quality.md", "bench compare --serial SN"): "a synopsis, and it needs PostgreSQL",
     ("docs/recipes.md", "jsonschema -i recipes/quick.json"):
         "runs `jsonschema`, a tool the test machine need not have; the same "
         "`bench check recipes/quick.json` is checked with its output at the top of the page",
@@ -192,6 +195,8 @@ MESSAGES_NOT_RUN = {
         "needs a disk that fills up mid-run (tests/e2e/test_disk_full.cpp mounts one)",
     ("docs/storage.md", "bench: bench.db: cannot write beside it"):
         "needs a full disk (tests/e2e/test_disk_full.cpp mounts one)",
+    ("docs/quality.md", "bench: check standard CHK-1 is out of control"):
+        "needs 21 runs of a check standard (tests/e2e/test_check_standards.cpp makes them)",
 }
 
 # Paths of the pages that name places outside the folder a command runs in, and what they
@@ -203,7 +208,7 @@ TMP = "/tmp/"  # the reader's scratch folder: the command's own temporary folder
 VARYING = [
     ("UUID", re.compile(r"\b[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}\b"),
      "<uuid>"),
-    ("REPORT_FILE_DATE_AND_UUID8", re.compile(r"_\d{8}_[0-9a-f]{8}\b"), "_<date>_<uuid8>"),
+    ("REPORT_FILE_DATE_AND_UUID8", re.compile(r"_\d{8}_[0-9a-f]{8}(?![0-9a-f])"), "_<date>_<uuid8>"),
     ("TIMESTAMP", re.compile(r"\b\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d(\.\d+)?Z"), "<timestamp>"),
     ("LISTING_MINUTE", re.compile(r"\b\d{4}-\d\d-\d\d \d\d:\d\d\b"), "<yyyy-mm-dd hh:mm>"),
     ("DATE", re.compile(r"\b\d{4}-\d\d-\d\d\b"), "<yyyy-mm-dd>"),

@@ -10,10 +10,14 @@
 #include "api.hpp"
 #include "assets.hpp"
 #include "connection.hpp"
+#include "hb/app/certificates.hpp"
+#include "hb/app/files.hpp"
 #include "hb/app/session.hpp"
 #include "hb/common/json_reader.hpp"
 #include "hb/common/text.hpp"
+#include "hb/report/control_charts.hpp"
 #include "hb/report/formats.hpp"
+#include "quality.hpp"
 
 namespace hb::server {
 
@@ -152,6 +156,38 @@ Outcome Router::api(const Request& req, const std::vector<std::string>& seg,
     if (!post) return not_allowed("POST");
     return mutating([&](const json& j) { return Outcome{prompt(req, j)}; });
   }
+  if (n >= 2 && seg[1] == "quality") {
+    if (!get) return not_allowed("GET");
+    if (n == 2)
+      return later(report_workers_, req, session, [this](const Request& r) {
+        const auto store = app::open_another_reader(station_.options().db_path);
+        return json_response(
+            r, 200, quality_state(*store, station_.options().config.station, app::now_iso()));
+      });
+    if (n == 3 && seg[2] == "chart.svg") {
+      std::string serial, param;
+      for (const auto& p : url.params()) {
+        if (p.key == "serial")
+          serial = p.value;
+        else if (p.key == "param")
+          param = p.value;
+        else
+          return {error_response(
+              req, 400,
+              "unknown query parameter '" + std::string(p.key) + "' (known: serial, param)")};
+      }
+      const auto& names = report::chart_parameters();
+      if (!param.empty() && std::find(names.begin(), names.end(), param) == names.end())
+        return {error_response(req, 400, "no parameter '" + param + "' to chart")};
+      return later(report_workers_, req, session, [this, serial, param](const Request& r) {
+        const auto store = app::open_another_reader(station_.options().db_path);
+        const auto svg =
+            quality_chart_svg(*store, station_.options().config.station, serial, param);
+        if (!svg) return error_response(r, 404, "serial " + serial + ": no run to chart");
+        return make_response(r, http::status::ok, "image/svg+xml", *svg);
+      });
+    }
+  }
   if (n >= 2 && seg[1] == "runs") {
     if (n == 2) {
       if (get) return {runs(req, url)};
@@ -168,6 +204,10 @@ Outcome Router::api(const Request& req, const std::vector<std::string>& seg,
       if (!post) return not_allowed("POST");
       return mutating([&](const json& j) { return Outcome{abort(req, *id, j)}; });
     }
+    if (n == 4 && seg[3] == "approve") {
+      if (!post) return not_allowed("POST");
+      return mutating([&](const json&) { return approve(req, *id, session); });
+    }
     if (n == 4 && seg[3].starts_with("report.")) {
       if (!get) return not_allowed("GET");
       return later(report_workers_, req, session,
@@ -178,6 +218,34 @@ Outcome Router::api(const Request& req, const std::vector<std::string>& seg,
     }
   }
   return {error_response(req, 404, "no such endpoint: " + std::string(url.path()))};
+}
+
+Outcome Router::approve(const Request& req, int64_t id, const std::shared_ptr<Session>& session) {
+  const StationUser* user = user_of(req, security_);
+  if (!user || user->role != "approver")
+    return {error_response(
+        req, 403,
+        user ? user->name + " is an operator: only an approver may approve a certificate"
+             : "only an approver may approve a certificate: the station's token file names "
+               "each person with a role (TOKEN approver NAME)")};
+  const std::string by = user->name;
+  return later(report_workers_, req, session, [this, id, by](const Request& r) {
+    try {
+      const auto made = app::approve_in_database(station_.options().db_path, id, by,
+                                                 station_.options().report_dir);
+      return json_response(
+          r, 200,
+          json{{"run", id},
+               {"certificate", made.number},
+               {"status", made.status},
+               {"approved_by", by},
+               {"replaces", made.replaces ? json(*made.replaces) : json(nullptr)}});
+    } catch (const common::NotFoundError& e) {
+      return error_response(r, 404, e.what());
+    } catch (const common::InputError& e) {
+      return error_response(r, 400, e.what());
+    }
+  });
 }
 
 Outcome Router::later(WorkerPool& pool, const Request& req, const std::shared_ptr<Session>& session,
@@ -217,7 +285,7 @@ Outcome Router::recipes(const Request& req, const std::shared_ptr<Session>& sess
 
 Response Router::status(const Request& req) {
   json j = station_.status();
-  j["station"]["token"] = security_.token.has_value();
+  j["station"]["token"] = security_.token.has_value() || !security_.users.empty();
   j["station"]["clients"] = hub_.clients();
   return json_response(req, 200, j);
 }

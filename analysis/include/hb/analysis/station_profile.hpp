@@ -2,9 +2,12 @@
 // The station: the laboratory and the bench a calibration is made on, the reference standard
 // the coil system is traced to, and the Type-B terms of its uncertainty budget. The `station`
 // object of the configuration file (docs/configuration.md).
+#include <map>
 #include <optional>
 #include <string>
+#include <vector>
 
+#include "hb/analysis/control_chart.hpp"
 #include "hb/common/json_reader.hpp"
 
 namespace hb::analysis {
@@ -73,6 +76,19 @@ struct StationProfile {
   // date. None by default: a lab states a recalibration date only where its customer agreed
   // to one (ISO/IEC 17025, 7.8.4.3).
   std::optional<int> recalibration_interval_days;
+  // The lab's quality system (docs/quality.md). `approval`: a completed calibration's
+  // certificate is a draft until a named approver issues it. `check_standards`: the serials of
+  // the lab's check sensors, whose runs feed control charts and gate the calibrations of other
+  // serials; `check_interval_days`: how long a check standard may go unrun before a warning.
+  // `recalibration_from_history`: the recommended recalibration date follows the interval
+  // the serial's own history supports (bench interval), where it has enough of one.
+  bool approval_required = false;
+  std::vector<std::string> check_standards;
+  std::optional<int> check_interval_days;
+  bool recalibration_from_history = false;
+  // Frozen control limits the lab states, by check standard's serial and parameter
+  // (`control_limits: {SN: {B0_x_nT: {center, sigma}}}`), instead of the first runs'.
+  std::map<std::string, std::map<std::string, ChartLimits>> control_limits;
   // Sync each finished run to the fleet's central store (a postgresql:// URI).
   std::optional<std::string> sync_to;
   // The recipe (its file stem) the operator station's picker opens on; without it, the first
