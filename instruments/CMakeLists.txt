@@ -2,7 +2,8 @@
 # them side by side, and no driver library links a simulator (docs/architecture.md).
 
 # Interfaces, time, and the sensor facts every layer shares.
-add_library(hb_instruments STATIC src/clock.cpp src/types.cpp src/sensor_catalog.cpp)
+add_library(hb_instruments STATIC src/clock.cpp src/types.cpp src/sensor_catalog.cpp
+                                  src/chamber.cpp)
 target_include_directories(hb_instruments PUBLIC include)
 target_link_libraries(hb_instruments PUBLIC Threads::Threads)
 
@@ -20,7 +21,7 @@ target_link_libraries(hb_scpi_protocol PUBLIC hb_instruments)
 
 # Real drivers.
 add_library(hb_modbus STATIC src/modbus/connection.cpp src/modbus/coil_controller.cpp
-                             src/modbus/endpoint.cpp)
+                             src/modbus/endpoint.cpp src/modbus/chamber.cpp)
 target_link_libraries(hb_modbus PUBLIC hb_modbus_protocol hb_common PRIVATE PkgConfig::MODBUS)
 add_library(hb_hmr2300 STATIC src/hmr2300/hmr2300.cpp)
 target_link_libraries(hb_hmr2300 PUBLIC hb_hmr2300_protocol PRIVATE Boost::headers)
@@ -37,9 +38,14 @@ target_link_libraries(hb_sim PUBLIC hb_instruments hb_common)
 add_library(hb_sim_servers STATIC src/sim_servers/modbus_server.cpp
                                   src/sim_servers/modbus_register_bank.cpp
                                   src/sim_servers/hmr2300_pty.cpp
-                                  src/sim_servers/scpi_server.cpp)
+                                  src/sim_servers/scpi_server.cpp
+                                  src/sim_servers/chamber_server.cpp)
 target_link_libraries(hb_sim_servers PUBLIC hb_sim PRIVATE hb_modbus_protocol hb_hmr2300_protocol
                                                            hb_scpi_protocol Boost::headers
                                                            PkgConfig::MODBUS util)
 # Both Modbus files have a file-local Vec3: not batched together.
 hb_no_unity(hb_sim_servers src/sim_servers/modbus_server.cpp)
+# The chamber's server has its own file-local Exception and kUnitNone, as the register bank.
+hb_no_unity(hb_sim_servers src/sim_servers/chamber_server.cpp)
+# Both Modbus drivers have a file-local number_text().
+hb_no_unity(hb_modbus src/modbus/chamber.cpp)

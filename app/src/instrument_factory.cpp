@@ -11,10 +11,12 @@
 #include "hb/hmr2300/hmr2300.hpp"
 #include "hb/hmr2300/protocol.hpp"
 #include "hb/instruments/sensor_catalog.hpp"
+#include "hb/modbus/chamber.hpp"
 #include "hb/modbus/coil_controller.hpp"
 #include "hb/modbus/endpoint.hpp"
 #include "hb/scpi/endpoint.hpp"
 #include "hb/scpi/instruments.hpp"
+#include "hb/sim/chamber_server.hpp"
 #include "hb/sim/hmr2300_pty.hpp"
 #include "hb/sim/modbus_server.hpp"
 #include "hb/sim/scpi_server.hpp"
@@ -124,6 +126,24 @@ sim::SimConfig sim_config(const Configuration& config, std::optional<std::uint64
   return s;
 }
 
+// The sensor's operating range, which every chamber setpoint must respect. The bench knows one
+// sensor family; a simulated one names its model.
+instruments::TemperatureRange sensor_operating_range(const std::string& model) {
+  const auto* facts = instruments::find_sensor_model(model);
+  const auto& f = facts ? *facts : instruments::kHmr2300;
+  return {f.operating_min_C, f.operating_max_C};
+}
+
+bool chamber_uri(const Configuration& c) { return c.chamber != "none" && c.chamber != kSim; }
+
+modbus::Endpoint chamber_endpoint(const Configuration& config) {
+  try {
+    return modbus::parse_endpoint_uri(config.chamber);
+  } catch (const common::UriError& e) {
+    throw common::InputError(config.source + ": chamber: " + e.what());
+  }
+}
+
 InstrumentSet make_simulated_cage(const Configuration& config, const sim::SimConfig& s,
                                   InstrumentSet b) {
   auto bench = std::make_shared<SimCageBench>(s, *b.clock);
@@ -136,6 +156,9 @@ InstrumentSet make_simulated_cage(const Configuration& config, const sim::SimCon
   if (config.power != "none") b.power = std::make_unique<sim::SimPowerSwitch>(bench->world);
   if (config.reference_magnetometer == kSim)
     b.reference = std::make_unique<sim::SimReferenceMagnetometer>(bench->cage);
+  if (config.chamber == kSim)
+    b.chamber = std::make_unique<sim::SimChamber>(bench->world.chamber,
+                                                  sensor_operating_range(s.sensor.model));
   b.shared = bench;
   b.seed = s.seed;
   b.sensor_baud = sim::SensorSettings{}.baud;
@@ -156,6 +179,9 @@ InstrumentSet make_simulated(const Configuration& config, const InstrumentOption
   // The simulated controller's relay is the simulated DUT supply: "sim" and "coil-relay"
   // are the same switch here.
   if (config.power != "none") b.power = std::make_unique<sim::SimPowerSwitch>(*world);
+  if (config.chamber == kSim)
+    b.chamber =
+        std::make_unique<sim::SimChamber>(world->chamber, sensor_operating_range(s.sensor.model));
   b.shared = world;
   b.seed = s.seed;
   b.sensor_baud = sim::SensorSettings{}.baud;  // the simulated sensor starts at its factory baud
@@ -220,6 +246,9 @@ InstrumentSet make_real_cage(const Configuration& config) {
   if (const auto ep = reference_endpoint(config))
     b.reference = std::make_unique<scpi::ScpiReferenceMagnetometer>(
         std::make_shared<scpi::Session>(*ep, scpi::SessionOptions{}, "reference magnetometer"));
+  if (chamber_uri(config))
+    b.chamber = std::make_unique<modbus::ModbusChamber>(chamber_endpoint(config),
+                                                        sensor_operating_range("HMR2300"));
   return b;
 }
 
@@ -236,6 +265,9 @@ InstrumentSet make_real(const Configuration& config) {
   b.sensor_baud = hmr2300::parse_uri(config.magnetometer).baud;
   if (config.power == "coil-relay")
     b.power = std::make_unique<modbus::ModbusPowerSwitch>(connection);
+  if (chamber_uri(config))
+    b.chamber = std::make_unique<modbus::ModbusChamber>(chamber_endpoint(config),
+                                                        sensor_operating_range("HMR2300"));
   return b;
 }
 
@@ -247,6 +279,7 @@ void check_instrument_settings(const Configuration& config, const InstrumentOpti
   // it talks to.
   sim_config(config, std::nullopt);
   cage_config(config);
+  if (chamber_uri(config)) chamber_endpoint(config);
   if (config.coil == kSimSupplies) {
     // The simulated DUT sees the simulated cage's field: both in process or neither.
     if (config.magnetometer != kSim)
@@ -259,6 +292,10 @@ void check_instrument_settings(const Configuration& config, const InstrumentOpti
       throw common::InputError(
           "reference_magnetometer: only 'sim' (with coil 'sim-supplies') or 'none' reads the "
           "in-process simulated field");
+    if (chamber_uri(config))
+      throw common::InputError(
+          "chamber: the in-process simulated sensor sits in the in-process chamber: use 'sim' "
+          "or 'none', or run `bench sim --chamber-listen` and give every URI");
     return;
   }
   if (options.sim_speed > 0.0)
@@ -268,6 +305,10 @@ void check_instrument_settings(const Configuration& config, const InstrumentOpti
     throw common::InputError(
         "an in-process simulated instrument cannot share a field with a real one: use "
         "\"sim\" for both coil and magnetometer, or run `bench sim` and give both URIs");
+  if (config.chamber == kSim)
+    throw common::InputError(
+        "chamber: 'sim' is the in-process chamber of the in-process simulated sensor; with real "
+        "instruments give its modbus-tcp:// or modbus-rtu:// URI or 'none'");
   if (config.reference_magnetometer == kSim)
     throw common::InputError(
         "reference_magnetometer: 'sim' reads the in-process simulated cage (coil "
@@ -334,6 +375,7 @@ struct ProtocolSimulator::Impl {
   std::unique_ptr<sim::SimCage> cage;
   std::array<std::unique_ptr<sim::ScpiServer>, 3> supply_servers;
   std::unique_ptr<sim::ScpiServer> refmag_server;
+  std::unique_ptr<sim::ChamberServer> chamber_server;
 };
 
 ProtocolSimulator::ProtocolSimulator(const Configuration& config, const Options& options)
@@ -354,6 +396,11 @@ ProtocolSimulator::ProtocolSimulator(const Configuration& config, const Options&
           sim::ScpiServer::reference(*impl_->cage, *options.refmag_host, options.refmag_port);
       impl_->refmag_server->start();
     }
+  }
+  if (options.chamber_host) {
+    impl_->chamber_server = std::make_unique<sim::ChamberServer>(
+        world.chamber, *options.chamber_host, options.chamber_port);
+    impl_->chamber_server->start();
   }
   // The config's sim.faults schedule goes to both servers; each drives its own timed faults
   // from its serving loop, so no fault thread runs here.
@@ -382,13 +429,16 @@ std::string ProtocolSimulator::ready_line() const {
     for (std::size_t i = 0; i < 3; ++i)
       supplies += (i ? "," : "") + impl_->supply_servers[i]->uri().substr(kScheme);
   }
-  return fmt::format("ready coil={} hmr2300={} supplies={} refmag={} serial={} seed={} faults={}",
-                     impl_->coil_server->uri(), impl_->link.empty() ? "-" : impl_->link, supplies,
-                     impl_->refmag_server ? impl_->refmag_server->uri() : "-",
-                     impl_->config.sensor.serial, impl_->config.seed, impl_->world->faults->size());
+  return fmt::format(
+      "ready coil={} hmr2300={} supplies={} refmag={} chamber={} serial={} seed={} faults={}",
+      impl_->coil_server->uri(), impl_->link.empty() ? "-" : impl_->link, supplies,
+      impl_->refmag_server ? impl_->refmag_server->uri() : "-",
+      impl_->chamber_server ? impl_->chamber_server->uri() : "-", impl_->config.sensor.serial,
+      impl_->config.seed, impl_->world->faults->size());
 }
 
 void ProtocolSimulator::stop() {
+  if (impl_->chamber_server) impl_->chamber_server->stop();
   if (impl_->refmag_server) impl_->refmag_server->stop();
   for (auto& server : impl_->supply_servers)
     if (server) server->stop();

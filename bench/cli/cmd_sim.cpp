@@ -16,7 +16,7 @@ namespace {
 struct SimArgs {
   std::string coil_listen = "127.0.0.1:1502";
   std::optional<std::string> hmr2300_link;
-  std::optional<std::string> supplies_listen, refmag_listen;
+  std::optional<std::string> supplies_listen, refmag_listen, chamber_listen;
   std::optional<std::string> config;
   std::optional<unsigned long long> seed;
 };
@@ -37,6 +37,11 @@ int sim(const SimArgs& a) {
       const auto hp = common::parse_host_port(*a.refmag_listen, "--refmag-listen");
       options.refmag_host = hp.host;
       options.refmag_port = hp.port;
+    }
+    if (a.chamber_listen) {
+      const auto hp = common::parse_host_port(*a.chamber_listen, "--chamber-listen");
+      options.chamber_host = hp.host;
+      options.chamber_port = hp.port;
     }
   } catch (const common::UriError& e) {
     throw common::InputError(e.what());
@@ -75,6 +80,8 @@ void add_sim_command(CLI::App& app, Commands& commands) {
                 "SCPI supplies x, y, z on HOST:PORT, PORT+1, PORT+2 (default: none)");
   c->add_option("--refmag-listen", a->refmag_listen,
                 "SCPI reference magnetometer HOST:PORT (default: none)");
+  c->add_option("--chamber-listen", a->chamber_listen,
+                "Modbus TCP HOST:PORT of the temperature chamber (default: none)");
   c->add_option("--config", a->config, "Bench configuration (its \"sim\" object)")
       ->envname("BENCH_CONFIG");
   c->add_option("--seed", a->seed, "Seed (default: the configuration's, else 1)");

@@ -68,6 +68,8 @@ NOT_RUN = {
     ("docs/storage.md", "bench resume RUN"): "a synopsis: placeholders, not a command",
     ("docs/protocols/coil-controller-modbus.md", "build/bin/bench sim"):
         "starts `bench sim`, a server that runs until killed, on a fixed port",
+    ("docs/protocols/chamber-modbus.md", "build/bin/bench sim"):
+        "starts `bench sim`, a server that runs until killed, on a fixed port",
     ("docs/protocols/hmr2300.md", "build/bin/bench sim"):
         "starts `bench sim`, a server that runs until killed, and talks to it with socat",
 }

@@ -100,7 +100,8 @@ RULES = {
     "hb_modbus_protocol": Rule(
         files=("instruments/include/hb/modbus/register_map.hpp",
                "instruments/include/hb/modbus/packing.hpp",
-               "instruments/include/hb/modbus/decode.hpp"),
+               "instruments/include/hb/modbus/decode.hpp",
+               "instruments/include/hb/modbus/chamber_map.hpp"),
         uses=_set("hb_instruments")),
     "hb_hmr2300_protocol": Rule(
         files=("instruments/include/hb/hmr2300/protocol.hpp",
@@ -111,7 +112,8 @@ RULES = {
     "hb_modbus": Rule(
         files=("instruments/include/hb/modbus/endpoint.hpp",
                "instruments/include/hb/modbus/connection.hpp",
-               "instruments/include/hb/modbus/coil_controller.hpp")
+               "instruments/include/hb/modbus/coil_controller.hpp",
+               "instruments/include/hb/modbus/chamber.hpp")
         + _under("instruments/src/modbus"),
         uses=_set("hb_modbus_protocol", "hb_instruments", "hb_common"),
         role="driver"),
@@ -141,14 +143,16 @@ RULES = {
         files=("instruments/include/hb/sim/*.hpp",
                "!instruments/include/hb/sim/modbus_server.hpp",
                "!instruments/include/hb/sim/hmr2300_pty.hpp",
-               "!instruments/include/hb/sim/scpi_server.hpp")
+               "!instruments/include/hb/sim/scpi_server.hpp",
+               "!instruments/include/hb/sim/chamber_server.hpp")
         + _under("instruments/src/sim"),
         uses=_set("hb_instruments", "hb_common"),
         role="simulator"),
     "hb_sim_servers": Rule(
         files=("instruments/include/hb/sim/modbus_server.hpp",
                "instruments/include/hb/sim/hmr2300_pty.hpp",
-               "instruments/include/hb/sim/scpi_server.hpp")
+               "instruments/include/hb/sim/scpi_server.hpp",
+               "instruments/include/hb/sim/chamber_server.hpp")
         + _under("instruments/src/sim_servers"),
         uses=_set("hb_sim", "hb_instruments", "hb_common", "hb_modbus_protocol",
                   "hb_hmr2300_protocol", "hb_scpi_protocol"),

@@ -64,6 +64,8 @@ SensorReading SensorModel::sample(double t_s) {
   // The field first, outside this lock: the coil takes its own lock, and the coil's DUT relay
   // hook takes this one, so nesting them here could deadlock.
   const Vec3 B = field_at_(t_s);
+  const TempcoTruth& tc = truth_.tempco;
+  const double dT_C = temperature_C_at_ ? temperature_C_at_(t_s) - tc.T_ref_C : 0.0;
   std::lock_guard lock(mutex_);
   if (!powered_) throw std::logic_error("SensorModel::sample: the sensor is powered off");
   if (stuck_ && last_) {
@@ -79,10 +81,12 @@ SensorReading SensorModel::sample(double t_s) {
   constexpr double kMaxNt = kMaxCounts * kNanoteslaPerCount;
   for (std::size_t i = 0; i < 3; ++i) {
     // W = B0 + δ_session + Σ_j b_ij·[B_j ≠ 0] + A·B + noise (paper eq. 6, docs/simulation.md).
-    double w = truth_.B0_nT[i] + delta_session_nT_[i];
+    // With temperature: B0_i + o_i·ΔT, and row i of A times 1 + s_i·ΔT (physics.hpp).
+    double w = truth_.B0_nT[i] + tc.offset_nT_per_C[i] * dT_C + delta_session_nT_[i];
+    const double gain = 1.0 + tc.scale_ppm_per_C[i] * 1e-6 * dT_C;
     for (std::size_t j = 0; j < 3; ++j) {
       if (std::abs(B[j]) > truth_.b_threshold_nT) w += truth_.b_ij_nT[i][j];
-      w += truth_.A[i][j] * B[j];
+      w += gain * truth_.A[i][j] * B[j];
     }
     w += truth_.noise_nT * unit_normal_(rng_);
     const double counts =
@@ -93,6 +97,11 @@ SensorReading SensorModel::sample(double t_s) {
   }
   last_ = r;
   return r;
+}
+
+void SensorModel::set_temperature_source(std::function<double(double t_s)> temperature_C_at) {
+  std::lock_guard lock(mutex_);
+  temperature_C_at_ = std::move(temperature_C_at);
 }
 
 Vec3 SensorModel::session_offset_nT() const {
@@ -123,6 +132,7 @@ bool SensorModel::stuck() const {
 SimWorld::SimWorld(const SimConfig& config, instruments::Clock& clock_in)
     : clock(clock_in),
       coil(config.coil, clock_in, config.seed),
+      chamber(config.chamber, clock_in, config.seed ^ kChamberSeedSalt),
       sensor(
           config.sensor,
           [this](double t_s) {
@@ -131,6 +141,7 @@ SimWorld::SimWorld(const SimConfig& config, instruments::Clock& clock_in)
           config.seed ^ kSensorSeedSalt),
       faults(std::make_shared<FaultSchedule>(config.faults)) {
   coil.on_dut_power([this](bool on, double t_s) { sensor.set_power(on, t_s); });
+  sensor.set_temperature_source([this](double t_s) { return chamber.dut_C(t_s); });
 }
 
 void SimWorld::apply_due_faults() {

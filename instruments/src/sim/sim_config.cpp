@@ -23,7 +23,8 @@ double seconds(const JsonReader& j, bool zero_allowed) {
 }
 
 void read_sensor(const JsonReader& j, SensorTruth& s) {
-  j.object({"serial", "B0_nT", "b_ij_nT", "b_nT", "A", "noise_nT", "session_sigma_nT", "quantize"});
+  j.object({"serial", "B0_nT", "b_ij_nT", "b_nT", "A", "noise_nT", "session_sigma_nT", "quantize",
+            "tempco"});
   if (j.has("b_ij_nT") && j.has("b_nT")) j.fail("give b_ij_nT or b_nT, not both");
   if (const auto v = j.get("serial")) s.serial = v->string(true);
   if (const auto v = j.get("B0_nT")) s.B0_nT = vec3(*v);
@@ -37,6 +38,27 @@ void read_sensor(const JsonReader& j, SensorTruth& s) {
   if (const auto v = j.get("noise_nT")) s.noise_nT = v->number(Bound::non_negative);
   if (const auto v = j.get("session_sigma_nT")) s.session_sigma_nT = v->number(Bound::non_negative);
   if (const auto v = j.get("quantize")) s.quantize = v->boolean();
+  if (const auto v = j.get("tempco")) {
+    v->object({"offset_nT_per_C", "scale_ppm_per_C", "T_ref_C"});
+    if (const auto o = v->get("offset_nT_per_C")) s.tempco.offset_nT_per_C = vec3(*o);
+    if (const auto o = v->get("scale_ppm_per_C")) s.tempco.scale_ppm_per_C = vec3(*o);
+    if (const auto o = v->get("T_ref_C")) s.tempco.T_ref_C = o->number();
+  }
+}
+
+void read_chamber(const JsonReader& j, ChamberParams& c) {
+  j.object(
+      {"serial", "tau_s", "dut_tau_s", "ambient_C", "noise_C", "min_C", "max_C", "ramp_C_per_min"});
+  if (const auto v = j.get("serial")) c.serial = v->string(true);
+  if (const auto v = j.get("tau_s")) c.tau_s = v->number(Bound::positive);
+  if (const auto v = j.get("dut_tau_s")) c.dut_tau_s = v->number(Bound::positive);
+  if (const auto v = j.get("ambient_C")) c.ambient_C = v->number();
+  if (const auto v = j.get("noise_C")) c.noise_C = v->number(Bound::non_negative);
+  if (const auto v = j.get("min_C")) c.min_C = v->number();
+  if (const auto v = j.get("max_C")) c.max_C = v->number();
+  if (c.min_C >= c.max_C) j.fail("min_C must be below max_C");
+  if (c.ambient_C < c.min_C || c.ambient_C > c.max_C) j.fail("ambient_C must lie in min_C..max_C");
+  if (const auto v = j.get("ramp_C_per_min")) c.ramp_C_per_min = v->number(Bound::non_negative);
 }
 
 void read_coil(const JsonReader& j, CoilParams& c) {
@@ -122,13 +144,14 @@ FaultSpec read_fault(const JsonReader& j) {
 SimConfig sim_config_from_json(const common::Json& json, const std::string& file,
                                const std::string& where) {
   const JsonReader j(json, file, where);
-  j.object({"seed", "sensor", "coil", "cage", "reference", "faults"});
+  j.object({"seed", "sensor", "coil", "cage", "reference", "chamber", "faults"});
   SimConfig config;
   if (const auto v = j.get("seed")) config.seed = v->integer(0, kAny);
   if (const auto v = j.get("sensor")) read_sensor(*v, config.sensor);
   if (const auto v = j.get("coil")) read_coil(*v, config.coil);
   if (const auto v = j.get("cage")) read_cage(*v, config.cage);
   if (const auto v = j.get("reference")) read_reference(*v, config.reference);
+  if (const auto v = j.get("chamber")) read_chamber(*v, config.chamber);
   if (const auto v = j.get("faults")) {
     const std::size_t n = v->array(false);
     for (std::size_t i = 0; i < n; ++i) config.faults.push_back(read_fault((*v)[i]));

@@ -15,6 +15,9 @@ struct Configuration {
   std::string magnetometer = "sim";             // sim | hmr2300://…
   std::string power = "sim";                    // sim | coil-relay | none
   std::string reference_magnetometer = "none";  // none | sim | scpi://… | scpi-serial://…
+  std::string chamber = "none";                 // none | sim | modbus-tcp://… | modbus-rtu://…
+  // Where the chamber is left, stopped, when a run with it ends or is aborted.
+  double chamber_safe_C = 23.0;
   // A supply cage's calibration and limits (docs/cage.md); only the instrument factory reads it.
   common::Json cage = common::Json::object();
   // The simulated bench's own object; only the instrument factory reads it.

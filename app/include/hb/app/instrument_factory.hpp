@@ -8,6 +8,7 @@
 #include <string>
 
 #include "hb/app/configuration.hpp"
+#include "hb/instruments/chamber.hpp"
 #include "hb/instruments/clock.hpp"
 #include "hb/instruments/coil_controller.hpp"
 #include "hb/instruments/magnetometer.hpp"
@@ -40,6 +41,9 @@ struct InstrumentSet {
   std::unique_ptr<instruments::PowerSwitch> power;  // null for "none"
   // The cage's reference magnetometer; null for "none". No step reads it yet.
   std::unique_ptr<instruments::ReferenceMagnetometer> reference;
+  // The temperature chamber the DUT sits in; null for "none". Its setpoints are limited to
+  // the sensor's operating range (the sensor catalog).
+  std::unique_ptr<instruments::Chamber> chamber;
   // The simulation's seed, when the bench is simulated: stored with the run.
   std::optional<std::uint64_t> seed;
   // The magnetometer's serial link, which limits the rates a recipe may ask for.
@@ -78,6 +82,9 @@ class ProtocolSimulator {
     // Modbus controller's.
     std::optional<std::string> supplies_host, refmag_host;
     std::uint16_t supplies_port = 0, refmag_port = 0;
+    // The temperature chamber over Modbus TCP; the sensor's temperature follows it.
+    std::optional<std::string> chamber_host;
+    std::uint16_t chamber_port = 0;
     std::optional<std::uint64_t> seed;
   };
   // Starts serving; InputError for bad settings, std::system_error when it cannot bind.
@@ -86,8 +93,8 @@ class ProtocolSimulator {
   ProtocolSimulator(const ProtocolSimulator&) = delete;
   ProtocolSimulator& operator=(const ProtocolSimulator&) = delete;
 
-  // "ready coil=… hmr2300=… supplies=… refmag=… serial=… seed=… faults=N", the line a test or
-  // script waits for ("-" for what is not served).
+  // "ready coil=… hmr2300=… supplies=… refmag=… chamber=… serial=… seed=… faults=N", the line a
+  // test or script waits for ("-" for what is not served).
   std::string ready_line() const;
   void stop();
 

@@ -27,6 +27,9 @@ struct SensorModelFacts {
   std::array<LinkLimit, 4> link_limits;
   std::array<int, 2> bauds;  // the serial link's, slowest first
   int factory_baud;
+  // The temperatures the sensor is specified to work at: a chamber never takes it beyond.
+  double operating_min_C;
+  double operating_max_C;
 
   double full_scale_nT() const { return static_cast<double>(max_counts) * nT_per_count; }
   bool offers_rate(double rate_sps) const;
@@ -53,6 +56,8 @@ inline constexpr SensorModelFacts kHmr2300{
       {OutputFormat::binary, 19200, 154}}},
     {9600, 19200},  // `*ddBR=S`, `*ddBR=F`
     9600,
+    -40.0,  // operating temperature, −40 to +85 °C (datasheet)
+    85.0,
 };
 
 // nullptr for a model the bench does not know.

@@ -22,6 +22,14 @@ namespace hb::sim {
 using instruments::Vec3;
 using Mat3 = std::array<std::array<double, 3>, 3>;
 
+// How the simulated sensor moves with its own temperature T (docs/simulation.md): about T_ref,
+// B0_i(T) = B0_i + offset_i·(T − T_ref) and row i of A scaled by 1 + scale_i·1e-6·(T − T_ref).
+struct TempcoTruth {
+  Vec3 offset_nT_per_C{0.0, 0.0, 0.0};
+  Vec3 scale_ppm_per_C{0.0, 0.0, 0.0};
+  double T_ref_C = 23.0;
+};
+
 // Truth of the simulated sensor: W = B0 + δ_session + Σ_j b_ij·[B_j ≠ 0] + A·B + noise.
 struct SensorTruth {
   std::string serial = "SIM-0001";
@@ -40,6 +48,23 @@ struct SensorTruth {
   // |B_j| above this counts as "a field is applied on j" for the b term. Well above the
   // coils' 0.5 nT residual noise at zero, well below the smallest 500 nT level.
   double b_threshold_nT = 10.0;
+  TempcoTruth tempco;
+};
+
+// The simulated temperature chamber (docs/simulation.md): the working setpoint moves towards
+// the setpoint at the ramp rate, the air follows it with a first-order lag, and the DUT follows
+// the air with its own. Stopped, the air relaxes to the room's temperature.
+struct ChamberParams {
+  std::string model = "SIM-CHAMBER";
+  std::string serial = "SIM-CH-0001";
+  double tau_s = 120.0;      // air behind the working setpoint
+  double dut_tau_s = 300.0;  // the DUT's mount behind the air
+  double ambient_C = 23.0;   // the room, and where a stopped chamber drifts
+  double noise_C = 0.01;     // rms of each probe's reading
+  double min_C = -70.0;      // the controller's own setpoint range
+  double max_C = 180.0;
+  double ramp_C_per_min = 3.0;    // at power-up
+  double deviation_band_C = 0.5;  // at power-up
 };
 
 struct CoilParams {
@@ -80,6 +105,7 @@ struct SimConfig {
   CoilParams coil;
   CageTruth cage;
   ReferenceTruth reference;
+  ChamberParams chamber;
   std::vector<FaultSpec> faults;  // scheduled fault injection (faults.hpp)
 };
 

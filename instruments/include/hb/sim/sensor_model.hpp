@@ -12,6 +12,7 @@
 #include <string>
 
 #include "hb/instruments/sensor_catalog.hpp"
+#include "hb/sim/chamber_model.hpp"
 #include "hb/sim/coil_system.hpp"
 #include "hb/sim/faults.hpp"
 #include "hb/sim/physics.hpp"
@@ -67,6 +68,9 @@ class SensorModel {
   // A powered-off sensor produces nothing: throws std::logic_error (check powered() first).
   SensorReading sample(double t_s);
   const SensorTruth& truth() const { return truth_; }
+  // The sensor's own temperature at t (set before any reading); without it the sensor sits
+  // at its tempco's T_ref, where the temperature terms vanish.
+  void set_temperature_source(std::function<double(double t_s)> temperature_C_at);
   Vec3 session_offset_nT() const;  // the current δ_session (for tests)
 
   // --- faults (faults.hpp); both outlast a power cycle, as a hardware fault would ---
@@ -82,6 +86,7 @@ class SensorModel {
  private:
   SensorTruth truth_;
   std::function<Vec3(double)> field_at_;
+  std::function<double(double)> temperature_C_at_;
   mutable std::mutex mutex_;
   std::mt19937_64 rng_;
   std::normal_distribution<double> unit_normal_{0.0, 1.0};
@@ -112,11 +117,14 @@ bool apply_sensor_fault(SensorModel& sensor, const FaultEvent& event);
 // `faults` is the schedule of config.faults, shared with the servers of `bench sim`.
 struct SimWorld {
   static constexpr std::uint64_t kSensorSeedSalt = 0x9E3779B97F4A7C15ull;
+  static constexpr std::uint64_t kChamberSeedSalt = 0xC2B2AE3D27D4EB4Full;
   SimWorld(const SimConfig& config, instruments::Clock& clock);
   SimWorld(const SimWorld&) = delete;  // the wiring captures `this`
   SimWorld& operator=(const SimWorld&) = delete;
   instruments::Clock& clock;
   CoilSystem coil;
+  // The chamber the sensor sits in; stopped, it holds the room's temperature.
+  ChamberModel chamber;
   SensorModel sensor;
   std::shared_ptr<FaultSchedule> faults;
   // When set (before any reading), the sensor sees this field instead of the controller's: a

@@ -1,10 +1,11 @@
 #pragma once
 // The "sim" object of the bench configuration file (docs/simulation.md):
 // {"seed": N, "sensor": {serial, B0_nT[3], b_ij_nT[3][3] | b_nT[3], A[3][3], noise_nT,
-//  session_sigma_nT, quantize}, "coil": {tau_s, noise_nT}, "cage": {coil_matrix_nT_per_A[3][3],
-//  ambient_nT[3], tau_s, resistance_ohm, current_noise_A}, "reference": {serial, noise_nT},
-//  "faults": [{"fault": NAME,
-//  "at_request": N | "at_s": T, "count", "for_s", "bits", "delay_ms", "code", "bytes"}]}
+//  session_sigma_nT, quantize, tempco: {offset_nT_per_C[3], scale_ppm_per_C[3], T_ref_C}},
+//  "chamber": {serial, tau_s, dut_tau_s, ambient_C, noise_C, min_C, max_C, ramp_C_per_min}, "coil":
+//  {tau_s, noise_nT}, "cage": {coil_matrix_nT_per_A[3][3], ambient_nT[3], tau_s, resistance_ohm,
+//  current_noise_A}, "reference": {serial, noise_nT}, "faults": [{"fault": NAME, "at_request": N |
+//  "at_s": T, "count", "for_s", "bits", "delay_ms", "code", "bytes"}]}
 // (faults.hpp says what each fault does and which keys it takes). Missing keys keep the
 // defaults.
 #include <string>
