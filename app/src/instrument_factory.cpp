@@ -334,6 +334,7 @@ void check_instrument_settings(const Configuration& config, const InstrumentOpti
 InstrumentSet make_instruments(const Configuration& config, const InstrumentOptions& options) {
   check_instrument_settings(config, options);
   InstrumentSet b = simulated(config) ? make_simulated(config, options) : make_real(config);
+  b.chamber_safe_C = config.chamber_safe_C;
   if (options.wrap) options.wrap(b);
   return b;
 }
@@ -344,6 +345,9 @@ sequencer::InstrumentTiming instrument_timing(const Configuration& config) {
   // or its default): the same `sim` object also describes the `bench sim` a bench talks to.
   const sim::SimConfig s = sim_config(config, std::nullopt);
   t.coil_tau_s = supply_cage(config) ? s.cage.tau_s : s.coil.tau_s;
+  // A real chamber is taken to lag like the simulated one, as the coils are.
+  t.chamber_tau_s = s.chamber.tau_s;
+  t.room_C = config.chamber_safe_C;
   if (simulated(config)) {
     // The in-process sensor takes no time to configure or stop, and has no buffer: the
     // invalid readings after a power-up come at the start of the next dwell

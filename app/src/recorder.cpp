@@ -98,6 +98,21 @@ void Recorder::event(common::EventKind kind, const std::string& message) {
   tell_live([&](sequencer::RunObserver& o) { o.event(kind, message); });
 }
 
+void Recorder::dwell_temperature(const sequencer::PlannedStep& step, double air_C, double dut_C) {
+  db::StepTemperatureRecord t;
+  t.idx = static_cast<int>(step.index);
+  t.plateau = step.plateau;
+  t.plateau_C = step.plateau_C.value_or(0.0);
+  t.air_C = air_C;
+  t.dut_C = dut_C;
+  write([&] { store_.record_step_temperature(run_id_, t); });
+  tell_live([&](sequencer::RunObserver& o) { o.dwell_temperature(step, air_C, dut_C); });
+}
+
+void Recorder::soak_progress(const sequencer::PlannedStep& step, const sequencer::SoakProgress& p) {
+  tell_live([&](sequencer::RunObserver& o) { o.soak_progress(step, p); });
+}
+
 void Recorder::environment(double celsius, const std::string& message) {
   write(
       [&] { store_.add_event(run_id_, common::EventKind::environment, message, now(), celsius); });

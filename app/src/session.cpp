@@ -171,10 +171,12 @@ RunEnd execute(Execution& e, const RunHooks& hooks) {
   options.stop_reason = hooks.stop_reason;
   options.ask = hooks.ask;
   options.timing = e.timing;
+  options.chamber_safe_C = e.bench.chamber_safe_C;
   sequencer::RunResult result;
   if (e.first_step < e.plan.steps.size()) {
     const sequencer::Instruments instruments{*e.bench.coil, *e.bench.magnetometer,
-                                             e.bench.power.get(), *e.bench.clock};
+                                             e.bench.power.get(), *e.bench.clock,
+                                             e.bench.chamber.get()};
     result = sequencer::run_plan(e.plan, instruments, recorder, options);
   }
   try {

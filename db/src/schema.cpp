@@ -222,8 +222,21 @@ ALTER TABLE analysis_inputs ADD COLUMN temperature_offset_nT_per_C REAL NOT NULL
 ALTER TABLE analysis_inputs ADD COLUMN temperature_range_C REAL NOT NULL DEFAULT 0;
 )sql";
 
-constexpr std::array<Migration, 7> kMigrations{
-    {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}, {7, kV7}}};
+// Version 8: the temperature of a dwell of a thermal run: the plateau it ran in (its number and
+// setpoint) and the chamber's air and DUT probe over the dwell. A table of its own, one row per
+// dwell of a plateau; a run without a chamber has none.
+constexpr const char* kV8 = R"sql(
+CREATE TABLE step_temperatures (
+  step_id INTEGER PRIMARY KEY REFERENCES steps (id) ON DELETE CASCADE,
+  plateau INTEGER NOT NULL CHECK (plateau >= 0),
+  plateau_C REAL NOT NULL,
+  air_C REAL NOT NULL,
+  dut_C REAL NOT NULL
+);
+)sql";
+
+constexpr std::array<Migration, 8> kMigrations{
+    {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}, {7, kV7}, {8, kV8}}};
 
 int latest(std::span<const Migration> list) { return list.empty() ? 0 : list.back().version; }
 

@@ -100,6 +100,28 @@ double polled_wait_s(double needed, double minimum, double extra_max) {
 
 }  // namespace
 
+double chamber_return_s(double from_C, double to_C, double ramp_C_per_min, double chamber_tau_s) {
+  const double ramp_s =
+      ramp_C_per_min > 0.0 ? std::abs(to_C - from_C) / ramp_C_per_min * 60.0 : 0.0;
+  const double lag_C =
+      ramp_C_per_min > 0.0 ? ramp_C_per_min / 60.0 * chamber_tau_s : std::abs(to_C - from_C);
+  const double settle_s =
+      lag_C > kChamberSafeBand_C ? chamber_tau_s * std::log(lag_C / kChamberSafeBand_C) : 0.0;
+  return std::min(kChamberSafeMax_s, ramp_s + settle_s);
+}
+
+double soak_time_s(const Soak& soak, double chamber_tau_s) {
+  const double span_C = std::abs(soak.setpoint_C - soak.from_C);
+  const double ramp_s = soak.ramp_C_per_min > 0.0 ? span_C / soak.ramp_C_per_min * 60.0 : 0.0;
+  // Behind a ramp a first-order lag trails by rate × tau; after a step, by the step.
+  const double lag_C = soak.ramp_C_per_min > 0.0
+                           ? std::min(span_C, soak.ramp_C_per_min / 60.0 * chamber_tau_s)
+                           : span_C;
+  const double settle_s =
+      lag_C > soak.within_C ? chamber_tau_s * std::log(lag_C / soak.within_C) : 0.0;
+  return ramp_s + settle_s + soak.stable_s + soak.dut_lag_s;
+}
+
 double LabTimeEstimate::total_s() const {
   double t = start_s + end_s;
   for (const double s : steps_s) t += s;
@@ -113,6 +135,8 @@ LabTimeEstimate estimate_lab_time(const Plan& plan, const InstrumentTiming& timi
   e.settle_s.reserve(plan.steps.size());
   Vec3 field{0.0, 0.0, 0.0};  // a run starts at zero field, and every dwell leaves its own
   bool powered_up = false;    // the next dwell is the first after a power-up
+  std::optional<double> last_plateau_C;
+  double ramp_C_per_min = 0.0;
   for (const auto& s : plan.steps) {
     double settle = 0.0;
     double t = 0.0;
@@ -133,7 +157,8 @@ LabTimeEstimate estimate_lab_time(const Plan& plan, const InstrumentTiming& timi
         powered_up = true;
         break;
       case StepKind::wait:
-        t = s.wait_s;
+        t = s.soak ? soak_time_s(*s.soak, timing.chamber_tau_s) : s.wait_s;
+        if (s.soak) last_plateau_C = s.soak->setpoint_C, ramp_C_per_min = s.soak->ramp_C_per_min;
         break;
       case StepKind::prompt:
         // An operator's answer time is unknown; the estimate counts the bench only.
@@ -145,6 +170,10 @@ LabTimeEstimate estimate_lab_time(const Plan& plan, const InstrumentTiming& timi
   const double ramp = lag_time_s(worst_axis_change(field, {0.0, 0.0, 0.0}), kSafeFieldTolerance_nT,
                                  timing.coil_tau_s);
   e.end_s = polled_wait_s(ramp, 0.0, kSafeRampMax_s) + timing.sensor_stop_s;
+  // A thermal run ends with the chamber brought back to the room.
+  if (last_plateau_C)
+    e.end_s +=
+        chamber_return_s(*last_plateau_C, timing.room_C, ramp_C_per_min, timing.chamber_tau_s);
   return e;
 }
 

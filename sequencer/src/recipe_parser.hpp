@@ -55,6 +55,7 @@ class RecipeParser {
   void parse_axis_sweep(const JsonReader& body, const std::string& source);
   void parse_field(const JsonReader& body, const std::string& source);
   void parse_validate(const JsonReader& body, const std::string& source);
+  void parse_temperature(const JsonReader& body, const std::string& source);
   std::vector<double> parse_levels(const JsonReader& j, bool both) const;
   std::pair<double, double> power_cycle_times(const JsonReader& body) const;
   DwellSettings read_dwell(const JsonReader& obj, DwellSettings base) const;
@@ -68,6 +69,7 @@ class RecipeParser {
   Plan plan_;
   DwellSettings defaults_;
   int next_session_ = 0;
+  bool in_temperature_ = false;  // temperature steps do not nest
   // The validate step that named the decision rule first: one report holds one decision, so
   // every validate step must judge under the same rule.
   std::optional<std::string> rule_source_;

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "hb/instruments/sensor_catalog.hpp"
 #include "recipe_parser.hpp"
 
 namespace hb::sequencer::detail {
@@ -88,6 +89,8 @@ void RecipeParser::parse_step(const JsonReader& step) {
     parse_field(body, source);
   } else if (kind == "validate") {
     parse_validate(body, source);
+  } else if (kind == "temperature") {
+    parse_temperature(body, source);
   } else if (kind == "power_cycle") {
     body.object({"off_s", "on_s"});
     const auto [off_s, on_s] = power_cycle_times(body);
@@ -115,7 +118,8 @@ void RecipeParser::parse_step(const JsonReader& step) {
     plan_.steps.push_back(std::move(s));
   } else {
     step.fail("unknown step kind '" + kind +
-              "' (known: zero_field, axis_sweep, field, validate, power_cycle, prompt, wait)");
+              "' (known: zero_field, axis_sweep, field, validate, power_cycle, prompt, wait, "
+              "temperature)");
   }
 }
 
@@ -279,6 +283,81 @@ void RecipeParser::parse_validate(const JsonReader& body, const std::string& sou
   for (const Vec3& f : fields)
     add_dwell(StepRole::validation, f, dwell, "validate " + format_vector(f) + " nT", source, -1,
               limit);
+}
+
+}  // namespace hb::sequencer::detail
+
+namespace hb::sequencer::detail {
+
+namespace {
+constexpr double kRoom_C = 23.0;  // where a thermal run's chamber starts, for the estimate
+}  // namespace
+
+// A list of plateaus, each a soak (a wait that holds the chamber) followed by the inner steps
+// expanded again, every one of them tagged with the plateau it runs in.
+void RecipeParser::parse_temperature(const JsonReader& body, const std::string& source) {
+  if (in_temperature_) body.fail("a temperature step cannot hold another");
+  body.object({"plateaus_C", "ramp_C_per_min", "soak", "steps"});
+  const JsonReader plateaus_j = body.at("plateaus_C");
+  const std::size_t n = plateaus_j.array();
+  if (n > 100) plateaus_j.fail("has more than 100 plateaus");
+  // The sensor's operating range (which the chamber's driver enforces again): a plateau beyond
+  // it is refused here, before anything moves.
+  const auto* facts = instruments::find_sensor_model(plan_.sensor.model);
+  const auto& sensor = facts ? *facts : instruments::kHmr2300;
+  std::vector<double> plateaus;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = plateaus_j[i].number();
+    if (t < sensor.operating_min_C || t > sensor.operating_max_C)
+      plateaus_j[i].fail(format_number(t) + " °C is outside the sensor's operating range, " +
+                         format_number(sensor.operating_min_C) + ".." +
+                         format_number(sensor.operating_max_C) + " °C");
+    plateaus.push_back(t);
+  }
+  Soak base;
+  if (const auto j = body.get("ramp_C_per_min")) base.ramp_C_per_min = j->number(Bound::positive);
+  double timeout_min = 240.0;
+  if (const auto soak = body.get("soak")) {
+    soak->object({"within_C", "stable_min", "dut_lag_min", "timeout_min"});
+    if (const auto j = soak->get("within_C")) base.within_C = j->number(Bound::positive);
+    if (const auto j = soak->get("stable_min"))
+      base.stable_s = 60.0 * j->number(Bound::non_negative);
+    if (const auto j = soak->get("dut_lag_min"))
+      base.dut_lag_s = 60.0 * j->number(Bound::non_negative);
+    if (const auto j = soak->get("timeout_min")) timeout_min = j->number(Bound::positive);
+  }
+  const JsonReader steps = body.at("steps");
+  const std::size_t n_steps = steps.array();
+  in_temperature_ = true;
+  double from_C = kRoom_C;
+  for (std::size_t k = 0; k < n; ++k) {
+    Soak soak = base;
+    soak.plateau = static_cast<int>(k);
+    soak.plateaus = static_cast<int>(n);
+    soak.setpoint_C = plateaus[k];
+    soak.from_C = from_C;
+    // The timeout counts from the soak's start, so the ramp is given its own time on top.
+    soak.max_s = 60.0 * timeout_min + std::abs(plateaus[k] - from_C) / soak.ramp_C_per_min * 60.0;
+    PlannedStep s;
+    s.kind = StepKind::wait;
+    s.soak = soak;
+    s.wait_s = soak.stable_s + soak.dut_lag_s;
+    s.label = "soak at " + format_number(plateaus[k]) + " °C (plateau " + std::to_string(k + 1) +
+              "/" + std::to_string(n) + ")";
+    s.source = source;
+    s.plateau = soak.plateau;
+    s.plateau_C = soak.setpoint_C;
+    const std::size_t first = plan_.steps.size();
+    plan_.steps.push_back(std::move(s));
+    for (std::size_t i = 0; i < n_steps; ++i) parse_step(steps[i]);
+    for (std::size_t i = first + 1; i < plan_.steps.size(); ++i) {
+      plan_.steps[i].plateau = soak.plateau;
+      plan_.steps[i].plateau_C = soak.setpoint_C;
+      plan_.steps[i].label += " @ " + format_number(plateaus[k]) + " °C";
+    }
+    from_C = plateaus[k];
+  }
+  in_temperature_ = false;
 }
 
 }  // namespace hb::sequencer::detail

@@ -44,6 +44,7 @@ struct InstrumentSet {
   // The temperature chamber the DUT sits in; null for "none". Its setpoints are limited to
   // the sensor's operating range (the sensor catalog).
   std::unique_ptr<instruments::Chamber> chamber;
+  double chamber_safe_C = 23.0;  // the configuration's, where a run's end leaves the chamber
   // The simulation's seed, when the bench is simulated: stored with the run.
   std::optional<std::uint64_t> seed;
   // The magnetometer's serial link, which limits the rates a recipe may ask for.

@@ -31,6 +31,9 @@ class Recorder final : public sequencer::RunObserver {
   void step_failed(const sequencer::PlannedStep& step, const std::string& reason) override;
   void event(common::EventKind kind, const std::string& message) override;
   void environment(double celsius, const std::string& message) override;
+  // A plateau's dwell: its temperature into the store (table step_temperatures).
+  void dwell_temperature(const sequencer::PlannedStep& step, double air_C, double dut_C) override;
+  void soak_progress(const sequencer::PlannedStep& step, const sequencer::SoakProgress& p) override;
   void progress(const sequencer::Progress& p) override;
 
   // Commits what a batched run recorded; call it once the run has ended. The destructor does

@@ -106,6 +106,15 @@ struct StepRecord {
   int64_t n_invalid = 0;
 };
 
+// The temperature of a dwell of a thermal run (schema version 8).
+struct StepTemperatureRecord {
+  int idx = 0;  // the step's position in the plan
+  int plateau = 0;
+  double plateau_C = 0.0;  // the plateau's setpoint
+  double air_C = 0.0;      // the chamber's air over the dwell
+  double dut_C = 0.0;      // its DUT probe over the dwell
+};
+
 struct SampleRecord {
   int64_t seq = 0;  // order within the step
   double t_s = 0.0;

@@ -29,6 +29,22 @@ const char* to_string(StepRole r);
 std::optional<StepKind> step_kind_from_string(const std::string& s);
 std::optional<StepRole> step_role_from_string(const std::string& s);
 
+// How a temperature plateau is reached and held (a `temperature` step, docs/recipes.md): the
+// chamber ramps to setpoint_C; the air must then stay within ±within_C of it for stable_s,
+// after which the DUT, which lags the air, is given dut_lag_s more. A soak that has not ended
+// after max_s fails the run.
+struct Soak {
+  int plateau = 0;  // from 0, in the recipe's order
+  int plateaus = 0;
+  double setpoint_C = 0.0;
+  double from_C = 0.0;  // where the ramp starts, for the estimate: the plateau before, or the room
+  double ramp_C_per_min = 1.0;
+  double within_C = 0.5;
+  double stable_s = 600.0;
+  double dut_lag_s = 0.0;
+  double max_s = 0.0;
+};
+
 struct PlannedStep {
   std::size_t index = 0;  // position in the plan, from 0
   StepKind kind = StepKind::dwell;
@@ -57,6 +73,11 @@ struct PlannedStep {
   std::string record;
   // wait
   double wait_s = 0.0;
+  // A wait that soaks the chamber at a plateau (recorded as a wait: the store's step kinds
+  // are fixed); the steps of the plateau after it carry its number and temperature.
+  std::optional<Soak> soak;
+  int plateau = -1;
+  std::optional<double> plateau_C;
 };
 
 struct SensorSpec {
@@ -92,6 +113,9 @@ struct InstrumentTiming {
   // Readings the first dwell after a power-up waits for beyond its samples: the sensor's
   // invalid readings, when nothing dropped them during the settle (the in-process sensor).
   std::size_t invalid_after_power_up = 0;
+  // The chamber's air behind its working setpoint (first-order lag), for the soaks' estimate.
+  double chamber_tau_s = 120.0;
+  double room_C = 23.0;  // where a thermal run starts, and where its end brings the chamber
 };
 
 // The sequencer re-reads a readback that is not yet within tolerance this often, and its safe
@@ -127,6 +151,15 @@ struct Plan {
   // estimate_lab_time(*this, timing).total_s()
   double estimated_lab_time_s(const InstrumentTiming& timing = {}) const;
 };
+
+// The lab time of a soak: the ramp from `from_C` at its rate, the air's lag behind the ramp
+// (rate × tau) decaying into the ±within band, the stable time and the DUT's allowance.
+double soak_time_s(const Soak& soak, double chamber_tau_s);
+// The chamber's way back to the room at a thermal run's end: `kChamberSafeBand_C` is how near
+// the room the run's end waits for (at most kChamberSafeMax_s) before it stops the chamber.
+inline constexpr double kChamberSafeBand_C = 2.0;
+inline constexpr double kChamberSafeMax_s = 4.0 * 3600.0;
+double chamber_return_s(double from_C, double to_C, double ramp_C_per_min, double chamber_tau_s);
 
 // Per dwell: the settle time, or longer when the coils need longer to come within the
 // dwell's tolerance of its field (the lag from the field before, as the run re-reads it),

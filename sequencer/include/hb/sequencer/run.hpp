@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "hb/common/run_words.hpp"
+#include "hb/instruments/chamber.hpp"
 #include "hb/instruments/clock.hpp"
 #include "hb/instruments/coil_controller.hpp"
 #include "hb/instruments/magnetometer.hpp"
@@ -25,6 +26,16 @@ struct Instruments {
   instruments::Magnetometer& magnetometer;
   instruments::PowerSwitch* power;  // nullptr: no DUT power switching ("none")
   instruments::Clock& clock;
+  instruments::Chamber* chamber = nullptr;  // nullptr: no chamber (a recipe's plateaus are refused)
+};
+
+// Where a soak stands, for a live view: the chamber's reading and how far the soak has come.
+struct SoakProgress {
+  instruments::ChamberReading reading;
+  double setpoint_C = 0.0;
+  std::string phase;          // "ramping", "stabilising", "stable", "DUT allowance"
+  double stable_for_s = 0.0;  // how long the air has been within the band so far
+  double fraction = 0.0;      // of the soak's estimate, 0..1
 };
 
 struct Progress {
@@ -53,6 +64,11 @@ class RunObserver {
     event(common::EventKind::environment, message);
   }
   virtual void progress(const Progress& p) = 0;
+  // Every poll of the chamber during a soak (about every RunOptions::chamber_poll_s).
+  virtual void soak_progress(const PlannedStep& /*step*/, const SoakProgress& /*p*/) {}
+  // A dwell of a plateau: the chamber's air and DUT probe, each the mean of its readings at
+  // the dwell's start and end. Called before step_completed.
+  virtual void dwell_temperature(const PlannedStep& /*step*/, double /*air_C*/, double /*dut_C*/) {}
 };
 
 // An operator's answer to a prompt step: it is recorded as the step's `prompt` event with who
@@ -111,6 +127,11 @@ struct RunOptions {
   double heartbeat_min_interval_s = 0.1;
   double status_period_s = 1.0;
   std::chrono::milliseconds watchdog{2000};
+  // The chamber during a soak: read this often; and where the run's end (or abort) leaves it,
+  // stopped, after waiting (at most kChamberSafeMax_s) for its air to come within
+  // kChamberSafeBand_C of it.
+  double chamber_poll_s = 10.0;
+  double chamber_safe_C = 23.0;
 };
 
 enum class RunOutcome { completed, aborted, failed };
