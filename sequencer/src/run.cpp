@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "hb/instruments/sensor_catalog.hpp"
+#include "run_chamber.hpp"
 
 namespace hb::sequencer {
 
@@ -162,12 +163,8 @@ class Runner {
     if (needs_power && bench_.power == nullptr)
       throw Stop{RunOutcome::failed,
                  "the recipe power-cycles the sensor but no DUT power switch is configured"};
-    const bool needs_chamber = std::any_of(plan_.steps.begin(), plan_.steps.end(),
-                                           [](auto& s) { return s.soak.has_value(); });
-    if (needs_chamber && bench_.chamber == nullptr)
-      throw Stop{RunOutcome::failed,
-                 "the recipe holds temperature plateaus but no chamber is configured"};
-    if (needs_chamber) check_chamber_range();
+    if (std::any_of(plan_.steps.begin(), plan_.steps.end(), [](auto& s) { return s.soak; }))
+      check_chamber_range();
     auto status = read_status();
     if (status.faults == static_cast<std::uint16_t>(instruments::CoilFault::watchdog)) {
       // A tripped watchdog alone is what a host that died mid-run leaves behind, by design
@@ -436,131 +433,39 @@ class Runner {
   }
 
   void check_chamber_range() {
-    const auto range = bench_.chamber->setpoint_range_C();
-    for (const auto& s : plan_.steps)
-      if (s.soak && !range.contains(s.soak->setpoint_C))
-        throw Stop{RunOutcome::failed, "the plateau at " + fmt_C(s.soak->setpoint_C) +
-                                           " is outside the chamber's range " + fmt_C(range.min_C) +
-                                           ".." + fmt_C(range.max_C)};
+    if (bench_.chamber == nullptr)
+      throw Stop{RunOutcome::failed,
+                 "the recipe holds temperature plateaus but no chamber is configured"};
+    if (const auto problem = detail::chamber_range_problem(plan_, *bench_.chamber))
+      throw Stop{RunOutcome::failed, *problem};
     chamber_used_ = true;
-  }
-
-  static std::string fmt_C(double t) {
-    std::ostringstream os;
-    os.precision(1);
-    os << std::fixed << t << " °C";
-    return os.str();
   }
 
   // A run resumed at a step inside a plateau finds the chamber wherever the interruption left
   // it: the plateau is soaked again (not recorded as a step) before its steps go on.
   void resoak_if_resumed_inside_a_plateau() {
-    if (opt_.first_step == 0 || opt_.first_step >= plan_.steps.size()) return;
-    const PlannedStep& next = plan_.steps[opt_.first_step];
-    if (next.plateau < 0 || next.soak) return;
-    for (std::size_t i = opt_.first_step; i-- > 0;)
-      if (plan_.steps[i].soak && plan_.steps[i].plateau == next.plateau) {
-        obs_.event(common::EventKind::warning,
-                   "resumed inside plateau " + std::to_string(next.plateau + 1) +
-                       ": the chamber is soaked at " + fmt_C(*next.plateau_C) +
-                       " again before step " + std::to_string(next.index));
-        soak(plan_.steps[i], false);
-        return;
-      }
+    if (const PlannedStep* s = detail::plateau_to_soak_again(plan_, opt_.first_step)) {
+      obs_.event(common::EventKind::warning,
+                 "resumed inside plateau " + std::to_string(s->plateau + 1) +
+                     ": the chamber is soaked at " + detail::fmt_C(s->soak->setpoint_C) +
+                     " again before step " + std::to_string(opt_.first_step));
+      soak(*s, false);
+    }
   }
 
-  // Ramps the chamber to the plateau and holds it until the air stayed within the band for
-  // the stable time, then gives the DUT its allowance. The coils wait at zero field meanwhile.
+  // The coils wait at zero field while the chamber soaks (detail::soak_chamber).
   void soak(const PlannedStep& s, bool record) {
-    const Soak& k = *s.soak;
-    auto& chamber = *bench_.chamber;
-    const std::string during = "during the soak at " + fmt_C(k.setpoint_C);
     if (record) obs_.step_started(s, std::nullopt);
     bench_.coil.set_field({0.0, 0.0, 0.0});
-    chamber.set_ramp_rate_C_per_min(k.ramp_C_per_min);
-    chamber.set_setpoint_C(k.setpoint_C);
-    chamber.set_running(true);
-    const double start = bench_.clock.now_s();
-    const double estimate = std::max(1.0, estimate_.steps_s[s.index]);
-    std::optional<double> stable_since, allowance_until;
-    instruments::ChamberReading r;
-    for (;;) {
-      check_stop();
-      const auto st = chamber.status();
-      if (st.any_alarm || !st.running)
-        throw Stop{RunOutcome::failed,
-                   std::string(st.any_alarm ? "chamber alarm " : "chamber stopped ") + during +
-                       (st.any_alarm ? ": " + instruments::describe_chamber_alarms(st.alarms)
-                                     : std::string())};
-      r = chamber.read_temperature();
-      const double now = bench_.clock.now_s();
-      SoakProgress p;
-      p.reading = r;
-      p.setpoint_C = k.setpoint_C;
-      if (!allowance_until) {
-        if (std::abs(r.air_C - k.setpoint_C) <= k.within_C) {
-          if (!stable_since) stable_since = now;
-          if (now - *stable_since >= k.stable_s) allowance_until = now + k.dut_lag_s;
-        } else {
-          stable_since.reset();
-        }
-      }
-      p.stable_for_s = stable_since ? now - *stable_since : 0.0;
-      p.phase = allowance_until                        ? "DUT allowance"
-                : stable_since                         ? "stable"
-                : r.working_setpoint_C != k.setpoint_C ? "ramping"
-                                                       : "stabilising";
-      p.fraction = std::clamp((now - start) / estimate, 0.0, 1.0);
-      obs_.soak_progress(s, p);
-      if (record) report_progress(s, std::min(now - start, estimate));
-      if (allowance_until && now >= *allowance_until) break;
-      if (now - start > k.max_s)
-        throw Stop{RunOutcome::failed,
-                   "the chamber did not hold " + fmt_C(k.setpoint_C) + " ± " + fmt_C(k.within_C) +
-                       " for " + std::to_string(static_cast<int>(k.stable_s / 60.0)) +
-                       " min within the soak's timeout (air at " + fmt_C(r.air_C) + ")"};
-      double next = opt_.chamber_poll_s;
-      if (allowance_until) next = std::min(next, *allowance_until - now);
-      wait_for(std::max(0.0, next), during);
-    }
-    std::ostringstream os;
-    os << "plateau " << k.plateau + 1 << "/" << k.plateaus << ": chamber at " << fmt_C(r.air_C)
-       << " (setpoint " << fmt_C(k.setpoint_C) << "), stable within ± " << fmt_C(k.within_C)
-       << " for " << k.stable_s / 60.0 << " min, then " << k.dut_lag_s / 60.0
-       << " min for the DUT (DUT probe " << fmt_C(r.dut_C) << ") after "
-       << (bench_.clock.now_s() - start) / 60.0 << " min";
-    obs_.event(common::EventKind::environment, os.str());
+    const std::string during = "during the soak at " + detail::fmt_C(s.soak->setpoint_C);
+    detail::SoakHooks hooks;
+    hooks.check_stop = [this] { check_stop(); };
+    hooks.wait = [this, &during](double dt_s) { wait_for(dt_s, during); };
+    if (record) hooks.progress = [this, &s](double done_s) { report_progress(s, done_s); };
+    const auto failure = detail::soak_chamber(s, *bench_.chamber, bench_.clock, obs_, opt_,
+                                              estimate_.steps_s[s.index], hooks);
+    if (failure) throw Stop{RunOutcome::failed, *failure};
     if (record) obs_.step_completed(s, std::nullopt);
-  }
-
-  // The chamber back to a room's temperature, then stopped: cold parts opened to the room
-  // gather condensation, hot ones burn a hand. Bounded in lab time; a failure is noted.
-  void chamber_safe(std::vector<std::pair<common::EventKind, std::string>>& notes) {
-    if (!chamber_used_ || bench_.chamber == nullptr) return;
-    auto& chamber = *bench_.chamber;
-    try {
-      chamber.set_setpoint_C(opt_.chamber_safe_C);
-      const double until = bench_.clock.now_s() + kChamberSafeMax_s;
-      double air = chamber.read_temperature().air_C;
-      while (std::abs(air - opt_.chamber_safe_C) > kChamberSafeBand_C &&
-             bench_.clock.now_s() < until && chamber.status().running) {
-        bench_.clock.sleep_for(opt_.chamber_poll_s);
-        air = chamber.read_temperature().air_C;
-      }
-      chamber.set_running(false);
-      notes.emplace_back(common::EventKind::safe_state, "chamber: setpoint " +
-                                                            fmt_C(opt_.chamber_safe_C) +
-                                                            ", air at " + fmt_C(air) + ", stopped");
-    } catch (const std::exception& e) {
-      notes.emplace_back(
-          common::EventKind::safe_state,
-          std::string("chamber: bringing it to a safe temperature failed: ") + e.what());
-      try {
-        chamber.set_running(false);
-      } catch (const InstrumentError&) {
-        // Reported above; a chamber that cannot be reached cannot be stopped either.
-      }
-    }
   }
 
   // "; latched faults: watchdog" when the controller reports any; empty otherwise (or when
@@ -708,7 +613,7 @@ class Runner {
     // The sensor last: a dead serial link can take a second to time out, the coils first.
     attempt("stop sensor stream", 1, [&] { bench_.magnetometer.stop_stream(); });
     // The chamber after the coils and the sensor: its return to the room takes lab time.
-    chamber_safe(notes);
+    if (chamber_used_) notes.push_back(detail::chamber_safe(*bench_.chamber, bench_.clock, opt_));
     bool output_reads_off = false;
     attempt("read the final state", 1, [&] {
       const auto status = bench_.coil.status();

@@ -76,7 +76,8 @@ TEST(DbSchema, VersionFiveTakesTheTemperatureOfEarlierEnvironmentEventsOnce) {
   {
     // A version-4 file: the log entry is all it has of the temperature.
     RawDb raw(path);
-    ASSERT_EQ(raw.exec("DROP TABLE analysis_inputs; ALTER TABLE events DROP COLUMN value; "
+    ASSERT_EQ(raw.exec("DROP TABLE step_temperatures; DROP TABLE analysis_inputs; "
+                       "ALTER TABLE events DROP COLUMN value; "
                        "ALTER TABLE validations DROP COLUMN decision; "
                        "ALTER TABLE validations DROP COLUMN decision_rule; "
                        "DELETE FROM station WHERE key <> 'id'; "
@@ -131,7 +132,8 @@ TEST(DbSchema, VersionSixReadsEarlierValidationsAsSimpleAcceptanceAndNumbersOn) 
     // What a version-5 bench wrote: `passed` alone, simple acceptance, and certificate
     // sequence 7 as the certificates table's AUTOINCREMENT numbered it.
     RawDb raw(path);
-    ASSERT_EQ(raw.exec("ALTER TABLE analysis_inputs DROP COLUMN mounting_alignment_deg; "
+    ASSERT_EQ(raw.exec("DROP TABLE step_temperatures; "
+                       "ALTER TABLE analysis_inputs DROP COLUMN mounting_alignment_deg; "
                        "ALTER TABLE analysis_inputs DROP COLUMN homogeneity_rel; "
                        "ALTER TABLE analysis_inputs DROP COLUMN coil_drift_rel_per_year; "
                        "ALTER TABLE analysis_inputs DROP COLUMN reference_age_years; "

@@ -60,7 +60,8 @@ TEST(DbStation, AFileOfTheVersionBeforeGetsAnIdWhenOpened) {
     // What a bench of a release before the station id wrote: version 3, no station table
     // (and nothing of the versions after it).
     RawDb raw(path);
-    ASSERT_EQ(raw.exec("DROP TABLE analysis_inputs; ALTER TABLE events DROP COLUMN value; "
+    ASSERT_EQ(raw.exec("DROP TABLE step_temperatures; DROP TABLE analysis_inputs; "
+                       "ALTER TABLE events DROP COLUMN value; "
                        "ALTER TABLE validations DROP COLUMN decision; "
                        "ALTER TABLE validations DROP COLUMN decision_rule; "
                        "DROP TABLE station; DELETE FROM schema_version WHERE version >= 4"),

@@ -299,7 +299,7 @@ TEST(Recipe, StepsNeedExactlyOneKnownKind) {
   r["steps"][2] = {{"sweep", Json::object()}};
   EXPECT_REFUSED(r, "steps[2]",
                  "unknown step kind 'sweep' (known: zero_field, axis_sweep, field, validate, "
-                 "power_cycle, prompt, wait)");
+                 "power_cycle, prompt, wait, temperature)");
 }
 
 TEST(Recipe, WrongTypesAreRefused) {
