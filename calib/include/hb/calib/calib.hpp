@@ -5,5 +5,6 @@
 #include "hb/calib/fit.hpp"
 #include "hb/calib/paper_data.hpp"
 #include "hb/calib/step_stats.hpp"
+#include "hb/calib/tempco.hpp"
 #include "hb/calib/types.hpp"
 #include "hb/calib/validation.hpp"
