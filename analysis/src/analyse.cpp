@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "hb/analysis/document_json.hpp"
+#include "hb/analysis/thermal.hpp"
 #include "hb/calib/fit.hpp"
 #include "hb/calib/step_stats.hpp"
 #include "hb/calib/validation.hpp"
@@ -173,6 +174,8 @@ struct ValidationItem {
   double limit_per_axis_nT;
   calib::StepStats stats;
   bool in_session = false;
+  // A thermal run's: the temperature model at the sensor's temperature of this dwell.
+  std::optional<calib::Calibration> at_temperature;
 };
 
 // Each vector against the limit of its own validate step (a recipe may hold several); the
@@ -184,7 +187,8 @@ calib::ValidationResult validate_each(const calib::Calibration& c,
   all.limit_per_axis_nT = items.empty() ? 0.0 : items.front().limit_per_axis_nT;
   double modulus_sum = 0.0;
   for (const auto& item : items) {
-    const auto one = calib::validate(c, {{item.true_nT, item.measured_nT}}, item.limit_per_axis_nT);
+    const auto one = calib::validate(item.at_temperature ? *item.at_temperature : c,
+                                     {{item.true_nT, item.measured_nT}}, item.limit_per_axis_nT);
     all.vectors.push_back(one.vectors.front());
     all.passed = all.passed && one.passed;
     all.limit_per_axis_nT = std::min(all.limit_per_axis_nT, item.limit_per_axis_nT);
@@ -400,21 +404,38 @@ std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
     if (d.observation.role == calib::Role::validation)
       validation.push_back({d.observation.applied_nT, d.observation.stats.mean_nT,
                             d.step.limit_per_axis_nT.value_or(0.0), d.observation.stats,
-                            calibration_sessions.count(d.observation.power_session) > 0});
+                            calibration_sessions.count(d.observation.power_session) > 0,
+                            std::nullopt});
   std::vector<calib::NoiseSeries> zero_field;
   for (const auto& d : data)
     if (d.observation.role == calib::Role::zero_field && !saturated.count(d.step.idx))
       zero_field.push_back(d.series);
   const calib::NoiseCharacter noise_character = calib::characterise_noise(zero_field);
+  // A thermal run: each plateau on its own, then the temperature model (thermal.hpp).
+  const auto thermal = thermal_run(store.step_temperatures(run_id));
   std::vector<ModelOutcome> out;
   for (const auto model : inputs.models) {
     const std::string name = calib::to_string(model);
-    const auto result = calib::fit(model, observations, options);
+    std::optional<ThermalFit> tf;
+    if (thermal) tf = fit_thermal(model, observations, *thermal, options);
+    const auto result = tf ? tf->reference : calib::fit(model, observations, options);
     FitSummary fs = summary(result);
     std::vector<Vec3> fit_fields;
     for (const auto& o : observations)
       if (o.role == calib::Role::fit) fit_fields.push_back(o.applied_nT);
     fs.validity = validity_of(model, fit_fields);
+    if (tf) {
+      fs.tempco = tempco_summary(tf->tempco);
+      fs.reference_C = tf->reference_C;
+      fs.validity->temperature_C = std::pair{tf->tempco.min_C, tf->tempco.max_C};
+      for (std::size_t k = 0, v = 0; k < data.size(); ++k) {
+        if (data[k].observation.role != calib::Role::validation) continue;
+        if (const auto t = thermal->dut_C_of_step.find(data[k].step.idx);
+            t != thermal->dut_C_of_step.end())
+          validation[v].at_temperature = tf->tempco.at(t->second);
+        ++v;
+      }
+    }
     if (fs.noise) fs.noise->character = noise_character;
     fs.diagnostics.insert(fs.diagnostics.begin(), run_diagnostics.begin(), run_diagnostics.end());
     db::FitRecord f;

@@ -294,6 +294,9 @@ std::string Validity::text() const {
     out += (j ? "; " : "") + std::string(calib::axis_name(j)) + ": " +
            (axis.empty() ? "none" : axis + " nT");
   }
+  if (temperature_C)
+    out += fmt::format("; sensor temperature {:g} to {:g} °C", temperature_C->first,
+                       temperature_C->second);
   return out;
 }
 
@@ -304,12 +307,18 @@ nlohmann::json Validity::to_json() const {
     for (const auto& [lo, hi] : ranges_nT[static_cast<std::size_t>(j)]) list.push_back({lo, hi});
     axes[calib::axis_name(j)] = list;
   }
-  return {{"ranges_nT", axes}};
+  nlohmann::json out = {{"ranges_nT", axes}};
+  if (temperature_C) out["temperature_C"] = {temperature_C->first, temperature_C->second};
+  return out;
 }
 
 Validity Validity::from_json(const common::JsonReader& j) {
   Validity v;
-  j.object({"ranges_nT"});
+  j.object({"ranges_nT", "temperature_C"});
+  if (const auto t = j.get("temperature_C")) {
+    if (t->array(false) != 2) t->fail("must be [from, to]");
+    v.temperature_C = std::pair{(*t)[0].number(), (*t)[1].number()};
+  }
   const auto axes = j.at("ranges_nT");
   axes.object({"x", "y", "z"});
   for (int a = 0; a < 3; ++a) {
@@ -372,6 +381,18 @@ nlohmann::json FitSummary::to_json() const {
         {"dof", repeatability->dof ? json(*repeatability->dof) : json()},
         {"source", repeatability->source}};
   if (validity) out["validity"] = validity->to_json();
+  if (tempco) {
+    out["parameters"]["tempco"] = {{"offset_nT_per_C", vec_json(tempco->offset_nT_per_C)},
+                                   {"scale_ppm_per_C", vec_json(tempco->scale_ppm_per_C)},
+                                   {"T_ref_C", tempco->T_ref_C}};
+    // T_ref is chosen, not measured: its U is 0.
+    out["expanded_uncertainties"]["tempco"] = {
+        {"offset_nT_per_C", vec_json(tempco->offset_U_nT_per_C)},
+        {"scale_ppm_per_C", vec_json(tempco->scale_U_ppm_per_C)},
+        {"T_ref_C", 0.0}};
+    out["fit"]["plateaus"] = tempco->plateaus;
+    if (reference_C) out["fit"]["reference_C"] = *reference_C;
+  }
   if (noise) {
     out["noise"] = {{"sample_sd_nT", vec_json(noise->sample_sd_nT)}, {"dof", noise->dof}};
     if (const auto& c = noise->character; c && c->sessions > 0) {
@@ -405,6 +426,21 @@ FitSummary FitSummary::from_json(const nlohmann::json& stored, const std::string
     if (const auto d = r.get("degrees_of_freedom")) f.degrees_of_freedom = stored::read_figures(*d);
     if (const auto b = r.get("uncertainty_budget")) f.budget = stored::read_stored_budget(*b);
     if (const auto v = r.get("validity")) f.validity = Validity::from_json(*v);
+    if (const auto t = p.get("tempco")) {
+      Tempco tc;
+      tc.offset_nT_per_C = read_vec(t->at("offset_nT_per_C"));
+      tc.scale_ppm_per_C = read_vec(t->at("scale_ppm_per_C"));
+      tc.T_ref_C = t->at("T_ref_C").number();
+      const auto U = r.at("expanded_uncertainties").at("tempco");
+      tc.offset_U_nT_per_C = read_vec(U.at("offset_nT_per_C"));
+      tc.scale_U_ppm_per_C = read_vec(U.at("scale_ppm_per_C"));
+      if (f.validity && f.validity->temperature_C)
+        std::tie(tc.min_C, tc.max_C) = *f.validity->temperature_C;
+      if (const auto n = r.at("fit").get("plateaus"))
+        tc.plateaus = static_cast<int>(n->integer(0, 1000));
+      if (const auto c = r.at("fit").get("reference_C")) f.reference_C = c->number();
+      f.tempco = tc;
+    }
     if (const auto rep = r.get("repeatability")) {
       Repeatability x;
       if (const auto sd = rep->at("sd_nT"); !sd.json().is_null()) x.sd_nT = read_vec(sd);

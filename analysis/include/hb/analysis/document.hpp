@@ -84,6 +84,8 @@ struct NoiseFigures {
 // outside; the affine model is one line through every point, zero included.
 struct Validity {
   std::array<std::vector<std::pair<double, double>>, 3> ranges_nT;
+  // A thermal run's: the sensor temperatures its plateaus spanned, °C.
+  std::optional<std::pair<double, double>> temperature_C;
   // Every component of a corrected field within a range of its axis (bounds included).
   bool covers(const Vec3& B_nT) const;
   // "x: −5000 to −500 and 500 to 5000 nT; y: …", for a person.
@@ -93,6 +95,18 @@ struct Validity {
 };
 // From the applied fields of the fit dwells a model used.
 Validity validity_of(calib::Model model, const std::vector<Vec3>& fit_fields_nT);
+
+// A thermal run's temperature model (docs/calibration.md "Temperature"): each axis's offset and
+// scale linear in the sensor's temperature about T_ref, with U at 95 %.
+struct Tempco {
+  double T_ref_C = 20.0;
+  double min_C = 0.0, max_C = 0.0;
+  int plateaus = 0;
+  Vec3 offset_nT_per_C = Vec3::Zero();
+  Vec3 scale_ppm_per_C = Vec3::Zero();
+  Vec3 offset_U_nT_per_C = Vec3::Zero();
+  Vec3 scale_U_ppm_per_C = Vec3::Zero();
+};
 
 struct FitSummary {
   Vec3 B0_nT = Vec3::Zero();  // the offset o for an affine fit
@@ -127,6 +141,9 @@ struct FitSummary {
   std::optional<Repeatability> repeatability;
   std::optional<NoiseFigures> noise;
   std::optional<Validity> validity;  // none in a fit stored before it was kept
+  // A thermal run's; its parameters above are those at the plateau nearest T_ref.
+  std::optional<Tempco> tempco;
+  std::optional<double> reference_C;  // that plateau's temperature
 
   nlohmann::json to_json() const;
   static FitSummary from_json(const nlohmann::json& stored, const std::string& where);
