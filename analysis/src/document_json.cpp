@@ -295,7 +295,7 @@ std::string Validity::text() const {
            (axis.empty() ? "none" : axis + " nT");
   }
   if (temperature_C)
-    out += fmt::format("; sensor temperature {:g} to {:g} °C", temperature_C->first,
+    out += fmt::format("; sensor temperature {:.1f} to {:.1f} °C", temperature_C->first,
                        temperature_C->second);
   return out;
 }

@@ -29,6 +29,28 @@ std::string simulated_notice() {
          "sensor.";
 }
 
+// A thermal run's temperature model, each coefficient with its U (95 %).
+std::string tempco_text(const Report& r) {
+  const analysis::Tempco& t = *r.parameters.tempco;
+  static constexpr const char* kAxes[] = {"x", "y", "z"};
+  std::string offsets, scales;
+  for (int i = 0; i < 3; ++i) {
+    offsets += fmt::format("{}{} {} nT/°C", i ? ", " : "", kAxes[i],
+                           numbers::plus_minus(t.offset_nT_per_C(i), t.offset_U_nT_per_C(i), 3));
+    scales += fmt::format("{}{} {} ppm/°C", i ? ", " : "", kAxes[i],
+                          numbers::plus_minus(t.scale_ppm_per_C(i), t.scale_U_ppm_per_C(i), 2));
+  }
+  std::string text = "offset " + offsets + "; scale " + scales +
+                     fmt::format(
+                         " (± U, 95 %); linear about T_ref = {} °C over {} plateaus, "
+                         "for the sensor at {} to {} °C",
+                         num(t.T_ref_C, 1), t.plateaus, num(t.min_C, 1), num(t.max_C, 1));
+  if (r.parameters.reference_C)
+    text += fmt::format("; the parameters above are those measured at {} °C",
+                        num(*r.parameters.reference_C, 1));
+  return text;
+}
+
 std::vector<Row> certificate_rows(const Report& r) {
   const RunInfo& run = r.run;
   const analysis::StationProfile& st = r.station;
@@ -68,6 +90,7 @@ std::vector<Row> certificate_rows(const Report& r) {
                              ? "; the correction subtracts every b in full, so a field near zero "
                                "on an axis, and any outside these ranges, is not covered"
                              : "; fields outside these ranges are not covered")});
+  if (r.parameters.tempco) rows.push_back({"Temperature coefficients", tempco_text(r)});
   rows.push_back({"Method", std::string(kMethodReference) + ". Recipe " + run.recipe +
                                 " (SHA-256 " + run.recipe_sha256 + "), model " + r.model + "."});
   rows.push_back({"Software", "helmholtz-bench " + run.software_version});
