@@ -163,9 +163,35 @@ std::optional<Validity> validity_from_document(const nlohmann::json& doc_in,
   }
 }
 
+calib::Calibration TemperatureCorrection::at(const calib::Calibration& c, double T_C) const {
+  const double dT = T_C - parameters_C;
+  calib::Mat3 A = c.A();
+  for (int i = 0; i < 3; ++i) A.row(i) *= 1.0 + tempco.scale_ppm_per_C(i) * 1e-6 * dT;
+  const calib::Vec3 B0 = c.B0_nT() + tempco.offset_nT_per_C * dT;
+  if (c.model() == calib::Model::affine) return calib::Calibration::affine(B0, A);
+  if (c.b_ij_nT()) return calib::Calibration::from_b_ij(c.model(), B0, *c.b_ij_nT(), A);
+  return calib::Calibration(c.model(), B0, c.b_nT(), A);
+}
+
+TemperatureCorrection temperature_correction_from_document(const nlohmann::json& doc,
+                                                           const std::string& file,
+                                                           const std::string& column) {
+  FitSummary f;
+  try {
+    f = FitSummary::from_json(doc, file);
+  } catch (const common::JsonError& e) {
+    throw common::InputError(e.what());
+  }
+  if (!f.tempco)
+    throw common::InputError(file +
+                             ": no temperature model (parameters.tempco): --temperature-column "
+                             "needs the document of a thermal calibration");
+  return {column, *f.tempco, f.reference_C.value_or(f.tempco->T_ref_C)};
+}
+
 void correct_csv(std::istream& in, const std::string& in_name, std::ostream& out,
                  const calib::Calibration& cal, const CorrectionBudget* budget, double range_nT,
-                 const Validity* validity) {
+                 const Validity* validity, const TemperatureCorrection* temperature) {
   common::CsvReader csv(in, in_name);
   const auto& header = csv.header().fields;
   std::size_t col[3] = {0, 0, 0};
@@ -179,6 +205,14 @@ void correct_csv(std::istream& in, const std::string& in_name, std::ostream& out
                                            kNames[k], common::printable(names, 400)));
     }
     col[k] = static_cast<std::size_t>(it - header.begin());
+  }
+  std::size_t t_col = 0;
+  if (temperature) {
+    const auto it = std::find(header.begin(), header.end(), temperature->column);
+    if (it == header.end())
+      throw common::InputError(fmt::format("{}: line 1: no column '{}' (--temperature-column)",
+                                           in_name, common::printable(temperature->column, 40)));
+    t_col = static_cast<std::size_t>(it - header.begin());
   }
   // The columns added, after the input's own, which go through byte for byte as they were.
   std::vector<std::string> added{"x_corr_nT", "y_corr_nT", "z_corr_nT"};
@@ -216,14 +250,31 @@ void correct_csv(std::istream& in, const std::string& in_name, std::ostream& out
       throw common::InputError(
           fmt::format("{} is beyond the sensor's range (±{:.0f} nT)", where, range_nT));
     }
-    const auto B = cal.correct(W);
+    std::optional<calib::Calibration> at_T;
+    double T_C = 0.0;
+    if (temperature) {
+      const std::string& v = t_col < row.fields.size() ? row.fields[t_col] : std::string();
+      // Any decimal within a range no sensor survives: −273..1000 °C.
+      if (parse_reading(v, delimiter, T_C, decimal_comma) != Reading::ok || T_C < -273.15 ||
+          T_C > 1000.0)
+        throw common::InputError(
+            fmt::format("{}: line {}: {}: '{}' is not a temperature in °C", in_name, row.line,
+                        common::printable(temperature->column, 40), common::printable(v, 40)));
+      at_T = temperature->at(cal, T_C);
+    }
+    const calib::Calibration& c = at_T ? *at_T : cal;
+    const auto B = c.correct(W);
     values.clear();
     for (int k = 0; k < 3; ++k) values.push_back(fmt::format("{:.3f}", B[k]));
     if (budget)
-      for (const auto& u :
-           calib::correction_uncertainty(cal, budget->components, W, budget->reading))
+      for (const auto& u : calib::correction_uncertainty(c, budget->components, W, budget->reading))
         values.push_back(u.determined() ? fmt::format("{:.3f}", u.U) : std::string());
-    if (validity) values.emplace_back(validity->covers(B) ? "1" : "0");
+    if (validity) {
+      const bool in_temperature =
+          !temperature || !validity->temperature_C ||
+          (T_C >= validity->temperature_C->first && T_C <= validity->temperature_C->second);
+      values.emplace_back(validity->covers(B) && in_temperature ? "1" : "0");
+    }
     // The added numbers take the decimal mark of the readings, from the first written with a
     // comma on.
     if (decimal_comma)

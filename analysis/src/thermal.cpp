@@ -47,6 +47,10 @@ ThermalFit fit_thermal(calib::Model model, const std::vector<calib::Observation>
   }
   ThermalFit out{calib::fit(model, by_plateau.at(reference), options), run.plateau_C.at(reference),
                  calib::fit_tempco(plateaus)};
+  // The range the model holds over, outward to the tenth of a degree a chamber's display
+  // shows: the plateaus' means sit a few hundredths inside their setpoints.
+  out.tempco.min_C = std::floor(out.tempco.min_C * 10.0 + 1e-9) / 10.0;
+  out.tempco.max_C = std::ceil(out.tempco.max_C * 10.0 - 1e-9) / 10.0;
   return out;
 }
 

@@ -183,6 +183,7 @@ struct CorrectArgs {
   std::string model;
   std::optional<std::string> in, out;
   bool with_uncertainty = false;
+  std::optional<std::string> temperature_column;
 };
 
 int correct(const CorrectArgs& a) {
@@ -217,10 +218,15 @@ int correct(const CorrectArgs& a) {
   const double range_nT = analysis::reading_range_nT(doc);
   const auto validity = analysis::validity_from_document(doc, source);
   const analysis::Validity* where = validity ? &*validity : nullptr;
+  std::optional<analysis::TemperatureCorrection> temperature;
+  if (a.temperature_column)
+    temperature =
+        analysis::temperature_correction_from_document(doc, source, *a.temperature_column);
+  const analysis::TemperatureCorrection* at_T = temperature ? &*temperature : nullptr;
   if (!a.out) {
     // Row by row as they convert: a bad line stops the output there, with exit status 2.
-    analysis::correct_csv(in, in_name, std::cout, cal, budget ? &*budget : nullptr, range_nT,
-                          where);
+    analysis::correct_csv(in, in_name, std::cout, cal, budget ? &*budget : nullptr, range_nT, where,
+                          at_T);
     return kPassed;
   }
   // Into a file beside the output, renamed over it once every line converted: a bad line
@@ -235,7 +241,8 @@ int correct(const CorrectArgs& a) {
     if (target.has_parent_path()) std::filesystem::create_directories(target.parent_path());
     std::ofstream fout(partial, std::ios::binary | std::ios::trunc);
     if (!fout) throw common::InputError(*a.out + ": cannot write the file");
-    analysis::correct_csv(in, in_name, fout, cal, budget ? &*budget : nullptr, range_nT, where);
+    analysis::correct_csv(in, in_name, fout, cal, budget ? &*budget : nullptr, range_nT, where,
+                          at_T);
     fout.close();
     if (!fout) throw common::InputError(*a.out + ": write failed");
     std::filesystem::rename(partial, target);
@@ -360,6 +367,9 @@ void add_store_commands(CLI::App& app, Commands& commands) {
   c_correct->add_option("--model", cor->model, "Model to apply (default: the document's)")
       ->check(CLI::IsMember(model_names()));
   c_correct->add_option("--in", cor->in, "Input CSV (default: stdin)");
+  c_correct->add_option("--temperature-column", cor->temperature_column,
+                        "Column of the sensor's temperature in °C: apply a thermal "
+                        "calibration's temperature model at each row's temperature");
   c_correct->add_option("--out", cor->out, "Output CSV (default: stdout)");
   c_correct->add_flag(
       "--with-uncertainty", cor->with_uncertainty,

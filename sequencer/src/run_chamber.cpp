@@ -9,7 +9,8 @@ namespace hb::sequencer::detail {
 std::string fmt_C(double t_C) {
   std::ostringstream os;
   os.precision(1);
-  os << std::fixed << t_C << " °C";
+  // No "-0.0 °C" for a reading a hair below zero.
+  os << std::fixed << (std::abs(t_C) < 0.05 ? 0.0 : t_C) << " °C";
   return os.str();
 }
 
