@@ -128,6 +128,9 @@ function dispatch(event, data) {
     case "event":
       addEvent(data);
       break;
+    case "soak":
+      applySoak(data);
+      break;
     case "prompt":
       renderPrompt(data);
       break;
@@ -135,6 +138,15 @@ function dispatch(event, data) {
       applyEnd(data);
       break;
   }
+}
+
+// The chamber during a soak: its air and the DUT against the plateau, and how far the soak is.
+function applySoak(k) {
+  const c = (t) => `${t.toFixed(1)} °C`;
+  const stable = k.phase === "stable" ? ` for ${duration(k.stable_for_s)} of ${duration(k.stable_s)}` : "";
+  $("live-chamber").textContent =
+    `plateau ${k.plateau}/${k.plateaus} at ${c(k.setpoint_C)}: air ${c(k.air_C)}, DUT ${c(k.dut_C)}; ` +
+    `${k.phase}${stable} (soak ${Math.round(100 * k.fraction)} %)`;
 }
 
 // --- the bench panel ---

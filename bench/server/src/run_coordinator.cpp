@@ -168,6 +168,23 @@ class RunCoordinator::Observer final : public sequencer::RunObserver {
         "event", {{"kind", common::to_string(kind)}, {"message", message}, {"at", app::now_iso()}});
   }
 
+  // The chamber during a soak, as the run reads it (every ~10 s of lab time).
+  void soak_progress(const sequencer::PlannedStep& step,
+                     const sequencer::SoakProgress& p) override {
+    const auto& k = *step.soak;
+    s_.hub_.publish("soak", {{"step", step.index},
+                             {"plateau", k.plateau + 1},
+                             {"plateaus", k.plateaus},
+                             {"setpoint_C", p.setpoint_C},
+                             {"air_C", p.reading.air_C},
+                             {"dut_C", p.reading.dut_C},
+                             {"phase", p.phase},
+                             {"stable_for_s", p.stable_for_s},
+                             {"stable_s", k.stable_s},
+                             {"dut_lag_s", k.dut_lag_s},
+                             {"fraction", p.fraction}});
+  }
+
   void progress(const sequencer::Progress& p) override {
     bool new_step = false;
     {
