@@ -259,6 +259,13 @@ std::size_t resume_point(const sequencer::Plan& plan, std::size_t first_not_comp
                          bool& backed_up_to_power_cycle) {
   backed_up_to_power_cycle = false;
   if (!power_cycles(plan) || first_not_completed >= plan.steps.size()) return first_not_completed;
+  // A soak holds no readings: when a power cycle follows it, the steps of its power session
+  // before it are complete and no step after it shares their offset, so the run resumes at
+  // the soak, at the plateau it was killed in.
+  const std::size_t next = first_not_completed + 1;
+  if (plan.steps[first_not_completed].soak &&
+      (next == plan.steps.size() || plan.steps[next].kind == sequencer::StepKind::power_cycle))
+    return first_not_completed;
   for (std::size_t i = first_not_completed + 1; i-- > 0;) {
     if (plan.steps[i].kind == sequencer::StepKind::power_cycle) {
       backed_up_to_power_cycle = true;

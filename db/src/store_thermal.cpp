@@ -9,7 +9,9 @@ void Store::record_step_temperature(int64_t run_id, const StepTemperatureRecord&
   const auto step = impl_->find_step_in(op, run_id, t.idx, {"running", "completed"});
   {
     Use q(impl_->stmt(op,
-                      "INSERT INTO step_temperatures (step_id, plateau, plateau_C, air_C, dut_C) "
+                      // A dwell redone after a resume replaces its temperature with the new one.
+                      "INSERT OR REPLACE INTO step_temperatures "
+                      "(step_id, plateau, plateau_C, air_C, dut_C) "
                       "VALUES (?, ?, ?, ?, ?)"),
           op);
     q->bind(step.id)

@@ -1,4 +1,4 @@
-// The temperatures of a thermal run's dwells (schema version 8): stored once per dwell, read
+// The temperatures of a thermal run's dwells (schema version 8): one per dwell, read
 // back in plan order, and added to a file of the version before when it is opened.
 #include <gtest/gtest.h>
 
@@ -25,8 +25,10 @@ TEST(DbStepTemperatures, AreStoredOncePerDwellAndReadBackInPlanOrder) {
   EXPECT_EQ(t[0].dut_C, -19.97);
   EXPECT_EQ(t[1].idx, 1);
   EXPECT_EQ(t[1].dut_C, 39.98);
-  // A second record of the same dwell is refused: a dwell has one temperature.
-  EXPECT_THROW(store.record_step_temperature(id, {1, 2, 40.0, 41.0, 41.0}), DbError);
+  // A dwell redone (after a resume) has the temperature of its last run.
+  store.record_step_temperature(id, {1, 2, 40.0, 41.0, 41.5});
+  ASSERT_EQ(store.step_temperatures(id).size(), 2u);
+  EXPECT_EQ(store.step_temperatures(id)[1].dut_C, 41.5);
   // A pending step has no temperature yet.
   EXPECT_THROW(store.record_step_temperature(id, {5, 0, 0.0, 0.0, 0.0}), DbError);
 }

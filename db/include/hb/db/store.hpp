@@ -81,8 +81,8 @@ class Store final : public RunReader {
                   const std::string& at);
   // Only for a running step.
   void append_samples(int64_t run_id, int idx, const std::vector<SampleRecord>& samples);
-  // The temperature of the running or completed dwell `t.idx` (once per dwell: a second is a
-  // DbError), and every dwell's of a run, in plan order.
+  // The temperature of the running or completed dwell `t.idx` (a dwell redone after a resume
+  // replaces the one before), and every dwell's of a run, in plan order.
   void record_step_temperature(int64_t run_id, const StepTemperatureRecord& t);
   std::vector<StepTemperatureRecord> step_temperatures(int64_t run_id);
   // running -> completed, storing `last_samples` in the same transaction.
