@@ -78,7 +78,8 @@ std::optional<std::string> soak_chamber(const PlannedStep& s, instruments::Chamb
       return "the chamber did not hold " + fmt_C(k.setpoint_C) + " ± " + fmt_C(k.within_C) +
              " for " + std::to_string(static_cast<int>(k.stable_s / 60.0)) +
              " min within the soak's timeout (air at " + fmt_C(r.air_C) + ")";
-    double next = options.chamber_poll_s;
+    // At least four looks within the stable time, so a short one is not overshot by a poll.
+    double next = std::min(options.chamber_poll_s, std::max(1.0, k.stable_s / 4.0));
     if (allowance_until >= 0.0) next = std::min(next, allowance_until - now);
     hooks.wait(std::max(0.0, next));
   }

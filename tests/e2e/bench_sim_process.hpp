@@ -20,7 +20,9 @@ namespace hb::e2e {
 
 class SimProcess {
  public:
-  SimProcess(const std::filesystem::path& dir, const std::string& config_path) {
+  // `extra` goes after the fixed arguments ("--chamber-listen", "127.0.0.1:0").
+  SimProcess(const std::filesystem::path& dir, const std::string& config_path,
+             const std::vector<std::string>& extra = {}) {
     link_ = (dir / "hmr2300.pty").string();
     int fds[2];
     if (pipe(fds) != 0) throw std::runtime_error("pipe");
@@ -30,6 +32,7 @@ class SimProcess {
     posix_spawn_file_actions_addclose(&actions, fds[0]);
     std::vector<std::string> args = {HB_BENCH_EXE,     "sim", "--coil-listen", "127.0.0.1:0",
                                      "--hmr2300-link", link_, "--config",      config_path};
+    args.insert(args.end(), extra.begin(), extra.end());
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
@@ -55,6 +58,8 @@ class SimProcess {
     if (line.rfind("ready ", 0) != 0 || p == std::string::npos)
       throw std::runtime_error("bench sim did not get ready: '" + line + "'");
     coil_uri_ = line.substr(p + 5, line.find(' ', p) - p - 5);
+    if (const auto c = line.find("chamber="); c != std::string::npos)
+      chamber_uri_ = line.substr(c + 8, line.find(' ', c) - c - 8);
   }
   ~SimProcess() { stop(); }
 
@@ -69,6 +74,7 @@ class SimProcess {
     return exit_code_;
   }
   const std::string& coil_uri() const { return coil_uri_; }
+  const std::string& chamber_uri() const { return chamber_uri_; }  // "-" when not served
   std::string mag_uri() const { return "hmr2300://" + link_ + "?baud=9600&id=00"; }
   const std::string& link() const { return link_; }
   const std::string& ready_line() const { return ready_; }
@@ -81,7 +87,7 @@ class SimProcess {
  private:
   pid_t pid_ = -1;
   int exit_code_ = -1;
-  std::string link_, coil_uri_, ready_;
+  std::string link_, coil_uri_, chamber_uri_, ready_;
 };
 
 }  // namespace hb::e2e

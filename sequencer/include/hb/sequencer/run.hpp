@@ -127,7 +127,8 @@ struct RunOptions {
   double heartbeat_min_interval_s = 0.1;
   double status_period_s = 1.0;
   std::chrono::milliseconds watchdog{2000};
-  // The chamber during a soak: read this often; and where the run's end (or abort) leaves it,
+  // The chamber during a soak: read this often (or four times within a shorter stable time,
+  // but at most once a second); and where the run's end (or abort) leaves it,
   // stopped, after waiting (at most kChamberSafeMax_s) for its air to come within
   // kChamberSafeBand_C of it.
   double chamber_poll_s = 10.0;
