@@ -50,8 +50,8 @@ struct TempcoFit {
 };
 
 // Least squares of each offset and each scale on temperature, with the slope's uncertainty
-// from the plateaus' own (tempco.cpp says why they are not weights). Throws CalibError for fewer than 2 plateaus at distinct
-// temperatures, or plateaus of different models.
+// from the plateaus' own (tempco.cpp says why they are not weights). Throws CalibError for fewer
+// than 2 plateaus at distinct temperatures, or plateaus of different models.
 TempcoFit fit_tempco(const std::vector<PlateauCalibration>& plateaus,
                      double T_ref_C = kDefaultTRef_C);
 
