@@ -12,6 +12,7 @@
 #include "hb/analysis/document_json.hpp"
 #include "hb/app/instrument_factory.hpp"
 #include "hb/calib/design.hpp"
+#include "hb/calib/tempco.hpp"
 #include "hb/common/errors.hpp"
 #include "hb/instruments/sensor_catalog.hpp"
 #include "hb/sim/sim_config.hpp"
@@ -68,6 +69,41 @@ json model_names(const std::vector<calib::Model>& models) {
   return out;
 }
 
+// A thermal plan's temperature coefficients: its first plateau's dwells predicted with no
+// station terms (the same at every plateau, they move no slope), the same at every plateau.
+std::optional<json> predicted_tempco(const sequencer::Plan& plan, calib::Model model,
+                                     const calib::NoiseModel& noise,
+                                     const calib::FitOptions& options) {
+  std::vector<double> plateaus_C;
+  std::vector<calib::PlannedDwell> first;
+  for (const auto& s : plan.steps) {
+    if (s.soak) plateaus_C.push_back(s.soak->setpoint_C);
+    const auto role = sequencer::calib_role(s.role);
+    if (s.plateau == 0 && s.kind == sequencer::StepKind::dwell && role)
+      first.push_back({*role, calib::to_vec3(s.field_nT), s.samples, s.session, s.power_session});
+  }
+  if (plateaus_C.size() < 2) return std::nullopt;
+  calib::FitOptions type_a;
+  type_a.estimator = options.estimator;
+  try {
+    const calib::Prediction p = calib::predict(model, first, noise, type_a);
+    calib::PlateauCalibration typical;
+    typical.calibration =
+        calib::Calibration(model, calib::Vec3::Zero(), calib::Vec3::Zero(), noise.A);
+    typical.B0_u_nT = p.budget.u.B0_nT;
+    typical.B0_dof = p.budget.dof.B0_nT;
+    typical.scale_u = p.budget.u.A.diagonal();
+    typical.scale_dof = p.budget.dof.A.diagonal();
+    const auto t = calib::predict_tempco(plateaus_C, typical);
+    return json{{"plateaus_C", plateaus_C},
+                {"expanded_uncertainties",
+                 {{"offset_nT_per_C", analysis::stored::vec_json(t.offset_U_nT_per_C)},
+                  {"scale_ppm_per_C", analysis::stored::vec_json(t.scale_U_ppm_per_C)}}}};
+  } catch (const calib::CalibError& e) {
+    return json{{"error", e.what()}};
+  }
+}
+
 json predicted(const sequencer::Plan& plan, const Configuration& config) {
   const calib::Model model = plan.analysis.model;
   const std::string model_name = calib::to_string(model);
@@ -108,6 +144,7 @@ json predicted(const sequencer::Plan& plan, const Configuration& config) {
                 {"source", source}}}};
   out["validation_rms_nT"] = p.validated ? analysis::stored::vec_json(p.validation_rms_nT) : json();
   out["floor_rms_nT"] = p.validated ? analysis::stored::vec_json(p.floor_rms_nT) : json();
+  if (const auto t = predicted_tempco(plan, model, noise, options)) out["tempco"] = *t;
   return out;
 }
 

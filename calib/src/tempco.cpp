@@ -130,4 +130,16 @@ TempcoFit fit_tempco(const std::vector<PlateauCalibration>& plateaus, double T_r
   return f;
 }
 
+TempcoPrediction predict_tempco(const std::vector<double>& plateaus_C,
+                                const PlateauCalibration& typical) {
+  std::vector<PlateauCalibration> plateaus;
+  for (const double t : plateaus_C) {
+    PlateauCalibration p = typical;
+    p.temperature_C = t;
+    plateaus.push_back(p);
+  }
+  const TempcoFit f = fit_tempco(plateaus);
+  return {f.offset_U, f.scale_U_ppm};
+}
+
 }  // namespace hb::calib

@@ -1,7 +1,12 @@
 // The chamber in the bench configuration: what is refused and where it says so, and the
 // in-process chamber the factory makes, limited to the sensor's operating range.
+#include <cmath>
+
 #include "hb/app/configuration.hpp"
 #include "hb/app/instrument_factory.hpp"
+#include "hb/app/plan_summary.hpp"
+#include "hb/app/session.hpp"
+#include "hb/calib/uncertainty.hpp"
 #include "hb/common/errors.hpp"
 #include "run_fixture.hpp"
 
@@ -59,6 +64,33 @@ TEST(ChamberConfiguration, TheInProcessChamberKeepsToTheSensorsOperatingRange) {
   EXPECT_THROW(b.chamber->set_setpoint_C(90.0), instruments::InstrumentError);
   // Without "chamber" there is none.
   EXPECT_EQ(app::make_instruments(app::Configuration{}).chamber, nullptr);
+}
+
+}  // namespace
+}  // namespace hb::test
+
+namespace hb::test {
+namespace {
+
+// bench check's prediction for the shipped thermal recipe, from the physics of its design:
+// each plateau's B0 is the mean of 6 power-up offsets (σ 3 nT each, 5 dof), so a slope over
+// −20..60 °C in steps of 20 has u = (3/√6)/√Σ(T − T̄)² = 1.2247/√4000 nT/°C, its dof by
+// Welch–Satterthwaite over the four plateaus that weigh (as 2, 1, 1, 2) 100·5/34, and
+// U = t·u. The zero-field readings' own noise adds 0.3 % to u.
+TEST(ChamberConfiguration, BenchCheckPredictsTheThermalRecipesCoefficients) {
+  const auto recipe =
+      app::load_recipe(std::string(HB_SOURCE_DIR) + "/recipes/hmr2300-thermal.json");
+  const auto summary = app::plan_summary(recipe, app::Configuration{});
+  const auto& t = summary.at("predicted").at("tempco");
+  ASSERT_EQ(t.at("plateaus_C").size(), 5u) << t;
+  const double expected =
+      calib::coverage_factor(500.0 / 34.0) * 3.0 / std::sqrt(6.0) / std::sqrt(4000.0);
+  for (int i = 0; i < 3; ++i) {
+    const double U = t.at("expanded_uncertainties").at("offset_nT_per_C")[i];
+    EXPECT_NEAR(U, expected, 0.01 * expected) << "axis " << i;
+    EXPECT_LE(U, 0.1);  // the recipe's target
+    EXPECT_LE(t.at("expanded_uncertainties").at("scale_ppm_per_C")[i].get<double>(), 2.0);
+  }
 }
 
 }  // namespace

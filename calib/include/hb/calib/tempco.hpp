@@ -55,4 +55,14 @@ struct TempcoFit {
 TempcoFit fit_tempco(const std::vector<PlateauCalibration>& plateaus,
                      double T_ref_C = kDefaultTRef_C);
 
+// What a thermal design should give, before it runs: the expanded uncertainties of the
+// slopes when every plateau at `plateaus_C` is calibrated as well as `typical` (a plateau's
+// predicted Type-A figures): fit_tempco on plateaus lying exactly on a line.
+struct TempcoPrediction {
+  Vec3 offset_U_nT_per_C = Vec3::Zero();
+  Vec3 scale_U_ppm_per_C = Vec3::Zero();
+};
+TempcoPrediction predict_tempco(const std::vector<double>& plateaus_C,
+                                const PlateauCalibration& typical);
+
 }  // namespace hb::calib
