@@ -176,6 +176,7 @@ struct ValidationItem {
   bool in_session = false;
   // A thermal run's: the temperature model at the sensor's temperature of this dwell.
   std::optional<calib::Calibration> at_temperature;
+  std::optional<double> temperature_C;
 };
 
 // Each vector against the limit of its own validate step (a recipe may hold several); the
@@ -232,6 +233,7 @@ std::vector<ValidationRow> validation_rows(const calib::ValidationResult& v,
     row.decision = decide(rule, row.error_nT, row.U_nT, row.limit_per_axis_nT);
     row.passed = row.decision == Decision::pass;
     row.kind = items[k].in_session ? "in-session" : "after a fresh power-up";
+    row.temperature_C = items[k].temperature_C;
     rows.push_back(row);
   }
   return rows;
@@ -405,7 +407,7 @@ std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
       validation.push_back({d.observation.applied_nT, d.observation.stats.mean_nT,
                             d.step.limit_per_axis_nT.value_or(0.0), d.observation.stats,
                             calibration_sessions.count(d.observation.power_session) > 0,
-                            std::nullopt});
+                            std::nullopt, std::nullopt});
   std::vector<calib::NoiseSeries> zero_field;
   for (const auto& d : data)
     if (d.observation.role == calib::Role::zero_field && !saturated.count(d.step.idx))
@@ -431,8 +433,10 @@ std::vector<ModelOutcome> analyse_run(db::Store& store, int64_t run_id,
       for (std::size_t k = 0, v = 0; k < data.size(); ++k) {
         if (data[k].observation.role != calib::Role::validation) continue;
         if (const auto t = thermal->dut_C_of_step.find(data[k].step.idx);
-            t != thermal->dut_C_of_step.end())
+            t != thermal->dut_C_of_step.end()) {
           validation[v].at_temperature = tf->tempco.at(t->second);
+          validation[v].temperature_C = t->second;
+        }
         ++v;
       }
     }

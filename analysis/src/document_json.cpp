@@ -81,6 +81,7 @@ json validation_rows_json(const std::vector<ValidationRow>& rows) {
     out[k]["U_nT"] = rows[k].U_nT ? vec_json(*rows[k].U_nT) : json();
     if (rows[k].decision) out[k]["decision"] = to_string(*rows[k].decision);
     if (!rows[k].kind.empty()) out[k]["kind"] = rows[k].kind;
+    if (rows[k].temperature_C) out[k]["temperature_C"] = *rows[k].temperature_C;
   }
   return out;
 }
@@ -117,6 +118,7 @@ std::vector<ValidationRow> validation_rows_from_json(const json& j, const std::s
       if (const auto u = x.get("U_nT"); u && !u->json().is_null()) v.U_nT = read_vec(*u);
       if (const auto d = x.get("decision")) v.decision = stored_decision(*d, v);
       if (const auto kind = x.get("kind")) v.kind = kind->string();
+      if (const auto t = x.get("temperature_C")) v.temperature_C = t->number();
       rows.push_back(v);
     }
   } catch (const common::JsonError& e) {

@@ -186,7 +186,7 @@ std::string validation(const Report& r) {
     out += fmt::format(
         "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td "
         "class=\"{}\">{}</td></tr>",
-        vec(x.true_nT, 0), vec(x.corrected_nT, 1), vec(x.error_nT, 1),
+        wording::applied_text(x), vec(x.corrected_nT, 1), vec(x.error_nT, 1),
         x.U_nT ? vec(*x.U_nT, 1) : std::string("n/d"), num(x.error_modulus_nT, 1),
         vec(x.measured_nT, 1), css(d), word(d));
   }

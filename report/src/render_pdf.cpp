@@ -229,7 +229,7 @@ std::vector<Block> validation(const Report& r) {
   std::vector<std::vector<std::string>> rows{
       {"applied (nT)", "corrected (nT)", "error (nT)", "U (nT)", "decision"}};
   for (const auto& x : v.vectors)
-    rows.push_back({vec(x.true_nT, 0), vec(x.corrected_nT, 1), vec(x.error_nT, 1),
+    rows.push_back({wording::applied_text(x), vec(x.corrected_nT, 1), vec(x.error_nT, 1),
                     x.U_nT ? vec(*x.U_nT, 1) : "-",
                     std::string(verdict_word(
                         decision_verdict(x.decision.value_or(analysis::Decision::fail))))});

@@ -319,7 +319,7 @@ std::string md_validation(const analysis::Validation& v) {
       "U95 (nT) | decision |\n|---|---|---|---|---|---|---|\n";
   for (const auto& x : v.vectors)
     out +=
-        fmt::format("| {} | {} | {} | {:.1f} | {} | {} | {} |\n", vec0(x.true_nT),
+        fmt::format("| {} | {} | {} | {:.1f} | {} | {} | {} |\n", wording::applied_text(x),
                     vec1(x.corrected_nT), vec1(x.error_nT), x.error_modulus_nT, vec1(x.measured_nT),
                     x.U_nT ? vec1(*x.U_nT) : std::string("n/d"), decision_word(x.decision));
   out += fmt::format(

@@ -51,6 +51,13 @@ std::string tempco_text(const Report& r) {
   return text;
 }
 
+std::string applied_text(const analysis::ValidationRow& row) {
+  if (!row.temperature_C) return vec(row.true_nT, 0);
+  // A probe a hair below zero reads 0.0 °C, not -0.0.
+  const double t = std::abs(*row.temperature_C) < 0.05 ? 0.0 : *row.temperature_C;
+  return vec(row.true_nT, 0) + " at " + num(t, 1) + " °C";
+}
+
 std::vector<Row> certificate_rows(const Report& r) {
   const RunInfo& run = r.run;
   const analysis::StationProfile& st = r.station;

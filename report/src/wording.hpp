@@ -25,6 +25,9 @@ struct Row {
 // The certificate's facts, in this order, in every format: laboratory, item, customer, dates
 // (or the run), operator, station, reference standard, conditions, method, software.
 std::vector<Row> certificate_rows(const Report& r);
+// A validation vector's applied field, with the sensor's temperature of a thermal run's:
+// "(20000, 20000, 20000) at -20.0 °C".
+std::string applied_text(const analysis::ValidationRow& row);
 
 // What the ± of the results carries, beside the numbers: "± U (95 %, k = 1.96 to 2.26)" or
 // "± 1σ (standard uncertainty)".

@@ -52,6 +52,13 @@ TEST_F(ThermalRunTest, TheReportStatesTheCoefficientsWithTheirUncertaintiesAndRa
   const std::string html = slurp(report_of("reports", 1, ".html"));
   EXPECT_NE(html.find("Temperature coefficients"), std::string::npos);
   EXPECT_NE(html.find("for the sensor at -20.0 to 60.0 °C"), std::string::npos);
+  // Validated at each plateau, each vector at its dwell's temperature.
+  const auto& vectors = doc.at("validation").at("vectors");
+  ASSERT_EQ(vectors.size(), 10u);
+  for (std::size_t k = 0; k < vectors.size(); ++k)
+    EXPECT_NEAR(vectors[k].at("temperature_C").get<double>(), -20.0 + 20.0 * (k / 2), 0.1) << k;
+  EXPECT_NE(html.find("at -20.0 °C"), std::string::npos);
+  EXPECT_EQ(html.find("-0.0 °C"), std::string::npos);
   Query q(dir_ / "bench.db");
   // Every dwell of every plateau: 6 zero-field sessions, 15 sweep dwells, 2 vectors.
   EXPECT_EQ(q.text("SELECT count(*) FROM step_temperatures"), std::to_string(5 * 23));

@@ -176,6 +176,9 @@ struct ValidationRow {
   // "in-session" (the vector was measured in a power session the calibration used) or
   // "after a fresh power-up"; empty in a validation stored before kinds existed.
   std::string kind;
+  // A thermal run's: the sensor's temperature at the vector's dwell, which the temperature
+  // model corrected it at.
+  std::optional<double> temperature_C;
 };
 
 struct ValidationFigures {
