@@ -70,6 +70,35 @@ std::string status_notice(const Report& r) {
   return replaces;
 }
 
+// A thermal run's temperature model, each coefficient with its U (95 %).
+std::string tempco_text(const Report& r) {
+  const analysis::Tempco& t = *r.parameters.tempco;
+  static constexpr const char* kAxes[] = {"x", "y", "z"};
+  std::string offsets, scales;
+  for (int i = 0; i < 3; ++i) {
+    offsets += fmt::format("{}{} {} nT/°C", i ? ", " : "", kAxes[i],
+                           numbers::plus_minus(t.offset_nT_per_C(i), t.offset_U_nT_per_C(i), 3));
+    scales += fmt::format("{}{} {} ppm/°C", i ? ", " : "", kAxes[i],
+                          numbers::plus_minus(t.scale_ppm_per_C(i), t.scale_U_ppm_per_C(i), 2));
+  }
+  std::string text = "offset " + offsets + "; scale " + scales +
+                     fmt::format(
+                         " (± U, 95 %); linear about T_ref = {} °C over {} plateaus, "
+                         "for the sensor at {} to {} °C",
+                         num(t.T_ref_C, 1), t.plateaus, num(t.min_C, 1), num(t.max_C, 1));
+  if (r.parameters.reference_C)
+    text += fmt::format("; the parameters above are those measured at {} °C",
+                        num(*r.parameters.reference_C, 1));
+  return text;
+}
+
+std::string applied_text(const analysis::ValidationRow& row) {
+  if (!row.temperature_C) return vec(row.true_nT, 0);
+  // A probe a hair below zero reads 0.0 °C, not -0.0.
+  const double t = std::abs(*row.temperature_C) < 0.05 ? 0.0 : *row.temperature_C;
+  return vec(row.true_nT, 0) + " at " + num(t, 1) + " °C";
+}
+
 std::vector<Row> certificate_rows(const Report& r) {
   const RunInfo& run = r.run;
   const analysis::StationProfile& st = r.station;
@@ -120,6 +149,7 @@ std::vector<Row> certificate_rows(const Report& r) {
                              ? "; the correction subtracts every b in full, so a field near zero "
                                "on an axis, and any outside these ranges, is not covered"
                              : "; fields outside these ranges are not covered")});
+  if (r.parameters.tempco) rows.push_back({"Temperature coefficients", tempco_text(r)});
   rows.push_back({"Method", std::string(kMethodReference) + ". Recipe " + run.recipe +
                                 " (SHA-256 " + run.recipe_sha256 + "), model " + r.model + "."});
   rows.push_back({"Software", "helmholtz-bench " + run.software_version});

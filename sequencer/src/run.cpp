@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "hb/instruments/sensor_catalog.hpp"
+#include "run_chamber.hpp"
 
 namespace hb::sequencer {
 
@@ -93,6 +94,7 @@ class Runner {
     try {
       check_stop();  // a stop before anything moved
       prepare();
+      resoak_if_resumed_inside_a_plateau();
       for (std::size_t i = opt_.first_step; i < plan_.steps.size(); ++i) {
         current = &plan_.steps[i];
         check_stop();
@@ -161,6 +163,8 @@ class Runner {
     if (needs_power && bench_.power == nullptr)
       throw Stop{RunOutcome::failed,
                  "the recipe power-cycles the sensor but no DUT power switch is configured"};
+    if (std::any_of(plan_.steps.begin(), plan_.steps.end(), [](auto& s) { return s.soak; }))
+      check_chamber_range();
     auto status = read_status();
     if (status.faults == static_cast<std::uint16_t>(instruments::CoilFault::watchdog)) {
       // A tripped watchdog alone is what a host that died mid-run leaves behind, by design
@@ -303,6 +307,7 @@ class Runner {
       case StepKind::power_cycle:
         return power_cycle(s);
       case StepKind::wait:
+        if (s.soak) return soak(s, true);
         obs_.step_started(s, std::nullopt);
         wait_for(s.wait_s, "during the wait of step " + std::to_string(s.index));
         obs_.step_completed(s, std::nullopt);
@@ -375,6 +380,8 @@ class Runner {
       readback = bench_.coil.read_field();
     }
     obs_.step_started(s, readback);
+    std::optional<instruments::ChamberReading> temperature_start;
+    if (bench_.chamber && s.plateau >= 0) temperature_start = bench_.chamber->read_temperature();
 
     // Readings that arrived while the field settled belong to no step.
     const double t_start = bench_.clock.now_s();
@@ -417,7 +424,48 @@ class Runner {
     if (!within(readback_end, s.field_nT, s.field_tolerance_nT))
       throw Stop{RunOutcome::failed, "coil readback drifted to " + fmt_vec(readback_end) + " " +
                                          during + coil_trouble()};
+    if (temperature_start) {
+      const auto end = bench_.chamber->read_temperature();
+      obs_.dwell_temperature(s, 0.5 * (temperature_start->air_C + end.air_C),
+                             0.5 * (temperature_start->dut_C + end.dut_C));
+    }
     obs_.step_completed(s, readback_end);
+  }
+
+  void check_chamber_range() {
+    if (bench_.chamber == nullptr)
+      throw Stop{RunOutcome::failed,
+                 "the recipe holds temperature plateaus but no chamber is configured"};
+    if (const auto problem = detail::chamber_range_problem(plan_, *bench_.chamber))
+      throw Stop{RunOutcome::failed, *problem};
+    chamber_used_ = true;
+  }
+
+  // A run resumed at a step inside a plateau finds the chamber wherever the interruption left
+  // it: the plateau is soaked again (not recorded as a step) before its steps go on.
+  void resoak_if_resumed_inside_a_plateau() {
+    if (const PlannedStep* s = detail::plateau_to_soak_again(plan_, opt_.first_step)) {
+      obs_.event(common::EventKind::warning,
+                 "resumed inside plateau " + std::to_string(s->plateau + 1) +
+                     ": the chamber is soaked at " + detail::fmt_C(s->soak->setpoint_C) +
+                     " again before step " + std::to_string(opt_.first_step));
+      soak(*s, false);
+    }
+  }
+
+  // The coils wait at zero field while the chamber soaks (detail::soak_chamber).
+  void soak(const PlannedStep& s, bool record) {
+    if (record) obs_.step_started(s, std::nullopt);
+    bench_.coil.set_field({0.0, 0.0, 0.0});
+    const std::string during = "during the soak at " + detail::fmt_C(s.soak->setpoint_C);
+    detail::SoakHooks hooks;
+    hooks.check_stop = [this] { check_stop(); };
+    hooks.wait = [this, &during](double dt_s) { wait_for(dt_s, during); };
+    if (record) hooks.progress = [this, &s](double done_s) { report_progress(s, done_s); };
+    const auto failure = detail::soak_chamber(s, *bench_.chamber, bench_.clock, obs_, opt_,
+                                              estimate_.steps_s[s.index], hooks);
+    if (failure) throw Stop{RunOutcome::failed, *failure};
+    if (record) obs_.step_completed(s, std::nullopt);
   }
 
   // "; latched faults: watchdog" when the controller reports any; empty otherwise (or when
@@ -564,6 +612,8 @@ class Runner {
                          "stops feeding it");
     // The sensor last: a dead serial link can take a second to time out, the coils first.
     attempt("stop sensor stream", 1, [&] { bench_.magnetometer.stop_stream(); });
+    // The chamber after the coils and the sensor: its return to the room takes lab time.
+    if (chamber_used_) notes.push_back(detail::chamber_safe(*bench_.chamber, bench_.clock, opt_));
     bool output_reads_off = false;
     attempt("read the final state", 1, [&] {
       const auto status = bench_.coil.status();
@@ -588,6 +638,7 @@ class Runner {
   double total_s_ = 0.0;
   double done_s_ = 0.0;
   bool armed_ = false;
+  bool chamber_used_ = false;  // the chamber was commanded: the end brings it back and stops it
   std::size_t retries_ = 0;
   struct HeartbeatSeen {
     std::uint16_t value;

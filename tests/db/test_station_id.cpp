@@ -60,8 +60,9 @@ TEST(DbStation, AFileOfTheVersionBeforeGetsAnIdWhenOpened) {
     // What a bench of a release before the station id wrote: version 3, no station table
     // (and nothing of the versions after it).
     RawDb raw(path);
-    ASSERT_EQ(raw.exec("DROP TABLE certificate_log; DROP TABLE coil_points; "
-                       "DROP TABLE coil_calibrations; DROP TABLE run_traceability; "
+    ASSERT_EQ(raw.exec("DROP TABLE step_temperatures; DROP TABLE certificate_log; "
+                       "DROP TABLE coil_points; DROP TABLE coil_calibrations; "
+                       "DROP TABLE run_traceability; "
                        "DROP TABLE analysis_inputs; ALTER TABLE events DROP COLUMN value; "
                        "ALTER TABLE validations DROP COLUMN decision; "
                        "ALTER TABLE validations DROP COLUMN decision_rule; "
