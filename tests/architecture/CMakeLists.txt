@@ -21,6 +21,13 @@ set_tests_properties(Architecture.Layering Architecture.LayeringFailsOnAPlantedV
 add_test(NAME Architecture.PartsStaySmall
          COMMAND ${HB_ARCH_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_sizes.py
                  --source-dir ${PROJECT_SOURCE_DIR})
+# One naming convention for test files, test_<what>.cpp; the check is seen to fail too.
+add_test(NAME Architecture.TestFilesHaveOneName
+         COMMAND ${HB_ARCH_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_names.py
+                 --source-dir ${PROJECT_SOURCE_DIR})
+add_test(NAME Architecture.TestFileNamesFailOnAPlantedOne
+         COMMAND ${HB_ARCH_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_names.py
+                 --source-dir ${PROJECT_SOURCE_DIR} --plant)
 # The commands the README and docs/ show, run on the simulated bench, print what the pages
 # show (the pages drift as the program's output changes); the check is seen to fail too.
 add_test(NAME Architecture.DocCommandsPrintWhatThePagesShow

@@ -289,7 +289,8 @@ TEST(DbSchema, VersionNineLogsTheStepsOfACertificatesLife) {
   }
   {
     RawDb raw(path);
-    ASSERT_EQ(raw.exec("DROP TABLE certificate_log; DELETE FROM schema_version WHERE version >= 9"),
+    ASSERT_EQ(raw.exec("DROP TABLE certificate_log; DROP TABLE step_temperatures; "
+                       "DELETE FROM schema_version WHERE version >= 9"),
               SQLITE_OK);
   }
   Store store = Store::open(path);

@@ -38,6 +38,6 @@ add_test(NAME Scpi.QuickRecipeOverTcpOnTheCage
                  --bench $<TARGET_FILE:bench> --source-dir ${PROJECT_SOURCE_DIR} --run)
 set_tests_properties(Scpi.QuickRecipeOverTcpOnTheCage PROPERTIES TIMEOUT 200 LABELS slow)
 
-# File-local helpers of the same names (Bench, error_of) in these and coil_system_test.cpp,
-# config_test.cpp: not batched together (cmake/build_speed.cmake).
-hb_no_unity(test_instruments_sim sim/sim_instruments_test.cpp sim/faults_test.cpp)
+# File-local helpers of the same names (Bench, error_of) in these and test_coil_system.cpp,
+# test_config.cpp: not batched together (cmake/build_speed.cmake).
+hb_no_unity(test_instruments_sim sim/test_sim_instruments.cpp sim/test_faults.cpp)
