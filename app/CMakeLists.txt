@@ -2,7 +2,9 @@
 # (run, resume, analysis, certificate and report files), the recorder, the instrument lease
 # and the sync to the fleet's central store. Everything `bench` does, without its front ends.
 find_package(fmt REQUIRED)
-find_package(OpenSSL REQUIRED)
+# GLib (already loaded with Pango) for SHA-256: OpenSSL's digests first initialise the whole
+# library, about 1.5 ms of every run's start for the hash of a recipe.
+pkg_check_modules(GLIB REQUIRED IMPORTED_TARGET glib-2.0)
 file(GLOB HB_APP_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(hb_app STATIC ${HB_APP_SOURCES})
 target_include_directories(hb_app PUBLIC include
@@ -10,7 +12,7 @@ target_include_directories(hb_app PUBLIC include
 target_link_libraries(hb_app
   PUBLIC hb_report hb_analysis hb_sequencer hb_db hb_calib hb_instruments hb_common
          nlohmann_json::nlohmann_json
-  PRIVATE hb_sim hb_sim_servers hb_modbus hb_hmr2300 hb_scpi hb_cage fmt::fmt OpenSSL::Crypto uuid
+  PRIVATE hb_sim hb_sim_servers hb_modbus hb_hmr2300 hb_scpi hb_cage fmt::fmt PkgConfig::GLIB uuid
           ${CMAKE_DL_LIBS})
 
 # The central store's support on libpq, as a module the application loads when a central

@@ -1,6 +1,6 @@
 #include "hb/app/files.hpp"
 
-#include <openssl/evp.h>
+#include <glib.h>
 #include <uuid/uuid.h>
 
 #include <fcntl.h>
@@ -18,15 +18,10 @@
 namespace hb::app {
 
 std::string sha256_hex(const std::string& data) {
-  unsigned char digest[EVP_MAX_MD_SIZE];
-  unsigned int len = 0;
-  EVP_Digest(data.data(), data.size(), digest, &len, EVP_sha256(), nullptr);
-  static const char* kHex = "0123456789abcdef";
-  std::string out;
-  for (unsigned i = 0; i < len; ++i) {
-    out += kHex[digest[i] >> 4];
-    out += kHex[digest[i] & 0xF];
-  }
+  gchar* hex = g_compute_checksum_for_data(
+      G_CHECKSUM_SHA256, reinterpret_cast<const guchar*>(data.data()), data.size());
+  std::string out(hex);
+  g_free(hex);
   return out;
 }
 
