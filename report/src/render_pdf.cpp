@@ -479,8 +479,7 @@ std::vector<Block> plain_document(const PdfDocument& d) {
                                       kContentW * 0.55);
                  }});
   out.push_back(banner(d.banner, d.banner_ok ? kPassColour : kFailColour));
-  if (d.simulated)
-    out.push_back(text_block(wording::simulated_notice(), kBold, kFailColour, 8.0));
+  if (d.simulated) out.push_back(text_block(wording::simulated_notice(), kBold, kFailColour, 8.0));
   out.push_back(table({0.27, 0.73}, d.facts, false));
   for (const auto& s : d.sections) {
     out.push_back(heading(s.heading));
