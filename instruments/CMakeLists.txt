@@ -39,7 +39,8 @@ add_library(hb_sim_servers STATIC src/sim_servers/modbus_server.cpp
                                   src/sim_servers/modbus_register_bank.cpp
                                   src/sim_servers/hmr2300_pty.cpp
                                   src/sim_servers/scpi_server.cpp
-                                  src/sim_servers/chamber_server.cpp)
+                                  src/sim_servers/chamber_server.cpp
+                                  src/sim_servers/tcp_listen.cpp)
 target_link_libraries(hb_sim_servers PUBLIC hb_sim PRIVATE hb_modbus_protocol hb_hmr2300_protocol
                                                            hb_scpi_protocol Boost::headers
                                                            PkgConfig::MODBUS util)

@@ -22,6 +22,7 @@
 
 #include "hb/sim/sensor_model.hpp"
 #include "modbus_register_bank.hpp"
+#include "tcp_listen.hpp"
 
 namespace hb::sim {
 
@@ -90,43 +91,9 @@ struct ModbusServer::Impl {
   // --- sockets ---
 
   void bind_listener() {
-    addrinfo hints{};
-    hints.ai_family = AF_UNSPEC;
-    hints.ai_socktype = SOCK_STREAM;
-    hints.ai_flags = AI_PASSIVE | AI_NUMERICSERV;
-    addrinfo* found = nullptr;
-    const int gai = getaddrinfo(host.c_str(), std::to_string(port).c_str(), &hints, &found);
-    if (gai != 0) {
-      throw std::system_error(EINVAL, std::generic_category(),
-                              "ModbusServer: " + host + ": " + gai_strerror(gai));
-    }
-    int err = 0;
-    for (addrinfo* ai = found; ai != nullptr; ai = ai->ai_next) {
-      // CLOEXEC: a child process (mbpoll in the tests) must not keep the port open.
-      const int fd = socket(ai->ai_family, ai->ai_socktype | SOCK_CLOEXEC, ai->ai_protocol);
-      if (fd < 0) {
-        err = errno;
-        continue;
-      }
-      const int one = 1;
-      setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-      if (bind(fd, ai->ai_addr, ai->ai_addrlen) == 0 && listen(fd, 16) == 0) {
-        sockaddr_storage bound{};
-        socklen_t len = sizeof bound;
-        getsockname(fd, reinterpret_cast<sockaddr*>(&bound), &len);
-        port =
-            ntohs(bound.ss_family == AF_INET6 ? reinterpret_cast<sockaddr_in6*>(&bound)->sin6_port
-                                              : reinterpret_cast<sockaddr_in*>(&bound)->sin_port);
-        listen_fd = fd;
-        freeaddrinfo(found);
-        return;
-      }
-      err = errno;
-      ::close(fd);
-    }
-    freeaddrinfo(found);
-    throw std::system_error(err, std::generic_category(),
-                            "ModbusServer: bind " + host + ":" + std::to_string(port));
+    const TcpListener l = tcp_listen(host, port, "ModbusServer");
+    listen_fd = l.fd;
+    port = l.port;
   }
 
   void close_listener() {
