@@ -409,42 +409,35 @@ cairo_status_t append(void* closure, const unsigned char* data, unsigned int len
   return CAIRO_STATUS_SUCCESS;
 }
 
-}  // namespace
+// The PDF's metadata, what every page carries besides its blocks, and its footer line.
+struct Pages {
+  std::string title, creator, author;
+  std::function<void(cairo_t*)> marks;
+  std::function<std::string(int page, int pages)> footer;
+};
 
-std::string render_pdf(const Report& r) {
-  const auto blocks = document(r);
+// Lays the blocks out on A4 pages, each with its marks and footer, and returns the PDF.
+std::string write_pages(const std::vector<Block>& blocks, const Pages& p) {
   std::string out;
   cairo_surface_t* surface = cairo_pdf_surface_create_for_stream(append, &out, kPageW, kPageH);
-  const std::string title = (r.simulated ? std::string(wording::kSimulated) + " " : "") +
-                            (r.certificate ? "Calibration certificate " + r.certificate->number
-                                           : "Report of run " + std::to_string(r.run.id)) +
-                            ", sensor " + r.serial;
-  cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_TITLE, title.c_str());
-  cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_CREATOR,
-                                 ("helmholtz-bench " + r.run.software_version).c_str());
-  if (!r.station.lab.name.empty())
-    cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_AUTHOR, r.station.lab.name.c_str());
+  cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_TITLE, p.title.c_str());
+  cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_CREATOR, p.creator.c_str());
+  if (!p.author.empty())
+    cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_AUTHOR, p.author.c_str());
   cairo_t* cr = cairo_create(surface);
   std::vector<double> heights;
   const auto page_of = paginate(cr, blocks, heights);
   const int pages = page_of.empty() ? 1 : page_of.back() + 1;
-  const std::string id =
-      r.certificate ? "Certificate " + r.certificate->number : "Run " + std::to_string(r.run.id);
-  const std::string mark = wording::status_mark(r);
   std::size_t k = 0;
   for (int page = 0; page < pages; ++page) {
-    if (r.simulated) simulated_marks(cr);
-    if (!mark.empty()) status_marks(cr, mark);
+    if (p.marks) p.marks(cr);
     double y = kMargin;
     for (; k < blocks.size() && page_of[k] == page; ++k) {
       blocks[k].draw(cr, y);
       y += heights[k];
     }
-    figures::draw_text(cr,
-                       fmt::format("{}{}{} · sensor {} · page {} of {}",
-                                   r.simulated ? std::string(wording::kSimulated) + " · " : "",
-                                   mark.empty() ? "" : mark + " · ", id, r.serial, page + 1, pages),
-                       kSmall, kMargin, kPageH - kMargin - 8.0, kContentW, kDim, true);
+    figures::draw_text(cr, p.footer(page, pages), kSmall, kMargin, kPageH - kMargin - 8.0,
+                       kContentW, kDim, true);
     cairo_show_page(cr);
   }
   cairo_destroy(cr);
@@ -454,6 +447,31 @@ std::string render_pdf(const Report& r) {
   if (status != CAIRO_STATUS_SUCCESS)
     throw std::runtime_error(std::string("PDF: ") + cairo_status_to_string(status));
   return out;
+}
+
+}  // namespace
+
+std::string render_pdf(const Report& r) {
+  Pages p;
+  p.title = (r.simulated ? std::string(wording::kSimulated) + " " : "") +
+            (r.certificate ? "Calibration certificate " + r.certificate->number
+                           : "Report of run " + std::to_string(r.run.id)) +
+            ", sensor " + r.serial;
+  p.creator = "helmholtz-bench " + r.run.software_version;
+  p.author = r.station.lab.name;
+  const std::string id =
+      r.certificate ? "Certificate " + r.certificate->number : "Run " + std::to_string(r.run.id);
+  const std::string mark = wording::status_mark(r);
+  p.marks = [&](cairo_t* cr) {
+    if (r.simulated) simulated_marks(cr);
+    if (!mark.empty()) status_marks(cr, mark);
+  };
+  p.footer = [&](int page, int pages) {
+    return fmt::format("{}{}{} · sensor {} · page {} of {}",
+                       r.simulated ? std::string(wording::kSimulated) + " · " : "",
+                       mark.empty() ? "" : mark + " · ", id, r.serial, page + 1, pages);
+  };
+  return write_pages(document(r), p);
 }
 
 }  // namespace hb::report
@@ -502,39 +520,17 @@ std::vector<Block> plain_document(const PdfDocument& d) {
 }  // namespace
 
 std::string render_pdf_document(const PdfDocument& d) {
-  const auto blocks = plain_document(d);
-  std::string out;
-  cairo_surface_t* surface = cairo_pdf_surface_create_for_stream(append, &out, kPageW, kPageH);
-  cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_TITLE, d.title.c_str());
-  cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_CREATOR, d.creator.c_str());
-  if (!d.author.empty())
-    cairo_pdf_surface_set_metadata(surface, CAIRO_PDF_METADATA_AUTHOR, d.author.c_str());
-  cairo_t* cr = cairo_create(surface);
-  std::vector<double> heights;
-  const auto page_of = paginate(cr, blocks, heights);
-  const int pages = page_of.empty() ? 1 : page_of.back() + 1;
-  std::size_t k = 0;
-  for (int page = 0; page < pages; ++page) {
-    if (d.simulated) simulated_marks(cr);
-    double y = kMargin;
-    for (; k < blocks.size() && page_of[k] == page; ++k) {
-      blocks[k].draw(cr, y);
-      y += heights[k];
-    }
-    figures::draw_text(cr,
-                       fmt::format("{}{} · page {} of {}",
-                                   d.simulated ? std::string(wording::kSimulated) + " · " : "",
-                                   d.footer, page + 1, pages),
-                       kSmall, kMargin, kPageH - kMargin - 8.0, kContentW, kDim, true);
-    cairo_show_page(cr);
-  }
-  cairo_destroy(cr);
-  cairo_surface_finish(surface);
-  const cairo_status_t status = cairo_surface_status(surface);
-  cairo_surface_destroy(surface);
-  if (status != CAIRO_STATUS_SUCCESS)
-    throw std::runtime_error(std::string("PDF: ") + cairo_status_to_string(status));
-  return out;
+  Pages p;
+  p.title = d.title;
+  p.creator = d.creator;
+  p.author = d.author;
+  if (d.simulated) p.marks = simulated_marks;
+  p.footer = [&](int page, int pages) {
+    return fmt::format("{}{} · page {} of {}",
+                       d.simulated ? std::string(wording::kSimulated) + " · " : "", d.footer,
+                       page + 1, pages);
+  };
+  return write_pages(plain_document(d), p);
 }
 
 }  // namespace hb::report
