@@ -34,7 +34,7 @@ StationProfile station_from_json(const JsonReader& j) {
   j.object({"id", "name", "lab", "reference", "reference_magnetometer", "uncertainty",
             "recalibration_interval_days", "sync_to", "default_recipe", "coil_calibration",
             "approval", "check_standards", "check_interval_days", "recalibration_from_history",
-            "control_limits"});
+            "gate_rules", "control_limits"});
   StationProfile s;
   if (const auto v = j.get("id")) s.id = v->string(true);
   if (const auto v = j.get("name")) s.name = v->string();
@@ -119,6 +119,12 @@ StationProfile station_from_json(const JsonReader& j) {
   }
   if (const auto v = j.get("check_interval_days"))
     s.check_interval_days = static_cast<int>(v->integer(1, 100000));
+  if (const auto v = j.get("gate_rules")) {
+    const std::size_t n = v->array(true);
+    s.gate_rules.clear();
+    for (std::size_t i = 0; i < n; ++i)
+      s.gate_rules.push_back((*v)[i].choice({"1", "2", "3", "4", "trend", "ewma", "mr"}));
+  }
   if (const auto v = j.get("recalibration_from_history"))
     s.recalibration_from_history = v->boolean();
   if (const auto v = j.get("control_limits")) {
@@ -180,6 +186,7 @@ common::Json to_json(const StationProfile& s) {
   if (s.approval_required) j["approval"] = "required";
   if (!s.check_standards.empty()) j["check_standards"] = s.check_standards;
   if (s.check_interval_days) j["check_interval_days"] = *s.check_interval_days;
+  if (s.gate_rules != std::vector<std::string>{"1"}) j["gate_rules"] = s.gate_rules;
   if (s.recalibration_from_history) j["recalibration_from_history"] = true;
   for (const auto& [serial, per] : s.control_limits)
     for (const auto& [name, l] : per)

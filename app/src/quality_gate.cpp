@@ -1,5 +1,6 @@
 #include "hb/app/quality_gate.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 
@@ -57,7 +58,9 @@ GateState gate_state(db::RunReader& store, const analysis::StationProfile& stati
     for (const auto& p : charts.parameters) {
       if (p.points.empty() || p.points.back().run != *charts.latest_run) continue;
       for (const auto& rule : p.chart.rules_at(p.points.size() - 1))
-        g.out_of_control.push_back({serial, p.name, rule, *charts.latest_run});
+        if (std::find(station.gate_rules.begin(), station.gate_rules.end(), rule) !=
+            station.gate_rules.end())
+          g.out_of_control.push_back({serial, p.name, rule, *charts.latest_run});
     }
     if (station.check_interval_days && charts.latest_started) {
       const auto last = day_of(*charts.latest_started);

@@ -1,7 +1,9 @@
-// The control chart's limits and rules on sequences whose answer is known by construction.
+// The control chart's limits and rules on sequences whose answer is known by construction, and
+// how often the rules fire on a process in control.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <random>
 #include <vector>
 
 #include "hb/analysis/control_chart.hpp"
@@ -89,6 +91,35 @@ TEST(ControlChart, FrozenLimitsWatchEveryPoint) {
   EXPECT_EQ(c.baseline_points, 0u);
   EXPECT_TRUE(breaks(c, 2, "1"));
   EXPECT_TRUE(c.rules_at(0).empty());
+}
+
+// On a process in control, each rule still fires now and then, the more so as the limits come
+// from 20 points only: over 4 000 charts of 50 normal points, each point after the baseline
+// breaks rule 1 about 1 % of the time, and some rule about 7 % of the time. Ten parameters
+// charted per check standard make that about one check run in two with some rule broken, and
+// one in ten with rule 1: why the gate closes on rule 1 alone unless the lab names more
+// (docs/quality.md, "False alarms"). The bounds are loose on purpose (4 000 charts give each
+// rate to a few tenths of a percent): rule 1 well under 2 %, the seven together well over 4 %.
+TEST(ControlChart, OnAProcessInControlRuleOneAloneRarelyFiresAndTheSevenRulesOften) {
+  std::mt19937_64 gen(7);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  double points = 0, rule_one = 0, any_rule = 0;
+  for (int chart = 0; chart < 4000; ++chart) {
+    std::vector<double> values(50);
+    for (auto& v : values) v = noise(gen);
+    const ControlChart c = control_chart(values);
+    for (std::size_t i = kBaselineRuns; i < values.size(); ++i) {
+      const auto rules = c.rules_at(i);
+      points += 1;
+      any_rule += rules.empty() ? 0 : 1;
+      rule_one += std::count(rules.begin(), rules.end(), "1") > 0 ? 1 : 0;
+    }
+  }
+  RecordProperty("rule_1_rate", std::to_string(rule_one / points));
+  RecordProperty("any_rule_rate", std::to_string(any_rule / points));
+  EXPECT_LT(rule_one / points, 0.02);
+  EXPECT_GT(rule_one / points, 0.0027) << "no fewer than with the true σ";
+  EXPECT_GT(any_rule / points, 0.04);
 }
 
 }  // namespace

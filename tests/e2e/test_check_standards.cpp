@@ -44,8 +44,10 @@ class CheckStandards : public BenchTest {
     EXPECT_EQ(r.exit_code, 0) << r.err;
     return json::parse(r.out);
   }
-  Result calibrate_other(const std::string& extra = "") {
+  // `gate_rules`: the chart rules that close the gate, when not the default (rule 1 alone).
+  Result calibrate_other(const std::string& extra = "", const json& gate_rules = nullptr) {
     json config = station();
+    if (!gate_rules.is_null()) config["station"]["gate_rules"] = gate_rules;
     config["sim"] = {{"sensor", {{"serial", "DUT-7"}}}};
     spit(dir_ / "cal.json", config.dump());
     return bench("run " + quote(repo("recipes/hmr2300-paper.json")) +
@@ -115,6 +117,15 @@ TEST_F(CheckStandards, ASlowDriftIsFlaggedBeforeItLeavesTheLimits) {
       EXPECT_NE(v["rule"], "1") << now.dump();
       EXPECT_NE(v["rule"], "mr") << now.dump();
     }
+    // The chart warns; the gate, on rule 1 alone by default, stays open until the lab names
+    // the drift's rule among the gate's.
+    const std::string rule = now["violations"].front()["rule"];
+    EXPECT_EQ(calibrate_other().exit_code, 0);
+    const auto refused = calibrate_other("", json::array({"1", rule}));
+    EXPECT_EQ(refused.exit_code, 2) << refused.err;
+    EXPECT_NE(refused.err.find("check standard CHK-1 is out of control: B0_x_nT breaks"),
+              std::string::npos)
+        << refused.err;
     return;
   }
   ADD_FAILURE() << "a drift of 20 × σ/3 was never flagged";

@@ -86,6 +86,10 @@ struct StationProfile {
   std::vector<std::string> check_standards;
   std::optional<int> check_interval_days;
   bool recalibration_from_history = false;
+  // The chart rules that close the gate (`gate_rules`), rule 1 alone by default. Every rule
+  // still shows on the charts; each one more in the gate adds its own false alarms, over every
+  // parameter charted (docs/quality.md, "False alarms").
+  std::vector<std::string> gate_rules{"1"};
   // Frozen control limits the lab states, by check standard's serial and parameter
   // (`control_limits: {SN: {B0_x_nT: {center, sigma}}}`), instead of the first runs'.
   std::map<std::string, std::map<std::string, ChartLimits>> control_limits;

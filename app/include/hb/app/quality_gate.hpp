@@ -1,6 +1,7 @@
 #pragma once
 // The bench watched by its check standards (docs/quality.md): while the latest run of a check
-// standard breaks a rule of its control chart, a calibration of any other serial is refused
+// standard breaks a rule the station gates on (`station.gate_rules`, rule 1 alone by
+// default), a calibration of any other serial is refused
 // unless someone accepts it, with a reason, on the record; a check standard not run for
 // `station.check_interval_days` is reported overdue.
 #include <optional>
