@@ -12,7 +12,7 @@ add_custom_target(hb_version_info
   COMMENT "" VERBATIM)
 
 add_library(hb_common STATIC src/json_reader.cpp src/uri.cpp src/csv.cpp src/run_words.cpp
-                             src/text.cpp src/file_lock.cpp ${HB_VERSION_CPP})
+                             src/text.cpp src/file_lock.cpp src/dates.cpp ${HB_VERSION_CPP})
 add_dependencies(hb_common hb_version_info)
 # Changes with every commit: its own small object, so a commit recompiles only that.
 set_source_files_properties(${HB_VERSION_CPP} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)

@@ -1,31 +1,17 @@
 #include "hb/analysis/station_profile.hpp"
 
 #include <chrono>
-#include <cstdio>
+
+#include "hb/common/dates.hpp"
 
 namespace hb::analysis {
 
 using common::Bound;
 using common::JsonReader;
 
-namespace {
-
-std::optional<std::chrono::sys_days> iso_day(const std::string& text) {
-  int y = 0;
-  unsigned m = 0, d = 0;
-  if (text.size() < 10 || std::sscanf(text.c_str(), "%4d-%2u-%2u", &y, &m, &d) != 3)
-    return std::nullopt;
-  const std::chrono::year_month_day ymd{std::chrono::year{y}, std::chrono::month{m},
-                                        std::chrono::day{d}};
-  if (!ymd.ok()) return std::nullopt;
-  return std::chrono::sys_days{ymd};
-}
-
-}  // namespace
-
 double reference_age_years(const StationProfile& station, const std::string& date_iso) {
-  const auto from = iso_day(station.reference.calibrated);
-  const auto to = iso_day(date_iso);
+  const auto from = common::iso_day(station.reference.calibrated);
+  const auto to = common::iso_day(date_iso);
   if (!from || !to || *to < *from) return 0.0;
   return static_cast<double>((*to - *from).count()) / 365.25;
 }

@@ -2,7 +2,6 @@
 
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -13,6 +12,7 @@
 #include "hb/app/instrument_factory.hpp"
 #include "hb/calib/design.hpp"
 #include "hb/calib/tempco.hpp"
+#include "hb/common/dates.hpp"
 #include "hb/common/errors.hpp"
 #include "hb/instruments/sensor_catalog.hpp"
 #include "hb/sim/sim_config.hpp"
@@ -117,11 +117,8 @@ json predicted(const sequencer::Plan& plan, const Configuration& config) {
   // A run started today would take the reference's age as of today.
   analysis::UncertaintyTerms terms = config.station.uncertainty;
   const auto today = std::chrono::floor<std::chrono::days>(std::chrono::system_clock::now());
-  const std::chrono::year_month_day ymd{today};
-  char date[16];
-  std::snprintf(date, sizeof date, "%04d-%02u-%02u", static_cast<int>(ymd.year()),
-                static_cast<unsigned>(ymd.month()), static_cast<unsigned>(ymd.day()));
-  terms.reference_age_years = analysis::reference_age_years(config.station, date);
+  terms.reference_age_years =
+      analysis::reference_age_years(config.station, common::iso_date(today));
   const calib::FitOptions options = analysis::fit_options(plan.analysis.estimator, terms);
   calib::Prediction p;
   try {

@@ -2,28 +2,13 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
 
 #include <fmt/format.h>
 
+#include "hb/common/dates.hpp"
 #include "hb/report/control_charts.hpp"
 
 namespace hb::app {
-
-namespace {
-
-std::optional<std::chrono::sys_days> day_of(const std::string& iso) {
-  int y = 0;
-  unsigned m = 0, d = 0;
-  if (iso.size() < 10 || std::sscanf(iso.c_str(), "%4d-%2u-%2u", &y, &m, &d) != 3)
-    return std::nullopt;
-  const std::chrono::year_month_day ymd{std::chrono::year{y}, std::chrono::month{m},
-                                        std::chrono::day{d}};
-  if (!ymd.ok()) return std::nullopt;
-  return std::chrono::sys_days{ymd};
-}
-
-}  // namespace
 
 std::string rule_text(const std::string& rule) {
   if (rule == "1") return "rule 1 (a point beyond 3σ)";
@@ -63,8 +48,8 @@ GateState gate_state(db::RunReader& store, const analysis::StationProfile& stati
           g.out_of_control.push_back({serial, p.name, rule, *charts.latest_run});
     }
     if (station.check_interval_days && charts.latest_started) {
-      const auto last = day_of(*charts.latest_started);
-      const auto now = day_of(now_iso);
+      const auto last = common::iso_day(*charts.latest_started);
+      const auto now = common::iso_day(now_iso);
       if (last && now) {
         const auto days = (*now - *last).count();
         if (days > *station.check_interval_days)

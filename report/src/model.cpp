@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <map>
 
@@ -13,6 +12,7 @@
 #include "hb/analysis/correct.hpp"
 #include "hb/analysis/document_json.hpp"
 #include "hb/calib/uncertainty.hpp"
+#include "hb/common/dates.hpp"
 #include "hb/common/errors.hpp"
 #include "hb/instruments/simulator_identity.hpp"
 #include "hb/report/certificates.hpp"
@@ -63,15 +63,8 @@ std::string date_of(const std::string& iso) {
 }
 
 std::string add_days(const std::string& date, int days) {
-  int y = 0, m = 0, d = 0;
-  if (std::sscanf(date.c_str(), "%d-%d-%d", &y, &m, &d) != 3) return "";
-  const std::chrono::sys_days t =
-      std::chrono::sys_days(std::chrono::year{y} / std::chrono::month{static_cast<unsigned>(m)} /
-                            std::chrono::day{static_cast<unsigned>(d)}) +
-      std::chrono::days{days};
-  const std::chrono::year_month_day ymd{t};
-  return fmt::format("{:04}-{:02}-{:02}", static_cast<int>(ymd.year()),
-                     static_cast<unsigned>(ymd.month()), static_cast<unsigned>(ymd.day()));
+  const auto day = common::iso_day(date);
+  return day ? common::iso_date(*day + std::chrono::days{days}) : "";
 }
 
 template <class T>
