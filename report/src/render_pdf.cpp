@@ -165,26 +165,31 @@ Colour verdict_colour(const Report& r) {
   }
 }
 
+// A document's head: the laboratory on the left; what the document is, in capitals, and its
+// number on the right.
+Block title_block(const std::string& lab, std::string kind, const std::string& number) {
+  for (char& c : kind) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  return {[=](cairo_t* cr) {
+            return std::max(figures::text_height(cr, lab, kBody, kContentW * 0.55), 34.0) + 8.0;
+          },
+          [=](cairo_t* cr, double y) {
+            figures::draw_text(cr, lab, kBody, kMargin, y, kContentW * 0.55);
+            figures::draw_text(cr, kind, kTitle, kMargin + kContentW * 0.45, y, kContentW * 0.55,
+                               kBlack, false);
+            figures::draw_text(cr, number, kHeading, kMargin + kContentW * 0.45, y + 20.0,
+                               kContentW * 0.55);
+          }};
+}
+
 std::vector<Block> header_blocks(const Report& r) {
   std::vector<Block> out;
   const analysis::StationProfile& st = r.station;
   std::string lab = st.lab.name.empty() ? "Laboratory: not configured (station.lab)" : st.lab.name;
   if (!st.lab.address.empty()) lab += "\n" + st.lab.address;
   if (!st.lab.accreditation_id.empty()) lab += "\nAccreditation " + st.lab.accreditation_id;
-  std::string kind = wording::title(r);
-  for (char& c : kind) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  const std::string kind = wording::title(r);
   const std::string number = r.certificate ? "No. " + r.certificate->number : "no certificate";
-  out.push_back({[=](cairo_t* cr) {
-                   return std::max(figures::text_height(cr, lab, kBody, kContentW * 0.55), 34.0) +
-                          8.0;
-                 },
-                 [=](cairo_t* cr, double y) {
-                   figures::draw_text(cr, lab, kBody, kMargin, y, kContentW * 0.55);
-                   figures::draw_text(cr, kind, kTitle, kMargin + kContentW * 0.45, y,
-                                      kContentW * 0.55, kBlack, false);
-                   figures::draw_text(cr, number, kHeading, kMargin + kContentW * 0.45, y + 20.0,
-                                      kContentW * 0.55);
-                 }});
+  out.push_back(title_block(lab, kind, number));
   out.push_back(banner(verdict(r), verdict_colour(r)));
   return out;
 }
@@ -482,20 +487,7 @@ namespace {
 
 std::vector<Block> plain_document(const PdfDocument& d) {
   std::vector<Block> out;
-  const std::string lab = d.lab, number = d.number;
-  std::string kind = d.kind;
-  for (char& c : kind) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  out.push_back({[=](cairo_t* cr) {
-                   return std::max(figures::text_height(cr, lab, kBody, kContentW * 0.55), 34.0) +
-                          8.0;
-                 },
-                 [=](cairo_t* cr, double y) {
-                   figures::draw_text(cr, lab, kBody, kMargin, y, kContentW * 0.55);
-                   figures::draw_text(cr, kind, kTitle, kMargin + kContentW * 0.45, y,
-                                      kContentW * 0.55, kBlack, false);
-                   figures::draw_text(cr, number, kHeading, kMargin + kContentW * 0.45, y + 20.0,
-                                      kContentW * 0.55);
-                 }});
+  out.push_back(title_block(d.lab, d.kind, d.number));
   out.push_back(banner(d.banner, d.banner_ok ? kPassColour : kFailColour));
   if (d.simulated) out.push_back(text_block(wording::simulated_notice(), kBold, kFailColour, 8.0));
   out.push_back(table({0.27, 0.73}, d.facts, false));
