@@ -1,7 +1,5 @@
 #include "hb/app/coil_calibration.hpp"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -16,8 +14,8 @@
 #include "hb/app/report_files.hpp"
 #include "hb/app/session.hpp"
 #include "hb/cage/coil_system_budget.hpp"
+#include "hb/common/dates.hpp"
 #include "hb/common/errors.hpp"
-#include "hb/common/version.hpp"
 #include "hb/report/coil_system.hpp"
 
 namespace hb::app {
@@ -26,23 +24,6 @@ namespace {
 
 using common::Json;
 using common::JsonReader;
-
-std::optional<std::chrono::sys_days> day_of(const std::string& iso) {
-  int y = 0;
-  unsigned m = 0, d = 0;
-  if (iso.size() < 10 || std::sscanf(iso.c_str(), "%4d-%2u-%2u", &y, &m, &d) != 3)
-    return std::nullopt;
-  const std::chrono::year_month_day ymd{std::chrono::year{y}, std::chrono::month{m},
-                                        std::chrono::day{d}};
-  if (!ymd.ok()) return std::nullopt;
-  return std::chrono::sys_days{ymd};
-}
-
-std::string iso_day(std::chrono::sys_days day) {
-  const std::chrono::year_month_day ymd{day};
-  return fmt::format("{:04d}-{:02d}-{:02d}", static_cast<int>(ymd.year()),
-                     static_cast<unsigned>(ymd.month()), static_cast<unsigned>(ymd.day()));
-}
 
 cage::CageConfig cage_settings(const Configuration& config) {
   try {
@@ -207,25 +188,11 @@ CoilRunEnd run_coil_system_recipe(const CoilSystemRecipe& recipe, const CoilRun&
   const auto coil_id = cage->identify();
   const auto ref_id = b.reference->identify();
 
-  db::RunRecord r;
-  r.uuid = new_uuid();
-  r.recipe_name = recipe.name;
-  r.recipe_text = recipe.text;
-  r.recipe_sha256 = sha256_hex(recipe.text);
-  r.config_json = run.config.to_json().dump();
-  r.coil_model = coil_id.model;
-  r.coil_serial = coil_id.serial;
-  r.coil_firmware = coil_id.firmware;
-  r.mag_model = ref_id.model;
-  r.mag_serial = ref_id.serial;
-  r.mag_firmware = ref_id.firmware;
+  // The reference is the run's magnetometer: it is what the sweep reads.
+  db::RunRecord r =
+      new_run_record(recipe.name, recipe.text, run.config, run.operator_name, b, coil_id, ref_id);
   r.dut_serial = "coil-system " + coil_id.serial;
-  r.operator_name = run.operator_name;
   r.purpose = "calibration";
-  r.software_version = common::software_identity();
-  r.seed = b.seed;
-  r.started_at = b.clock->wall_time_iso(b.clock->now_s());
-  r.owner_pid = static_cast<int64_t>(getpid());
   auto started = store.start_run(r, {});
   CoilRunEnd end;
   end.run_id = started.id;
@@ -273,7 +240,8 @@ CoilRunEnd run_coil_system_recipe(const CoilSystemRecipe& recipe, const CoilRun&
                       {"serial", ref_id.serial},
                       {"certificate", ref_cert.certificate},
                       {"U_nT", ref_cert.U_nT}};
-  std::string due = iso_day(*day_of(ended) + std::chrono::days{recipe.valid_days});
+  std::string due =
+      common::iso_date(*common::iso_day(ended) + std::chrono::days{recipe.valid_days});
   if (ref_cert.due < due) due = ref_cert.due;  // no later than the standard it rests on
   db::CoilCalibrationRecord record{started.id, cert.number,          station,   ended,
                                    due,        ref_cert.certificate, doc.dump()};

@@ -507,6 +507,31 @@ std::optional<std::string> publish(db::Store& store, int64_t run_id, const std::
   return publish_report(store, run_id, report_dir, hooks, nullptr, false);
 }
 
+db::RunRecord new_run_record(const std::string& recipe_name, const std::string& recipe_text,
+                             const Configuration& config, const std::string& operator_name,
+                             const InstrumentSet& bench, const instruments::Identity& coil,
+                             const instruments::Identity& mag) {
+  db::RunRecord r;
+  r.uuid = new_uuid();
+  r.recipe_name = recipe_name;
+  r.recipe_text = recipe_text;
+  r.recipe_sha256 = sha256_hex(recipe_text);
+  // Stored as a configuration file would say it, so a resume reads it back the same way.
+  r.config_json = config.to_json().dump();
+  r.coil_model = coil.model;
+  r.coil_serial = coil.serial;
+  r.coil_firmware = coil.firmware;
+  r.mag_model = mag.model;
+  r.mag_serial = mag.serial;
+  r.mag_firmware = mag.firmware;
+  r.operator_name = operator_name;
+  r.software_version = common::software_identity();
+  r.seed = bench.seed;
+  r.started_at = bench.clock->wall_time_iso(bench.clock->now_s());
+  r.owner_pid = static_cast<int64_t>(getpid());
+  return r;
+}
+
 void check_new_run(const RecipeFile& recipe, const NewRun& run) {
   check_instrument_settings(run.config, run.instruments);
   if (!run.report_dir.empty()) check_writable_folder(run.report_dir, "--report-dir");
@@ -533,28 +558,13 @@ RunEnd run_recipe(db::Store& store, const RecipeFile& recipe, const NewRun& new_
   const instruments::Identity mag_id = bench.magnetometer->identify();
   check_sensor(plan, mag_id, bench.sensor_baud);
 
-  db::RunRecord r;
-  r.uuid = new_uuid();
-  r.recipe_name = plan.recipe_name;
-  r.recipe_text = recipe.text;
-  r.recipe_sha256 = sha256_hex(recipe.text);
-  // Stored as a configuration file would say it, so a resume reads it back the same way.
-  r.config_json = run.config.to_json().dump();
-  r.coil_model = coil_id.model;
-  r.coil_serial = coil_id.serial;
-  r.coil_firmware = coil_id.firmware;
-  r.mag_model = mag_id.model;
-  r.mag_serial = mag_id.serial;
-  r.mag_firmware = mag_id.firmware;
-  r.dut_serial = run.serial ? *run.serial : mag_id.serial;
-  const std::vector<std::string> gate_notes = pass_quality_gate(store, run, plan, r.dut_serial);
-  r.operator_name = run.operator_name;
+  const std::string dut_serial = run.serial ? *run.serial : mag_id.serial;
+  const std::vector<std::string> gate_notes = pass_quality_gate(store, run, plan, dut_serial);
+  db::RunRecord r = new_run_record(plan.recipe_name, recipe.text, run.config, run.operator_name,
+                                   bench, coil_id, mag_id);
+  r.dut_serial = dut_serial;
   r.customer = run.customer;
   r.purpose = plan.purpose;
-  r.software_version = common::software_identity();
-  r.seed = bench.seed;
-  r.started_at = bench.clock->wall_time_iso(bench.clock->now_s());
-  r.owner_pid = static_cast<int64_t>(getpid());
   auto started = store.start_run(r, to_step_records(plan));
   record_traceability(store, started.id, run.config);
   const analysis::AnalysisInputs inputs = analysis_inputs(plan, run.config.station, r.started_at);

@@ -111,6 +111,16 @@ struct NewRun {
   std::string report_dir;  // empty: no report files
 };
 
+// The row of a run about to start, as every kind of run stores it: its recipe (name, text and
+// SHA-256), its configuration as a file would say it, the coil system and the magnetometer as
+// they identified themselves, the operator, the software, the bench's seed, the start on its
+// clock and this process as the owner. The caller adds what is its own (the DUT's serial, the
+// purpose, the customer).
+db::RunRecord new_run_record(const std::string& recipe_name, const std::string& recipe_text,
+                             const Configuration& config, const std::string& operator_name,
+                             const InstrumentSet& bench, const instruments::Identity& coil,
+                             const instruments::Identity& mag);
+
 // What can be refused without opening anything: the bench configuration and options, and
 // whether the bench can do what the recipe asks (a recipe that power-cycles needs a switch).
 // InputError. A caller may call it before it opens the store; run_recipe calls it again.
